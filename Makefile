@@ -1,0 +1,29 @@
+# cavitypde: the two entry points of README.md.
+PYTHON ?= python3
+VENV   := .venv
+PY     := $(VENV)/bin/python
+STAMP  := $(VENV)/.installed
+
+.PHONY: demo test venv clean bench
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -e '.[test]'
+	touch $(STAMP)
+
+venv: $(STAMP)
+
+# Main job: validation run of S1-S7 with figures under out/.
+demo: $(STAMP)
+	MPLBACKEND=Agg PYVISTA_OFF_SCREEN=true $(VENV)/bin/cavitypde demo --out out
+
+# Tests, headless.
+test: $(STAMP)
+	MPLBACKEND=Agg PYVISTA_OFF_SCREEN=true $(PY) -m pytest -q
+
+bench: $(STAMP)
+	$(PY) benchmarks/ode.py
+
+clean:
+	rm -rf out build *.egg-info src/*.egg-info

@@ -1,0 +1,1 @@
+"""Writers: CSV/JSON output folders and VTK files (meshio)."""

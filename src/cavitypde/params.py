@@ -1,0 +1,266 @@
+"""Frozen, validated physical and numerical parameters (SI units, per unit depth).
+
+One :class:`Params` object describes one run of the closed model (and carries the granular-medium
+constants the other solvers share).  Constants default to ``../shared/SPEC.md``:
+
+=========  ==================  ============================================================
+symbol     default             meaning
+=========  ==================  ============================================================
+P0         1.0e5 Pa            ambient pressure
+rho_s      1500 kg/m^3         bulk density of the granular medium, 0.6 x 2500
+alpha_g    0.4                 gas volume fraction of the packed medium
+rho_g0     1.18 kg/m^3         ambient gas density
+mu_g       1.81e-5 Pa s        gas viscosity
+gamma      1.4                 adiabatic index
+E_T        5.6e3 J/m           total injected energy per unit depth
+R0         2.257e-3 m          initial cavity radius sqrt(A_cell/pi), A_cell = (4 mm)^2
+=========  ==================  ============================================================
+
+Derived (paper eq. 3.21, SPEC.md): ``t_c = E_T/Q_E``, ``K_KC = alpha_g^3 d_p^2/(150 (1-alpha_g)^2)``,
+``Pi1 = P0 E_T^2/(rho_s Q_E^2 L^2)``, ``Pi2 = E_T/(P0 L^2)``, ``Pi3 = P0 K_KC E_T/(mu_g Q_E L^2)``,
+``Pi4 = rho_g0 L d_p Q_E/((1-alpha_g) mu_g E_T)``, with ``L = R_m0`` (symmetric) or ``D_b`` (buried),
+``C_R = sqrt((gamma-1) Pi2/(gamma pi))``, ``C_P = 1/(8 Pi1)``, ``t_cr* = sqrt(12.5/Pi1)``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field, fields
+from typing import Any, Mapping
+
+from cavitypde.errors import CavityInputError
+
+#: Ergun coefficient ratio beta = 1.75/150.
+BETA = 1.75 / 150.0
+#: Default injection cell edge [m] (the paper's 1.6 m / 400 mesh).
+CELL_EDGE = 4.0e-3
+
+THERMO_OPTIONS = ("adiabatic", "isothermal")
+#: Leak-off laws of the closed model.  ``resolved``/``transient`` use the porous solvers.
+LEAK_OPTIONS = ("none", "darcy", "ergun", "resolved", "transient")
+RE_DENSITY_OPTIONS = ("ambient", "local")
+LEAK_DIR_OPTIONS = ("eq317", "eq314")
+METHOD_OPTIONS = ("LSODA", "Radau", "BDF", "RK45", "DOP853")
+
+
+def _check(cond: bool, name: str, accepted: str, value: Any) -> None:
+    if not cond:
+        raise CavityInputError(f"{name} = {value!r} is out of range: accepted {accepted}")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Params:
+    """Inputs of one cavity run.  Every field is SI.
+
+    Attributes
+    ----------
+    Q_E : float
+        Energy injection rate per unit depth [J m^-1 s^-1].
+    d_p : float
+        Physical particle diameter [m].
+    R_m0 : float or None
+        Initial outer radius of the granular disk [m] (symmetric cases).
+    D_b : float or None
+        Burial depth of the injection point [m] (non-centrally symmetric cases).
+    E_T : float
+        Total injected energy per unit depth [J m^-1].
+    t_inj : float or None
+        Injection duration [s]; ``None`` means ``t_c = E_T/Q_E``.
+    P0 : float
+        Ambient pressure [Pa].
+    rho_s : float
+        Bulk density of the granular medium [kg m^-3].
+    alpha_g : float
+        Gas volume fraction of the packed medium [-], 0 < alpha_g < 1.
+    rho_g0 : float
+        Ambient gas density [kg m^-3].
+    mu_g : float
+        Gas dynamic viscosity [Pa s].
+    gamma : float
+        Adiabatic index [-], > 1.
+    R0 : float
+        Initial cavity radius [m].
+    thermo : str
+        ``adiabatic`` (eq. 3.7) or ``isothermal`` (eq. 3.9).
+    leak : str
+        Leak-off law: ``none``, ``darcy`` (3.13), ``ergun`` (3.14 + 3.15), ``resolved``, ``transient``.
+    re_density : str
+        Density in Re*: ``ambient`` (rho_g0, as Pi4 is built) or ``local`` (rho_g0 P/P0).
+    delta : float
+        Shape factor of the equivalent-circle model (eq. 4.3) [-].
+    n_dir : int
+        Number of directions of the per-direction model [-].
+    leak_dir : str
+        Per-direction leak-off: ``eq317`` (default) or ``eq314``.
+    t_end_star : float
+        End of the run in units of t_c [-].
+    rtol, atol : float
+        Integrator tolerances (atol applies to the dimensionless state).
+    method : str
+        ``scipy.integrate.solve_ivp`` method (stiff-capable LSODA by default).
+    n_out : int
+        Number of output times [-].
+    """
+
+    Q_E: float
+    d_p: float
+    R_m0: float | None = None
+    D_b: float | None = None
+    E_T: float = 5.6e3
+    t_inj: float | None = None
+    P0: float = 1.0e5
+    rho_s: float = 1500.0
+    alpha_g: float = 0.4
+    rho_g0: float = 1.18
+    mu_g: float = 1.81e-5
+    gamma: float = 1.4
+    R0: float = math.sqrt(CELL_EDGE**2 / math.pi)
+    thermo: str = "adiabatic"
+    leak: str = "ergun"
+    re_density: str = "ambient"
+    delta: float = 2.0
+    n_dir: int = 64
+    leak_dir: str = "eq317"
+    t_end_star: float = 1.0
+    rtol: float = 1e-8
+    atol: float = 1e-12
+    method: str = "LSODA"
+    n_out: int = 400
+
+    def __post_init__(self) -> None:
+        pos = ("Q_E", "d_p", "E_T", "P0", "rho_s", "rho_g0", "mu_g", "R0", "delta", "t_end_star")
+        for name in pos:
+            v = getattr(self, name)
+            _check(isinstance(v, (int, float)) and math.isfinite(v) and v > 0, name, "> 0 (finite)", v)
+        _check(0.0 < self.alpha_g < 1.0, "alpha_g", "0 < alpha_g < 1", self.alpha_g)
+        _check(1.0 < self.gamma <= 5.0 / 3.0 + 1e-12, "gamma", "1 < gamma <= 5/3", self.gamma)
+        if self.R_m0 is None and self.D_b is None:
+            raise CavityInputError("R_m0 and D_b are both unset: accepted one of them > 0 [m]")
+        if self.R_m0 is not None:
+            _check(math.isfinite(self.R_m0) and self.R_m0 > self.R0, "R_m0", f"> R0 = {self.R0:g} m", self.R_m0)
+        if self.D_b is not None:
+            _check(math.isfinite(self.D_b) and self.D_b > self.R0, "D_b", f"> R0 = {self.R0:g} m", self.D_b)
+        if self.t_inj is not None:
+            _check(math.isfinite(self.t_inj) and self.t_inj > 0, "t_inj", "> 0 [s] or unset", self.t_inj)
+        _check(self.thermo in THERMO_OPTIONS, "thermo", " | ".join(THERMO_OPTIONS), self.thermo)
+        _check(self.leak in LEAK_OPTIONS, "leak", " | ".join(LEAK_OPTIONS), self.leak)
+        _check(self.re_density in RE_DENSITY_OPTIONS, "re_density", " | ".join(RE_DENSITY_OPTIONS), self.re_density)
+        _check(self.leak_dir in LEAK_DIR_OPTIONS, "leak_dir", " | ".join(LEAK_DIR_OPTIONS), self.leak_dir)
+        _check(self.method in METHOD_OPTIONS, "method", " | ".join(METHOD_OPTIONS), self.method)
+        _check(isinstance(self.n_dir, int) and self.n_dir >= 8, "n_dir", "integer >= 8", self.n_dir)
+        _check(isinstance(self.n_out, int) and self.n_out >= 2, "n_out", "integer >= 2", self.n_out)
+        _check(0 < self.rtol < 0.1, "rtol", "0 < rtol < 0.1", self.rtol)
+        _check(0 < self.atol < 1e-2, "atol", "0 < atol < 1e-2", self.atol)
+
+    # ----------------------------------------------------------------- derived quantities
+    @property
+    def L(self) -> float:
+        """Characteristic length [m]: R_m0 for symmetric cases, D_b for buried ones."""
+        return self.D_b if self.D_b is not None else self.R_m0
+
+    @property
+    def t_c(self) -> float:
+        """Characteristic time E_T/Q_E [s]."""
+        return self.E_T / self.Q_E
+
+    @property
+    def t_injection(self) -> float:
+        """Injection duration [s] (``t_inj`` or t_c)."""
+        return self.t_c if self.t_inj is None else self.t_inj
+
+    @property
+    def K_KC(self) -> float:
+        """Kozeny-Carman permeability alpha_g^3 d_p^2 / (150 (1-alpha_g)^2) [m^2]."""
+        return kozeny_carman(self.d_p, self.alpha_g)
+
+    @property
+    def RgT0(self) -> float:
+        """R_g T0 = P0/rho_g0 [J/kg] (ideal gas at ambient state)."""
+        return self.P0 / self.rho_g0
+
+    @property
+    def h_I(self) -> float:
+        """Specific enthalpy of the injected gas gamma/(gamma-1) R_g T0 [J/kg]."""
+        return self.gamma / (self.gamma - 1.0) * self.RgT0
+
+    @property
+    def A_s(self) -> float:
+        """Ring area pi (R_m0^2 - R0^2) [m^2] (symmetric model)."""
+        return math.pi * (self.R_m0**2 - self.R0**2)
+
+    @property
+    def pis(self) -> dict[str, float]:
+        """Dimensionless numbers Pi1-Pi4 of eq. 3.21 with L = :attr:`L`."""
+        return dimensionless_numbers(self, self.L)
+
+    @property
+    def C_R(self) -> float:
+        """Scaling constant of R* = C_R t*^(1/2): sqrt((gamma-1) Pi2/(gamma pi)) [-]."""
+        return math.sqrt((self.gamma - 1.0) * self.pis["Pi2"] / (self.gamma * math.pi))
+
+    @property
+    def C_P(self) -> float:
+        """Scaling constant of |P*-1| ~ C_P t*^-2: 1/(8 Pi1) [-]."""
+        return 1.0 / (8.0 * self.pis["Pi1"])
+
+    @property
+    def t_cr_star(self) -> float:
+        """Estimated critical time sqrt(12.5/Pi1) [-] (section 4.1)."""
+        return math.sqrt(12.5 / self.pis["Pi1"])
+
+    def replace(self, **changes: Any) -> "Params":
+        """A copy with fields changed (validated again)."""
+        unknown = set(changes) - {f.name for f in fields(self)}
+        if unknown:
+            raise CavityInputError(f"unknown parameter {sorted(unknown)[0]!r}: accepted {', '.join(field_names())}")
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Fields as a plain dict (for summary.json)."""
+        return dataclasses.asdict(self)
+
+    def derived(self) -> dict[str, float]:
+        """Derived quantities with their units in the key names, for reports."""
+        d = {"t_c_s": self.t_c, "t_inj_s": self.t_injection, "K_KC_m2": self.K_KC, "L_m": self.L}
+        d.update(self.pis)
+        d.update({"C_R": self.C_R, "C_P": self.C_P, "t_cr_star": self.t_cr_star})
+        return d
+
+
+def kozeny_carman(d_p: float, alpha_g: float):
+    """Kozeny-Carman permeability [m^2] of a bed of spheres of diameter d_p [m] and porosity alpha_g."""
+    return alpha_g**3 * d_p**2 / (150.0 * (1.0 - alpha_g) ** 2)
+
+
+def dimensionless_numbers(p: Params, L: float) -> dict[str, float]:
+    """Pi1-Pi4 (eq. 3.21) of parameters ``p`` for the characteristic length ``L`` [m]."""
+    return {
+        "Pi1": p.P0 * p.E_T**2 / (p.rho_s * p.Q_E**2 * L**2),
+        "Pi2": p.E_T / (p.P0 * L**2),
+        "Pi3": p.P0 * p.K_KC * p.E_T / (p.mu_g * p.Q_E * L**2),
+        "Pi4": p.rho_g0 * L * p.d_p * p.Q_E / ((1.0 - p.alpha_g) * p.mu_g * p.E_T),
+    }
+
+
+def field_names() -> list[str]:
+    return [f.name for f in fields(Params)]
+
+
+def coerce(name: str, text: str) -> Any:
+    """Convert the text of ``--set name=text`` to the type of field ``name``."""
+    types = {f.name: f.type for f in fields(Params)}
+    if name not in types:
+        raise CavityInputError(f"unknown parameter {name!r}: accepted {', '.join(field_names())}")
+    t = str(types[name])
+    text = text.strip()
+    if "None" in t and text.lower() in ("none", "null", ""):
+        return None
+    try:
+        if t.startswith("int"):
+            return int(text)
+        if t.startswith("float"):
+            return float(text)
+    except ValueError:
+        raise CavityInputError(f"{name} = {text!r} is not a number") from None
+    return text
