@@ -67,7 +67,7 @@ def case_ids(kind: str = "model") -> list[str]:
         data = _read_toml(p)
         if data.get("kind", "model") == kind:
             ids.append(p.stem)
-    return sorted(ids, key=lambda s: (s[0], _natural_key(s)))
+    return sorted(ids, key=lambda s: ({"S": 0, "N": 1}.get(s[0], 2), _natural_key(s)))
 
 
 def resolve_path(name: str | os.PathLike) -> Path:

@@ -58,6 +58,9 @@ def main(argv: list[str] | None = None) -> int:
         msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         print(f"cavitypde {args.command}: error: {msg}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # output piped into head & co.
+        sys.stderr.close()
+        return 0
     except SolverFailure as exc:
         print(f"cavitypde {args.command}: solver failure: {str(exc).splitlines()[0]}", file=sys.stderr)
         return 3

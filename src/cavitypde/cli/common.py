@@ -1,0 +1,32 @@
+"""Helpers shared by the CLI modules: ``--set`` parsing, case loading with overrides."""
+
+from __future__ import annotations
+
+import argparse
+
+from cavitypde.cases import load_case
+from cavitypde.errors import CavityInputError
+from cavitypde.params import coerce
+
+
+def add_set_arg(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
+                        help="override a parameter by its field name (SI), e.g. --set d_p=4e-4 --set leak=darcy")
+
+
+def parse_sets(items: list[str]) -> dict:
+    """``["d_p=4e-4", "leak=darcy"]`` -> ``{"d_p": 4e-4, "leak": "darcy"}`` (types from Params)."""
+    out = {}
+    for item in items:
+        if "=" not in item:
+            raise CavityInputError(f"--set {item!r}: expected KEY=VALUE")
+        key, val = item.split("=", 1)
+        out[key.strip()] = coerce(key.strip(), val)
+    return out
+
+
+def case_with_overrides(name: str, sets: list[str], **more):
+    """Load case ``name`` with ``--set`` overrides and further keyword overrides applied."""
+    kw = parse_sets(sets)
+    kw.update({k: v for k, v in more.items() if v is not None})
+    return load_case(name, **kw)

@@ -1,0 +1,108 @@
+r"""Gas leak-off velocity through the granular ring (paper section 3.1-3.2).
+
+All functions are pure, vectorised over numpy arrays, and SI.  Notation::
+
+    S      = K_KC (P^2 - P0^2) / (2 mu R P ln(R_m/R))          Darcy leak-off, eq. 3.13 [m/s]
+    b      = beta rho d_p c / (mu (1 - alpha_g)),  c = (2+alpha)/(2+2 alpha)        [s/m]
+    eq. 3.14 + 3.15:   (1 + b |u|) u = S   =>   u = 2 S / (1 + sqrt(1 + 4 b |S|))
+    eq. 3.17:  (mu/K) [u R ln(R_m/R) + b0 u|u| R (1 - R/R_m)] = P - P0,  b0 = beta rho d_p/(mu (1-alpha_g))
+
+with ``alpha = R_m/R - 1`` and ``beta = 1.75/150``.  Eq. 3.14 is quadratic in u once Re* is written out
+(SPEC.md); the closed form above is the root with the sign of S and is free of cancellation.  The
+paper's fixed-point iteration is kept as :func:`ergun_314_fixed_point` (a reference for tests).
+
+Eq. 3.17 integrates Ergun's law along r with u'(r) = u_l R/r (incompressible, mass-conserving); it is
+also quadratic in u_l: ``a u|u| + c u = D`` with ``a = b0 R (1 - R/R_m)``, ``c = R ln(R_m/R)``,
+``D = K (P - P0)/mu``, so ``u = 2 D / (c + sqrt(c^2 + 4 a |D|))``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from cavitypde.params import BETA
+
+
+def darcy_313(R, R_m, P, P0, K, mu):
+    """Darcy leak-off velocity of eq. 3.13 [m/s].
+
+    Parameters
+    ----------
+    R, R_m : array_like
+        Cavity radius and outer ring radius [m], ``R_m > R``.
+    P, P0 : array_like
+        Cavity and ambient pressure [Pa].
+    K : array_like
+        Permeability [m^2].
+    mu : float
+        Gas viscosity [Pa s].
+    """
+    R = np.asarray(R, dtype=float)
+    return K * (P * P - P0 * P0) / (2.0 * mu * R * P * np.log(R_m / R))
+
+
+def inertial_coefficient(rho, d_p, mu, alpha_g):
+    """b0 = beta rho d_p / (mu (1 - alpha_g)) [s/m]: Re* beta = b0 |u|."""
+    return BETA * rho * d_p / (mu * (1.0 - alpha_g))
+
+
+def average_velocity_factor(R, R_m):
+    """c = (2 + alpha)/(2 + 2 alpha) of eq. 3.15 (u_bar = c u_l), alpha = R_m/R - 1 [-]."""
+    alpha = np.asarray(R_m, dtype=float) / R - 1.0
+    return (2.0 + alpha) / (2.0 + 2.0 * alpha)
+
+
+def solve_quadratic_velocity(S, b):
+    """Root u of (1 + b|u|) u = S with the sign of S: 2S/(1 + sqrt(1 + 4 b |S|)) [m/s]."""
+    S = np.asarray(S, dtype=float)
+    return 2.0 * S / (1.0 + np.sqrt(1.0 + 4.0 * b * np.abs(S)))
+
+
+def ergun_314(R, R_m, P, P0, K, mu, rho, d_p, alpha_g):
+    """Ergun leak-off of eq. 3.14 with the average velocity of 3.15, in closed form [m/s].
+
+    ``rho`` is the density used in Re* [kg/m^3] (ambient rho_g0, or the local cavity density).
+    """
+    S = darcy_313(R, R_m, P, P0, K, mu)
+    b = inertial_coefficient(rho, d_p, mu, alpha_g) * average_velocity_factor(R, R_m)
+    return solve_quadratic_velocity(S, b)
+
+
+def ergun_314_fixed_point(R, R_m, P, P0, K, mu, rho, d_p, alpha_g, *, tol=1e-15, maxiter=10_000_000):
+    """The paper's fixed-point iteration for eq. 3.14: u <- S / (1 + beta Re*(u_bar)) (reference).
+
+    Converges (the map contracts with factor b u/(1 + b u) < 1) but slowly at large Re*.  Returns
+    ``(u, iterations)``; raises ``RuntimeError`` if ``maxiter`` is reached.
+    """
+    S = np.asarray(darcy_313(R, R_m, P, P0, K, mu), dtype=float)
+    b = inertial_coefficient(rho, d_p, mu, alpha_g) * average_velocity_factor(R, R_m)
+    b = np.broadcast_to(b, S.shape)
+    u = S.copy()
+    active = np.ones(S.shape, dtype=bool)
+    it = 0
+    while active.any():
+        it += 1
+        if it > maxiter:
+            raise RuntimeError("fixed-point iteration of eq. 3.14 did not converge")
+        ua = u[active]
+        new = S[active] / (1.0 + b[active] * np.abs(ua))
+        done = np.abs(new - ua) <= tol * np.maximum(np.abs(new), 1e-300)
+        u[active] = new
+        idx = np.flatnonzero(active)
+        active[idx[done]] = False
+    return u, it
+
+
+def ergun_317(R, R_m, P, P0, K, mu, rho, d_p, alpha_g):
+    """Leak-off of eq. 3.17 (Ergun integrated along r with u'(r) = u_l R/r), closed form [m/s]."""
+    R = np.asarray(R, dtype=float)
+    b0 = inertial_coefficient(rho, d_p, mu, alpha_g)
+    a = b0 * R * (1.0 - R / R_m)
+    c = R * np.log(R_m / R)
+    D = K * (np.asarray(P) - P0) / mu
+    return 2.0 * D / (c + np.sqrt(c * c + 4.0 * a * np.abs(D)))
+
+
+def reynolds_star(u, rho, d_p, mu, alpha_g):
+    """Modified particle Reynolds number Re* = rho |u| d_p / (mu (1 - alpha_g)) [-]."""
+    return rho * np.abs(u) * d_p / (mu * (1.0 - alpha_g))

@@ -1,0 +1,1 @@
+"""Figures (matplotlib, Agg backend) and pyvista renders; never called from solver loops."""
