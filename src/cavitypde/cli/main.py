@@ -23,6 +23,9 @@ MODULES = (
     "cases",
     "run",
     "demo",
+    "verify",
+    "experiment",
+    "porous",
 )
 
 

@@ -52,6 +52,10 @@ def write_run(case, res, out: Path, plot: bool) -> None:
         lab = f"{case.id} ({res.model})"
         radius_figure([res], [lab], out / "radius.png")
         overpressure_figure([res], [lab], out / "overpressure.png")
+        if res.model == "asymmetric":
+            from cavitypde.plot.asymmetric import outline_figure
+
+            outline_figure(res, out / "outline.png", title=rf"{case.id}: cavity outline $R(\theta)/D_b$")
 
 
 def run(name, args):

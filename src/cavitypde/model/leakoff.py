@@ -68,11 +68,13 @@ def ergun_314(R, R_m, P, P0, K, mu, rho, d_p, alpha_g):
     return solve_quadratic_velocity(S, b)
 
 
-def ergun_314_fixed_point(R, R_m, P, P0, K, mu, rho, d_p, alpha_g, *, tol=1e-15, maxiter=10_000_000):
+def ergun_314_fixed_point(R, R_m, P, P0, K, mu, rho, d_p, alpha_g, *, tol=1e-13, maxiter=1_000_000):
     """The paper's fixed-point iteration for eq. 3.14: u <- S / (1 + beta Re*(u_bar)) (reference).
 
-    Converges (the map contracts with factor b u/(1 + b u) < 1) but slowly at large Re*.  Returns
-    ``(u, iterations)``; raises ``RuntimeError`` if ``maxiter`` is reached.
+    The map contracts with factor -b|u|/(1 + b|u|): it converges, alternating, so the error is about
+    half the last step, but slowly at large Re* (about (1 + b|u|) ln(1/tol) sweeps).  It stops when the
+    relative step is below ``tol``; round-off keeps steps at a few ulp sqrt(1 + b|u|), so ``tol`` must
+    stay well above 1e-15.  Returns ``(u, iterations)``; raises ``RuntimeError`` after ``maxiter``.
     """
     S = np.asarray(darcy_313(R, R_m, P, P0, K, mu), dtype=float)
     b = inertial_coefficient(rho, d_p, mu, alpha_g) * average_velocity_factor(R, R_m)

@@ -28,7 +28,8 @@ class CavityResult:
         Gas leak-off velocity at the cavity boundary [m/s] (circumference-averaged for the
         per-direction model).
     R_m : ndarray, shape (n,)
-        Outer radius of the granular ring [m] (NaN for the per-direction model).
+        Outer radius of the granular ring [m] (for the per-direction model the effective
+        sqrt((A_c + A_s)/pi), A_s the conserved ring area).
     params : Params
         The parameters that produced it.
     model : str
@@ -92,8 +93,12 @@ class CavityResult:
         return self.t_cr_measured / self.params.t_c
 
     def columns(self) -> dict[str, np.ndarray]:
-        """The timeseries.csv columns (SI first, then dimensionless)."""
-        return {
+        """The timeseries.csv columns (SI first, then dimensionless).
+
+        For the per-direction model (``model == 'asymmetric'``) the radius column ``R_m`` is named
+        ``R_eff_m`` (R holds sqrt(A_c/pi)) and ``R_eff_star = R_eff/D_b`` is appended.
+        """
+        cols = {
             "t_s": self.t,
             "R_m": self.R,
             "Rdot_m_s": self.Rdot,
@@ -105,3 +110,7 @@ class CavityResult:
             "u_star": self.u_star,
             "R_outer_m": self.R_m,
         }
+        if self.model == "asymmetric":
+            cols = {("R_eff_m" if k == "R_m" else k): v for k, v in cols.items()}
+            cols["R_eff_star"] = self.R_star
+        return cols

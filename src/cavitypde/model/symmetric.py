@@ -16,7 +16,8 @@ equation corrected, see ``docs/model.md``)::
     (1 + beta Re* ) ln(1+alpha) R* u* = (Pi3/2) (P* - 1/P*),   Re* = Pi4 u_bar* (x P* if local)
 
 Initial state (SPEC.md): R = R0, R' = 0, P = P0.  Both formulations are integrated with
-``scipy.integrate.solve_ivp`` (LSODA by default) in two segments split at t_inj.
+scipy's ``solve_ivp`` solvers (LSODA by default; :func:`_lean_solve_ivp` runs solve_ivp's step loop
+with the event and output bookkeeping vectorised after the loop) in two segments split at t_inj.
 """
 
 from __future__ import annotations
@@ -24,7 +25,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.integrate import solve_ivp
+from scipy.integrate import BDF, DOP853, LSODA, RK45, OdeSolution, Radau
+from scipy.integrate._ivp.lsoda import LsodaDenseOutput
+from scipy.optimize import OptimizeResult as OdeResult
 from scipy.optimize import brentq
 
 from cavitypde.errors import CavityInputError
@@ -115,6 +118,75 @@ def rhs_dimensionless(ts, y, p: Params, q: float, consts):
     return (Vs, acc, dP)
 
 
+def _fast_rhs(p: Params, formulation: str, q: float):
+    """A float-only closure equal to :func:`rhs_dimensional` / :func:`rhs_dimensionless`, or ``None``
+    for a leak law it does not cover.
+
+    ``q`` is Q(t)/Q_E (1 or 0).  The operations are those of the generic right-hand sides in the same
+    order (constants hoisted out only where that leaves every rounding unchanged), so the solver takes
+    the same steps; it exists because the generic ones call numpy on scalars, which made the
+    right-hand side the larger part of the cost of one case.
+    """
+    if p.leak not in ("none", "darcy", "ergun"):
+        return None
+    g = p.gamma
+    k = 1.0 if p.thermo == "adiabatic" else g
+    sqrt, log, pi = math.sqrt, math.log, math.pi
+    leak, local = p.leak, p.re_density == "local"
+    two_g = 2.0 * g
+    if formulation == "dimensional":
+        P0, rho_s, R_m0, R0 = p.P0, p.rho_s, p.R_m0, p.R0
+        K, two_mu = p.K_KC, 2.0 * p.mu_g
+        rho_g0, d_p, mu_a = p.rho_g0, p.d_p, p.mu_g * (1.0 - p.alpha_g)
+        b_amb = BETA * rho_g0 * d_p / mu_a
+        src = (g - 1.0) * (q * p.Q_E)
+        two_pi_g, k_pi = 2.0 * pi * g, k * pi
+
+        def fun(t, y):
+            R, V, P = y
+            R_m = sqrt(R * R + R_m0 * R_m0 - R0 * R0)
+            lnr = log(R_m / R)
+            if leak == "none":
+                u = 0.0
+            else:
+                u = K * (P * P - P0 * P0) / (two_mu * R * P * log(R_m / R))
+                if leak == "ergun":
+                    b0 = BETA * (rho_g0 * P / P0) * d_p / mu_a if local else b_amb
+                    alpha = R_m / R - 1.0
+                    b = b0 * ((2.0 + alpha) / (2.0 + 2.0 * alpha))
+                    u = 2.0 * u / (1.0 + sqrt(1.0 + 4.0 * b * abs(u)))
+            acc = ((P - P0) / rho_s - 0.5 * V * V * ((R / R_m) ** 2 - 1.0)) / (R * lnr) - V * V / R
+            dP = (src - two_pi_g * R * P * (V + u)) / (k_pi * R * R)
+            return (V, acc, dP)
+
+        return fun
+    pis = p.pis
+    Pi1 = pis["Pi1"]
+    ring2 = (p.R_m0**2 - p.R0**2) / p.L**2
+    src = (g - 1.0) / pi * pis["Pi2"] * q
+    cS = 0.5 * pis["Pi3"]
+    cb = BETA * pis["Pi4"]
+
+    def fun(t, y):
+        Rs, Vs, Ps = y
+        Rms = sqrt(Rs * Rs + ring2)
+        lnr = log(Rms / Rs)
+        if leak == "none":
+            us = 0.0
+        else:
+            us = cS * (Ps - 1.0 / Ps) / (Rs * lnr)
+            if leak == "ergun":
+                alpha = Rms / Rs - 1.0
+                b = cb * ((2.0 + alpha) / (2.0 + 2.0 * alpha))
+                if local:
+                    b = b * Ps
+                us = 2.0 * us / (1.0 + sqrt(1.0 + 4.0 * b * abs(us)))
+        acc = (Pi1 * (Ps - 1.0) - 0.5 * Vs * Vs * ((Rs / Rms) ** 2 - 1.0)) / (Rs * lnr) - Vs * Vs / Rs
+        dP = (src - two_g * Ps * Rs * (Vs + us)) / (k * Rs * Rs)
+        return (Vs, acc, dP)
+
+    return fun
+
 def output_times(t_end: float, n: int, extra=()) -> np.ndarray:
     """Output times [s]: 0 and a geometric grid from 1e-4 t_end to t_end, plus ``extra``."""
     grid = np.geomspace(1e-4 * t_end, t_end, n - 1)
@@ -168,14 +240,14 @@ def solve(p: Params, *, formulation: str = "dimensional", model: str = "symmetri
         scale = np.array([L, L / tc, P0])
         tscale = 1.0
         def make(Q):
-            return lambda t, y: rhs_dimensional(t, y, p, Q * p.Q_E)
+            return _fast_rhs(p, formulation, Q) or (lambda t, y: rhs_dimensional(t, y, p, Q * p.Q_E))
     else:
         y0 = np.array([p.R0 / L, 0.0, 1.0])
         scale = np.ones(3)
         tscale = tc
         consts = (p.pis["Pi1"], p.pis["Pi2"], (p.R_m0**2 - p.R0**2) / L**2)
         def make(q):
-            return lambda t, y: rhs_dimensionless(t, y, p, q, consts)
+            return _fast_rhs(p, formulation, q) or (lambda t, y: rhs_dimensionless(t, y, p, q, consts))
 
     ts, ys, nfev, status, message = [], [], 0, 0, "success"
     crossings = []
@@ -187,8 +259,8 @@ def solve(p: Params, *, formulation: str = "dimensional", model: str = "symmetri
         if ts and sel.size and sel[0] == a:
             sel = sel[1:]
         ev = _event_pressure(1.0 if formulation == "dimensionless" else P0)
-        sol = solve_ivp(fun, (a / tscale, b / tscale), y, method=p.method, t_eval=sel / tscale,
-                        rtol=p.rtol, atol=p.atol * scale, events=(ev, _nonphysical), dense_output=True)
+        sol = _lean_solve_ivp(fun, (a / tscale, b / tscale), y, method=p.method, t_eval=sel / tscale,
+                              rtol=p.rtol, atol=p.atol * scale, events=(ev, _nonphysical))
         nfev += sol.nfev
         ts.append(sol.t * tscale)
         ys.append(sol.y)
@@ -215,6 +287,126 @@ def solve(p: Params, *, formulation: str = "dimensional", model: str = "symmetri
     return res
 
 
+_SOLVERS = {"LSODA": LSODA, "Radau": Radau, "BDF": BDF, "RK45": RK45, "DOP853": DOP853}
+_EPS = np.finfo(float).eps
+
+
+def _lean_solve_ivp(fun, t_span, y0, *, method, t_eval, rtol, atol, events):
+    """``solve_ivp(..., t_eval, events, dense_output=True)`` with the per-step bookkeeping moved out.
+
+    The same solver object takes the same steps as in :func:`scipy.integrate.solve_ivp`; what
+    differs is only where the work is done: terminal events are checked per step with plain float
+    comparisons, non-terminal events and the ``t_eval`` values are found after the loop from the
+    stored step ends and a vectorised evaluation of the interpolants (:func:`_evaluate`).  Event
+    semantics are solve_ivp's: a sign change between step ends in the event's direction, root by
+    ``brentq`` (xtol = rtol = 4 eps) on that step's interpolant; a terminal root ends the run
+    (``status = 1``).  Returns an ``OdeResult`` with t, y, sol, t_events, nfev, status, message.
+    """
+    t0, tf = float(t_span[0]), float(t_span[1])
+    solver = _SOLVERS[method](fun, t0, np.asarray(y0, dtype=float), tf, rtol=rtol, atol=atol)
+    term = [i for i, e in enumerate(events) if getattr(e, "terminal", False)]
+    direction = [float(getattr(e, "direction", 0.0)) for e in events]
+    ts, ys, interps = [t0], [solver.y.copy()], []
+    g_old = [events[i](t0, solver.y) for i in term]
+    status, t_stop, message = None, None, ""
+    while status is None:
+        message = solver.step()
+        if solver.status == "failed":
+            status = -1
+            break
+        status = 0 if solver.status == "finished" else None
+        interps.append(solver.dense_output())
+        ts.append(solver.t)
+        ys.append(solver.y)
+        for j, i in enumerate(term):
+            g_new = events[i](solver.t, solver.y)
+            if _crossed(g_old[j], g_new, direction[i]):
+                status = 1
+            g_old[j] = g_new
+    t_events = [[] for _ in events]
+    if len(ts) > 1:
+        ev_t = np.asarray(ts)
+        Y = np.array(ys).T
+        for i, e in enumerate(events):
+            steps = [len(ts) - 2] if i in term else range(len(ts) - 1)
+            if i in term and status != 1:
+                continue
+            g = _event_values(e, ev_t, Y, ys)
+            d = direction[i]
+            up, down = (g[:-1] <= 0) & (g[1:] >= 0), (g[:-1] >= 0) & (g[1:] <= 0)
+            hit = (up & (d > 0)) | (down & (d < 0)) | ((up | down) & (d == 0))
+            for k in np.flatnonzero(hit):
+                if k in steps:
+                    f = interps[k]
+                    t_events[i].append(brentq(lambda s: e(s, f(s)), ev_t[k], ev_t[k + 1], xtol=4 * _EPS, rtol=4 * _EPS))
+        if status == 1:  # solve_ivp keeps the events of the last step up to the first terminal root
+            t_stop = min(t_events[i][-1] for i in term if t_events[i])
+            t_events = [[r for r in te if r <= t_stop] for te in t_events]
+            ts[-1] = max(t_stop, np.nextafter(ts[-2], np.inf))
+    t_end = ts[-1]
+    t_eval = np.asarray(t_eval, dtype=float)
+    te = t_eval[t_eval <= t_end] if len(ts) > 1 else t_eval[:0]
+    y = _evaluate_steps(np.asarray(ts), interps, te) if te.size else np.empty((len(ys[0]), 0))
+    alt = method in ("LSODA", "BDF")
+    sol = OdeSolution(ts, interps, alt_segment=alt) if len(ts) > 1 else None
+    messages = {0: "The solver successfully reached the end of the integration interval.",
+                1: "A termination event occurred."}
+    return OdeResult(t=te, y=y, sol=sol, t_events=[np.asarray(x) for x in t_events], nfev=solver.nfev,
+                     status=status, message=messages.get(status, message), success=status >= 0)
+
+
+def _event_values(e, t, Y, ys):
+    """Event function values at the step ends: one vectorised call if ``e`` accepts arrays."""
+    try:
+        g = np.asarray(e(t, Y), dtype=float)
+        if g.shape == t.shape:
+            return g
+    except (TypeError, ValueError):
+        pass
+    return np.array([e(tt, yy) for tt, yy in zip(t, ys)], dtype=float)
+
+
+def _crossed(g, g_new, direction) -> bool:
+    """solve_ivp's event test between two step ends (``find_active_events``)."""
+    up = g <= 0 <= g_new
+    down = g >= 0 >= g_new
+    return (up and direction > 0) or (down and direction < 0) or ((up or down) and direction == 0)
+
+
+def _evaluate_steps(ts, interps, t, side="left"):
+    """Values (n, m) of a piecewise dense output at sorted or unsorted times ``t`` (m,).
+
+    Step ``i`` covers ``[ts[i], ts[i+1]]``; a time equal to a step end is given to the step on its
+    ``side`` like :class:`scipy.integrate.OdeSolution` does.  LSODA's Nordsieck interpolants are
+    evaluated all at once (``y = sum_k yh_k ((t - t_i)/h_i)^k``); other solvers' interpolants one
+    step at a time.
+    """
+    t = np.asarray(t, dtype=float)
+    seg = np.clip(np.searchsorted(ts, t, side=side) - 1, 0, len(interps) - 1)
+    if interps and all(type(f) is LsodaDenseOutput for f in interps):
+        kmax = max(f.yh.shape[1] for f in interps)
+        C = np.zeros((kmax, interps[0].yh.shape[0], len(interps)))
+        for i, f in enumerate(interps):
+            C[: f.yh.shape[1], :, i] = f.yh.T
+        T = np.array([f.t for f in interps])
+        H = np.array([f.h for f in interps])
+        x = (t - T[seg]) / H[seg]
+        y = C[kmax - 1][:, seg]
+        for k in range(kmax - 2, -1, -1):  # Horner
+            y = y * x + C[k][:, seg]
+        return y
+    out = np.empty((interps[0](ts[0]).shape[0], t.size))
+    for i in np.unique(seg):
+        m = seg == i
+        out[:, m] = interps[i](t[m])
+    return out
+
+
+def _evaluate(sol, t):
+    """``sol(t)`` for an :class:`~scipy.integrate.OdeSolution` and an array t, vectorised (same values)."""
+    return _evaluate_steps(sol.ts, sol.interpolants, t, side=sol.side) if sol.ascending else sol(t)
+
+
 def _event_pressure(Pref):
     def ev(t, y, *args):
         return y[2] - Pref
@@ -234,7 +426,7 @@ def measured_critical_time(dense, t_end, tscale, Pref, thr=CRITICAL_OVERPRESSURE
         if sol is None or b <= a:
             continue
         tt = np.linspace(a, b, 4001) / tscale
-        g = np.abs(sol(tt)[2] / Pref - 1.0) - thr
+        g = np.abs(_evaluate(sol, tt)[2] / Pref - 1.0) - thr
         idx = np.flatnonzero(g >= 0)
         if idx.size:
             last = (tt, g, idx[-1], sol)

@@ -1,0 +1,480 @@
+r"""Compressible gas phase of CMP-PIC: phase-weighted Euler equations on a Cartesian grid.
+
+Equations (paper, section 2.1), per unit depth of the Hele-Shaw cell, with alpha = alpha_g the gas
+volume fraction, u = u_g, E = e + |u|^2/2, P = (gamma - 1) rho e:
+
+.. math::
+
+    \partial_t(\alpha\rho) + \nabla\cdot(\alpha\rho u) = \rho_I q_I                      (2.1)
+
+    \partial_t(\alpha\rho u) + \nabla\cdot(\alpha\rho u u + \alpha P) = P\nabla\alpha + f_d   (2.2)
+
+    \partial_t(\alpha\rho E) + \nabla\cdot(\alpha(\rho E + P) u)
+        = P\nabla\alpha\cdot u_p + q_d + \rho_I q_I h_I                              (2.3)
+
+with h_I = gamma/(gamma-1) R_g T_I; rho_I q_I = Q_E/(h_I A_cell) in the injection cell
+(section 2.2: Q_E = rho_I h_I q_I A_cell) and zero elsewhere.
+
+Discretisation (details and measured accuracy in ``docs/pic_gas.md``)
+---------------------------------------------------------------------
+* Finite volumes, conserved U = alpha (rho, rho u, rho v, rho E) per unit total volume.
+* MUSCL reconstruction of the primitive variables (rho, u, v, P) with a TVD limiter
+  (:mod:`cavitypde.pic.reconstruct`); alpha is *not* reconstructed: each face carries one value
+  alpha_f = (alpha_L + alpha_R)/2.
+* HLLC flux of the pure gas at each face (:mod:`cavitypde.pic.riemann`), weighted by alpha_f.
+* **Well-balanced nozzling.**  The nozzling term uses the same face values,
+  (P grad alpha)_i = P_i (alpha_{i+1/2} - alpha_{i-1/2})/dx, and the normal-momentum balance of cell
+  i is assembled as  -[alpha_{i+1/2}(F_{i+1/2} - P_i) - alpha_{i-1/2}(F_{i-1/2} - P_i)]/dx.
+  At rest at uniform P the HLLC momentum flux equals P exactly, so every term is exactly zero in
+  floating point: the gas stays at rest across any alpha_g field, sharp edges included.
+* Method of lines with SSP Runge-Kutta (order 2, Heun, or 3, Shu-Osher) and
+  dt = CFL / max((|u|+c)/dx + (|v|+c)/dy).
+* Drag: explicit sources f_d [N/m^3], q_d [W/m^3] (from parcels), and/or a drag coefficient beta
+  [kg m^-3 s^-1] with f_d = -beta (u - u_p), q_d = f_d . u_p, applied point-implicitly inside each
+  Runge-Kutta stage (stable at any beta dt/(alpha rho); steady states are those of the exact
+  equations).
+* Positivity: density and pressure below ``rho_floor``/``p_floor`` are reset to the floor after a
+  stage; each reset is counted in the result (``n_floor_rho``, ``n_floor_p``), never silent.
+
+Array conventions: fields are (nx, ny) with index [i, j] = (x, y); stacked states are (4, nx, ny)
+with components (rho, u, v, P) for primitive ``W`` and alpha (rho, rho u, rho v, rho E) for
+conserved ``U``; vector fields (u_p, f_d) are (2, nx, ny).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from cavitypde.errors import CavityInputError, SolverFailure
+from cavitypde.pic.boundary import close_faces, face_alpha, fill_ghosts
+from cavitypde.pic.params import GasParams
+from cavitypde.pic.reconstruct import muscl_faces
+from cavitypde.pic.riemann import hllc_flux
+
+
+def conserved(W, alpha, gamma):
+    """Conserved alpha (rho, rho u, rho v, rho E) from primitive W = (rho, u, v, P), both (4, nx, ny)."""
+    rho, u, v, p = W
+    U = np.empty_like(W, dtype=float)
+    U[0] = alpha * rho
+    U[1] = U[0] * u
+    U[2] = U[0] * v
+    U[3] = alpha * (p / (gamma - 1.0) + 0.5 * rho * (u * u + v * v))
+    return U
+
+
+def primitive(U, alpha, gamma, out=None):
+    """Primitive (rho, u, v, P) from conserved U, both (4, nx, ny); ``alpha`` is (nx, ny)."""
+    W = np.empty_like(U) if out is None else out
+    W[0] = U[0] / alpha
+    W[1] = U[1] / U[0]
+    W[2] = U[2] / U[0]
+    W[3] = (gamma - 1.0) * (U[3] / alpha - 0.5 * W[0] * (W[1] * W[1] + W[2] * W[2]))
+    return W
+
+
+def temperature(W, R_g):
+    """Gas temperature P/(rho R_g) [K], shape (nx, ny)."""
+    return W[3] / (W[0] * R_g)
+
+
+@dataclass
+class GasResult:
+    """What :func:`solve` returns (like scipy's ``OdeResult``).
+
+    Attributes
+    ----------
+    t : ndarray (nt,)
+        Output times [s] (``t_eval`` plus the final time).
+    W : ndarray (nt, 4, nx, ny)
+        Primitive fields (rho [kg/m^3], u [m/s], v [m/s], P [Pa]) at the output times.
+    alpha_g : ndarray (nx, ny)
+        Gas volume fraction used.
+    x, y : ndarray (nx,), (ny,)
+        Cell centres [m].
+    mass, energy : ndarray (nt,)
+        Totals per unit depth: sum(alpha rho) dx dy [kg/m] and sum(alpha rho E) dx dy [J/m].
+    U : ndarray (4, nx, ny)
+        Final conserved state.
+    n_steps : int
+        Time steps taken.
+    n_floor_rho, n_floor_p : int
+        Number of cell resets to the density and pressure floors (over all stages).
+    status : int
+        0: reached t_end; 1: stopped by the callback; -1: step budget exhausted.
+    message : str
+    success : bool
+    """
+
+    t: np.ndarray
+    W: np.ndarray
+    alpha_g: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    mass: np.ndarray
+    energy: np.ndarray
+    U: np.ndarray
+    n_steps: int = 0
+    n_floor_rho: int = 0
+    n_floor_p: int = 0
+    status: int = 0
+    message: str = ""
+    success: bool = True
+    params: GasParams | None = None
+
+    @property
+    def rho(self):
+        """Density at output times, (nt, nx, ny) [kg/m^3]."""
+        return self.W[:, 0]
+
+    @property
+    def u(self):
+        return self.W[:, 1]
+
+    @property
+    def v(self):
+        return self.W[:, 2]
+
+    @property
+    def p(self):
+        """Pressure at output times, (nt, nx, ny) [Pa]."""
+        return self.W[:, 3]
+
+    @property
+    def T(self):
+        """Temperature at output times, (nt, nx, ny) [K]."""
+        return self.W[:, 3] / (self.W[:, 0] * self.params.R_g)
+
+
+class GasStepper:
+    """One grid, its boundaries and its coupling fields; advances a conserved state in time.
+
+    The parcel solver of the next issue drives this object directly: it updates the coupling with
+    :meth:`set_coupling` and calls :meth:`max_dt` and :meth:`step` once per gas step.
+
+    Parameters
+    ----------
+    params : GasParams
+    alpha_g : ndarray (nx, ny), optional
+        Gas volume fraction in (0, 1] (default 1).
+    u_p : ndarray (2, nx, ny), optional
+        Particle-phase velocity [m/s] (default 0).
+    f_d : ndarray (2, nx, ny), optional
+        Explicit drag force on the gas per unit volume [N/m^3].
+    q_d : ndarray (nx, ny), optional
+        Explicit drag energy source per unit volume [W/m^3].
+    beta : ndarray (nx, ny) or callable, optional
+        Drag coefficient [kg m^-3 s^-1] for the point-implicit drag f_d = -beta (u - u_p),
+        q_d = f_d . u_p; a callable ``beta(W, alpha_g, u_p) -> (nx, ny)`` is evaluated at each stage.
+    alpha_faces : (afx, afy), optional
+        Face values of alpha ((nx+1, ny), (nx, ny+1)) overriding the mean of the neighbours
+        (used for area-weighted 1-D geometries, e.g. the radial reference of ``blast2d``).
+    """
+
+    def __init__(self, params, alpha_g=None, u_p=None, f_d=None, q_d=None, beta=None,
+                 alpha_faces=None):
+        self.params = params
+        nx, ny = params.nx, params.ny
+        self.shape = (nx, ny)
+        self.active = (nx > 1, ny > 1)
+        self.far = tuple(zip(params.rho_far, params.p_far))
+        self.Wp = np.zeros((4, nx + 4, ny + 4))
+        self.n_floor_rho = 0
+        self.n_floor_p = 0
+        self.set_coupling(alpha_g=np.ones((nx, ny)) if alpha_g is None else alpha_g,
+                          u_p=u_p, f_d=f_d, q_d=q_d, beta=beta, alpha_faces=alpha_faces)
+        i, j = params.injection_cell
+        self.inj_cell = (i, j)
+        area = params.dx * params.dy
+        self.inj_mass = params.Q_E / (params.h_I * area)      # rho_I q_I [kg m^-3 s^-1]
+        self.inj_energy = params.Q_E / area                    # rho_I q_I h_I [W m^-3]
+
+    # ------------------------------------------------------------------ coupling
+    def set_coupling(self, *, alpha_g=None, u_p=None, f_d=None, q_d=None, beta=None,
+                     alpha_faces=None):
+        """Replace coupling fields (``None`` leaves alpha_g as is and clears the others)."""
+        nx, ny = self.shape
+        if alpha_g is not None:
+            a = np.asarray(alpha_g, dtype=float)
+            if a.shape != (nx, ny):
+                raise CavityInputError(f"alpha_g has shape {a.shape}: accepted ({nx}, {ny})")
+            if not (np.all(a > 0) and np.all(np.isfinite(a))):
+                raise CavityInputError("alpha_g is out of range: accepted values > 0")
+            self.alpha = a
+            afx, afy = face_alpha(a, self.params.bc) if alpha_faces is None else alpha_faces
+            self.afx, self.afy = np.asarray(afx, float), np.asarray(afy, float)
+            self.dax = (self.afx[1:] - self.afx[:-1]) / self.params.dx if self.active[0] else 0.0
+            self.day = (self.afy[:, 1:] - self.afy[:, :-1]) / self.params.dy if self.active[1] else 0.0
+        for name, val, shape in (("u_p", u_p, (2, nx, ny)), ("f_d", f_d, (2, nx, ny)),
+                                 ("q_d", q_d, (nx, ny))):
+            if val is not None and np.shape(val) != shape:
+                raise CavityInputError(f"{name} has shape {np.shape(val)}: accepted {shape}")
+        self.u_p = None if u_p is None else np.asarray(u_p, float)
+        self.f_d = None if f_d is None else np.asarray(f_d, float)
+        self.q_d = None if q_d is None else np.asarray(q_d, float)
+        self.beta = beta
+
+    # ------------------------------------------------------------------ kernels
+    def primitive(self, U):
+        """Primitive state of conserved ``U``, (4, nx, ny)."""
+        return primitive(U, self.alpha, self.params.gamma)
+
+    def max_dt(self, U):
+        """CFL time step [s] of state ``U``."""
+        p = self.params
+        W = self.primitive(U)
+        c = np.sqrt(p.gamma * W[3] / W[0])
+        rate = 0.0
+        if self.active[0]:
+            rate = (np.abs(W[1]) + c) / p.dx
+        if self.active[1]:
+            rate = rate + (np.abs(W[2]) + c) / p.dy
+        rmax = float(np.max(rate))
+        if not math.isfinite(rmax) or rmax <= 0:
+            return math.inf if rmax == 0 else math.nan
+        return p.cfl / rmax
+
+    def rhs(self, U, t, inject=None):
+        """Explicit right-hand side dU/dt (fluxes, nozzling, explicit sources), (4, nx, ny).
+
+        ``inject`` switches the injection source on or off (default: ``t < t_inj``); :meth:`step`
+        decides once per step, from the step's start time, so that every stage of a step that ends
+        at t_inj injects.
+        """
+        p = self.params
+        g = p.gamma
+        Wp = self.Wp
+        W = Wp[:, 2:-2, 2:-2]
+        primitive(U, self.alpha, g, out=W)
+        fill_ghosts(Wp, p.bc, self.far, g, self.active)
+        R = np.zeros_like(U)
+        P = W[3]
+        Fx = Fy = None
+        if self.active[0]:
+            WL, WR = muscl_faces(Wp[:, :, 2:-2], 0, p.limiter)
+            Fx = hllc_flux(WL, WR, g, 0)
+            Fx *= self.afx
+        if self.active[1]:
+            WL, WR = muscl_faces(Wp[:, 2:-2, :], 1, p.limiter)
+            Fy = hllc_flux(WL, WR, g, 1)
+            Fy *= self.afy
+        if Fx is not None and Fy is not None:
+            close_faces(Fx, Fy, p.bc)
+        elif Fx is not None:
+            close_faces(Fx, np.zeros((4, 1, 1)), p.bc[:2] + ("open", "open"))
+        elif Fy is not None:
+            close_faces(np.zeros((4, 1, 1)), Fy, ("open", "open") + p.bc[2:])
+        noz = 0.0
+        if Fx is not None:
+            idx = 1.0 / p.dx
+            for k in (0, 2, 3):
+                R[k] = Fx[k, :-1] - Fx[k, 1:]
+            # well-balanced normal momentum: -[a+ (F+ - P_i) - a- (F- - P_i)]/dx
+            R[1] = (Fx[1, :-1] - self.afx[:-1] * P) - (Fx[1, 1:] - self.afx[1:] * P)
+            R *= idx
+            if self.u_p is not None:
+                noz = self.dax * self.u_p[0]
+        if Fy is not None:
+            idy = 1.0 / p.dy
+            for k in (0, 1, 3):
+                R[k] += idy * (Fy[k, :, :-1] - Fy[k, :, 1:])
+            R[2] += idy * ((Fy[2, :, :-1] - self.afy[:, :-1] * P) - (Fy[2, :, 1:] - self.afy[:, 1:] * P))
+            if self.u_p is not None:
+                noz = noz + self.day * self.u_p[1]
+        if self.u_p is not None:
+            R[3] += P * noz
+        if self.f_d is not None:
+            R[1:3] += self.f_d
+        if self.q_d is not None:
+            R[3] += self.q_d
+        if inject is None:
+            inject = t < p.t_inj
+        if p.Q_E > 0 and inject:
+            i, j = self.inj_cell
+            R[0, i, j] += self.inj_mass
+            R[3, i, j] += self.inj_energy
+        return R
+
+    def _implicit_drag(self, U, W_old, dt):
+        """Point-implicit drag over ``dt`` on the momentum/energy of ``U`` (in place)."""
+        if self.beta is None:
+            return
+        up = np.zeros((2,) + self.shape) if self.u_p is None else self.u_p
+        beta = self.beta(W_old, self.alpha, up) if callable(self.beta) else self.beta
+        bdt = beta * dt
+        m = U[0]
+        fd_dt = np.empty((2,) + self.shape)
+        for k in (0, 1):
+            new = (U[1 + k] + bdt * up[k]) / (1.0 + bdt / m)
+            fd_dt[k] = new - U[1 + k]
+            U[1 + k] = new
+        U[3] += fd_dt[0] * up[0] + fd_dt[1] * up[1]
+
+    def _floors(self, U):
+        p = self.params
+        lo = U[0] < self.alpha * p.rho_floor
+        n = int(np.count_nonzero(lo))
+        if n:
+            U[0][lo] = self.alpha[lo] * p.rho_floor
+            self.n_floor_rho += n
+        ke = 0.5 * (U[1] ** 2 + U[2] ** 2) / U[0]
+        eint = U[3] - ke
+        lowp = eint < self.alpha * p.p_floor / (p.gamma - 1.0)
+        n = int(np.count_nonzero(lowp))
+        if n:
+            U[3][lowp] = ke[lowp] + self.alpha[lowp] * p.p_floor / (p.gamma - 1.0)
+            self.n_floor_p += n
+
+    def step(self, U, dt, t):
+        """Advance conserved ``U`` by ``dt`` from time ``t`` with SSP-RK; returns the new state.
+
+        The injection is on for the whole step when ``t < t_inj``: cut steps at t_inj (as
+        :func:`solve` does) for the injected mass and energy to be exact.
+        """
+        inj = t < self.params.t_inj
+        need_W = self.beta is not None and callable(self.beta)
+        W0 = self.primitive(U) if need_W else None
+        U1 = U + dt * self.rhs(U, t, inj)
+        self._implicit_drag(U1, W0, dt)
+        self._floors(U1)
+        if self.params.rk_order == 2:
+            W1 = self.primitive(U1) if need_W else None
+            U2 = U1 + dt * self.rhs(U1, t + dt, inj)
+            U2 += U
+            U2 *= 0.5
+            self._implicit_drag(U2, W1, 0.5 * dt)
+            self._floors(U2)
+            return U2
+        W1 = self.primitive(U1) if need_W else None
+        U2 = 0.75 * U + 0.25 * (U1 + dt * self.rhs(U1, t + dt, inj))
+        self._implicit_drag(U2, W1, 0.25 * dt)
+        self._floors(U2)
+        W2 = self.primitive(U2) if need_W else None
+        U3 = (1.0 / 3.0) * U + (2.0 / 3.0) * (U2 + dt * self.rhs(U2, t + 0.5 * dt, inj))
+        self._implicit_drag(U3, W2, (2.0 / 3.0) * dt)
+        self._floors(U3)
+        return U3
+
+    def totals(self, U):
+        """(mass [kg/m], energy [J/m]) of state U: sums of alpha rho and alpha rho E times dx dy."""
+        a = self.params.dx * self.params.dy
+        return float(np.sum(U[0]) * a), float(np.sum(U[3]) * a)
+
+
+def solve(params, W0, t_end, *, alpha_g=None, u_p=None, f_d=None, q_d=None, beta=None,
+          t_eval=None, callback=None, alpha_faces=None, max_dt=math.inf):
+    """Integrate the gas equations (2.1)-(2.3) from ``W0`` to ``t_end``.
+
+    Parameters
+    ----------
+    params : GasParams
+    W0 : ndarray (4, nx, ny)
+        Initial primitive state (rho [kg/m^3], u [m/s], v [m/s], P [Pa]).
+    t_end : float
+        Final time [s].
+    alpha_g, u_p, f_d, q_d, beta, alpha_faces
+        Coupling fields, see :class:`GasStepper`.
+    t_eval : sequence of float, optional
+        Times [s] at which to store the fields (hit exactly); ``t_end`` is always stored.
+    callback : callable, optional
+        ``callback(stepper, t, U) -> bool`` after every step; True stops the run (status 1).
+    max_dt : float
+        Upper bound of the step [s].
+
+    Returns
+    -------
+    GasResult
+
+    Raises
+    ------
+    CavityInputError
+        Bad shapes or non-positive initial density/pressure.
+    SolverFailure
+        A non-finite state; ``partial`` holds the result up to the last good step.
+    """
+    nx, ny = params.nx, params.ny
+    W0 = np.asarray(W0, dtype=float)
+    if W0.shape != (4, nx, ny):
+        raise CavityInputError(f"W0 has shape {W0.shape}: accepted (4, {nx}, {ny})")
+    if not (np.all(W0[0] > 0) and np.all(W0[3] > 0)):
+        raise CavityInputError("W0 is out of range: accepted density > 0 and pressure > 0")
+    if not (t_end >= 0 and math.isfinite(t_end)):
+        raise CavityInputError(f"t_end = {t_end!r} is out of range: accepted a finite time >= 0 [s]")
+    st = GasStepper(params, alpha_g=alpha_g, u_p=u_p, f_d=f_d, q_d=q_d, beta=beta,
+                    alpha_faces=alpha_faces)
+    U = conserved(W0, st.alpha, params.gamma)
+    marks = sorted({float(s) for s in (() if t_eval is None else t_eval) if 0 <= s < t_end} | {float(t_end)})
+    if params.Q_E > 0 and 0 < params.t_inj < t_end:
+        stops = sorted(set(marks) | {params.t_inj})
+    else:
+        stops = marks
+    out_t, out_W, out_m, out_e = [], [], [], []
+
+    def record(t, U):
+        out_t.append(t)
+        out_W.append(st.primitive(U))
+        m, e = st.totals(U)
+        out_m.append(m)
+        out_e.append(e)
+
+    def result(U, status, message, n):
+        return GasResult(t=np.array(out_t), W=np.array(out_W).reshape(-1, 4, nx, ny),
+                         alpha_g=st.alpha, x=params.x_centres(), y=params.y_centres(),
+                         mass=np.array(out_m), energy=np.array(out_e), U=U, n_steps=n,
+                         n_floor_rho=st.n_floor_rho, n_floor_p=st.n_floor_p, status=status,
+                         message=message, success=status >= 0, params=params)
+
+    t, n = 0.0, 0
+    if marks and marks[0] == 0.0 and t_end > 0:
+        record(0.0, U)
+    k = 0
+    while t < t_end:
+        while k < len(stops) and stops[k] <= t:
+            k += 1
+        target = stops[k]
+        dt = min(st.max_dt(U), max_dt)
+        if not math.isfinite(dt):
+            if dt == math.inf:
+                dt = target - t
+            else:
+                raise SolverFailure("non-finite CFL time step", where="pic.gas.solve", t=t,
+                                    partial=result(U, -2, "non-finite state", n))
+        last = t + dt >= target * (1 - 1e-14)
+        if last:
+            dt = target - t
+        Un = st.step(U, dt, t)
+        if not np.all(np.isfinite(Un)):
+            raise SolverFailure(f"non-finite gas state after step {n + 1} at t = {t:.6g} s",
+                                where="pic.gas.solve", t=t, partial=result(U, -2, "non-finite", n))
+        U = Un
+        t = target if last else t + dt
+        n += 1
+        if last and t in marks:
+            record(t, U)
+        if callback is not None and callback(st, t, U):
+            if not out_t or out_t[-1] != t:
+                record(t, U)
+            return result(U, 1, f"stopped by callback at t = {t:.6g} s", n)
+        if n >= params.max_steps and t < t_end:
+            record(t, U)
+            return result(U, -1, f"step budget max_steps = {params.max_steps} exhausted", n)
+    if not out_t or out_t[-1] != t_end:
+        record(t_end, U)
+    msg = "reached t_end"
+    if st.n_floor_rho or st.n_floor_p:
+        msg += f" (floors hit: rho {st.n_floor_rho}, p {st.n_floor_p})"
+    return result(U, 0, msg, n)
+
+
+def solve_steps(params, W0, n_steps, dt, **coupling):
+    """Take exactly ``n_steps`` steps of fixed size ``dt`` [s]; returns (U, stepper)."""
+    st = GasStepper(params, **coupling)
+    U = conserved(np.asarray(W0, float), st.alpha, params.gamma)
+    t = 0.0
+    for _ in range(n_steps):
+        U = st.step(U, dt, t)
+        t += dt
+    return U, st

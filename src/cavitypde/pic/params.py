@@ -1,0 +1,198 @@
+"""Frozen, validated parameters of the CMP-PIC gas phase (SI units).
+
+One :class:`GasParams` describes the grid, the numerics, the boundaries and the gas injection of one
+run of :func:`cavitypde.pic.gas.solve`.  The defaults are the paper's set-up (section 2.2): a
+1.6 m x 1.6 m domain on a 400 x 400 grid, air with gamma = 1.4 at P0 = 1e5 Pa and rho_g0 = 1.18
+kg/m^3 (SPEC.md), all four sides open to the ambient.
+
+Injection (section 2.2): the energy rate ``Q_E`` [J m^-1 s^-1] enters the one cell that contains
+``(x_I, y_I)`` as gas at ``T_I`` (default the ambient temperature ``T0 = P0/(rho_g0 R_g)``) with
+specific enthalpy ``h_I = gamma/(gamma-1) R_g T_I``; the mass rate per unit depth is ``Q_E/h_I``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from cavitypde.errors import CavityInputError
+
+#: Boundary conditions accepted on each side (``periodic`` must be set on both sides of an axis).
+BOUNDARIES = ("open", "wall", "symmetry", "periodic")
+LIMITERS = ("minmod", "vanleer", "mc")
+SIDES = ("xlo", "xhi", "ylo", "yhi")
+
+
+def _check(cond, name, accepted, value):
+    if not cond:
+        raise CavityInputError(f"{name} = {value!r} is out of range: accepted {accepted}")
+
+
+def _four(value, name):
+    """A scalar or a 4-sequence (xlo, xhi, ylo, yhi) -> tuple of 4 floats."""
+    if isinstance(value, (int, float)):
+        return (float(value),) * 4
+    try:
+        out = tuple(float(v) for v in value)
+    except (TypeError, ValueError):
+        raise CavityInputError(f"{name} = {value!r} is not a number or 4 numbers (xlo, xhi, ylo, yhi)")
+    _check(len(out) == 4, name, "one number or 4 numbers (xlo, xhi, ylo, yhi)", value)
+    return out
+
+
+def ambient_temperature(p: float, rho: float, R_g: float) -> float:
+    """Ideal-gas temperature ``T = p/(rho R_g)`` [K] (1e5 Pa, 1.18 kg/m^3, 287 -> 295.27 K)."""
+    return p / (rho * R_g)
+
+
+def injection_enthalpy(gamma: float, R_g: float, T: float) -> float:
+    """Specific enthalpy of the injected gas ``h_I = gamma/(gamma-1) R_g T`` [J/kg]."""
+    return gamma / (gamma - 1.0) * R_g * T
+
+
+@dataclass(frozen=True, kw_only=True)
+class GasParams:
+    """Grid, numerics, boundaries and injection of the gas solver.
+
+    Attributes
+    ----------
+    nx, ny : int
+        Cell counts along x and y (>= 1; an axis with one cell is inactive: no flux along it).
+    lx, ly : float
+        Domain size [m].
+    x0, y0 : float
+        Lower-left corner [m].
+    gamma : float
+        Adiabatic index [-], > 1.
+    R_g : float
+        Specific gas constant [J kg^-1 K^-1].
+    cfl : float
+        Courant number in (0, 1]: ``dt = cfl / max((|u|+c)/dx + (|v|+c)/dy)`` [-].
+    limiter : str
+        Slope limiter of the MUSCL reconstruction of (rho, u, v, P): ``minmod``, ``vanleer``, ``mc``.
+    rk_order : int
+        SSP Runge-Kutta order, 2 (Heun) or 3 (Shu-Osher).
+    bc : tuple of 4 str
+        Boundary per side (xlo, xhi, ylo, yhi), each one of ``open``, ``wall``, ``symmetry``,
+        ``periodic``.  A single string applies to all four sides.
+    p_far : float or 4 floats
+        Far-field pressure of ``open`` sides [Pa].
+    rho_far : float or 4 floats
+        Far-field density of ``open`` sides [kg m^-3].
+    rho_floor, p_floor : float
+        Positivity floors [kg m^-3], [Pa]; every cell reset to a floor is counted in the result.
+    Q_E : float
+        Injected energy rate per unit depth [J m^-1 s^-1] (0: no injection).
+    x_I, y_I : float or None
+        Injection point [m]; default the domain centre.
+    t_inj : float
+        Injection stops at this time [s] (default: never).
+    T_I : float or None
+        Temperature of the injected gas [K]; default ``p_far/(rho_far R_g)`` of side xlo.
+    max_steps : int
+        Step budget; exceeding it ends the run with status -1.
+    """
+
+    nx: int = 400
+    ny: int = 400
+    lx: float = 1.6
+    ly: float = 1.6
+    x0: float = 0.0
+    y0: float = 0.0
+    gamma: float = 1.4
+    R_g: float = 287.0
+    cfl: float = 0.5
+    limiter: str = "minmod"
+    rk_order: int = 2
+    bc: tuple = ("open", "open", "open", "open")
+    p_far: tuple = 1.0e5
+    rho_far: tuple = 1.18
+    rho_floor: float = 1.0e-10
+    p_floor: float = 1.0e-8
+    Q_E: float = 0.0
+    x_I: float | None = None
+    y_I: float | None = None
+    t_inj: float = math.inf
+    T_I: float | None = None
+    max_steps: int = 10_000_000
+
+    def __post_init__(self):
+        for name in ("nx", "ny"):
+            v = getattr(self, name)
+            _check(isinstance(v, int) and not isinstance(v, bool) and v >= 1, name,
+                   "an integer cell count >= 1", v)
+        for name in ("lx", "ly", "R_g", "rho_floor", "p_floor", "t_inj"):
+            v = getattr(self, name)
+            _check(isinstance(v, (int, float)) and v > 0, name, "a number > 0", v)
+        _check(isinstance(self.gamma, (int, float)) and self.gamma > 1.0, "gamma", "a number > 1",
+               self.gamma)
+        _check(isinstance(self.cfl, (int, float)) and 0.0 < self.cfl <= 1.0, "cfl", "0 < cfl <= 1",
+               self.cfl)
+        _check(self.limiter in LIMITERS, "limiter", "one of " + ", ".join(LIMITERS), self.limiter)
+        _check(self.rk_order in (2, 3), "rk_order", "2 or 3", self.rk_order)
+        bc = (self.bc,) * 4 if isinstance(self.bc, str) else tuple(self.bc)
+        _check(len(bc) == 4, "bc", "4 names (xlo, xhi, ylo, yhi)", self.bc)
+        for side, b in zip(SIDES, bc):
+            _check(b in BOUNDARIES, f"bc.{side}", "one of " + ", ".join(BOUNDARIES), b)
+        for a, (lo, hi) in (("x", bc[0:2]), ("y", bc[2:4])):
+            _check((lo == "periodic") == (hi == "periodic"), f"bc along {a}",
+                   "periodic on both sides or on neither", (lo, hi))
+        object.__setattr__(self, "bc", bc)
+        p_far, rho_far = _four(self.p_far, "p_far"), _four(self.rho_far, "rho_far")
+        for name, vals in (("p_far", p_far), ("rho_far", rho_far)):
+            _check(all(v > 0 and math.isfinite(v) for v in vals), name, "numbers > 0", vals)
+        object.__setattr__(self, "p_far", p_far)
+        object.__setattr__(self, "rho_far", rho_far)
+        _check(isinstance(self.Q_E, (int, float)) and self.Q_E >= 0, "Q_E", "a number >= 0 [J/m/s]",
+               self.Q_E)
+        _check(isinstance(self.max_steps, int) and self.max_steps >= 1, "max_steps", "an integer >= 1",
+               self.max_steps)
+        if self.x_I is None:
+            object.__setattr__(self, "x_I", self.x0 + 0.5 * self.lx)
+        if self.y_I is None:
+            object.__setattr__(self, "y_I", self.y0 + 0.5 * self.ly)
+        _check(self.x0 <= self.x_I <= self.x0 + self.lx, "x_I", "inside the domain [m]", self.x_I)
+        _check(self.y0 <= self.y_I <= self.y0 + self.ly, "y_I", "inside the domain [m]", self.y_I)
+        if self.T_I is None:
+            object.__setattr__(self, "T_I", ambient_temperature(p_far[0], rho_far[0], self.R_g))
+        _check(self.T_I > 0, "T_I", "a temperature > 0 [K]", self.T_I)
+
+    @property
+    def dx(self) -> float:
+        """Cell size along x [m]."""
+        return self.lx / self.nx
+
+    @property
+    def dy(self) -> float:
+        """Cell size along y [m]."""
+        return self.ly / self.ny
+
+    @property
+    def h_I(self) -> float:
+        """Specific enthalpy of the injected gas [J/kg]."""
+        return injection_enthalpy(self.gamma, self.R_g, self.T_I)
+
+    @property
+    def injection_cell(self) -> tuple[int, int]:
+        """Indices (i, j) of the cell containing (x_I, y_I)."""
+        i = min(int((self.x_I - self.x0) / self.dx), self.nx - 1)
+        j = min(int((self.y_I - self.y0) / self.dy), self.ny - 1)
+        return i, j
+
+    def x_centres(self):
+        """Cell-centre x coordinates [m], shape (nx,)."""
+        import numpy as np
+
+        return self.x0 + (np.arange(self.nx) + 0.5) * self.dx
+
+    def y_centres(self):
+        """Cell-centre y coordinates [m], shape (ny,)."""
+        import numpy as np
+
+        return self.y0 + (np.arange(self.ny) + 0.5) * self.dy
+
+    def to_dict(self) -> dict:
+        """The resolved parameters as plain data (written beside every output)."""
+        from dataclasses import asdict
+
+        return asdict(self)

@@ -1,0 +1,70 @@
+"""Verification problems of cavitypde, each a function ``run(cells=None, cfl=None) -> dict``.
+
+:data:`PROBLEMS` maps a problem name to its function; add a problem by adding an entry (or with
+:func:`register`).  The result dict is described in :mod:`cavitypde.verify.common`;
+:func:`write_outputs` turns it into ``result.json``, ``profile.csv`` and ``figure.png``.
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+from pathlib import Path
+
+from cavitypde.errors import CavityInputError
+
+#: name -> "module:function" (imported on first use, so one broken problem does not hide the others)
+PROBLEMS = {
+    "sod-x": "cavitypde.verify.sod:run_x",
+    "sod-y": "cavitypde.verify.sod:run_y",
+    "smooth": "cavitypde.verify.smooth:run",
+    "blast2d": "cavitypde.verify.blast2d:run",
+    "quiescent-bed": "cavitypde.verify.quiescent:run",
+    "conservation": "cavitypde.verify.conservation:run",
+    "injection": "cavitypde.verify.injection:run",
+    "packed-bed": "cavitypde.verify.packed_bed:run",
+}
+
+
+def register(name, func):
+    """Add a verification problem: ``func(cells=None) -> dict`` or a ``"module:function"`` string."""
+    PROBLEMS[name] = func
+
+
+def get(name):
+    """The function of problem ``name`` (CavityInputError for an unknown name)."""
+    if name not in PROBLEMS:
+        raise CavityInputError(f"verify problem = {name!r} is unknown: accepted "
+                               + ", ".join(list(PROBLEMS) + ["all"]))
+    f = PROBLEMS[name]
+    if isinstance(f, str):
+        mod, fn = f.split(":")
+        f = getattr(importlib.import_module(mod), fn)
+    return f
+
+
+def run(name, cells=None, cfl=None):
+    """Run problem ``name`` at ``cells`` (None: its default size) and Courant number ``cfl`` (None:
+    the problem's own); returns its result dict."""
+    if cells is not None and (not isinstance(cells, int) or cells <= 0):
+        raise CavityInputError(f"--cells = {cells!r} is out of range: accepted a positive integer")
+    if cfl is not None:
+        return get(name)(cells=cells, cfl=cfl)
+    return get(name)(cells=cells)
+
+
+def summary(res):
+    """The JSON-able part of a result (without the profile and the plot recipe)."""
+    return {k: v for k, v in res.items() if k not in ("profile", "plot")}
+
+
+def write_outputs(res, folder):
+    """Write ``result.json``, ``profile.csv`` and ``figure.png`` of a result into ``folder``."""
+    from cavitypde.io.output import write_csv, write_json
+    from cavitypde.verify.common import plot_result
+
+    folder = Path(folder)
+    os.makedirs(folder, exist_ok=True)
+    write_json(folder / "result.json", summary(res))
+    write_csv(folder / "profile.csv", res["profile"])
+    plot_result(res, folder / "figure.png")

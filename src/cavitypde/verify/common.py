@@ -1,0 +1,58 @@
+"""Helpers shared by the verification problems: observed orders, result records, figures.
+
+A verification problem is a function ``run(cells=None, cfl=None) -> dict`` returning at least
+
+``name``        the problem name;
+``error``       the measured error (float) in the units stated by ``metric``;
+``tolerance``   the accepted bound on ``error``;
+``passed``      bool (``error <= tolerance`` and any further checks, e.g. an observed order);
+``metric``      one line saying what ``error`` measures;
+``profile``     dict of equal-length columns written to ``profile.csv``;
+``plot``        list of (x column, [(column, style, label), ...], y label) panels for the figure;
+
+and any further JSON-able details (orders, errors per resolution, step counts, floor counters).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def observed_order(n_cells, errors):
+    """Least-squares slope of log(error) against log(1/N): the observed order of convergence."""
+    n = np.asarray(n_cells, dtype=float)
+    e = np.asarray(errors, dtype=float)
+    return float(-np.polyfit(np.log(n), np.log(e), 1)[0])
+
+
+def record(name, error, tolerance, metric, profile, plot, passed=None, **details):
+    """Assemble a result dict (``passed`` defaults to ``error <= tolerance``)."""
+    ok = bool(error <= tolerance) if passed is None else bool(passed)
+    out = {"name": name, "error": float(error), "tolerance": float(tolerance), "passed": ok,
+           "metric": metric, "profile": profile, "plot": plot}
+    out.update(details)
+    return out
+
+
+def plot_result(res, path):
+    """Draw the panels of ``res['plot']`` from ``res['profile']`` into a PNG at ``path``."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    panels = res["plot"]
+    fig, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 3.4), squeeze=False)
+    prof = res["profile"]
+    for ax, (xcol, curves, ylabel) in zip(axes[0], panels):
+        for col, style, label in curves:
+            ax.plot(prof[xcol], prof[col], style, label=label, ms=3, lw=1.2)
+        ax.set_xlabel(xcol)
+        ax.set_ylabel(ylabel)
+        ax.legend(fontsize=7)
+    status = "PASS" if res["passed"] else "FAIL"
+    fig.suptitle(f"{res['name']}: error {res['error']:.3g} (tol {res['tolerance']:.3g}) {status}",
+                 fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

@@ -1,0 +1,6 @@
+"""Shared test configuration: headless plotting, and helpers."""
+
+import os
+
+os.environ.setdefault("MPLBACKEND", "Agg")
+os.environ.setdefault("PYVISTA_OFF_SCREEN", "true")

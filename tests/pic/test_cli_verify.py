@@ -1,0 +1,57 @@
+"""``cavitypde verify``: outputs, exit codes, bad input."""
+
+import json
+
+import pytest
+
+from cavitypde import verify
+from cavitypde.cli.main import main
+from cavitypde.io.output import read_csv
+
+
+def test_verify_writes_result_profile_figure(tmp_path, capsys):
+    out = tmp_path / "cons"
+    assert main(["verify", "conservation", "--cells", "8", "--out", str(out)]) == 0
+    res = json.loads((out / "result.json").read_text())
+    assert res["passed"] is True and res["error"] < res["tolerance"] == 1e-12
+    assert "profile" not in res
+    prof = read_csv(out / "profile.csv")
+    assert set(prof) >= {"t", "mass", "energy"}
+    assert (out / "figure.png").stat().st_size > 1000
+    assert "conservation" in capsys.readouterr().out
+
+
+def test_sod_profile_columns(tmp_path):
+    out = tmp_path / "sod"
+    assert main(["verify", "sod-y", "--cells", "40", "--out", str(out)]) in (0, 1)
+    prof = read_csv(out / "profile.csv")
+    assert list(prof) == ["x_m", "rho", "u", "p", "rho_exact", "u_exact", "p_exact"]
+    assert len(prof["x_m"]) == 40
+
+
+def test_failing_check_exits_nonzero(tmp_path):
+    def bad(cells=None):
+        return {"name": "bad", "error": 3.0, "tolerance": 1.0, "passed": False, "metric": "m",
+                "profile": {"x": [0.0, 1.0], "y": [1.0, 2.0]}, "plot": [("x", [("y", "-", "y")], "y")]}
+
+    verify.register("bad-test", bad)
+    try:
+        assert main(["verify", "bad-test", "--out", str(tmp_path / "bad")]) == 1
+        assert json.loads((tmp_path / "bad" / "result.json").read_text())["passed"] is False
+    finally:
+        verify.PROBLEMS.pop("bad-test")
+
+
+@pytest.mark.parametrize("argv", [
+    ["verify", "nope"],
+    ["verify", "sod-x", "--cells", "0"],
+    ["verify", "sod-x", "--cells", "-5"],
+    ["verify", "sod-x", "--cfl", "0"],
+    ["verify", "sod-x", "--cfl", "1.5"],
+    ["verify", "all", "--cfl", "-0.1"],
+])
+def test_bad_input_one_line_exit_2(argv, capsys, tmp_path):
+    assert main(argv + ["--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("cavitypde verify: error:") and "\n" not in err
+    assert not (tmp_path / "o").exists()

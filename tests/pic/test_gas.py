@@ -1,0 +1,192 @@
+"""The gas solver: well-balancing, symmetry, boundaries, drag, injection, floors, result object."""
+
+import math
+
+import numpy as np
+import pytest
+
+from cavitypde.errors import CavityInputError
+from cavitypde.pic.gas import GasStepper, conserved, primitive, solve, solve_steps
+from cavitypde.pic.params import GasParams
+
+
+def _rest(n, m, rng, p=1e5):
+    W = np.zeros((4, n, m))
+    W[0] = rng.uniform(0.5, 3.0, (n, m))          # density jumps everywhere
+    W[3] = p
+    return W
+
+
+@pytest.mark.parametrize("bc", [("open", "wall", "symmetry", "open"), "periodic", "wall"])
+def test_well_balanced_any_alpha_field(bc):
+    """Uniform P, u = 0, random alpha_g in [0.3, 1] and random density: the gas stays at rest."""
+    rng = np.random.default_rng(10)
+    n, m = 20, 14
+    pr = GasParams(nx=n, ny=m, lx=0.08, ly=0.056, bc=bc)
+    W = _rest(n, m, rng)
+    alpha = rng.uniform(0.3, 1.0, (n, m))
+    st = GasStepper(pr, alpha_g=alpha)
+    dt = st.max_dt(conserved(W, alpha, pr.gamma))
+    U, st = solve_steps(pr, W, 300, dt, alpha_g=alpha)
+    Wf = st.primitive(U)
+    assert np.abs(Wf[1:3]).max() < 1e-10
+    assert np.abs(Wf[3] - 1e5).max() < 1e-10 * 1e5
+
+
+def test_not_balanced_without_nozzling_would_move():
+    """Control: the same state with a pressure jump does move (the test above can fail)."""
+    rng = np.random.default_rng(10)
+    pr = GasParams(nx=20, ny=14, lx=0.08, ly=0.056, bc="wall")
+    W = _rest(20, 14, rng)
+    W[3, :10] *= 1.001
+    alpha = rng.uniform(0.3, 1.0, (20, 14))
+    U, st = solve_steps(pr, W, 20, 1e-7, alpha_g=alpha)
+    assert np.abs(st.primitive(U)[1]).max() > 1e-3
+
+
+def test_transpose_symmetry():
+    """Swapping x and y (and u, v) gives the transposed solution to round-off."""
+    rng = np.random.default_rng(11)
+    n, m = 16, 12
+    W = np.stack([rng.uniform(0.5, 1.5, (n, m)), rng.uniform(-.3, .3, (n, m)),
+                  rng.uniform(-.3, .3, (n, m)), rng.uniform(0.5, 1.5, (n, m))])
+    alpha = rng.uniform(0.4, 1.0, (n, m))
+    up = rng.uniform(-.2, .2, (2, n, m))
+    kw = dict(p_far=1.0, rho_far=1.0, limiter="mc")
+    a = GasParams(nx=n, ny=m, lx=1.0, ly=0.75, bc=("open", "wall", "symmetry", "open"), **kw)
+    b = GasParams(nx=m, ny=n, lx=0.75, ly=1.0, bc=("symmetry", "open", "open", "wall"), **kw)
+    ra = solve(a, W, 0.2, alpha_g=alpha, u_p=up)
+    Wt = W[[0, 2, 1, 3]].transpose(0, 2, 1)
+    rb = solve(b, Wt, 0.2, alpha_g=alpha.T, u_p=up[::-1].transpose(0, 2, 1))
+    assert ra.n_steps == rb.n_steps
+    np.testing.assert_allclose(rb.W[-1][[0, 2, 1, 3]].transpose(0, 2, 1), ra.W[-1], rtol=1e-12,
+                               atol=1e-13)
+
+
+def _pulse_run(bc_right):
+    """Right-going acoustic simple wave (amplitude 1e-3) leaving a 1-D tube through its right end."""
+    n = 200
+    pr = GasParams(nx=n, ny=1, lx=1.0, ly=1.0 / n, bc=("open", bc_right, "open", "open"),
+                   p_far=1.0, rho_far=1.0)
+    x = pr.x_centres()
+    dp = 1e-3 * np.exp(-((x - 0.5) / 0.05) ** 2)
+    c = math.sqrt(1.4)
+    W = np.zeros((4, n, 1))
+    W[3, :, 0] = 1.0 + dp
+    W[0, :, 0] = (1.0 + dp) ** (1 / 1.4)            # isentropic
+    W[1, :, 0] = dp / c                            # u = dp/(rho c): right-going
+    res = solve(pr, W, 1.0 / c)                    # the pulse has crossed the right end
+    return float(np.abs(res.p[-1] - 1.0).max())
+
+
+def test_open_boundary_lets_waves_leave():
+    open_end = _pulse_run("open")
+    wall_end = _pulse_run("wall")
+    # a wall reflects the pulse (peak ~1e-3 reduced only by dissipation); the open end reflects
+    # < 2 % of it (the characteristic condition is exact for linear waves: measured 1.4e-7, 0.014 %)
+    assert wall_end > 5e-4
+    assert open_end < 0.02 * 1e-3
+
+
+def test_open_boundary_relaxes_to_far_field():
+    pr = GasParams(nx=40, ny=1, lx=0.16, ly=0.004, bc="open")
+    W = np.zeros((4, 40, 1))
+    W[0], W[3] = 1.18 * 1.2, 1.2e5
+    res = solve(pr, W, 0.01)
+    assert np.abs(res.p[-1] - 1e5).max() < 1e-2 * 2e4
+
+
+def test_point_implicit_drag_is_stable_and_conservative():
+    n = 8
+    pr = GasParams(nx=n, ny=n, lx=0.032, ly=0.032, bc="periodic")
+    W = np.zeros((4, n, n))
+    W[0], W[1], W[3] = 1.18, 10.0, 1e5
+    beta = np.full((n, n), 1e9)                    # beta dt / (alpha rho) ~ 1e4
+    st = GasStepper(pr, beta=beta)
+    U0 = conserved(W, np.ones((n, n)), pr.gamma)
+    U = st.step(U0, 1e-5, 0.0)
+    Wn = st.primitive(U)
+    assert np.abs(Wn[1]).max() < 1e-2             # relaxed to u_p = 0
+    assert np.sum(U[3]) == pytest.approx(np.sum(U0[3]), rel=1e-13)   # heat, not loss
+    assert np.all(Wn[3] > 1e5)
+
+
+def test_drag_relaxes_toward_particle_velocity_exactly():
+    """Uniform gas, uniform u_p, beta constant: backward-Euler relaxation u -> u_p over stages."""
+    n = 4
+    pr = GasParams(nx=n, ny=n, lx=0.016, ly=0.016, bc="periodic", rk_order=2)
+    W = np.zeros((4, n, n))
+    W[0], W[3] = 1.0, 1e5
+    up = np.zeros((2, n, n))
+    up[0] = 2.0
+    beta = np.full((n, n), 50.0)
+    st = GasStepper(pr, u_p=up, beta=beta)
+    U = st.step(conserved(W, np.ones((n, n)), pr.gamma), 0.01, 0.0)
+    k = 50.0 * 0.01
+    u1 = 2.0 * k / (1 + k)                          # stage 1, backward Euler
+    u2 = (0.5 * 0 + 0.5 * u1 + 0.5 * k * 2.0) / (1 + 0.5 * k)
+    assert st.primitive(U)[1].mean() == pytest.approx(u2, rel=1e-12)
+
+
+def test_injection_goes_into_the_injection_cell():
+    pr = GasParams(nx=9, ny=9, lx=0.036, ly=0.036, bc="wall", Q_E=5.6e4, x_I=0.006, y_I=0.03)
+    W = np.zeros((4, 9, 9))
+    W[0], W[3] = 1.18, 1e5
+    st = GasStepper(pr)
+    R = st.rhs(conserved(W, np.ones((9, 9)), pr.gamma), 0.0)
+    i, j = pr.injection_cell
+    assert (i, j) == (1, 7)
+    assert R[0, i, j] * pr.dx * pr.dy == pytest.approx(5.6e4 / pr.h_I, rel=1e-14)
+    assert R[3, i, j] * pr.dx * pr.dy == pytest.approx(5.6e4, rel=1e-14)
+    R[:, i, j] = 0
+    assert np.abs(R).max() == 0.0
+
+
+def test_floors_are_counted_and_reported():
+    """Toro's test 2 (two rarefactions, p_min 1.9e-3) with a floor above p_min hits the floor."""
+    n = 100
+    pr = GasParams(nx=n, ny=1, lx=1.0, ly=0.01, bc="open", p_far=0.4, rho_far=1.0, p_floor=0.05)
+    x = pr.x_centres()
+    W = np.zeros((4, n, 1))
+    W[0], W[3] = 1.0, 0.4
+    W[1, :, 0] = np.where(x < 0.5, -2.0, 2.0)
+    res = solve(pr, W, 0.05)
+    assert res.n_floor_p > 0 and "floors hit" in res.message
+    ok = solve(GasParams(nx=n, ny=1, lx=1.0, ly=0.01, bc="open", p_far=0.4, rho_far=1.0), W, 0.05)
+    assert ok.n_floor_p == 0 and ok.n_floor_rho == 0
+
+
+def test_result_object_and_output_times():
+    pr = GasParams(nx=10, ny=10, lx=0.04, ly=0.04, bc="wall")
+    W = np.zeros((4, 10, 10))
+    W[0], W[3] = 1.18, 1e5
+    W[3, :5] = 2e5
+    res = solve(pr, W, 1e-4, t_eval=[0.0, 3e-5, 7e-5])
+    assert res.success and res.status == 0
+    np.testing.assert_array_equal(res.t, [0.0, 3e-5, 7e-5, 1e-4])
+    assert res.W.shape == (4, 4, 10, 10) and res.T.shape == (4, 10, 10)
+    np.testing.assert_allclose(res.T[0, 7], 1e5 / (1.18 * 287.0))
+    stopped = solve(pr, W, 1e-4, callback=lambda st, t, U: t > 2e-5)
+    assert stopped.status == 1 and stopped.t[-1] > 2e-5
+    short = solve(GasParams(nx=10, ny=10, lx=0.04, ly=0.04, bc="wall", max_steps=3), W, 1e-4)
+    assert short.status == -1 and short.n_steps == 3 and not short.success
+
+
+def test_solve_rejects_bad_state():
+    pr = GasParams(nx=4, ny=4)
+    with pytest.raises(CavityInputError):
+        solve(pr, np.zeros((4, 3, 4)), 1.0)
+    W = np.ones((4, 4, 4))
+    W[3, 0, 0] = -1
+    with pytest.raises(CavityInputError):
+        solve(pr, W, 1.0)
+    with pytest.raises(CavityInputError):
+        solve(pr, np.ones((4, 4, 4)), 1.0, alpha_g=np.zeros((4, 4)))
+
+
+def test_primitive_conserved_roundtrip():
+    rng = np.random.default_rng(5)
+    W = np.stack([rng.uniform(.5, 2, (6, 5)), rng.normal(size=(6, 5)), rng.normal(size=(6, 5)),
+                  rng.uniform(.5, 2, (6, 5))])
+    a = rng.uniform(.3, 1, (6, 5))
+    np.testing.assert_allclose(primitive(conserved(W, a, 1.4), a, 1.4), W, rtol=1e-13, atol=1e-15)

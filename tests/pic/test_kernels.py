@@ -1,0 +1,134 @@
+"""Kernels of the gas solver: HLLC, reconstruction, exact Riemann solver, drag laws, parameters."""
+
+import numpy as np
+import pytest
+
+from cavitypde.errors import CavityInputError
+from cavitypde.pic.drag import blend_weight, blended_beta, di_felice_beta, ergun_beta
+from cavitypde.pic.exact_riemann import sample, star_state
+from cavitypde.pic.params import GasParams
+from cavitypde.pic.reconstruct import limited_slope, muscl_faces
+from cavitypde.pic.riemann import euler_flux, hllc_flux
+
+
+def _random_states(rng, n):
+    return np.stack([rng.uniform(0.1, 2, n), rng.uniform(-2, 2, n), rng.uniform(-2, 2, n),
+                     rng.uniform(0.1, 2, n)])
+
+
+@pytest.mark.parametrize("axis", [0, 1])
+def test_hllc_consistent_with_euler_flux(axis):
+    W = _random_states(np.random.default_rng(0), 500)
+    np.testing.assert_allclose(hllc_flux(W, W.copy(), 1.4, axis), euler_flux(W, 1.4, axis),
+                               rtol=1e-13, atol=1e-13)
+
+
+@pytest.mark.parametrize("axis", [0, 1])
+def test_hllc_supersonic_is_upwind(axis):
+    rng = np.random.default_rng(1)
+    WL, WR = _random_states(rng, 200), _random_states(rng, 200)
+    WL[1 + axis] = 10.0
+    WR[1 + axis] = 10.0          # both sides supersonic to the right (c < 5)
+    np.testing.assert_allclose(hllc_flux(WL, WR, 1.4, axis), euler_flux(WL, 1.4, axis), rtol=1e-13)
+
+
+def test_hllc_stationary_contact_is_exact():
+    WL = np.array([[1.0], [0.0], [0.3], [1e5]])
+    WR = np.array([[7.0], [0.0], [-0.2], [1e5]])
+    F = hllc_flux(WL, WR, 1.4, 0)
+    assert F[0, 0] == 0.0 and F[1, 0] == 1e5 and F[3, 0] == 0.0
+
+
+def test_hllc_mirror_symmetry():
+    """Flux of the mirrored problem is the mirrored flux (x <-> -x)."""
+    rng = np.random.default_rng(2)
+    WL, WR = _random_states(rng, 100), _random_states(rng, 100)
+    F = hllc_flux(WL, WR, 1.4, 0)
+    mL, mR = WR.copy(), WL.copy()
+    mL[1] *= -1
+    mR[1] *= -1
+    G = hllc_flux(mL, mR, 1.4, 0)
+    np.testing.assert_allclose(G[[0, 2, 3]], -F[[0, 2, 3]], rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(G[1], F[1], rtol=1e-12)
+
+
+@pytest.mark.parametrize("limiter", ["minmod", "vanleer", "mc"])
+def test_reconstruction_exact_for_linear_and_tvd(limiter):
+    x = np.arange(14.0)
+    Wp = np.stack([2 + 0.5 * x, 1 + 0 * x, -x, 3 + x])[:, :, None]
+    WL, WR = muscl_faces(Wp, 0, limiter)
+    faces = 0.5 * (Wp[:, 1:-2] + Wp[:, 2:-1])
+    np.testing.assert_allclose(WL, faces, rtol=1e-14)
+    np.testing.assert_allclose(WR, faces, rtol=1e-14)
+    # step data: face values stay within the neighbouring averages
+    rng = np.random.default_rng(3)
+    Wp = rng.uniform(0.1, 1.0, (4, 30, 2))
+    WL, WR = muscl_faces(Wp, 0, limiter)
+    lo = np.minimum(Wp[:, 1:-2], Wp[:, 2:-1]) - 1e-15
+    hi = np.maximum(Wp[:, 1:-2], Wp[:, 2:-1]) + 1e-15
+    assert np.all((WL >= lo) & (WL <= hi) & (WR >= lo) & (WR <= hi))
+
+
+def test_limiters_vanish_at_extrema():
+    for lim in ("minmod", "vanleer", "mc"):
+        assert limited_slope(np.array([1.0]), np.array([-2.0]), lim)[0] == 0.0
+
+
+def test_exact_riemann_sod_star_state():
+    # Toro (2009) table 4.3, test 1: p* = 0.30313, u* = 0.92745
+    p, u = star_state((1.0, 0.0, 1.0), (0.125, 0.0, 0.1), 1.4)
+    assert abs(p - 0.30313) < 1e-5 and abs(u - 0.92745) < 1e-5
+    rho, uu, pp = sample(np.array([-10.0, 0.5, 1.5, 10.0]), (1, 0, 1), (0.125, 0, 0.1), 1.4)
+    assert rho[0] == 1.0 and rho[-1] == 0.125
+    assert abs(pp[1] - p) < 1e-12 and abs(pp[2] - p) < 1e-12
+    # Toro test 3 (strong left rarefaction / right shock): p* = 460.894, u* = 19.5975
+    p3, u3 = star_state((1.0, 0.0, 1000.0), (1.0, 0.0, 0.01), 1.4)
+    assert abs(p3 - 460.894) < 1e-3 and abs(u3 - 19.5975) < 1e-4
+
+
+def test_ergun_beta_reproduces_ergun_pressure_gradient():
+    a, d, mu, rho, U = 0.4, 1e-3, 1.81e-5, 1.2, 0.3
+    s = U / a
+    dpdx = ergun_beta(a, rho, s, d, mu) * s / a
+    ergun = 150 * mu * (1 - a) ** 2 / (a**3 * d**2) * U + 1.75 * (1 - a) * rho * U**2 / (a**3 * d)
+    assert dpdx == pytest.approx(ergun, rel=1e-14)
+
+
+def test_drag_blend_limits():
+    assert blend_weight(0.8) == pytest.approx(0.5)
+    assert blend_weight(0.4) < 0.004 and blend_weight(0.99) > 0.99
+    args = (1.2, 1.0, 1e-3, 1.81e-5)
+    for a in (0.4, 0.8, 0.99):
+        phi = blend_weight(a)
+        expect = phi * di_felice_beta(a, *args) + (1 - phi) * ergun_beta(a, *args)
+        assert blended_beta(a, *args) == pytest.approx(expect, rel=1e-14)
+    # Di Felice single-particle limit: C_D = (0.63 + 4.8/sqrt(Re))^2 at Re = 100 -> 1.2321
+    re = 100.0
+    s = re * 1.81e-5 / (1.2 * 1e-3)
+    a = 1 - 1e-9
+    beta = di_felice_beta(a, 1.2, s, 1e-3, 1.81e-5)
+    cd = beta / (0.75 * 1.2 * a * (1 - a) * s / 1e-3)
+    assert cd == pytest.approx((0.63 + 4.8 / 10) ** 2, rel=1e-6)
+
+
+@pytest.mark.parametrize("kw, word", [
+    (dict(cfl=0.0), "cfl"), (dict(cfl=1.5), "cfl"), (dict(cfl=-1), "cfl"),
+    (dict(nx=0), "nx"), (dict(ny=-4), "ny"), (dict(nx=2.5), "nx"),
+    (dict(bc="outflow"), "bc"), (dict(bc=("open", "wall", "sym", "open")), "bc.ylo"),
+    (dict(bc=("periodic", "open", "open", "open")), "periodic"),
+    (dict(gamma=1.0), "gamma"), (dict(limiter="superbee"), "limiter"), (dict(rk_order=4), "rk_order"),
+    (dict(p_far=-1.0), "p_far"), (dict(Q_E=-5.0), "Q_E"), (dict(x_I=5.0), "x_I"),
+])
+def test_params_reject_bad_input_with_one_line(kw, word):
+    with pytest.raises(CavityInputError) as exc:
+        GasParams(**kw)
+    msg = str(exc.value)
+    assert word in msg and "\n" not in msg and "accepted" in msg
+
+
+def test_params_derived_quantities():
+    p = GasParams()
+    assert p.T_I == pytest.approx(1e5 / (1.18 * 287.0))
+    assert p.h_I == pytest.approx(3.5 * 287.0 * p.T_I)
+    assert p.injection_cell == (200, 200) and p.dx == pytest.approx(4e-3)
+    assert p.bc == ("open",) * 4 and p.p_far == (1e5,) * 4

@@ -1,0 +1,6 @@
+"""Shared fixtures of the porous-flow tests (headless)."""
+
+import os
+
+os.environ.setdefault("MPLBACKEND", "Agg")
+os.environ.setdefault("PYVISTA_OFF_SCREEN", "true")

@@ -1,0 +1,67 @@
+"""Regression data for three documented map points, the map command's structure and determinism."""
+
+import numpy as np
+import pytest
+
+from cavitypde.errors import CavityInputError
+from cavitypde.porous import leakmap
+
+R_OUTER = 0.064
+#: (P/P0, R_m/R, d_p [m]) -> (u314/u_ergun-ambient, u314/u_ergun-local, u_darcy/u_ergun-local); exact
+#: solutions, regression tolerance 1e-9 relative (the solvers agree with their references to ~1e-11).
+#: These are the three points quoted in docs/leakoff.md.
+POINTS = {
+    (2.0, 2.0, 9e-5): (1.024443992178235, 1.0908977521791319, 1.2383665402956237),
+    (5.0, 10.0, 4e-4): (1.0087563125585153, 1.8220527117351988, 13.512787091988924),
+    (20.0, 50.0, 1e-3): (0.8569427901433893, 3.1227128838852285, 288.3273530041418),
+}
+
+
+@pytest.mark.parametrize("pt", list(POINTS))
+def test_map_point_regression_exact(pt):
+    row = leakmap.map_point(*pt, R_OUTER, "exact")
+    got = (row["ratio_314_ambient"], row["ratio_314_local"], row["ratio_darcy_local"])
+    np.testing.assert_allclose(got, POINTS[pt], rtol=1e-9)
+
+
+@pytest.mark.parametrize("pt", list(POINTS))
+def test_map_point_fipy_agrees(pt):
+    """FiPy at the map's resolution (48 cos-graded cells) reproduces the ratios to 0.3%."""
+    row = leakmap.map_point(*pt, R_OUTER, "fipy", 48)
+    got = (row["ratio_314_ambient"], row["ratio_314_local"], row["ratio_darcy_local"])
+    np.testing.assert_allclose(got, POINTS[pt], rtol=3e-3)
+    assert abs(row["fipy_error_ambient"]) < 3e-3 and abs(row["fipy_error_local"]) < 3e-3
+
+
+def test_map_parallel_equals_serial_and_regions():
+    """A 2x3x2 map: 2 workers give bit-identical columns to 1 worker; region statement is consistent."""
+    a = leakmap.compute_map(2, 3, 2, method="fipy", cells=16, workers=1, progress=False, chunk=3)
+    b = leakmap.compute_map(2, 3, 2, method="fipy", cells=16, workers=2, progress=False, chunk=3)
+    assert a.keys() == b.keys()
+    for k in a:
+        np.testing.assert_array_equal(a[k], b[k])
+    s = leakmap.region_statement(a, "ratio_314_ambient")
+    err = np.abs(a["ratio_314_ambient"] - 1)
+    assert s["fraction_within_5pct"] == pytest.approx(np.mean(err < 0.05))
+    assert np.all(err[a["Re_star_ambient"] < s["Re_star_below_which_within_5pct"]] < 0.05)
+    # the grid covers the paper's range
+    assert a["P_ratio"].min() == pytest.approx(1.01) and a["P_ratio"].max() == pytest.approx(20)
+    assert a["Rm_over_R"].max() == pytest.approx(50) and a["d_p_m"].min() == pytest.approx(5e-5)
+
+
+def test_progress_bar_writes_to_stream():
+    import io
+
+    buf = io.StringIO()
+    bar = leakmap.Progress(4, "x", stream=buf)
+    for _ in range(4):
+        bar.update()
+    bar.close()
+    assert "4/4" in buf.getvalue() and "[" + "#" * 30 + "]" in buf.getvalue()
+
+
+def test_map_bad_input():
+    with pytest.raises(CavityInputError):
+        leakmap.compute_map(1, 3, 2, progress=False)
+    with pytest.raises(CavityInputError):
+        leakmap.compute_map(3, 3, 2, method="magic", progress=False)
