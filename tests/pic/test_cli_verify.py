@@ -14,7 +14,7 @@ def test_verify_writes_result_profile_figure(tmp_path, capsys):
     assert main(["verify", "conservation", "--cells", "8", "--out", str(out)]) == 0
     res = json.loads((out / "result.json").read_text())
     assert res["passed"] is True and res["error"] < res["tolerance"] == 1e-12
-    assert "profile" not in res
+    assert "profile" not in res and res["params"]["bc"] == ["wall"] * 4
     prof = read_csv(out / "profile.csv")
     assert set(prof) >= {"t", "mass", "energy"}
     assert (out / "figure.png").stat().st_size > 1000

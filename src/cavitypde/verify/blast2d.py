@@ -126,4 +126,4 @@ def run(cells=None, cfl=None):
                   errors={"x_axis": ex, "y_axis": ey, "diagonal": ed, "axis_vs_diagonal": ead},
                   errors_half={"x_axis": cx, "y_axis": cy, "diagonal": cd, "axis_vs_diagonal": cad},
                   tolerance_half=tolerance(n // 2), cells=[n // 2, n], n_steps=res.n_steps,
-                  floor_hits=floors)
+                  floor_hits=floors, params=res.params.to_dict())

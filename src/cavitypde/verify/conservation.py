@@ -52,4 +52,5 @@ def run(cells=None, cfl=None):
     floors = res.n_floor_rho + res.n_floor_p
     return record("conservation", err, TOL, "max relative error of total mass and energy", prof, plot,
                   passed=err < TOL and floors == 0, n_steps=res.n_steps, mass_rel_err=float(em.max()),
-                  energy_rel_err=float(ee.max()), floor_hits=floors, seed=SEED)
+                  energy_rel_err=float(ee.max()), floor_hits=floors, seed=SEED,
+                  params=pr.to_dict())

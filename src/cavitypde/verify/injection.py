@@ -57,4 +57,4 @@ def run(cells=None, cfl=None):
     return record("injection", err, TOL, "max relative error of total mass and energy vs exact", prof,
                   plot, passed=err < TOL and floors == 0, n_steps=res.n_steps, h_I=pr.h_I,
                   mass_rel_err=float(em.max()), energy_rel_err=float(ee.max()), floor_hits=floors,
-                  p_max_Pa=float(res.p[-1].max()))
+                  p_max_Pa=float(res.p[-1].max()), params=pr.to_dict())

@@ -98,4 +98,5 @@ def run(cells=None, cfl=None):
     return record("packed-bed", err, TOL, "relative error of the bed pressure drop vs Ergun", prof, plot,
                   passed=err < TOL and det["mass_flux_spread"] < 1e-3 and det["floor_hits"] == 0,
                   di_felice_weight=float(blend_weight(ALPHA)), error_pure_ergun_law=err_e,
-                  mass_flux_spread_pure_ergun_law=det_e["mass_flux_spread"], **det)
+                  mass_flux_spread_pure_ergun_law=det_e["mass_flux_spread"],
+                  params=res.params.to_dict(), **det)

@@ -49,4 +49,5 @@ def run(cells=None, cfl=None, n_steps=N_STEPS):
             ("x_m", [("p", "o", "P")], "pressure [Pa]")]
     return record("quiescent-bed", umax, TOL, f"max |u| [m/s] after {n_steps} steps", prof, plot,
                   passed=umax < TOL and st.n_floor_p + st.n_floor_rho == 0, n_steps=n_steps, dt_s=dt,
-                  max_dp_Pa=dp, floor_hits=st.n_floor_p + st.n_floor_rho)
+                  max_dp_Pa=dp, floor_hits=st.n_floor_p + st.n_floor_rho,
+                  params=pr.to_dict())

@@ -73,4 +73,4 @@ def run(cells=None, cfl=None):
     return record("smooth", order, ORDER_MIN, "observed order of the L1 density error (error = order)",
                   prof, plot, passed=order >= ORDER_MIN and pair_order >= ORDER_MIN, cells=ns,
                   l1_errors=errs, order=order, finest_pair_order=pair_order, order_min=ORDER_MIN,
-                  n_steps=res.n_steps)
+                  n_steps=res.n_steps, params=res.params.to_dict())

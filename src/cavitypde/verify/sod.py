@@ -61,6 +61,7 @@ def _run(axis, cells, cfl=None):
         steps.append(res.n_steps)
         floors += res.n_floor_rho + res.n_floor_p
         if k == n:
+            params = res.params.to_dict()
             prof = {"x_m": x, "rho": W[0], "u": W[1], "p": W[3], "rho_exact": re, "u_exact": ue,
                     "p_exact": pe}
     order = observed_order(ns, errs)
@@ -72,7 +73,8 @@ def _run(axis, cells, cfl=None):
             ("x_m", [("p", "o", "p"), ("p_exact", "-", "exact")], "pressure")]
     return record(name, e, tol, f"L1 density error at {n} cells (sum |rho - rho_exact| dx)", prof,
                   plot, passed=(e <= tol and order >= ORDER_MIN and floors == 0), cells=ns,
-                  l1_errors=errs, order=order, order_min=ORDER_MIN, n_steps=steps, floor_hits=floors)
+                  l1_errors=errs, order=order, order_min=ORDER_MIN, n_steps=steps, floor_hits=floors,
+                  params=params)
 
 
 def run_x(cells=None, cfl=None):
