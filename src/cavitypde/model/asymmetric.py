@@ -196,6 +196,20 @@ _nonphysical.terminal = True
 _nonphysical.direction = -1
 
 
+#: The run stops when some R_i falls below this fraction of R0 (back into the injection cell).
+COLLAPSE_FRACTION = 0.999
+
+
+def _collapse_event(R0):
+    """min_i R_i - 0.999 R0: the outline falls back into the injection cell somewhere (terminal)."""
+    def ev(t, y, *args):
+        n = (y.size - 1) // 2
+        return float(np.min(y[:n])) - COLLAPSE_FRACTION * R0
+    ev.terminal = True
+    ev.direction = -1
+    return ev
+
+
 def _outer_radii(p: Params, theta: np.ndarray, outer_radius) -> np.ndarray:
     if outer_radius is None:
         if p.D_b is None:
@@ -245,7 +259,7 @@ def solve(p: Params, *, outer_radius: Callable | float | None = None, model: str
     y = np.concatenate([np.full(n, p.R0), np.zeros(n), [P0]])
     scale = np.concatenate([np.full(n, L), np.full(n, L / tc), [P0]])
     implicit = p.method in ("LSODA", "Radau", "BDF")
-    ts, ys, crossings, dense = [], [], [], []
+    ts, ys, crossings, collapses, dense = [], [], [], [], []
     status, message = 0, "success"
     for (a, b, q) in _segments(p, t_end):
         Q = q * p.Q_E
@@ -254,13 +268,22 @@ def solve(p: Params, *, outer_radius: Callable | float | None = None, model: str
             sel = sel[1:]
         kw = {"jac": (lambda t, yy, Q=Q: sysm.jac(t, yy, Q))} if (jacobian and implicit) else {}
         sol = solve_ivp(lambda t, yy, Q=Q: sysm.rhs(t, yy, Q), (a, b), y, method=p.method, t_eval=sel,
-                        rtol=p.rtol, atol=p.atol * scale, events=(_pressure_event(P0), _nonphysical),
+                        rtol=p.rtol, atol=p.atol * scale,
+                        events=(_pressure_event(P0), _nonphysical, _collapse_event(p.R0)),
                         dense_output=True, **kw)
         ts.append(sol.t)
         ys.append(sol.y)
         if sol.sol is not None and sol.t.size:
             dense.append((a, sol.t[-1], sol.sol))
         crossings.extend(sol.t_events[0].tolist())
+        collapses.extend(sol.t_events[2].tolist())
+        if sol.t_events[2].size and not sol.t_events[1].size:
+            when = sol.t_events[2][0]
+            i = int(np.argmin(sol.y_events[2][0][:n]))
+            status = 1
+            message = (f"{model} model (N = {n}) stopped at t = {when:.6g} s (t* = {when / tc:.6g}): the outline fell "
+                       f"back to R0 in direction theta = {theta[i]:.4g} rad (collapse of the radial-flow model)")
+            break
         if sol.status != 0 or sol.t_events[1].size:
             status = -1
             when = sol.t_events[1][0] if sol.t_events[1].size else (sol.t[-1] if sol.t.size else a)
@@ -271,7 +294,7 @@ def solve(p: Params, *, outer_radius: Callable | float | None = None, model: str
     t = np.concatenate(ts)
     Y = np.concatenate(ys, axis=1)
     res = _assemble(p, sysm, theta, R_m0, t, Y, model, status, message)
-    res.t_events = {"P_below_P0": np.array(crossings)}
+    res.t_events = {"P_below_P0": np.array(crossings), "collapse": np.array(collapses)}
     res.t_cr_measured = critical_time(dense, t_end, P0)
     return res
 

@@ -7,8 +7,9 @@ predicts ``R_eff(t)``; the prediction at a measured time ``t_k`` is::
     R_pred(t_k) = R_eff^model(t_k - t0)     (R0 while t_k <= t0)
 
 with an optional onset shift ``t0`` [s] (the experiment's clock origin is not the model's).  The
-model output is interpolated with a cubic spline in log t on the solver's output grid (relative
-interpolation error far below the solver tolerance at n_out >= 400).
+model output is interpolated with a cubic spline in log t on the solver's output grid, one spline
+on each side of t_inj; predictions use at least ``N_OUT = 1000`` output times (relative interpolation
+error ~2e-7; it falls as the fourth power of the spacing, 5e-6 at 400).
 
 Errors reported by :func:`compare`: ``e_k = (R_pred - R_meas)/R_meas``; mean and maximum of |e_k| over
 all times and over ``t >= 20 ms`` (the first three points lie in the onset stage, below or near R0).
@@ -51,6 +52,8 @@ WEIGHTS = ("absolute", "relative")
 LATE_TIME = 20e-3
 #: Bound on the onset shift |t0| [s].
 T0_BOUND = 20e-3
+#: Minimum number of output times of a prediction run (interpolation accuracy).
+N_OUT = 1000
 
 
 def check_model(model: str) -> str:
@@ -71,7 +74,8 @@ def solve_model(p: Params, model: str):
 
 def model_params(p: Params, Q_E: float | None = None, *, t_max: float, t0: float = 0.0,
                  injection: str = "fixed") -> Params:
-    """``p`` with injection rate ``Q_E`` and an end time covering ``t_max - t0`` [s] (5 % margin)."""
+    """``p`` with injection rate ``Q_E``, an end time covering ``t_max - t0`` [s] (5 % margin) and
+    at least ``N_OUT`` output times."""
     if injection not in INJECTION_POLICIES:
         raise CavityInputError(f"injection = {injection!r}: accepted {' | '.join(INJECTION_POLICIES)}")
     kw = {}
@@ -79,19 +83,26 @@ def model_params(p: Params, Q_E: float | None = None, *, t_max: float, t0: float
         kw["Q_E"] = float(Q_E)
         kw["t_inj"] = p.t_injection if injection == "fixed" else None
     q = p.replace(**kw) if kw else p
-    return q.replace(t_end_star=max(q.t_end_star, 1.05 * (t_max - t0) / q.t_c))
+    return q.replace(t_end_star=max(q.t_end_star, 1.05 * (t_max - t0) / q.t_c), n_out=max(q.n_out, N_OUT))
 
 
 def interpolate_radius(res, t) -> np.ndarray:
     """R_eff [m] of result ``res`` at times ``t`` [s] (cubic spline in log t; R0 for t <= 0)."""
     t = np.asarray(t, dtype=float)
-    m = res.t > 0
-    f = CubicSpline(np.log(res.t[m]), res.R[m])
     out = np.full(t.shape, res.params.R0)
     pos = t > 0
     if np.any(t[pos] > res.t[-1] * (1 + 1e-12)):
-        raise CavityInputError(f"prediction asked at t = {t.max():g} s beyond the run's end {res.t[-1]:g} s")
-    out[pos] = f(np.log(t[pos]))
+        raise SolverFailure(f"prediction asked at t = {t.max():g} s beyond the run's end {res.t[-1]:g} s "
+                            f"({res.message})", where=res.model, partial=res)
+    # one spline per injection segment: the third derivative of R jumps at t_inj (an output time)
+    ti = res.params.t_injection
+    for lo, hi in ((0.0, ti), (ti, math.inf)):
+        m = (res.t > 0) & (res.t <= hi) if lo == 0.0 else (res.t >= lo)
+        k = pos & (t > lo) & (t <= hi)
+        if not k.any():
+            continue
+        f = CubicSpline(np.log(res.t[m]), res.R[m])
+        out[k] = f(np.log(t[k]))
     return out
 
 
