@@ -37,6 +37,10 @@ def test_constant_outer_radius_reproduces_symmetric_model(n1, thermo, leak):
     assert np.max(np.abs(ra.extra["R_dir"] / rs.R[:, None] - 1.0)) < 1e-6
     assert np.max(np.abs(ra.u_l - rs.u_l)) <= 1e-6 * np.max(np.abs(rs.u_l))
     assert np.max(np.abs(ra.R_m / rs.R_m - 1.0)) < 1e-6
+    # the events and the measured critical time are the symmetric model's too
+    assert ra.t_events["P_below_P0"].size == rs.t_events["P_below_P0"].size
+    assert np.allclose(ra.t_events["P_below_P0"], rs.t_events["P_below_P0"], rtol=1e-6)
+    assert math.isfinite(rs.t_cr_measured) and ra.t_cr_measured == pytest.approx(rs.t_cr_measured, rel=1e-6)
 
 
 def test_reduction_compares_like_with_like(n1):
@@ -91,6 +95,35 @@ def test_outline_is_mirror_symmetric_and_grows_towards_the_surface(n1):
     # R_eff = sqrt(A_c/pi) with the trapezoid area
     A = 0.5 * (2 * math.pi / n) * np.sum(R**2, axis=1)
     assert np.allclose(res.R, np.sqrt(A / math.pi), rtol=1e-14)
+
+
+def test_collapse_of_the_thin_top_ring_stops_the_run():
+    """N23: after the injection the over-expanded cavity (P* ~ 0.3) collapses at the top (theta = pi)
+    near t* = 3.92: the run stops there with status 1 and says so, keeping what was computed."""
+    p = load_case("N23").params
+    res = asymmetric.solve(p.replace(n_dir=16))
+    assert res.status == 1 and res.success
+    assert "theta = 3.142" in res.message and "R0" in res.message
+    t_c = res.t_events["collapse"][0] / p.t_c
+    assert 3.8 < t_c < 4.0 and res.t_star[-1] <= t_c
+    assert res.P_star.min() < 0.5
+    top, bottom = res.extra["R_dir"][-1, 8], res.extra["R_dir"][-1, 0]
+    assert top < bottom and res.extra["Rdot_dir"][-1, 8] < 0
+
+
+def test_effective_quantities_satisfy_eq_37(n1):
+    """(R_eff, R_eff', u_eff) satisfy the symmetric pressure equation 3.7 exactly, and R_eff' = dR_eff/dt."""
+    p = n1.replace(n_dir=16)
+    res = asymmetric.solve(p)
+    sysm = asymmetric.PerDirectionSystem(p, res.extra["R_m0_dir"])
+    for k in (50, 150, 300):
+        y = np.concatenate([res.extra["R_dir"][k], res.extra["Rdot_dir"][k], [res.P[k]]])
+        dP = sysm.rhs(res.t[k], y, p.Q_E)[-1]
+        lhs = math.pi * res.R[k] ** 2 * dP + 2 * math.pi * p.gamma * res.P[k] * res.R[k] * (res.Rdot[k] + res.u_l[k])
+        assert lhs == pytest.approx((p.gamma - 1.0) * p.Q_E, rel=1e-9)
+    k = np.arange(100, 300)
+    fd = (res.R[k + 1] - res.R[k - 1]) / (res.t[k + 1] - res.t[k - 1])
+    assert np.max(np.abs(fd / res.Rdot[k] - 1.0)) < 1e-3
 
 
 # ----------------------------------------------------------------------------- directions

@@ -2,7 +2,6 @@
 Pi numbers and R* with L = D_b, and its agreement with the per-direction model where the paper says so."""
 
 import json
-import math
 
 import numpy as np
 import pytest

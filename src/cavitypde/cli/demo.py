@@ -11,8 +11,17 @@ from cavitypde.model import symmetric
 
 COMMANDS = (("demo", "validation run: S1-S7 of the closed model with paper-style figures under DIR"),)
 
+
+def _buried_step(out: Path) -> dict:
+    from cavitypde.cli.experiment import demo_step  # figures 2, 6, 7, 10 and the N1-N25 table
+
+    return demo_step(out)
+
+
 #: Extra demo steps registered by other parts of the package: name -> callable(out_dir) -> dict.
-EXTRA_STEPS: dict = {}
+EXTRA_STEPS: dict = {
+    "buried": _buried_step,
+}
 
 
 def add_args(name, p):

@@ -110,8 +110,8 @@ def run_compare(args) -> int:
     report = {"cavitypde_version": __version__, "experiment": exp["id"], "case": case.id, "t0_s": args.t0,
               "data": str(args.data) if args.data else str(exp["path"].parent / exp["data"]),
               "parameters": p.to_dict(), "derived": p.derived(),
-              "models": {m: {"errors": _errors_json(r), "nfev": r["result"].nfev,
-                             "message": r["result"].message} for m, r in results.items()}}
+              "models": {m: {"errors": _errors_json(r), "nfev": r["result"].nfev, "message": r["result"].message,
+                             "run_parameters": r["result"].params.to_dict()} for m, r in results.items()}}
     with atomic_dir(out) as tmp:
         write_csv(tmp / "comparison.csv", table)
         write_json(tmp / "comparison.json", report)
@@ -185,3 +185,62 @@ def _fmt(name: str, v: float) -> str:
 
 def run(name, args):
     return run_compare(args) if name == "compare" else run_calibrate(args)
+
+
+# ----------------------------------------------------------------------------- demo step
+def buried_table(ids=None) -> dict:
+    """R_eff* at t* = 1 and at the case's end of both models for buried cases (default N1-N25)."""
+    from cavitypde.cases import load_case
+    from cavitypde.model import asymmetric, equivalent
+
+    ids = ids or [f"N{i}" for i in range(1, 26)]
+    rows = {k: [] for k in ("case", "Pi1", "Pi2", "Pi3", "Pi4", "R_eff_star_t1_asymmetric", "R_eff_star_t1_equivalent",
+                            "rel_diff_t1", "t_end_star", "t_end_star_asymmetric", "R_eff_star_end_asymmetric",
+                            "R_eff_star_end_equivalent")}
+    results = {}
+    for cid in ids:
+        p = load_case(cid).params
+        ra, re = asymmetric.solve(p), equivalent.solve(p)
+        results[cid] = {"asymmetric": ra, "equivalent": re}
+        a1, e1 = asymmetric.effective_radius_at(ra, 1.0), asymmetric.effective_radius_at(re, 1.0)
+        for k, v in zip(rows, (cid, *[p.pis[f"Pi{i}"] for i in range(1, 5)], a1, e1, e1 / a1 - 1.0, p.t_end_star,
+                               ra.t_star[-1], ra.R_star[-1], re.R_star[-1])):
+            rows[k].append(v)
+    return {"rows": rows, "results": results}
+
+
+def demo_step(out: Path) -> dict:
+    """Demo: figure 6 a-d outlines (N1, N3, N5, N7), R_eff* of N1-N7 with both models (figures 6e/7),
+    the N1-N25 table, and the comparison with Gao et al. (2018) (figure 2), under ``out/buried``."""
+    from cavitypde.plot.asymmetric import effective_radius_figure, experiment_figure, outline_panels
+
+    d = out / "buried"
+    d.mkdir(parents=True, exist_ok=True)
+    tab = buried_table()
+    rows, results = tab["rows"], tab["results"]
+    write_csv(d / "buried_cases_t1.csv", rows)
+    fig6 = ["N1", "N3", "N5", "N7"]
+    outline_panels([results[c]["asymmetric"] for c in fig6], fig6, d / "fig6ad_outlines.png")
+    effective_radius_figure({c: results[c] for c in [f"N{i}" for i in range(1, 8)]}, d / "fig6e_fig7_effective_radius.png")
+    effective_radius_figure({c: results[c] for c in [f"N{i}" for i in range(8, 26)]}, d / "fig10_effective_radius_N8_N25.png",
+                            title="effective cavity radius, N8-N25 (paper figure 10)")
+    exp = load_experiment("gao2018")
+    t = exp["table"]["t_ms"] * 1e-3
+    R = exp["table"]["R_eff_mm"] * 1e-3
+    from cavitypde.cases import load_case
+
+    p = load_case(exp["case"]).params
+    cmp = {m: cal.compare(p, t, R, m) for m in cal.COMPARE_MODELS}
+    fit = cal.calibrate(p, t, R, model="equivalent", fit=("Q_E", "t0"))
+    preds = {f"{m} (paper Q_E)": (r["result"].t, r["result"].R) for m, r in cmp.items()}
+    preds[f"equivalent, fitted Q_E = {fit.values['Q_E']:.4g}, t0 = {fit.t0 * 1e3:.3g} ms"] = (fit.result.t + fit.t0, fit.result.R)
+    experiment_figure(t, R, preds, d / "fig2_gao2018.png", D_b=p.L, t_c=p.t_c, C_R=p.C_R)
+    report = {"gao2018": {m: _errors_json(r) for m, r in cmp.items()},
+              "gao2018_calibrated_equivalent": {"Q_E": fit.values["Q_E"], "sigma_Q_E": fit.sigma["Q_E"],
+                                                "t0_s": fit.values["t0"], "sigma_t0_s": fit.sigma["t0"],
+                                                "errors": _errors_json(fit.summary)},
+              "R_eff_star_t1": {c: {"asymmetric": a, "equivalent": e} for c, a, e in
+                                zip(rows["case"], rows["R_eff_star_t1_asymmetric"], rows["R_eff_star_t1_equivalent"])},
+              "asymmetric_stopped_early": {c: results[c]["asymmetric"].message for c in rows["case"]
+                                           if results[c]["asymmetric"].status != 0}}
+    return report

@@ -28,9 +28,12 @@ Reported effective quantities (``CavityResult.R``, ``Rdot``, ``u_l``, ``R_m``)::
 
 so that eq. 3.7 holds exactly with ``(R_eff, R_eff', u_eff)`` (``A_s`` is the conserved ring area).
 
-Initial state: ``R_i = R0``, ``R_i' = 0``, ``P = P0``.  The system of 2N+1 ODEs is stiff (the thin
+Initial state: ``R_i = R0``, ``R_i' = 0``, ``P = P0``.  The system of 2N+1 ODEs can be stiff (the thin
 upper ring has little inertia); it is integrated by ``scipy.integrate.solve_ivp`` with the method of
-``Params.method`` and an analytic (arrowhead) Jacobian, in two segments split at t_inj.
+``Params.method`` (LSODA: stiffness detection) and an analytic (arrowhead) Jacobian, in two segments
+split at t_inj.  The run stops (status 1) if the outline falls back into the injection cell
+(``min R_i < 0.999 R0``): a directional collapse, a finite-time singularity of the radial-flow model
+(N23 at t* = 3.92, top direction).  See ``docs/asymmetric.md``.
 """
 
 from __future__ import annotations
@@ -117,7 +120,7 @@ class PerDirectionSystem:
         p, n = self.p, self.n
         R, V, P = self.split(y)
         R_m = np.sqrt(R * R + self.ring2)
-        lnr = np.log(R_m / R)
+        lnr = 0.5 * np.log1p(self.ring2 / (R * R))  # ln(R_m/R), accurate for thin rings
         u = leak_velocity_dir(p, R, R_m, P)
         acc = ((P - p.P0) / p.rho_s + 0.5 * V * V * self.ring2 / (R_m * R_m)) / (R * lnr) - V * V / R
         A_c = 0.5 * self.w * np.dot(R, R)
@@ -141,7 +144,7 @@ class PerDirectionSystem:
         c = self.ring2
         Rm2 = R * R + c
         R_m = np.sqrt(Rm2)
-        lnr = np.log(R_m / R)
+        lnr = 0.5 * np.log1p(c / (R * R))
         num = (P - p.P0) / p.rho_s + 0.5 * V * V * c / Rm2
         den = R * lnr
         dnum_dR = -V * V * c * R / (Rm2 * Rm2)
@@ -245,7 +248,8 @@ def solve(p: Params, *, outer_radius: Callable | float | None = None, model: str
         ``R``, ``Rdot``, ``u_l``, ``R_m`` are the effective quantities of the module docstring;
         ``extra`` holds ``theta`` (N,), ``R_m0_dir`` (N,), ``R_dir``, ``Rdot_dir``, ``u_dir``, ``R_m_dir``
         (n_t, N), ``A_c`` (n_t,), ``njev`` and ``csv = {"outline.csv": {t_s, theta_rad, R_m}}`` (long
-        format at the output times).  ``status`` -1 and a message if the integrator failed.
+        format at the output times).  ``status`` -1 and a message if the integrator failed; 1 if the
+        run stopped at a directional collapse (``t_events['collapse']``).
     """
     if p.leak not in LEAK_LAWS:
         raise CavityInputError(f"leak = {p.leak!r} is not available in the asymmetric model: accepted {' | '.join(LEAK_LAWS)}")

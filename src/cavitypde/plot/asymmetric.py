@@ -87,6 +87,7 @@ def effective_radius_figure(groups: dict, path: str | os.PathLike, *, title: str
     ax.plot([], [], "k--", label=r"equivalent circle, $R_m^0 = \delta D_b$")
     ax.set_xlabel(r"$t^* = t Q_E/E_T$")
     ax.set_ylabel(r"$R_{eff}^* = R_{eff}/D_b$")
+    ax.set_xlim(left=1e-3)
     ax.set_title(title or "effective cavity radius (paper figures 6e, 7)")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=7, ncol=2)

@@ -37,7 +37,7 @@ import numpy as np
 from cavitypde.errors import SolverFailure
 from cavitypde.porous.exact import medium_from_params
 from cavitypde.porous.radial import (RingSolution, default_solver, face_pressure_and_gradient,
-                                     forchheimer_conductance, inertial_density)
+                                     forchheimer_conductance, inertial_density, picard_iterate)
 from cavitypde.porous.resolved import resolved_law
 
 
@@ -102,31 +102,31 @@ class MovingRing:
         """Gas mass in the ring per unit depth 2 pi sum alpha_g rho ds/2 [kg/m]."""
         return float(2.0 * math.pi * np.sum(self.med.alpha_g * self.var.value / self.med.RgT * 0.5 * self.ds))
 
-    def step(self, P_c, R, dt, tol=1e-9, max_sweeps=60):
+    def step(self, P_c, R, dt, tol=1e-9, max_sweeps=60, warm=None):
         """One implicit-Euler step from the stored old state with cavity pressure P_c and radius R.
 
-        Returns ``(m_cavity, m_outer, sweeps)``; the ring keeps the new state until :meth:`reset`.
+        Picard sweeps start from ``warm`` (e.g. the previous secant trial) or the old state.  Returns
+        ``(m_cavity, m_outer, sweeps)``; the ring keeps the new state until the next call.
         """
-        self.var.setValue(self.var.old)
         self.left.setValue(P_c)
         scale = max(P_c, self.med.P0)
-        x = self.var.value.copy()
-        for sweep in range(1, max_sweeps + 1):
+
+        def sweep(x):
+            self.var.setValue(x)
             gam = self._faces(x, R)[4]
             self.gamma.setValue(gam)
             self.eq.solve(var=self.var, dt=dt, solver=self.solver)
-            new = self.var.value
-            if not np.all(np.isfinite(new)) or np.any(new <= 0):
-                raise SolverFailure("transient ring: non-physical pressure in a Picard sweep", where="coupled.step")
-            change = float(np.max(np.abs(new - x))) / scale
-            x = new.copy()
-            if change < tol:
-                break
-        else:
+            return self.var.value.copy(), gam
+
+        x0 = (self.var.old.value if warm is None else warm).copy()
+        sweeps, change, gam = picard_iterate(x0, sweep, tol, max_sweeps, scale)
+        if sweeps < 0:
             raise SolverFailure(f"transient ring: Picard did not converge in {max_sweeps} sweeps", where="coupled.step")
+        if np.any(self.var.value <= 0):
+            raise SolverFailure("transient ring: non-positive pressure", where="coupled.step")
         self._gam = gam
         m_f = self.fluxes(R, gam)[0]
-        return float(m_f[0]), float(m_f[-1]), sweep
+        return float(m_f[0]), float(m_f[-1]), sweeps
 
     def accept(self, R):
         self.R = R
@@ -215,6 +215,7 @@ def solve_transient(params, *, cells: int = 48, change: float = 0.02, dt0_star: 
     record(t, y, 0.0, 0.0, 0)
     snap_times = list(np.geomspace(1e-3 * t_end, t_end, n_snapshots)) if n_snapshots else []
     snaps, nfev, total_sweeps, status, message = [], 0, 0, 0, "success"
+    m_ref, dPdt = 1e-300, 0.0
     steps = 0
     while t < t_end * (1 - 1e-12):
         steps += 1
@@ -226,18 +227,20 @@ def solve_transient(params, *, cells: int = 48, change: float = 0.02, dt0_star: 
             dt = t_inj - t
         Q = p.Q_E if t + 0.5 * dt <= t_inj else 0.0
         try:
-            y_new, m_new, mo, sw, fe = _coupled_step(p, ring, y, t, dt, Q, m, k, secant_tol)
+            P_pred = y[2] + dPdt * dt
+            y_new, m_new, mo, sw, fe = _coupled_step(p, ring, y, t, dt, Q, m, k, secant_tol, P_pred)
         except SolverFailure as exc:
             status, message = -1, f"transient model failed at t = {t:.6g} s (t* = {t / tc:.6g}): {exc}"
             break
         nfev += fe
         total_sweeps += sw
-        rel = max(abs(y_new[2] - y[2]) / y[2], abs(y_new[0] - y[0]) / y[0],
-                  abs(m_new - m) / max(abs(m_new), abs(m), 1e-12))
+        m_ref = max(m_ref, abs(m_new))
+        rel = max(abs(y_new[2] - y[2]) / y[2], abs(y_new[0] - y[0]) / y[0], abs(m_new - m) / m_ref)
         if rel > 3 * change and dt > 1e-12 * tc:  # too big a step: retry smaller (ring state is reset)
             dt *= 0.3
             continue
         ring.accept(y_new[0])
+        dPdt = (y_new[2] - y[2]) / dt
         t += dt
         y, m = y_new, m_new
         record(t, y, m, mo, sw)
@@ -273,21 +276,24 @@ def _crossings(t, P, P0):
     return t[i] + (t[i + 1] - t[i]) * g[i] / (g[i] - g[i + 1])
 
 
-def _coupled_step(p, ring, y, t, dt, Q, m_old, k, tol):
+def _coupled_step(p, ring, y, t, dt, Q, m_old, k, tol, P_pred=None):
     """Secant iteration on the end-of-step cavity pressure.  Returns (y_new, m, m_outer, sweeps, nfev)."""
     sweeps, nfev = 0, 0
-    R_guess = y[0] + y[1] * dt
+    warm = [None]
 
     def G(Pc, R_end):
         nonlocal sweeps, nfev
-        mc, mo, sw = ring.step(Pc, R_end, dt)
+        mc, mo, sw = ring.step(Pc, R_end, dt, warm=warm[0])
+        warm[0] = ring.var.value.copy()
         sweeps += sw
         y_new, fe = _ode_step(p, y, t, dt, Q, mc, k)
         nfev += fe
         return y_new[2] - Pc, y_new, mc, mo
 
-    x0 = y[2]
-    f0, y0, mc0, mo0 = G(x0, R_guess)
+    x0 = y[2] if P_pred is None or not P_pred > 0 else P_pred
+    f0, y0, mc0, mo0 = G(x0, y[0] + y[1] * dt)
+    if abs(f0) <= tol * x0:
+        return y0, mc0, mo0, sweeps, nfev
     x1 = y0[2]
     f1, y1, mc1, mo1 = G(x1, y0[0])
     for _ in range(30):

@@ -256,47 +256,23 @@ class _Ring:
         return P_f, rho_f, m
 
     def picard(self, tol, max_sweeps, dt=None, depth=3):
-        """Picard sweeps x -> g(x) (coefficient from x, then one linear solve), Anderson-accelerated.
+        """Picard sweeps (coefficient from the iterate, then one linear solve), Anderson-accelerated.
 
-        ``change`` is max|g(x) - x| / max(P_c, P0), the fixed-point residual of the last sweep; the loop
-        stops when it is below ``tol``.  Anderson mixing (``depth`` previous residuals, type II) keeps
-        the Picard fixed point and cuts the sweeps about threefold; an accelerated iterate that is not
-        positive falls back to the plain Picard update.  Returns ``(sweeps, change, gamma)``; sweeps
-        is negative when ``max_sweeps`` was reached.
+        See :func:`picard_iterate`.  Returns ``(sweeps, change, gamma)``; sweeps is negative when
+        ``max_sweeps`` was reached.
         """
-        scale = max(float(self.left.value), self.med.P0)
-        x = self.var.value.copy()
-        X, F = [], []  # histories of g(x) and residuals g(x) - x
-        change = float("inf")
-        for sweep in range(1, max_sweeps + 1):
+        def sweep(x):
             self.var.setValue(x)
             g = self.update_coefficient()
             if dt is None:
                 self.eq.solve(var=self.var, solver=self.solver)
             else:
                 self.eq.solve(var=self.var, dt=dt, solver=self.solver)
-            gx = self.var.value.copy()
-            if not np.all(np.isfinite(gx)):
-                raise SolverFailure("porous ring: non-finite pressure in a Picard sweep", where="radial.picard")
-            f = gx - x
-            change = float(np.max(np.abs(f))) / scale
-            if change < tol:
-                return sweep, change, g
-            X.append(gx)
-            F.append(f)
-            if len(F) > depth + 1:
-                X.pop(0)
-                F.pop(0)
-            x = gx
-            if depth and len(F) > 1:
-                dF = np.array([F[i + 1] - F[i] for i in range(len(F) - 1)]).T
-                dX = np.array([X[i + 1] - X[i] for i in range(len(X) - 1)]).T
-                coef, *_ = np.linalg.lstsq(dF / scale, f / scale, rcond=None)
-                xa = gx - dX @ coef
-                if np.all(xa > 0):
-                    x = xa
-        self.var.setValue(x)
-        return -max_sweeps, change, g
+            return self.var.value.copy(), g
+
+        scale = max(float(self.left.value), self.med.P0)
+        return picard_iterate(self.var.value.copy(), sweep, tol, max_sweeps, scale, depth,
+                              setter=self.var.setValue)
 
     def solution(self, sweeps, change, t=float("inf"), gamma=None) -> RingSolution:
         med = self.med
@@ -309,6 +285,43 @@ class _Ring:
                             u_faces=u_f, rho_faces=rho_f, flux=m_f, m=m0,
                             u_l=m0 * med.RgT / (self.R * float(self.left.value)), sweeps=sweeps,
                             change=change, imbalance=imb, t=t)
+
+
+def picard_iterate(x, sweep, tol, max_sweeps, scale, depth=3, setter=None):
+    """Fixed-point iteration x <- g(x) with Anderson mixing (type II, ``depth`` previous residuals).
+
+    ``sweep(x)`` returns ``(g(x), aux)``.  The loop stops when max|g(x) - x|/scale < tol (a criterion on
+    the solution change, not a sweep count), leaving g(x) as the solution.  Anderson mixing keeps the
+    fixed point and cuts the number of sweeps about twofold; an accelerated iterate that is not
+    positive falls back to the plain update.  Returns ``(sweeps, change, aux)``, sweeps negative when
+    ``max_sweeps`` was reached.
+    """
+    X, F = [], []
+    change, aux = float("inf"), None
+    for k in range(1, max_sweeps + 1):
+        gx, aux = sweep(x)
+        if not np.all(np.isfinite(gx)):
+            raise SolverFailure("porous ring: non-finite pressure in a Picard sweep", where="radial.picard")
+        f = gx - x
+        change = float(np.max(np.abs(f))) / scale
+        if change < tol:
+            return k, change, aux
+        X.append(gx)
+        F.append(f)
+        if len(F) > depth + 1:
+            X.pop(0)
+            F.pop(0)
+        x = gx
+        if depth and len(F) > 1:
+            dF = np.array([F[i + 1] - F[i] for i in range(len(F) - 1)]).T
+            dX = np.array([X[i + 1] - X[i] for i in range(len(X) - 1)]).T
+            coef, *_ = np.linalg.lstsq(dF / scale, f / scale, rcond=None)
+            xa = gx - dX @ coef
+            if np.all(xa > 0):
+                x = xa
+    if setter is not None:
+        setter(x)
+    return -max_sweeps, change, aux
 
 
 def _check_law(law):

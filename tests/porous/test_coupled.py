@@ -1,0 +1,66 @@
+"""The transient ring coupled to the ODE (leak = "transient")."""
+
+import math
+
+import numpy as np
+import pytest
+
+from cavitypde.cases import load_case
+from cavitypde.model import symmetric
+from cavitypde.porous import exact
+from cavitypde.porous.coupled import MovingRing, solve_transient
+
+
+@pytest.mark.parametrize("law", ["darcy", "ergun-local", "ergun-ambient"])
+def test_lagrangian_ring_steady_limit_second_order(law):
+    """The s = r^2 - R^2 formulation: a huge implicit step is the steady state, and its cavity-face flux
+    converges to the exact steady flux at second order."""
+    med = exact.Medium(d_p=4e-4)
+    R, Rm, Pc = 0.01, 0.05, 5e5
+    m_ex = float(exact.steady_flux(R, Rm, Pc, med, law, reference=True))
+    err = []
+    for n in (16, 32, 64):
+        ring = MovingRing(Rm**2 - R**2, R, med, law, n, med.P0)
+        ring.var.updateOld()
+        m_c, m_o, sw = ring.step(Pc, R, dt=1e6, tol=1e-11, max_sweeps=200)
+        assert abs(m_o / m_c - 1) < 1e-6  # steady: the outer flux equals the cavity flux
+        err.append(abs(m_c / m_ex - 1))
+    orders = np.log2(np.array(err[:-1]) / np.array(err[1:]))
+    assert np.all(orders >= 1.8), (err, orders)
+
+
+@pytest.fixture(scope="module")
+def short_run():
+    p = load_case("S3").params.replace(t_end_star=0.03, n_out=30, thermo="isothermal", leak="transient")
+    return p, solve_transient(p, cells=12, change=0.05)
+
+
+def test_transient_gas_mass_conserved(short_run):
+    """Isothermal: cavity gas + ring gas + outflow - injected gas is constant to the solver tolerances."""
+    p, res = short_run
+    assert res.success and res.model == "transient"
+    H = res.extra["steps"]
+    bal = H["cavity_gas"] + H["ring_mass"] + H["outflow_gas"] - H["injected_gas"]
+    assert np.max(np.abs(bal - bal[0])) < 1e-6 * H["injected_gas"][-1]
+    # the ring really stores gas (the buffer): a sizeable share of the injected gas at the end
+    assert H["ring_mass"][-1] - H["ring_mass"][0] > 0.05 * H["injected_gas"][-1]
+
+
+def test_transient_result_shape_and_dispatch(short_run):
+    p, res = short_run
+    assert res.t[0] == 0 and res.t[-1] == pytest.approx(p.t_end_star * p.t_c)
+    assert np.all(np.diff(res.R) >= 0) and np.all(res.P > 0)
+    np.testing.assert_allclose(res.R_m, np.sqrt(res.R**2 + p.R_m0**2 - p.R0**2))
+    # the ODE solver hands leak=transient over to this solver
+    res2 = symmetric.solve(p.replace(t_end_star=0.005, n_out=10))
+    assert res2.model == "transient" and res2.success
+
+
+def test_transient_buffers_the_pressure(short_run):
+    """Early on the ring soaks up gas that the quasi-steady model lets through: the leak-off at the
+    cavity face exceeds the quasi-steady one, so the cavity pressure is lower (section 4.1)."""
+    p, res = short_run
+    qs = symmetric.solve(p.replace(leak="resolved"))
+    P_qs = np.interp(res.t, qs.t, qs.P)
+    assert res.P.max() < P_qs.max()
+    assert np.all(res.P[1:] <= P_qs[1:] * (1 + 1e-3))
