@@ -50,7 +50,8 @@ def write_run(case, res, out: Path, plot: bool) -> None:
         from cavitypde.plot.figures import overpressure_figure, radius_figure
 
         lab = f"{case.id} ({res.model})"
-        radius_figure([res], [lab], out / "radius.png")
+        ylabel = r"$R_{eff}^* = R_{eff}/D_b$" if res.params.D_b is not None else r"$R^* = R/R_m^0$"
+        radius_figure([res], [lab], out / "radius.png", ylabel=ylabel)
         overpressure_figure([res], [lab], out / "overpressure.png")
         if res.model == "asymmetric":
             from cavitypde.plot.asymmetric import outline_figure
@@ -68,6 +69,8 @@ def run(name, args):
     if not res.success:
         print(f"cavitypde run: solver failure: {res.message} (what was computed is in {out})", file=sys.stderr)
         return 3
+    if res.status == 1:  # stopped by a terminal physical event (e.g. collapse back to R0)
+        print(f"cavitypde run: stopped early: {res.message}", file=sys.stderr)
     print(f"{case.id} {res.model}: R*(t*={res.t_star[-1]:.3g}) = {res.R_star[-1]:.5g}, peak P* = {res.P_star.max():.4g}, "
           f"t_cr* measured {res.t_cr_star_measured:.4g} (estimate {case.params.t_cr_star:.4g}) -> {out}")
     return 0

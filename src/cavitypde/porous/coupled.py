@@ -24,8 +24,9 @@ secant iteration on ``P_ode(P_c) - P_c``: the ring step with boundary value P_c 
 cavity ODE is integrated over the step (``solve_ivp``, the case's method and rtol) with m = m^{n+1}
 held constant -- the same flux the implicit ring step used, so the gas mass of cavity + ring + outflow
 is conserved to the solver tolerances (exactly so in the isothermal model, where the cavity gas mass is
-P pi R^2/(R_g T0)).  The step is first-order in time; dt adapts to keep the relative change of P, R and
-m per step below ``change`` (default 2%), and a step boundary falls on t_inj.
+P pi R^2/(R_g T0)).  The step is first-order in time; dt adapts to keep the relative change of P and R per
+step below ``change`` (default 2%; a step changing them by more than 3x that is redone smaller), and a
+step boundary falls on t_inj.
 """
 
 from __future__ import annotations
@@ -177,7 +178,7 @@ def solve_transient(params, *, cells: int = 48, change: float = 0.02, dt0_star: 
     cells : int
         Ring cells.
     change : float
-        Target relative change of P, R and m per step [-].
+        Target relative change of P and R per step [-].
     dt0_star : float
         First step in units of t_c.
     n_snapshots : int
@@ -215,7 +216,7 @@ def solve_transient(params, *, cells: int = 48, change: float = 0.02, dt0_star: 
     record(t, y, 0.0, 0.0, 0)
     snap_times = list(np.geomspace(1e-3 * t_end, t_end, n_snapshots)) if n_snapshots else []
     snaps, nfev, total_sweeps, status, message = [], 0, 0, 0, "success"
-    m_ref, dPdt = 1e-300, 0.0
+    dPdt = 0.0
     steps = 0
     while t < t_end * (1 - 1e-12):
         steps += 1
@@ -234,8 +235,7 @@ def solve_transient(params, *, cells: int = 48, change: float = 0.02, dt0_star: 
             break
         nfev += fe
         total_sweeps += sw
-        m_ref = max(m_ref, abs(m_new))
-        rel = max(abs(y_new[2] - y[2]) / y[2], abs(y_new[0] - y[0]) / y[0], abs(m_new - m) / m_ref)
+        rel = max(abs(y_new[2] - y[2]) / y[2], abs(y_new[0] - y[0]) / y[0])
         if rel > 3 * change and dt > 1e-12 * tc:  # too big a step: retry smaller (ring state is reset)
             dt *= 0.3
             continue
