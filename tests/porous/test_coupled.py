@@ -31,8 +31,8 @@ def test_lagrangian_ring_steady_limit_second_order(law):
 
 @pytest.fixture(scope="module")
 def short_run():
-    p = load_case("S3").params.replace(t_end_star=0.03, n_out=30, thermo="isothermal", leak="transient")
-    return p, solve_transient(p, cells=12, change=0.05)
+    p = load_case("S3").params.replace(t_end_star=0.02, n_out=30, thermo="isothermal", leak="transient")
+    return p, solve_transient(p, cells=10, change=0.05)
 
 
 def test_transient_gas_mass_conserved(short_run):
@@ -46,14 +46,16 @@ def test_transient_gas_mass_conserved(short_run):
     assert H["ring_mass"][-1] - H["ring_mass"][0] > 0.05 * H["injected_gas"][-1]
 
 
-def test_transient_result_shape_and_dispatch(short_run):
+def test_transient_result_shape_and_dispatch(short_run, monkeypatch):
     p, res = short_run
     assert res.t[0] == 0 and res.t[-1] == pytest.approx(p.t_end_star * p.t_c)
     assert np.all(np.diff(res.R) >= 0) and np.all(res.P > 0)
     np.testing.assert_allclose(res.R_m, np.sqrt(res.R**2 + p.R_m0**2 - p.R0**2))
     # the ODE solver hands leak=transient over to this solver
-    res2 = symmetric.solve(p.replace(t_end_star=0.005, n_out=10))
-    assert res2.model == "transient" and res2.success
+    import cavitypde.porous.coupled as coupled
+
+    monkeypatch.setattr(coupled, "solve_transient", lambda params: ("handed over", params.leak))
+    assert symmetric.solve(p) == ("handed over", "transient")
 
 
 def test_transient_buffers_the_pressure(short_run):

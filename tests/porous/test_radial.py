@@ -128,3 +128,21 @@ def test_explicit_solver_argument():
     b = radial.solve_steady(*RING, MED, "ergun-local", cells=50,
                             solver=LinearGMRESSolver(tolerance=1e-13, criterion="RHS", iterations=2000))
     assert abs(a.u_l / b.u_l - 1) < 1e-8
+
+
+def test_gradient_route_is_wrong_on_cylindrical_mesh():
+    """Why the leak-off comes from the conservative face flux: FiPy's cell gradient ``var.grad`` on a
+    CylindricalGrid1D is the Gauss sum (1/V) sum_f P_f A_f n_f = dP/dr + P/r, so the velocity built from
+    it (or from its face interpolation) does not converge; the conservative flux converges at 2nd order."""
+    med = ex.Medium(d_p=9e-5)
+    R, Rm, Pc = 0.01, 0.05, 3e5
+    u_ex = float(ex.steady_velocity(R, Rm, Pc, med, "darcy"))
+    bad, good = [], []
+    for n in (25, 50, 100):
+        ring = radial._Ring(R, Rm, Pc, med, "darcy", n, 1.0, None)
+        sweeps, change, _ = ring.picard(1e-11, 100)
+        grad0 = ring.var.grad.value[0][0]
+        bad.append(abs(-med.K / med.mu * grad0 / u_ex - 1))
+        good.append(abs(ring.solution(sweeps, change).u_l / u_ex - 1))
+    assert min(bad) > 1.0 and bad[-1] >= bad[0]  # O(1) error that does not decrease
+    assert good[-1] < 1e-4 and good[0] / good[-1] > 12

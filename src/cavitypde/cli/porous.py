@@ -46,6 +46,9 @@ def add_args(name, p):
         p.add_argument("--cells", type=int, default=200, help="FiPy cells across the ring (default 200)")
         p.add_argument("--grading", type=float, default=1.0, help="cell-size ratio outward (default 1: uniform)")
         _medium_args(p)
+        p.add_argument("--transient", type=float, default=None, metavar="TAU",
+                       help="with --out: also run the transient filling of the ring from P0 (cavity face held at P) "
+                            "for TAU relaxation times alpha_g mu (R_m-R)^2/(K P), written as series.pvd + .vtu")
         p.add_argument("--json", action="store_true", help="print JSON instead of a table")
         p.add_argument("--out", default=None, metavar="DIR", help="write leakoff.json and ring.vtu into DIR")
     elif name == "leakoff-map":
@@ -140,6 +143,8 @@ def _run_leakoff(args):
         from cavitypde.io.vtk_porous import write_ring_vtu
 
         with atomic_dir(args.out) as tmp:
+            if args.transient is not None:
+                rep["transient"] = _transient_series(args, sol, tmp)
             write_json(tmp / "leakoff.json", rep)
             write_ring_vtu(tmp / "ring.vtu", sol)
     if args.json:
@@ -151,6 +156,27 @@ def _run_leakoff(args):
         if args.out:
             print(f"wrote {args.out}/leakoff.json and {args.out}/ring.vtu")
     return 0
+
+
+def _transient_series(args, sol, folder):
+    """Fixed-boundary transient run written as a ParaView time series; returns a small summary."""
+    import numpy as np
+
+    from cavitypde.io.vtk_porous import write_ring_series
+    from cavitypde.porous import radial
+
+    if not (args.transient == args.transient and 0 < args.transient <= 100):
+        raise CavityInputError(f"--transient = {args.transient!r} is out of range: accepted 0 < TAU <= 100")
+    med = sol.medium
+    tau = radial.relaxation_time_estimate(args.R, args.Rm, args.P, med)
+    t_end = args.transient * tau
+    t_out = np.geomspace(1e-3 * t_end, t_end, 20)
+    run = radial.solve_transient(args.R, args.Rm, args.P, med, args.law, t_end=t_end, cells=min(args.cells, 100),
+                                 grading=args.grading, dt_max=t_end / 100, growth=1.2, t_out=t_out)
+    pvd = write_ring_series(folder, run.snapshots)
+    return {"relaxation_time_estimate_s": tau, "t_end_s": t_end, "steps": int(run.t.size - 1),
+            "final_u_l_m_s": float(run.u_l[-1]), "final_over_steady": float(run.u_l[-1] / sol.u_l),
+            "series": pvd.name}
 
 
 def run(name, args):

@@ -290,9 +290,10 @@ def _solve(c: BatchInputs, t_out, rtol, atol, fixed_steps, h0, max_steps) -> Bat
         d0 = np.sqrt(np.mean((y0 / sc) ** 2, axis=0))
         d1 = np.sqrt(np.mean((np.array(f) / sc) ** 2, axis=0))
         h = np.clip(0.01 * d0 / np.maximum(d1, 1e-300), 1e-10 * t_end, 1e-3 * t_end)  # Hairer's first guess
-    h_keep = h.copy()
     facmax = np.full(N, 6.0)
     attempts = np.zeros(N, dtype=int)
+    if m == 1 and t_end == 0.0:            # only the initial state was asked for
+        idx = idx[:0]
     while idx.size:
         # next stop: output time or end of injection
         t_next_out = t_out[np.minimum(cur, m - 1)]

@@ -23,6 +23,7 @@ with the event and output bookkeeping vectorised after the loop) in two segments
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 from scipy.integrate import BDF, DOP853, LSODA, RK45, OdeSolution, Radau
@@ -306,7 +307,8 @@ def _lean_solve_ivp(fun, t_span, y0, *, method, t_eval, rtol, atol, events):
     solver = _SOLVERS[method](fun, t0, np.asarray(y0, dtype=float), tf, rtol=rtol, atol=atol)
     term = [i for i, e in enumerate(events) if getattr(e, "terminal", False)]
     direction = [float(getattr(e, "direction", 0.0)) for e in events]
-    ts, ys, interps = [t0], [solver.y.copy()], []
+    ts, ys = [t0], [solver.y.copy()]
+    interps = _LsodaSteps(solver) if isinstance(solver, LSODA) else []
     g_old = [events[i](t0, solver.y) for i in term]
     status, t_stop, message = None, None, ""
     while status is None:
@@ -315,7 +317,7 @@ def _lean_solve_ivp(fun, t_span, y0, *, method, t_eval, rtol, atol, events):
             status = -1
             break
         status = 0 if solver.status == "finished" else None
-        interps.append(solver.dense_output())
+        interps.append(solver.dense_output()) if type(interps) is list else interps.record()
         ts.append(solver.t)
         ys.append(solver.y)
         for j, i in enumerate(term):
@@ -373,38 +375,112 @@ def _crossed(g, g_new, direction) -> bool:
     return (up and direction > 0) or (down and direction < 0) or ((up or down) and direction == 0)
 
 
-def _evaluate_steps(ts, interps, t, side="left"):
+def _evaluate_steps(ts, interps, t, side="left", component=None):
     """Values (n, m) of a piecewise dense output at sorted or unsorted times ``t`` (m,).
 
     Step ``i`` covers ``[ts[i], ts[i+1]]``; a time equal to a step end is given to the step on its
     ``side`` like :class:`scipy.integrate.OdeSolution` does.  LSODA's Nordsieck interpolants are
     evaluated all at once (``y = sum_k yh_k ((t - t_i)/h_i)^k``); other solvers' interpolants one
-    step at a time.
+    step at a time.  ``component``: return only that row (m,).
     """
     t = np.asarray(t, dtype=float)
     seg = np.clip(np.searchsorted(ts, t, side=side) - 1, 0, len(interps) - 1)
-    if interps and all(type(f) is LsodaDenseOutput for f in interps):
-        kmax = max(f.yh.shape[1] for f in interps)
-        C = np.zeros((kmax, interps[0].yh.shape[0], len(interps)))
-        for i, f in enumerate(interps):
-            C[: f.yh.shape[1], :, i] = f.yh.T
-        T = np.array([f.t for f in interps])
-        H = np.array([f.h for f in interps])
+    packed = _pack_nordsieck(interps)
+    if packed is not None:
+        C, T, H = packed
+        kmax = C.shape[0]
         x = (t - T[seg]) / H[seg]
-        y = C[kmax - 1][:, seg]
+        Ck = C if component is None else C[:, component]
+        y = Ck[kmax - 1][..., seg]
         for k in range(kmax - 2, -1, -1):  # Horner
-            y = y * x + C[k][:, seg]
+            y = y * x + Ck[k][..., seg]
         return y
     out = np.empty((interps[0](ts[0]).shape[0], t.size))
     for i in np.unique(seg):
         m = seg == i
         out[:, m] = interps[i](t[m])
-    return out
+    return out if component is None else out[component]
 
 
-def _evaluate(sol, t):
-    """``sol(t)`` for an :class:`~scipy.integrate.OdeSolution` and an array t, vectorised (same values)."""
-    return _evaluate_steps(sol.ts, sol.interpolants, t, side=sol.side) if sol.ascending else sol(t)
+class _LsodaSteps(Sequence):
+    """The interpolants of an LSODA run, recorded cheaply and built on demand.
+
+    ``record()`` after each step copies what ``LSODA._dense_output_impl`` reads (the Nordsieck array
+    of the last step, its order and step size) without building the
+    :class:`~scipy.integrate._ivp.lsoda.LsodaDenseOutput` object; ``self[i]`` builds that object (the
+    same one ``solver.dense_output()`` returns) when something evaluates step ``i``, and
+    :func:`_pack_nordsieck` reads the raw arrays directly.  Recording costs ~1 us a step instead of ~5.
+    """
+
+    def __init__(self, solver):
+        self._solver = solver
+        self._int = solver._lsoda_solver._integrator
+        self._n = solver.n
+        self.steps = []            # (t_old, t, h, order, yh (order+1, n))
+        self._built = {}
+
+    def record(self):
+        iw, rw = self._int.iwork, self._int.rwork
+        order, h, n = int(iw[13]), rw[11], self._n
+        yhT = rw[20:20 + (order + 1) * n].reshape(order + 1, n).copy()
+        if iw[14] < order:
+            yhT[-1] *= (h / rw[10]) ** order
+        self.steps.append((self._solver.t_old, self._solver.t, h, order, yhT))
+
+    def __len__(self):
+        return len(self.steps)
+
+    def __getitem__(self, i):
+        if isinstance(i, slice):
+            return [self[j] for j in range(*i.indices(len(self)))]
+        i = range(len(self))[i]
+        f = self._built.get(i)
+        if f is None:
+            t_old, t, h, order, yhT = self.steps[i]
+            f = self._built[i] = LsodaDenseOutput(t_old, t, h, order, yhT.T.copy())
+        return f
+
+
+_PACKED: dict = {}
+
+
+def _pack_nordsieck(interps):
+    """(C[k, component, step], t_step, h_step) of a list of LSODA interpolants, or None (cached)."""
+    key = (id(interps), len(interps))
+    hit = _PACKED.get(key)
+    if hit is not None and hit[0] is interps:
+        return hit[1]
+    if isinstance(interps, _LsodaSteps) and len(interps):
+        steps = interps.steps
+        yhT = [s[4] for s in steps]
+        T = np.array([s[1] for s in steps])
+        H = np.array([s[2] for s in steps])
+    elif interps and all(type(f) is LsodaDenseOutput for f in interps):
+        yhT = [f.yh.T for f in interps]
+        T = np.array([f.t for f in interps])
+        H = np.array([f.h for f in interps])
+    else:
+        return None
+    widths = [a.shape[0] for a in yhT]
+    kmax, n = max(widths), yhT[0].shape[1]
+    C = np.zeros((len(widths), kmax, n))
+    rows = np.repeat(np.arange(len(widths)), widths)
+    cols = np.arange(len(rows)) - np.repeat(np.cumsum(widths) - widths, widths)
+    C[rows, cols] = np.concatenate(yhT, axis=0)
+    C = np.ascontiguousarray(C.transpose(1, 2, 0))
+    packed = (C, T, H)
+    _PACKED.clear()                     # keep only the latest (one solve's segment)
+    _PACKED[key] = (interps, packed)
+    return packed
+
+
+def _evaluate(sol, t, component=None):
+    """``sol(t)`` (or its row ``component``) for an :class:`~scipy.integrate.OdeSolution` and an array t,
+    vectorised (same values)."""
+    if sol.ascending:
+        return _evaluate_steps(sol.ts, sol.interpolants, t, side=sol.side, component=component)
+    y = sol(t)
+    return y if component is None else y[component]
 
 
 def _event_pressure(Pref):
@@ -426,7 +502,7 @@ def measured_critical_time(dense, t_end, tscale, Pref, thr=CRITICAL_OVERPRESSURE
         if sol is None or b <= a:
             continue
         tt = np.linspace(a, b, 4001) / tscale
-        g = np.abs(_evaluate(sol, tt)[2] / Pref - 1.0) - thr
+        g = np.abs(_evaluate(sol, tt, component=2) / Pref - 1.0) - thr
         idx = np.flatnonzero(g >= 0)
         if idx.size:
             last = (tt, g, idx[-1], sol)

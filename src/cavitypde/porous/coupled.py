@@ -103,7 +103,7 @@ class MovingRing:
         """Gas mass in the ring per unit depth 2 pi sum alpha_g rho ds/2 [kg/m]."""
         return float(2.0 * math.pi * np.sum(self.med.alpha_g * self.var.value / self.med.RgT * 0.5 * self.ds))
 
-    def step(self, P_c, R, dt, tol=1e-9, max_sweeps=60, warm=None):
+    def step(self, P_c, R, dt, tol=1e-8, max_sweeps=60, warm=None):
         """One implicit-Euler step from the stored old state with cavity pressure P_c and radius R.
 
         Picard sweeps start from ``warm`` (e.g. the previous secant trial) or the old state.  Returns
@@ -168,7 +168,7 @@ def _ode_step(p, y, t, dt, Q, m, k):
 
 
 def solve_transient(params, *, cells: int = 48, change: float = 0.02, dt0_star: float = 1e-6,
-                    n_snapshots: int = 0, secant_tol: float = 1e-9, max_steps: int = 200_000):
+                    n_snapshots: int = 0, secant_tol: float = 1e-7, max_steps: int = 200_000):
     """Integrate the symmetric closed model with the transient FiPy ring (``leak = "transient"``).
 
     Parameters

@@ -1,0 +1,148 @@
+"""Benchmarks of the porous-flow solvers (not timed tests).  Prints a markdown section for RESULTS.md.
+
+    .venv/bin/python benchmarks/porous.py            # steady sweeps/time vs cells, transient steps, map
+    .venv/bin/python benchmarks/porous.py --cases    # also R*(t*=1), peak P* of S1-S7 (slow: ~1-3 min a run)
+
+Steady: ergun-local and darcy at R = 10 mm, R_m = 50 mm, P = 5 P0, d_p = 400 um, relative solution change
+1e-10, best of 3.  Transient: fixed-geometry implicit-Euler step (100 cells) and one coupled step of
+``leak=transient`` (48 cells).  Map: ``compute_map`` at the default resolution with 2 workers.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import time
+
+import numpy as np
+
+
+def best(f, n=3):
+    ts = []
+    out = None
+    for _ in range(n):
+        t0 = time.perf_counter()
+        out = f()
+        ts.append(time.perf_counter() - t0)
+    return min(ts), out
+
+
+def steady_table():
+    from cavitypde.porous import exact, radial
+
+    med = exact.Medium(d_p=4e-4)
+    rows = []
+    for law in ("darcy", "ergun-local", "ergun-ambient"):
+        u_ex = float(exact.steady_velocity(0.01, 0.05, 5e5, med, law, reference=True))
+        for n in (50, 100, 200, 400, 800, 1600, 3200):
+            t, s = best(lambda: radial.solve_steady(0.01, 0.05, 5e5, med, law, cells=n, tol=1e-10))
+            rows.append((law, n, t, s.sweeps, abs(s.u_l / u_ex - 1)))
+    return rows
+
+
+def transient_step():
+    from cavitypde.porous import exact, radial
+
+    med = exact.Medium(d_p=9e-5)
+    tau = radial.relaxation_time_estimate(0.01, 0.05, 3e5, med)
+    t0 = time.perf_counter()
+    run = radial.solve_transient(0.01, 0.05, 3e5, med, "ergun-local", t_end=tau, cells=100, dt_max=tau / 100,
+                                 growth=1.2)
+    dt = time.perf_counter() - t0
+    return dt / (run.t.size - 1), run.sweeps / (run.t.size - 1)
+
+
+def coupled_step():
+    from cavitypde.cases import load_case
+    from cavitypde.porous.coupled import solve_transient
+
+    p = load_case("S3").params.replace(t_end_star=0.05, leak="transient", n_out=20)
+    t0 = time.perf_counter()
+    r = solve_transient(p, cells=48)
+    dt = time.perf_counter() - t0
+    return dt / r.extra["n_steps"], r.extra["sweeps"] / r.extra["n_steps"], r.extra["n_steps"]
+
+
+def resolved_call():
+    from cavitypde.cases import load_case
+    from cavitypde.porous.resolved import resolved_leakoff
+
+    out = {}
+    for rd in ("ambient", "local"):
+        p = load_case("S6").params.replace(re_density=rd)
+        n = 300
+        t0 = time.perf_counter()
+        for i in range(n):
+            resolved_leakoff(p, 0.01 + 1e-5 * i, 0.096, 4e5)
+        out[rd] = (time.perf_counter() - t0) / n
+    return out
+
+
+def map_time():
+    from cavitypde.porous.leakmap import compute_map
+
+    t0 = time.perf_counter()
+    cols = compute_map(workers=2, progress=False)
+    t2 = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    compute_map(workers=1, progress=False)
+    t1 = time.perf_counter() - t0
+    return t2, t1, cols["P_ratio"].size
+
+
+def cases_table():
+    from cavitypde.cases import load_case
+    from cavitypde.model import symmetric
+    from cavitypde.porous.coupled import solve_transient
+
+    rows = []
+    for cid in ("S1", "S2", "S3", "S4", "S5", "S6", "S7"):
+        p = load_case(cid).params
+        a = symmetric.solve(p)
+        b = symmetric.solve(p.replace(leak="resolved"))
+        t0 = time.perf_counter()
+        c = solve_transient(p.replace(leak="transient"), cells=32)
+        rows.append((cid, a.R_star[-1], b.R_star[-1], c.R_star[-1], a.P_star.max(), b.P_star.max(), c.P_star.max(),
+                     time.perf_counter() - t0, c.extra["n_steps"]))
+        print(rows[-1], flush=True)
+    return rows
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--cases", action="store_true")
+    a = ap.parse_args()
+    import fipy
+    import numpy
+
+    cpu = platform.processor() or platform.machine()
+    print(f"## porous\n\n`benchmarks/porous.py` on {cpu}, {os.cpu_count()} cores, "
+          f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}; fipy {fipy.__version__}, numpy {numpy.__version__}; "
+          f"load average at start {os.getloadavg()[0]:.1f}.\n")
+    print("Steady ring solve (R = 10 mm, R_m = 50 mm, P = 5 P0, d_p = 400 um; SciPy LU; Picard + Anderson to a "
+          "relative change of 1e-10; best of 3):\n")
+    print("| law | cells | time [s] | sweeps | error of u_l vs exact |\n|---|---|---|---|---|")
+    for law, n, t, sw, e in steady_table():
+        print(f"| {law} | {n} | {t:.3f} | {sw} | {e:.2e} |")
+    ts, ss = transient_step()
+    print(f"\nTransient, fixed geometry (100 cells, ergun-local): {1e3 * ts:.1f} ms per implicit-Euler step, "
+          f"{ss:.1f} Picard sweeps per step.")
+    tc, sc, nc = coupled_step()
+    print(f"Coupled `leak=transient` (S3 to t* = 0.05, 48 cells): {1e3 * tc:.0f} ms per coupled step "
+          f"({sc:.1f} sweeps per step over the secant trials, {nc} steps).")
+    rc = resolved_call()
+    print(f"`resolved_leakoff` scalar call: ambient {1e3 * rc['ambient']:.2f} ms, local {1e3 * rc['local']:.3f} ms.")
+    t2, t1, npts = map_time()
+    print(f"`leakoff-map` default resolution ({npts} points, 2 FiPy solves each): {t2:.1f} s with 2 workers, "
+          f"{t1:.1f} s with 1.")
+    if a.cases:
+        print("\n| case | R*(1) eq. 3.14 | R*(1) resolved | R*(1) transient | peak P* 3.14 | peak P* resolved | "
+              "peak P* transient | transient run [s] | steps |\n|---|---|---|---|---|---|---|---|---|")
+        for r in cases_table():
+            print(f"| {r[0]} | {r[1]:.4f} | {r[2]:.4f} | {r[3]:.4f} | {r[4]:.3f} | {r[5]:.3f} | {r[6]:.3f} | "
+                  f"{r[7]:.0f} | {r[8]} |")
+
+
+if __name__ == "__main__":
+    main()
