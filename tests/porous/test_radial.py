@@ -50,6 +50,7 @@ def test_darcy_converges_to_eq_313_at_high_pressure():
     ring = (0.002, 0.1, 2e6)
     err, orders = _orders("darcy", (40, 80, 160), ring=ring, med=ex.Medium(d_p=9e-5))
     u313 = float(leakoff.darcy_313(*ring, MED.P0, ex.Medium(d_p=9e-5).K, MED.mu))
+    assert float(ex.steady_velocity(*ring, ex.Medium(d_p=9e-5), "darcy")) == pytest.approx(u313, rel=1e-13)
     assert np.all(orders >= 1.8), (err, orders)
 
 

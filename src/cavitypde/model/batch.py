@@ -30,10 +30,11 @@ operations across cases.  Every case has its own time and step size (standard co
 steps land exactly on the output times and on t_inj*.  Finished cases are compacted out of the arrays.
 ``fixed_steps=n`` disables the controller (h = t_end*/n, still landing on the stops) for order tests.
 
-Vectorised, not parallelised: a step of all 10^4 cases is ~70 numpy array operations of length 10^4
-(about 2 ms), against ~25 us of interpreter overhead per step and case for a scalar solve; the
-10^4-case batch of ``benchmarks/ode.py`` then runs in about 1 s on one core, so a process pool
-(whose start-up and pickling alone cost ~0.2 s) is not needed.
+Vectorised, not parallelised: a step of all 10^4 cases is ~300 numpy operations on arrays of 10^4
+(2-3 ms, i.e. ~0.25 us per case and step), against ~15 us of interpreter and solver overhead per step
+and case for a scalar solve; the 10^4-case batch of ``benchmarks/ode.py`` (~390 steps for the slowest
+case) then takes about 1 s of CPU on one core, ten times under the 10 s target, so a process pool
+(which could at best halve it on 2 cores) is not used.
 """
 
 from __future__ import annotations
