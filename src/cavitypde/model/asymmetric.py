@@ -47,7 +47,7 @@ from scipy.integrate import solve_ivp
 from cavitypde.errors import CavityInputError
 from cavitypde.model import leakoff
 from cavitypde.model.result import CavityResult
-from cavitypde.model.symmetric import CRITICAL_OVERPRESSURE, output_times, reynolds_density
+from cavitypde.model.symmetric import CRITICAL_OVERPRESSURE, measured_critical_time, output_times, reynolds_density
 from cavitypde.params import Params
 
 #: Leak-off laws the per-direction model accepts (``Params.leak``).
@@ -306,26 +306,10 @@ def solve(p: Params, *, outer_radius: Callable | float | None = None, model: str
 def critical_time(dense, t_end: float, P0: float, thr: float = CRITICAL_OVERPRESSURE) -> float:
     """Last time [s] at which |P/P0 - 1| = thr (0 if never above, NaN if still above at t_end).
 
-    ``dense`` is a list of ``(t_start, t_stop, OdeSolution)`` whose last state component is P [Pa].
+    ``dense`` is a list of ``(t_start, t_stop, OdeSolution)`` whose last state component is P [Pa];
+    the symmetric model's :func:`~cavitypde.model.symmetric.measured_critical_time` does the work.
     """
-    from scipy.optimize import brentq
-
-    last = None
-    for a, b, sol in dense:
-        if b <= a:
-            continue
-        tt = np.linspace(a, b, 4001)
-        g = np.abs(sol(tt)[-1] / P0 - 1.0) - thr
-        idx = np.flatnonzero(g >= 0)
-        if idx.size:
-            last = (tt, idx[-1], sol)
-    if last is None:
-        return 0.0
-    tt, i, sol = last
-    if i == tt.size - 1:
-        return float("nan") if tt[-1] >= t_end * (1 - 1e-12) else float(tt[-1])
-    f = lambda s: abs(sol(s)[-1] / P0 - 1.0) - thr
-    return float(brentq(f, tt[i], tt[i + 1], xtol=1e-14 * max(1.0, tt[i + 1])))
+    return measured_critical_time(dense, t_end, 1.0, P0, thr, component=-1)
 
 
 def _assemble(p, sysm, theta, R_m0, t, Y, model, status, message) -> CavityResult:

@@ -292,18 +292,19 @@ def _event_pressure(Pref):
     return ev
 
 
-def measured_critical_time(dense, t_end, tscale, Pref, thr=CRITICAL_OVERPRESSURE) -> float:
+def measured_critical_time(dense, t_end, tscale, Pref, thr=CRITICAL_OVERPRESSURE, component=2) -> float:
     """Last time [s] at which |P/P0 - 1| = thr (after it the overpressure stays below thr).
 
     ``dense`` is a list of ``(t_start, t_stop, OdeSolution)`` with solution times in units of
-    ``tscale``.  Returns NaN if |P/P0 - 1| >= thr at the end.
+    ``tscale``; row ``component`` of the state is the pressure in units of ``Pref``.  Returns 0 if
+    the overpressure never reaches thr, NaN if |P/P0 - 1| >= thr at the end.
     """
     last = None
     for a, b, sol in dense:
         if sol is None or b <= a:
             continue
         tt = np.linspace(a, b, 4001) / tscale
-        g = np.abs(evaluate(sol, tt, component=2) / Pref - 1.0) - thr
+        g = np.abs(evaluate(sol, tt, component=component) / Pref - 1.0) - thr
         idx = np.flatnonzero(g >= 0)
         if idx.size:
             last = (tt, g, idx[-1], sol)
@@ -312,8 +313,8 @@ def measured_critical_time(dense, t_end, tscale, Pref, thr=CRITICAL_OVERPRESSURE
     tt, g, i, sol = last
     if i == tt.size - 1:
         return float("nan") if tt[-1] * tscale >= t_end * (1 - 1e-12) else tt[-1] * tscale
-    f = lambda s: abs(sol(s)[2] / Pref - 1.0) - thr
-    return brentq(f, tt[i], tt[i + 1], xtol=1e-14 * max(1.0, tt[i + 1])) * tscale
+    f = lambda s: abs(sol(s)[component] / Pref - 1.0) - thr
+    return float(brentq(f, tt[i], tt[i + 1], xtol=1e-14 * max(1.0, tt[i + 1]))) * tscale
 
 
 def energy_budget(res: CavityResult) -> dict[str, np.ndarray]:
