@@ -28,7 +28,7 @@ def test_leakoff_json(capsys):
 def test_leakoff_out_writes_vtk(tmp_path, capsys):
     out = tmp_path / "lo"
     rc = main(["leakoff", "--R", "0.01", "--Rm", "0.05", "--P", "3e5", "--d-p", "9e-5", "--cells", "40",
-               "--law", "darcy", "--out", str(out)])
+               "--law", "darcy", "--grading", "cos", "--out", str(out)])
     assert rc == 0
     assert "u_resolved_m_s" in capsys.readouterr().out
     m = meshio.read(out / "ring.vtu")
@@ -37,6 +37,7 @@ def test_leakoff_out_writes_vtk(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("argv", [
+    ["--R", "0.01", "--Rm", "0.05", "--P", "2e5", "--d-p", "1e-4", "--grading", "steep"],
     ["--R", "0.05", "--Rm", "0.05", "--P", "2e5", "--d-p", "1e-4"],
     ["--R", "0.06", "--Rm", "0.05", "--P", "2e5", "--d-p", "1e-4"],
     ["--R", "0.01", "--Rm", "0.05", "--P", "0", "--d-p", "1e-4"],
@@ -121,3 +122,14 @@ def test_leakoff_audit_cli(tmp_path, capsys):
     assert (out / "audit.csv").is_file()
     assert main(["leakoff-audit", "S3", "--set", "leak=none", "--out", str(tmp_path / "a2")]) == 2
     assert not (tmp_path / "a2").exists()
+    # the FiPy route on a few output times agrees with the exact route
+    rc = main(["leakoff-audit", "S3", "--set", "t_end_star=0.2", "--set", "n_out=30", "--every", "10",
+               "--method", "fipy", "--cells", "64", "--out", str(tmp_path / "a3"), "--json"])
+    fipy_summ = json.loads(capsys.readouterr().out)
+    from cavitypde.io.output import read_csv
+
+    a = read_csv(out / "audit.csv")
+    b = read_csv(tmp_path / "a3" / "audit.csv")
+    sel = np.isin(a["t_star"], b["t_star"])
+    np.testing.assert_allclose(b["ratio_ambient"], a["ratio_ambient"][sel], rtol=3e-3)
+    np.testing.assert_allclose(b["ratio_local"], a["ratio_local"][sel], rtol=3e-3)

@@ -66,3 +66,14 @@ def test_transient_buffers_the_pressure(short_run):
     P_qs = np.interp(res.t, qs.t, qs.P)
     assert res.P.max() < P_qs.max()
     assert np.all(res.P[1:] <= P_qs[1:] * (1 + 1e-3))
+
+
+def test_critical_time_helper():
+    from cavitypde.porous.coupled import _critical_time
+
+    t = np.array([0.0, 1.0, 2.0, 3.0])
+    P = np.array([1.0, 1.5, 1.005, 1.0]) * 1e5
+    # |P*-1| - 0.01 = 0.49 at t=1 and -0.005 at t=2: crossing at 1 + 0.49/0.495
+    assert _critical_time(t, P, 1e5, 3.0) == pytest.approx(1 + 0.49 / 0.495)
+    assert math.isnan(_critical_time(t, P * np.array([1, 1, 1, 1.5]), 1e5, 3.0))
+    assert _critical_time(t, np.full(4, 1e5), 1e5, 3.0) == 0.0

@@ -44,7 +44,8 @@ def add_args(name, p):
         p.add_argument("--re-density", default="ambient",
                        help="density in Re* of eqs 3.14/3.17: ambient (default, as Pi4) | local")
         p.add_argument("--cells", type=int, default=200, help="FiPy cells across the ring (default 200)")
-        p.add_argument("--grading", type=float, default=1.0, help="cell-size ratio outward (default 1: uniform)")
+        p.add_argument("--grading", default="1", help="cell-size ratio outward (default 1: uniform), "
+                       "'log' (uniform in ln r) or 'cos' (Chebyshev points of ln r: refined at both faces)")
         _medium_args(p)
         p.add_argument("--transient", type=float, default=None, metavar="TAU",
                        help="with --out: also run the transient filling of the ring from P0 (cavity face held at P) "
@@ -131,7 +132,17 @@ def _print_table(rep):
         print(f"  {k:30s} {v:.10g}" if isinstance(v, float) else f"  {k:30s} {v}")
 
 
+def _grading(text):
+    if text in ("log", "cos"):
+        return text
+    try:
+        return float(text)
+    except ValueError:
+        raise CavityInputError(f"--grading = {text!r}: accepted a ratio in [0.5, 2], 'log' or 'cos'") from None
+
+
 def _run_leakoff(args):
+    args.grading = _grading(args.grading)
     for name, v in (("R", args.R), ("Rm", args.Rm), ("P", args.P), ("d_p", args.d_p)):
         if not (v == v and v > 0):
             raise CavityInputError(f"--{name.replace('_', '-')} = {v!r} is out of range: accepted > 0")

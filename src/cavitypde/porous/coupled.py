@@ -267,7 +267,20 @@ def solve_transient(params, *, cells: int = 48, change: float = 0.02, dt0_star: 
                               "csv": {"transient_steps.csv": {
                                   "t_s": H["t"], "R_m": H["R"], "P_Pa": H["P"], "m_cavity_kg_m_s": H["m"],
                                   "m_outer_kg_m_s": H["m_outer"], "ring_gas_kg_m": H["ring_mass"]}}})
+    res.t_cr_measured = _critical_time(H["t"], H["P"], p.P0, t_end)
     return res
+
+
+def _critical_time(t, P, P0, t_end, thr=0.01):
+    """Last time [s] with |P/P0 - 1| = thr, linear between steps (NaN if still above at the end, 0 if never)."""
+    g = np.abs(P / P0 - 1.0) - thr
+    idx = np.flatnonzero(g >= 0)
+    if idx.size == 0:
+        return 0.0
+    i = idx[-1]
+    if i == t.size - 1:
+        return float("nan") if t[-1] >= t_end * (1 - 1e-12) else float(t[-1])
+    return float(t[i] + (t[i + 1] - t[i]) * g[i] / (g[i] - g[i + 1]))
 
 
 def _crossings(t, P, P0):

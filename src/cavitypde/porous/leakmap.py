@@ -37,8 +37,8 @@ import numpy as np
 
 from cavitypde.errors import CavityInputError
 
-#: Default resolution of ``cavitypde leakoff-map`` (256 points, 2 FiPy solves each, cos-graded mesh).
-DEFAULT_GRID = {"n_P": 8, "n_ratio": 8, "n_dp": 4, "R_m": 0.064, "cells": 48}
+#: Default resolution of ``cavitypde leakoff-map`` (196 points, 2 FiPy solves each, cos-graded mesh).
+DEFAULT_GRID = {"n_P": 7, "n_ratio": 7, "n_dp": 4, "R_m": 0.064, "cells": 48}
 #: The paper's range.
 RANGE = {"P_ratio": (1.01, 20.0), "Rm_over_R": (1.05, 50.0), "d_p": (5e-5, 1e-3)}
 METHODS = ("fipy", "exact")
@@ -121,9 +121,9 @@ def _chunk(points, R_m, method, cells, base):
     return [map_point(*pt, R_m, method, cells, base) for pt in points]
 
 
-def compute_map(n_P: int = 8, n_ratio: int = 8, n_dp: int = 4, *, R_m: float = 0.064, method: str = "fipy",
+def compute_map(n_P: int = 7, n_ratio: int = 7, n_dp: int = 4, *, R_m: float = 0.064, method: str = "fipy",
                 cells: int = 48, workers: int | None = None, progress: bool = True, base=None,
-                chunk: int = 8) -> dict[str, np.ndarray]:
+                chunk: int = 7) -> dict[str, np.ndarray]:
     """The map as columns (one row per grid point, ordered d_p slowest, then R_m/R, then P/P0).
 
     Parameters

@@ -21,7 +21,8 @@ uniform or geometrically graded towards the cavity (``grading`` = ratio of neigh
 outward).  The equation is built once with an explicit FaceVariable coefficient; each Picard sweep
 re-evaluates Gamma from the current P (face pressure by linear interpolation, face gradient by the
 two-point difference, including the half-cells at the two Dirichlet faces) *in place* and solves the
-linear problem with the solver passed as ``solver=`` (default: SciPy LU).  Sweeps stop when
+linear problem with the solver passed as ``solver=`` (default: SciPy LU).  The sweeps are
+Anderson-accelerated (:func:`picard_iterate`; the fixed point is Picard's) and stop when
 max|P_new - P_old| / max(P_c, P0) < tol.  Transient problems use implicit Euler steps with Picard sweeps
 inside each step.
 
