@@ -129,6 +129,16 @@ class Params:
     n_out: int = 400
 
     def __post_init__(self) -> None:
+        for f in fields(self):
+            v = getattr(self, f.name)
+            t = str(f.type)
+            if t.startswith("float") and not (v is None and "None" in t):
+                if isinstance(v, bool) or not isinstance(v, (int, float)):
+                    raise CavityInputError(f"{f.name} = {v!r} is not a number: accepted a real value [SI]")
+            elif t == "int" and (isinstance(v, bool) or not isinstance(v, int)):
+                raise CavityInputError(f"{f.name} = {v!r} is not an integer")
+            elif t == "str" and not isinstance(v, str):
+                raise CavityInputError(f"{f.name} = {v!r} is not a string")
         pos = ("Q_E", "d_p", "E_T", "P0", "rho_s", "rho_g0", "mu_g", "R0", "delta", "t_end_star")
         for name in pos:
             v = getattr(self, name)

@@ -78,3 +78,34 @@ def test_limits_darcy_and_small_overpressure():
     np.testing.assert_allclose(u / eps, slope, rtol=1e-5)
     # antisymmetry of the sign: suction for P < P0
     assert leakoff.ergun_314(R, R_m, 0.5 * P0, P0, K, MU, rho, d, AG) < 0
+
+
+def test_building_blocks_against_hand_formulas():
+    """The pieces every other leak-off test reuses, checked against the paper's formulas by hand."""
+    # eq. 3.15: u_bar = (2 + alpha)/(2 + 2 alpha) u, alpha = R_m/R - 1; R_m = 3R gives alpha = 2 -> 2/3
+    assert leakoff.average_velocity_factor(1.0, 3.0) == pytest.approx(2.0 / 3.0, rel=1e-15)
+    assert leakoff.average_velocity_factor(2.0, 2.0 * 1.5) == pytest.approx(2.5 / 3.0, rel=1e-15)
+    # eq. 3.13 is quadratic in P: at P = 5 P0 it is (25 - 1)/(2*5) = 2.4 times K P0/(mu R ln(R_m/R))
+    R, R_m, d = 0.01, 0.03, 90e-6
+    K = kozeny_carman(d, AG)
+    assert K == pytest.approx(0.064 * d * d / (150 * 0.36), rel=1e-14)
+    assert leakoff.darcy_313(R, R_m, 5 * P0, P0, K, MU) == pytest.approx(2.4 * K * P0 / (MU * R * np.log(3.0)), rel=1e-14)
+    # Re* = rho |u| d_p / (mu (1 - alpha_g)); beta Re* = b0 |u|
+    assert leakoff.reynolds_star(-2.0, 1.18, d, MU, AG) == pytest.approx(1.18 * 2.0 * d / (MU * 0.6), rel=1e-15)
+    assert leakoff.inertial_coefficient(1.18, d, MU, AG) == pytest.approx(1.75 / 150 * 1.18 * d / (MU * 0.6), rel=1e-15)
+
+
+def test_314_against_polynomial_roots():
+    """Eq. 3.14 rebuilt from its definitions and solved by numpy.roots, independently of leakoff.py."""
+    R, R_m, P, d, rho = random_inputs(200, seed=3)
+    K = 0.4**3 * d**2 / (150 * 0.6**2)
+    for i in range(R.size):
+        alpha = R_m[i] / R[i] - 1
+        S = K[i] / MU * (P[i] ** 2 - P0**2) / (2 * R[i] * P[i] * np.log(1 + alpha))
+        b = 1.75 / 150 * rho[i] * d[i] / (MU * 0.6) * (2 + alpha) / (2 + 2 * alpha)
+        s = np.sign(S)
+        roots = np.roots([b * s, 1.0, -S])  # (1 + b s u) u = S with sign(u) = s
+        ref = [r.real for r in roots if abs(r.imag) < 1e-12 * abs(r) and np.sign(r.real) == s]
+        assert len(ref) == 1
+        u = leakoff.ergun_314(R[i], R_m[i], P[i], P0, K[i], MU, rho[i], d[i], AG)
+        assert u == pytest.approx(ref[0], rel=1e-8)  # np.roots (eigenvalues) is accurate to ~1e-10 here

@@ -30,10 +30,13 @@ def test_dimensional_equals_dimensionless(cid, thermo):
 
 @pytest.mark.parametrize("cid", ["S1", "S4", "S7"])
 def test_energy_budget_without_leakoff(cid):
-    p = tight(cid, leak="none")
+    # run past t_inj = t_c so that the switch-off of the injection is part of the check
+    p = tight(cid, leak="none", t_end_star=2.0)
     r = symmetric.solve(p)
     e = symmetric.energy_budget(r)
     drift = e["total"] - e["injected"] - e["total"][0]
+    after = r.t >= p.t_injection
+    assert after.sum() > 10 and np.ptp(e["total"][after]) < 1e-7 * p.E_T
     # E_T = 5.6e3 J/m is the scale; rtol 1e-11 on each state component bounds the drift near 1e-9
     assert np.max(np.abs(drift)) / p.E_T < 1e-7
     # the kinetic term is resolved: the allowed drift is below 1e-3 of the peak ring kinetic energy
@@ -50,7 +53,7 @@ def test_energy_budget_detects_leakoff():
 
 @pytest.mark.parametrize("cid", ["S1", "S5"])
 def test_isothermal_conserves_gas_mass(cid):
-    p = tight(cid, leak="none", thermo="isothermal")
+    p = tight(cid, leak="none", thermo="isothermal", t_end_star=2.0)
     r = symmetric.solve(p)
     m = symmetric.gas_mass(r)
     expected = m[0] + p.Q_E * np.minimum(r.t, p.t_injection) / p.h_I
@@ -129,19 +132,46 @@ def test_local_density_reduces_inertia_at_high_pressure():
     """With Re* at the cavity density (P > P0 during injection) the Ergun drag is larger, u_l smaller."""
     amb = symmetric.solve(load_case("S7").params)
     loc = symmetric.solve(load_case("S7", re_density="local").params)
-    assert loc.R_star[-1] != amb.R_star[-1]
+    assert abs(loc.R_star[-1] / amb.R_star[-1] - 1) > 1e-3
     i = np.argmax(amb.P)
     p = amb.params
     u_loc = symmetric.leak_velocity(loc.params, amb.R[i], amb.R_m[i], amb.P[i])
     assert u_loc < amb.u_l[i]
 
 
-def test_failure_is_reported_with_time():
-    """An integrator that cannot proceed reports where and when, and keeps what it computed."""
-    p = load_case("S1", method="RK45", rtol=1e-3, atol=1e-3).params
+def test_failure_is_reported_with_time(monkeypatch):
+    """A step-size collapse is reported with its time, and what was computed up to it is kept."""
+    import cavitypde.porous.resolved as resolved
+
+    # an absurd suction law: the leak-off drains the cavity within a few microseconds
+    monkeypatch.setattr(resolved, "resolved_leakoff", lambda p, R, R_m, P: 1e4 + 0.0 * np.asarray(P))
+    p = load_case("S1", leak="resolved").params
     r = symmetric.solve(p)
-    # RK45 is not stiff-capable but this case is mild; success is fine, failure must carry a message
-    if not r.success:
-        assert "t =" in r.message and r.t.size > 1
-    else:
-        assert r.message == "success"
+    assert r.status == -1 and not r.success
+    assert "failed at t = " in r.message and "step budget" in r.message
+    assert r.t.size >= 2 and np.all(np.isfinite(r.P)) and r.t[-1] < p.t_c
+
+
+@pytest.mark.parametrize("leak", ["none", "darcy", "ergun"])
+@pytest.mark.parametrize("dens", ["ambient", "local"])
+@pytest.mark.parametrize("cid", ["S1", "S4", "S7"])
+def test_formulations_agree_for_every_law(cid, leak, dens):
+    p = tight(cid, leak=leak, re_density=dens, t_end_star=1.5)
+    a = symmetric.solve(p, formulation="dimensional")
+    b = symmetric.solve(p, formulation="dimensionless")
+    assert np.max(np.abs(b.R / a.R - 1)) < 1e-6 and np.max(np.abs(b.P / a.P - 1)) < 1e-6
+
+
+@pytest.mark.parametrize("cid, opts", [("S6", {}), ("S7", {"re_density": "local"}), ("S3", {"leak": "darcy"}),
+                                       ("S5", {"thermo": "isothermal"})])
+def test_reported_leakoff_is_the_one_that_drives_the_pressure(cid, opts):
+    """u_l in the result equals the leak-off implied by the pressure equation (3.7/3.9) along the run."""
+    p = load_case(cid, **opts).params
+    r = symmetric.solve(p)
+    k = 1.0 if p.thermo == "adiabatic" else p.gamma
+    i = slice(1, None, 7)
+    for t, R, V, P, u in zip(r.t[i], r.R[i], r.Rdot[i], r.P[i], r.u_l[i]):
+        Q = symmetric.injection_rate(p, t)
+        dP = symmetric._fast_rhs(p, "dimensional", Q / p.Q_E)(t, (R, V, P))[2]
+        u_implied = ((p.gamma - 1) * Q - k * np.pi * R * R * dP) / (2 * np.pi * p.gamma * R * P) - V
+        assert u_implied == pytest.approx(u, rel=1e-9, abs=1e-9 * max(abs(V), 1e-3))

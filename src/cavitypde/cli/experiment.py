@@ -9,6 +9,8 @@ equivalent-circle model and writes ``comparison.csv`` (one row per measured time
 
 from __future__ import annotations
 
+import math
+
 from pathlib import Path
 
 import numpy as np
@@ -100,6 +102,8 @@ def _print_table(t, R, preds: dict, errs: dict) -> None:
 def run_compare(args) -> int:
     models = _models(args.model)
     exp, case, t, R = _load(args)
+    if not (math.isfinite(args.t0) and abs(args.t0) <= cal.T0_BOUND):
+        raise CavityInputError(f"--t0 = {args.t0!r} s is out of range: accepted |t0| <= {cal.T0_BOUND:g} s")
     results = {m: cal.compare(case.params, t, R, m, t0=args.t0) for m in models}
     out = Path(args.out or f"out/compare-{exp['id']}-{args.model}")
     table = {"t_ms": t * 1e3, "R_eff_meas_mm": R * 1e3}

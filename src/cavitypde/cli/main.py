@@ -33,15 +33,22 @@ def _load_modules():
     return [importlib.import_module(f"cavitypde.cli.{m}") for m in MODULES]
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line usage errors (exit status 2), like every other input error here."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {message.splitlines()[0]} (see {self.prog} --help)\n")
+
+
 def build_parser() -> tuple[argparse.ArgumentParser, dict]:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="cavitypde",
         description="Gas-driven cavity evolution in granular media (SI units throughout).",
     )
     from cavitypde import __version__
 
     parser.add_argument("--version", action="version", version=f"cavitypde {__version__}")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
     table = {}
     for mod in _load_modules():

@@ -22,9 +22,11 @@ from scipy.optimize import brentq
 
 _SOLVERS = {"LSODA": LSODA, "Radau": Radau, "BDF": BDF, "RK45": RK45, "DOP853": DOP853}
 _EPS = np.finfo(float).eps
+#: Default step budget of :func:`lean_solve_ivp` (S1-S7 need a few hundred steps).
+MAX_STEPS = 50_000
 
 
-def lean_solve_ivp(fun, t_span, y0, *, method, t_eval, rtol, atol, events):
+def lean_solve_ivp(fun, t_span, y0, *, method, t_eval, rtol, atol, events, max_steps=MAX_STEPS):
     """``solve_ivp(..., t_eval, events, dense_output=True)`` with the per-step bookkeeping moved out.
 
     The same solver object takes the same steps as in :func:`scipy.integrate.solve_ivp`; what
@@ -33,7 +35,9 @@ def lean_solve_ivp(fun, t_span, y0, *, method, t_eval, rtol, atol, events):
     stored step ends and a vectorised evaluation of the interpolants (:func:`_evaluate`).  Event
     semantics are solve_ivp's: a sign change between step ends in the event's direction, root by
     ``brentq`` (xtol = rtol = 4 eps) on that step's interpolant; a terminal root ends the run
-    (``status = 1``).  Returns an ``OdeResult`` with t, y, sol, t_events, nfev, status, message.
+    (``status = 1``).  Two guards solve_ivp lacks end the run with ``status = -1``: a non-finite
+    state, and more than ``max_steps`` steps (a step-size collapse that would otherwise crawl on).
+    Returns an ``OdeResult`` with t, y, sol, t_events, nfev, status, message.
     """
     t0, tf = float(t_span[0]), float(t_span[1])
     solver = _SOLVERS[method](fun, t0, np.asarray(y0, dtype=float), tf, rtol=rtol, atol=atol)
@@ -47,6 +51,12 @@ def lean_solve_ivp(fun, t_span, y0, *, method, t_eval, rtol, atol, events):
         message = solver.step()
         if solver.status == "failed":
             status = -1
+            break
+        if not np.isfinite(solver.y).all():
+            status, message = -1, f"non-finite state at t = {solver.t:.6g}"
+            break
+        if len(ts) > max_steps:
+            status, message = -1, f"step budget of {max_steps} steps exhausted at t = {solver.t:.6g} (step size collapse)"
             break
         status = 0 if solver.status == "finished" else None
         if type(interps) is list:
@@ -85,7 +95,9 @@ def lean_solve_ivp(fun, t_span, y0, *, method, t_eval, rtol, atol, events):
     te = t_eval[t_eval <= t_end] if len(ts) > 1 else t_eval[:0]
     y = _evaluate_steps(np.asarray(ts), interps, te) if te.size else np.empty((len(ys[0]), 0))
     alt = method in ("LSODA", "BDF")
-    sol = OdeSolution(ts, interps, alt_segment=alt) if len(ts) > 1 else None
+    # a failed run (step-size collapse) may end on steps too short to order: no dense output then
+    ordered = len(ts) > 1 and bool(np.all(np.diff(ts) > 0))
+    sol = OdeSolution(ts, interps, alt_segment=alt) if ordered else None
     messages = {0: "The solver successfully reached the end of the integration interval.",
                 1: "A termination event occurred."}
     return OdeResult(t=te, y=y, sol=sol, t_events=[np.asarray(x) for x in t_events], nfev=solver.nfev,
