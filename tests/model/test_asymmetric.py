@@ -217,7 +217,8 @@ def test_analytic_jacobian_matches_finite_differences(leak_dir, thermo):
     assert np.max(np.abs(J - Jfd) / scale) < 1e-5
 
 
-def test_explicit_method_agrees_with_stiff_default(n1):
+def test_second_stiff_method_agrees_with_default(n1):
+    """BDF and the default LSODA, two independent stiff integrators, give the same trajectory."""
     a = asymmetric.solve(n1.replace(n_dir=16))
     b = asymmetric.solve(n1.replace(n_dir=16, method="BDF"))
     assert abs(a.R[-1] / b.R[-1] - 1.0) < 1e-5 and abs(a.P[-1] / b.P[-1] - 1.0) < 1e-5
