@@ -22,8 +22,12 @@ demo: $(STAMP)
 test: $(STAMP)
 	MPLBACKEND=Agg PYVISTA_OFF_SCREEN=true $(PY) -m pytest -q
 
+# Benchmarks (not tests): figures are printed; record them in benchmarks/RESULTS.md.
 bench: $(STAMP)
+	$(PY) -m pip install --quiet -e '.[bench]'
 	$(PY) benchmarks/ode.py
+	$(PY) benchmarks/porous.py
+	$(PY) benchmarks/pic_gas.py
 
 clean:
 	rm -rf out build *.egg-info src/*.egg-info

@@ -36,7 +36,7 @@ from cavitypde.params import BETA, Params
 CRITICAL_OVERPRESSURE = 0.01
 
 
-def _require_symmetric(p: Params) -> None:
+def require_symmetric(p: Params) -> None:
     if p.R_m0 is None:
         raise CavityInputError("R_m0 is unset: the symmetric model needs R_m0 > R0 [m] (use --model equivalent for buried cases)")
 
@@ -222,7 +222,7 @@ def solve(p: Params, *, formulation: str = "dimensional", model: str = "symmetri
         ``status`` 0 on success, -1 when the integrator failed (the result holds what was computed
         up to the failure and ``message`` says where and when).
     """
-    _require_symmetric(p)
+    require_symmetric(p)
     if formulation not in ("dimensional", "dimensionless"):
         raise CavityInputError(f"formulation = {formulation!r}: accepted dimensional | dimensionless")
     if p.leak == "transient":

@@ -195,9 +195,9 @@ def solve_transient(params, *, cells: int = 48, change: float = 0.02, dt0_star: 
         and the snapshots.
     """
     from cavitypde.model.result import CavityResult
-    from cavitypde.model.symmetric import _require_symmetric, output_times, ring_outer_radius
+    from cavitypde.model.symmetric import require_symmetric, output_times, ring_outer_radius
 
-    _require_symmetric(params)
+    require_symmetric(params)
     p = params
     med = medium_from_params(p)
     law = resolved_law(p)
