@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 
 from cavitypde.cases import load_case
@@ -18,9 +19,40 @@ def _buried_step(out: Path) -> dict:
     return demo_step(out)
 
 
+def _leakoff_step(out: Path) -> dict:
+    """How good is eq. 3.14? The approximation map (exact resolved solutions) and the S1-S7 audit."""
+    from cavitypde.io.output import write_csv
+    from cavitypde.porous import leakmap
+
+    d = out / "leakoff"
+    d.mkdir()
+    cols = leakmap.compute_map(9, 9, 4, method="exact", workers=1, progress=False)
+    write_csv(d / "map.csv", cols)
+    leakmap.map_figures(cols, d)
+    report = {"map": {k: leakmap.region_statement(cols, k) for k in ("ratio_314_ambient", "ratio_314_local")}}
+    for cid in [f"S{i}" for i in range(1, 8)]:
+        p = load_case(cid).params
+        report[cid] = leakmap.audit_summary(leakmap.audit(p, method="exact", every=4), p)
+    return report
+
+
+def _verification_step(out: Path) -> dict:
+    """The gas solver's verification suite (exact solutions, orders, conservation) at default sizes."""
+    from cavitypde import verify
+
+    report = {}
+    for name in verify.PROBLEMS:
+        res = verify.run(name)
+        verify.write_outputs(res, out / "verify" / name)
+        report[name] = {k: res.get(k) for k in ("passed", "metric", "error", "tolerance") if k in res}
+    return report
+
+
 #: Extra demo steps registered by other parts of the package: name -> callable(out_dir) -> dict.
 EXTRA_STEPS: dict = {
     "buried": _buried_step,
+    "leakoff": _leakoff_step,
+    "verification": _verification_step,
 }
 
 
@@ -64,5 +96,15 @@ def run(name, args):
     for cid, r in report["symmetric"].items():
         print(f"{cid}: R*(1) = {r['R_star_t1']:.4f}  peak P* = {r['peak_P_star']:.3f}  "
               f"t_cr* measured {r['t_cr_star_measured']:.3g} / estimate {r['t_cr_star_estimate']:.3g}")
+    for name, r in report.get("verification", {}).items():
+        print(f"verify {name:<14} {'PASS' if r['passed'] else 'FAIL'}  {r.get('metric', 'error')} = {r['error']:.3g} "
+              f"(tolerance {r['tolerance']:.3g})")
+    for key, r in report.get("leakoff", {}).get("map", {}).items():
+        print(f"leak-off map {key}: within 5% at {100 * r['fraction_within_5pct']:.0f}% of points, within 20% at "
+              f"{100 * r['fraction_within_20pct']:.0f}%")
     print(f"figures and data written to {out}/")
+    failed = [n for n, r in report.get("verification", {}).items() if not r["passed"]]
+    if failed:
+        print(f"cavitypde demo: verification failed: {', '.join(failed)}", file=sys.stderr)
+        return 1
     return 0

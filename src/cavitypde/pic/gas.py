@@ -28,7 +28,9 @@ Discretisation (details and measured accuracy in ``docs/pic_gas.md``)
   At rest at uniform P the HLLC momentum flux equals P exactly, so every term is exactly zero in
   floating point: the gas stays at rest across any alpha_g field, sharp edges included.
 * Method of lines with SSP Runge-Kutta (order 2, Heun, or 3, Shu-Osher) and
-  dt = CFL / max((|u|+c)/dx + (|v|+c)/dy).
+  dt = CFL / max[((|u|+c)/dx) a_x + ((|v|+c)/dy) a_y], with a_x = max(alpha_{i-1/2}, alpha_{i+1/2})/alpha_i
+  (same in y) the amplification of the Courant number by the face/cell ratio of alpha_g
+  (:meth:`GasStepper.max_dt`).
 * Drag: explicit sources f_d [N/m^3], q_d [W/m^3] (from parcels), and/or a drag coefficient beta
   [kg m^-3 s^-1] with f_d = -beta (u - u_p), q_d = f_d . u_p, applied point-implicitly inside each
   Runge-Kutta stage (stable at any beta dt/(alpha rho); steady states are those of the exact
@@ -208,6 +210,9 @@ class GasStepper:
             self.afx, self.afy = np.asarray(afx, float), np.asarray(afy, float)
             self.dax = (self.afx[1:] - self.afx[:-1]) / self.params.dx if self.active[0] else 0.0
             self.day = (self.afy[:, 1:] - self.afy[:, :-1]) / self.params.dy if self.active[1] else 0.0
+            # CFL amplification alpha_f/alpha_i of each cell per axis, over the cell size (max_dt)
+            self.cfl_x = np.maximum(self.afx[1:], self.afx[:-1]) / (a * self.params.dx)
+            self.cfl_y = np.maximum(self.afy[:, 1:], self.afy[:, :-1]) / (a * self.params.dy)
         for name, val, shape in (("u_p", u_p, (2, nx, ny)), ("f_d", f_d, (2, nx, ny)),
                                  ("q_d", q_d, (nx, ny))):
             if val is not None and np.shape(val) != shape:
@@ -223,15 +228,28 @@ class GasStepper:
         return primitive(U, self.alpha, self.params.gamma)
 
     def max_dt(self, U):
-        """CFL time step [s] of state ``U``."""
+        r"""CFL time step [s] of state ``U``.
+
+        The face flux carries alpha_f while the cell update divides by alpha_i, so a wave of speed
+        |u| + c moves the cell average as if the cell were alpha_i/alpha_f times narrower.  For the
+        first-order upwind (or HLL-type) update of cell i the coefficient of its own state stays
+        non-negative when
+
+            dt [ (|u|+c)/dx * max(alpha_{i-1/2}, alpha_{i+1/2})/alpha_i
+               + (|v|+c)/dy * max(alpha_{j-1/2}, alpha_{j+1/2})/alpha_i ] <= CFL <= 1,
+
+        (the outflow through each face is at most dt S alpha_f/(alpha_i dx) of the cell content),
+        and SSP Runge-Kutta inherits that bound.  With uniform alpha_g the factors are 1 and the
+        usual dt = CFL / max((|u|+c)/dx + (|v|+c)/dy) is recovered.
+        """
         p = self.params
         W = self.primitive(U)
         c = np.sqrt(p.gamma * W[3] / W[0])
         rate = 0.0
         if self.active[0]:
-            rate = (np.abs(W[1]) + c) / p.dx
+            rate = (np.abs(W[1]) + c) * self.cfl_x
         if self.active[1]:
-            rate = rate + (np.abs(W[2]) + c) / p.dy
+            rate = rate + (np.abs(W[2]) + c) * self.cfl_y
         rmax = float(np.max(rate))
         if not math.isfinite(rmax) or rmax <= 0:
             return math.inf if rmax == 0 else math.nan
