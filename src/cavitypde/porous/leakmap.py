@@ -231,7 +231,7 @@ def map_figures(cols: dict[str, np.ndarray], out: Path) -> list[Path]:
         fig.colorbar(pc, ax=axes[0].tolist(), label="error [%]")
         fig.suptitle(title, fontsize=10)
         f = out / f"map_{key}.png"
-        fig.savefig(f, dpi=110)
+        fig.savefig(f, dpi=110, bbox_inches="tight")
         plt.close(fig)
         files.append(f)
     return files
