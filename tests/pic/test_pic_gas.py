@@ -18,19 +18,93 @@ def _rest(n, m, rng, p=1e5):
 
 
 @pytest.mark.parametrize("bc", [("open", "wall", "symmetry", "open"), "periodic", "wall"])
-def test_well_balanced_any_alpha_field(bc):
-    """Uniform P, u = 0, random alpha_g in [0.3, 1] and random density: the gas stays at rest."""
+@pytest.mark.parametrize("alpha_kind, rho_range", [("uniform", (0.5, 3.0)), ("two_values", (0.1, 10.0))])
+def test_well_balanced_any_alpha_field(bc, alpha_kind, rho_range):
+    """Uniform P, u = 0, random density: the gas stays at rest across any alpha_g field.
+
+    ``uniform``: alpha_g random in [0.3, 1] (exactly at rest, measured 0).  ``two_values``: alpha_g
+    0.01 or 1 cell by cell with density 0.1-10 (a 100-fold jump of alpha and of rho).  There the HLLC
+    star density rho_K (S_K - u_K)/(S_K - S*) is rho_K only to one rounding, so mass and energy fluxes
+    carry ~eps |S| rho errors that turn into pressure differences of relative size ~eps and velocities
+    of ~eps c per step (measured 1.5e-13 m/s after 1000 steps).  The bound asserted is the linear growth
+    of that round-off, max|u| <= n_steps eps max(c), |dP|/P <= n_steps eps: a bounded drift, whereas the
+    CFL without the alpha_f/alpha_i factor blows up (NaN within 100 steps).
+    """
     rng = np.random.default_rng(10)
     n, m = 20, 14
     pr = GasParams(nx=n, ny=m, lx=0.08, ly=0.056, bc=bc)
     W = _rest(n, m, rng)
-    alpha = rng.uniform(0.3, 1.0, (n, m))
+    W[0] = rng.uniform(*rho_range, (n, m))
+    if alpha_kind == "uniform":
+        alpha = rng.uniform(0.3, 1.0, (n, m))
+    else:
+        alpha = np.where(rng.uniform(size=(n, m)) < 0.5, 0.01, 1.0)
     st = GasStepper(pr, alpha_g=alpha)
     dt = st.max_dt(conserved(W, alpha, pr.gamma))
-    U, st = solve_steps(pr, W, 300, dt, alpha_g=alpha)
+    n_steps = 300
+    U, st = solve_steps(pr, W, n_steps, dt, alpha_g=alpha)
     Wf = st.primitive(U)
-    assert np.abs(Wf[1:3]).max() < 1e-10
-    assert np.abs(Wf[3] - 1e5).max() < 1e-10 * 1e5
+    eps = np.finfo(float).eps
+    c_max = math.sqrt(1.4 * 1e5 / W[0].min())
+    assert np.all(np.isfinite(Wf))
+    assert np.abs(Wf[1:3]).max() <= n_steps * eps * c_max
+    assert np.abs(Wf[3] - 1e5).max() <= n_steps * eps * 1e5
+
+
+def _checkerboard_run(cfl, n_steps):
+    """1-D periodic tube, alpha_g alternating 0.4 / 1, air at rest with 1 % pressure noise."""
+    rng = np.random.default_rng(2)
+    n = 32
+    pr = GasParams(nx=n, ny=1, lx=0.128, ly=0.004, bc="periodic", cfl=cfl)
+    W = np.zeros((4, n, 1))
+    W[0] = 1.18
+    W[3] = 1e5 * (1 + 0.01 * rng.standard_normal((n, 1)))
+    alpha = np.where(np.arange(n)[:, None] % 2 == 0, 0.4, 1.0)
+    st = GasStepper(pr, alpha_g=alpha)
+    U, t, umax = conserved(W, alpha, pr.gamma), 0.0, []
+    for _ in range(n_steps):
+        dt = st.max_dt(U)
+        assert math.isfinite(dt)
+        U = st.step(U, dt, t)
+        t += dt
+        umax.append(float(np.abs(st.primitive(U)[1]).max()))
+    return W, st.primitive(U), np.array(umax), st
+
+
+def test_cfl_accounts_for_alpha_face_to_cell_ratio():
+    """CFL 1.0 on an alpha_g checkerboard: stable for 2000 steps (the CFL that ignores the factor
+    max(alpha_f)/alpha_i = 1.75 here blows up after 84 steps, p = 1.8e22 Pa).
+
+    Bounds: the acoustic waves are born with |u| <= max|P' - mean|/(rho c) (linear acoustics, the
+    characteristic variables P' +- Z u are bounded by their initial maximum for a dissipative scheme);
+    afterwards max|u| must not grow: the last 100 steps stay below the maximum of the first 100.
+    """
+    W0, Wf, umax, st = _checkerboard_run(1.0, 2000)
+    assert np.all(np.isfinite(Wf)) and st.n_floor_p == 0 and st.n_floor_rho == 0
+    dp0 = np.abs(W0[3] - W0[3].mean()).max()
+    z = 1.18 * math.sqrt(1.4 * 1e5 / 1.18)
+    assert umax.max() <= dp0 / z
+    assert umax[-100:].max() <= umax[:100].max()
+
+
+def test_max_dt_formula_on_nonuniform_state():
+    """max_dt = cfl / max[(|u|+c)/dx a_x + (|v|+c)/dy a_y], a_x = max(alpha_f left, right)/alpha_i."""
+    rng = np.random.default_rng(21)
+    n, m = 9, 7
+    pr = GasParams(nx=n, ny=m, lx=0.9, ly=0.35, bc=("open", "wall", "periodic", "periodic"),
+                   cfl=0.7, gamma=1.3)
+    W = np.stack([rng.uniform(0.5, 2, (n, m)), rng.uniform(-300, 300, (n, m)),
+                  rng.uniform(-300, 300, (n, m)), rng.uniform(0.5e5, 2e5, (n, m))])
+    alpha = rng.uniform(0.2, 1.0, (n, m))
+    st = GasStepper(pr, alpha_g=alpha)
+    ap = np.pad(alpha, 1, mode="edge")                 # open / wall ends along x: copy
+    ap[1:-1, 0], ap[1:-1, -1] = alpha[:, -1], alpha[:, 0]    # periodic along y
+    ax = np.maximum(ap[:-2, 1:-1] + alpha, ap[2:, 1:-1] + alpha) / (2 * alpha)
+    ay = np.maximum(ap[1:-1, :-2] + alpha, ap[1:-1, 2:] + alpha) / (2 * alpha)
+    c = np.sqrt(1.3 * W[3] / W[0])
+    rate = (np.abs(W[1]) + c) / pr.dx * ax + (np.abs(W[2]) + c) / pr.dy * ay
+    assert st.max_dt(conserved(W, alpha, 1.3)) == pytest.approx(0.7 / rate.max(), rel=1e-14)
+    assert ax.max() > 1.5                              # the factor matters on this state
 
 
 def test_not_balanced_without_nozzling_would_move():
