@@ -49,9 +49,22 @@ def test_failing_check_exits_nonzero(tmp_path):
     ["verify", "sod-x", "--cfl", "0"],
     ["verify", "sod-x", "--cfl", "1.5"],
     ["verify", "all", "--cfl", "-0.1"],
+    ["verify", "sod-x", "--cells", "4"],
+    ["verify", "all", "--cells", "10"],
 ])
 def test_bad_input_one_line_exit_2(argv, capsys, tmp_path):
     assert main(argv + ["--out", str(tmp_path / "o")]) == 2
-    err = capsys.readouterr().err.strip()
+    cap = capsys.readouterr()
+    assert cap.out == ""                       # validated before the table header
+    err = cap.err.strip()
     assert err.startswith("cavitypde verify: error:") and "\n" not in err
     assert not (tmp_path / "o").exists()
+
+
+def test_non_integer_cells_is_one_line_usage_error(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["verify", "--cells", "abc", "sod-x"])
+    assert exc.value.code == 2
+    cap = capsys.readouterr()
+    err = cap.err.strip()
+    assert cap.out == "" and "\n" not in err and "--cells" in err and "'abc'" in err

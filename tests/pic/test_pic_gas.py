@@ -8,6 +8,15 @@ import pytest
 from cavitypde.errors import CavityInputError
 from cavitypde.pic.gas import GasStepper, conserved, primitive, solve, solve_steps
 from cavitypde.pic.params import GasParams
+from cavitypde.verify.common import budget
+
+
+def _solve(params, W0, t_end, **kw):
+    """``solve`` with a step budget of 20 x the expected step count (verify.common.budget): a broken
+    scheme fails the test instead of running for minutes."""
+    res = solve(budget(params, W0, t_end, alpha_g=kw.get("alpha_g")), W0, t_end, **kw)
+    assert res.status in (0, 1), res.message
+    return res
 
 
 def _rest(n, m, rng, p=1e5):
@@ -129,9 +138,9 @@ def test_transpose_symmetry():
     kw = dict(p_far=1.0, rho_far=1.0, limiter="mc")
     a = GasParams(nx=n, ny=m, lx=1.0, ly=0.75, bc=("open", "wall", "symmetry", "open"), **kw)
     b = GasParams(nx=m, ny=n, lx=0.75, ly=1.0, bc=("symmetry", "open", "open", "wall"), **kw)
-    ra = solve(a, W, 0.2, alpha_g=alpha, u_p=up)
+    ra = _solve(a, W, 0.2, alpha_g=alpha, u_p=up)
     Wt = W[[0, 2, 1, 3]].transpose(0, 2, 1)
-    rb = solve(b, Wt, 0.2, alpha_g=alpha.T, u_p=up[::-1].transpose(0, 2, 1))
+    rb = _solve(b, Wt, 0.2, alpha_g=alpha.T, u_p=up[::-1].transpose(0, 2, 1))
     assert ra.n_steps == rb.n_steps
     np.testing.assert_allclose(rb.W[-1][[0, 2, 1, 3]].transpose(0, 2, 1), ra.W[-1], rtol=1e-12,
                                atol=1e-13)
@@ -149,7 +158,7 @@ def _pulse_run(bc_right):
     W[3, :, 0] = 1.0 + dp
     W[0, :, 0] = (1.0 + dp) ** (1 / 1.4)            # isentropic
     W[1, :, 0] = dp / c                            # u = dp/(rho c): right-going
-    res = solve(pr, W, 1.0 / c)                    # the pulse has crossed the right end
+    res = _solve(pr, W, 1.0 / c)                   # the pulse has crossed the right end
     return float(np.abs(res.p[-1] - 1.0).max())
 
 
@@ -166,7 +175,7 @@ def test_open_boundary_relaxes_to_far_field():
     pr = GasParams(nx=40, ny=1, lx=0.16, ly=0.004, bc="open")
     W = np.zeros((4, 40, 1))
     W[0], W[3] = 1.18 * 1.2, 1.2e5
-    res = solve(pr, W, 0.01)
+    res = _solve(pr, W, 0.01)
     assert np.abs(res.p[-1] - 1e5).max() < 1e-2 * 2e4
 
 
@@ -200,6 +209,12 @@ def test_drag_relaxes_toward_particle_velocity_exactly():
     u1 = 2.0 * k / (1 + k)                          # stage 1, backward Euler
     u2 = (0.5 * 0 + 0.5 * u1 + 0.5 * k * 2.0) / (1 + 0.5 * k)
     assert st.primitive(U)[1].mean() == pytest.approx(u2, rel=1e-12)
+    # energy: the drag work f_d . u_p stays in the gas.  Stage 1 adds u_p (m u1 - 0); the RK2 average
+    # halves it to u_p m u1/2 and stage 2 adds u_p (m u2 - m u1/2): in total u_p m u2 per unit volume
+    # (m = alpha rho = 1); the opposite sign of the work would give -u_p m u2.
+    E0 = 1e5 / 0.4
+    dE = U[3] - E0
+    np.testing.assert_allclose(dE, 2.0 * 1.0 * u2, rtol=0, atol=8 * np.finfo(float).eps * E0)
 
 
 def test_injection_goes_into_the_injection_cell():
@@ -214,6 +229,11 @@ def test_injection_goes_into_the_injection_cell():
     assert R[3, i, j] * pr.dx * pr.dy == pytest.approx(5.6e4, rel=1e-14)
     R[:, i, j] = 0
     assert np.abs(R).max() == 0.0
+    # after t_inj the source is off (rhs decides from t unless told)
+    late = GasStepper(GasParams(nx=9, ny=9, lx=0.036, ly=0.036, bc="wall", Q_E=5.6e4, t_inj=1e-3))
+    U = conserved(W, np.ones((9, 9)), pr.gamma)
+    assert np.abs(late.rhs(U, 1e-3)).max() == 0.0 and late.rhs(U, 0.9e-3)[0].max() > 0
+    assert late.rhs(U, 1e-3, inject=True)[0].max() > 0
 
 
 def test_floors_are_counted_and_reported():
@@ -224,9 +244,13 @@ def test_floors_are_counted_and_reported():
     W = np.zeros((4, n, 1))
     W[0], W[3] = 1.0, 0.4
     W[1, :, 0] = np.where(x < 0.5, -2.0, 2.0)
-    res = solve(pr, W, 0.05)
+    res = _solve(pr, W, 0.05)
     assert res.n_floor_p > 0 and "floors hit" in res.message
-    ok = solve(GasParams(nx=n, ny=1, lx=1.0, ly=0.01, bc="open", p_far=0.4, rho_far=1.0), W, 0.05)
+    # its star density is 0.02185 (Toro 2009, table 4.3): a density floor of 0.05 is reached
+    dense = _solve(GasParams(nx=n, ny=1, lx=1.0, ly=0.01, bc="open", p_far=0.4, rho_far=1.0,
+                             rho_floor=0.05), W, 0.05)
+    assert dense.n_floor_rho > 0 and "floors hit: rho" in dense.message
+    ok = _solve(GasParams(nx=n, ny=1, lx=1.0, ly=0.01, bc="open", p_far=0.4, rho_far=1.0), W, 0.05)
     assert ok.n_floor_p == 0 and ok.n_floor_rho == 0
 
 
@@ -235,12 +259,12 @@ def test_result_object_and_output_times():
     W = np.zeros((4, 10, 10))
     W[0], W[3] = 1.18, 1e5
     W[3, :5] = 2e5
-    res = solve(pr, W, 1e-4, t_eval=[0.0, 3e-5, 7e-5])
+    res = _solve(pr, W, 1e-4, t_eval=[0.0, 3e-5, 7e-5])
     assert res.success and res.status == 0
     np.testing.assert_array_equal(res.t, [0.0, 3e-5, 7e-5, 1e-4])
     assert res.W.shape == (4, 4, 10, 10) and res.T.shape == (4, 10, 10)
     np.testing.assert_allclose(res.T[0, 7], 1e5 / (1.18 * 287.0))
-    stopped = solve(pr, W, 1e-4, callback=lambda st, t, U: t > 2e-5)
+    stopped = _solve(pr, W, 1e-4, callback=lambda st, t, U: t > 2e-5)
     assert stopped.status == 1 and stopped.t[-1] > 2e-5
     short = solve(GasParams(nx=10, ny=10, lx=0.04, ly=0.04, bc="wall", max_steps=3), W, 1e-4)
     assert short.status == -1 and short.n_steps == 3 and not short.success
@@ -264,3 +288,91 @@ def test_primitive_conserved_roundtrip():
                   rng.uniform(.5, 2, (6, 5))])
     a = rng.uniform(.3, 1, (6, 5))
     np.testing.assert_allclose(primitive(conserved(W, a, 1.4), a, 1.4), W, rtol=1e-13, atol=1e-15)
+
+
+def test_energy_nozzling_term_p_grad_alpha_dot_up():
+    """Uniform P, u = 0, alpha_g linear in x, uniform u_p = (U, 0): the only residual is the energy
+    term P (alpha_{i+1/2} - alpha_{i-1/2})/dx U (face values: neighbour means, the wall faces take the
+    wall cell's alpha); the fluxes of a uniform gas at rest cancel exactly."""
+    n, m = 10, 3
+    pr = GasParams(nx=n, ny=m, lx=0.5, ly=0.15, bc=("wall", "wall", "periodic", "periodic"))
+    x = pr.x_centres()
+    alpha = np.repeat((0.3 + 1.2 * x)[:, None], m, axis=1)
+    W = np.zeros((4, n, m))
+    W[0], W[3] = 1.0, 1.0e5           # uniform density: the HLLC star density is rho exactly
+    up = np.zeros((2, n, m))
+    up[0] = 3.0
+    R = GasStepper(pr, alpha_g=alpha, u_p=up).rhs(conserved(W, alpha, pr.gamma), 0.0)
+    a = alpha[:, 0]
+    af = np.concatenate([[a[0]], 0.5 * (a[:-1] + a[1:]), [a[-1]]])
+    expect = 1.0e5 * (af[1:] - af[:-1]) / pr.dx * 3.0
+    np.testing.assert_allclose(R[3], np.repeat(expect[:, None], m, axis=1), rtol=1e-13, atol=0)
+    assert np.all(R[3, 1:-1] > 0)
+    # mass and tangential momentum exactly 0; normal momentum up to the rounding of P_i recovered
+    # from alpha P/(gamma-1) (one ulp of P per cell, times alpha_f/dx)
+    assert np.all(R[0] == 0.0) and np.all(R[2] == 0.0)
+    assert np.abs(R[1]).max() <= 4 * np.finfo(float).eps * 1.0e5 / pr.dx
+
+
+def test_explicit_drag_sources_enter_rhs_as_given():
+    """rhs with f_d = F, q_d = Q minus rhs without them is (0, F, Q): exactly for a gas at rest (whose
+    own residual is exactly 0), and to the rounding of the sum for a random state."""
+    rng = np.random.default_rng(31)
+    n, m = 7, 6
+    pr = GasParams(nx=n, ny=m, lx=0.07, ly=0.06, bc=("open", "wall", "symmetry", "open"))
+    alpha = rng.choice([0.25, 0.5, 1.0], (n, m))    # powers of 2: alpha (rho, P)/alpha is exact
+    F = rng.normal(0.0, 1e4, (2, n, m))
+    Q = rng.normal(0.0, 1e6, (n, m))
+    plain = GasStepper(pr, alpha_g=alpha)
+    forced = GasStepper(pr, alpha_g=alpha, f_d=F, q_d=Q)
+    W = np.zeros((4, n, m))
+    W[0], W[3] = 1.0, 1e5            # uniform density: the HLLC star density is rho exactly
+    U = conserved(W, alpha, pr.gamma)
+    assert np.all(plain.rhs(U, 0.0) == 0.0)
+    D = forced.rhs(U, 0.0) - plain.rhs(U, 0.0)
+    assert np.all(D[0] == 0.0) and np.all(D[1:3] == F) and np.all(D[3] == Q)
+    W[0] = rng.uniform(0.5, 2.0, (n, m))
+    W[1:3] = rng.uniform(-20, 20, (2, n, m))
+    W[3] = rng.uniform(0.9e5, 1.1e5, (n, m))
+    U = conserved(W, alpha, pr.gamma)
+    R0 = plain.rhs(U, 0.0)
+    D = forced.rhs(U, 0.0) - R0
+    tol = 4 * np.finfo(float).eps * np.abs(R0).max(axis=(1, 2))
+    assert np.all(D[0] == 0.0)
+    for k, expect in ((1, F[0]), (2, F[1]), (3, Q)):
+        assert np.abs(D[k] - expect).max() <= tol[k]
+
+
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_open_ends_pass_uniform_supersonic_flow(sign):
+    """u = 2c through open ends (both directions): the ghosts copy the interior, the flow stays
+    uniform (to round-off of the flux differences, 1e-12 relative)."""
+    n = 40
+    pr = GasParams(nx=n, ny=1, lx=1.0, ly=1.0 / n, bc="open", p_far=1.0, rho_far=1.0)
+    c = math.sqrt(1.4)
+    W = np.zeros((4, n, 1))
+    W[0], W[1], W[3] = 1.0, sign * 2.0 * c, 1.0
+    res = _solve(pr, W, 0.5)
+    Wf = res.W[-1]
+    np.testing.assert_allclose(Wf[0], 1.0, rtol=1e-12)
+    np.testing.assert_allclose(Wf[1], sign * 2.0 * c, rtol=1e-12)
+    np.testing.assert_allclose(Wf[3], 1.0, rtol=1e-12)
+
+
+def test_open_inflow_takes_far_field_tangential_velocity():
+    """Subsonic inflow through open sides: the ghosts carry the far field's tangential velocity,
+    which is 0 (the far field is at rest); outflow carries the interior's (documented rule)."""
+    from cavitypde.pic.boundary import fill_ghosts
+
+    n, m = 6, 5
+    Wp = np.zeros((4, n + 4, m + 4))
+    Wp[0], Wp[3] = 1.0, 1.0
+    Wp[1, 2:-2, 2:-2] = 0.2                   # flows in through xlo, out through xhi (c = 1.18)
+    Wp[2, 2:-2, 2:-2] = 0.3                   # ... and in through ylo, out through yhi
+    far = ((1.0, 1.0),) * 4
+    fill_ghosts(Wp, ("open",) * 4, far, 1.4)
+    assert np.all(Wp[2, :2, 2:-2] == 0.0)     # xlo inflow: v = far-field 0
+    assert np.all(Wp[2, -2:, 2:-2] == 0.3)    # xhi outflow: v from the interior
+    assert np.all(Wp[1, 2:-2, :2] == 0.0)     # ylo inflow: u = 0
+    assert np.all(Wp[1, 2:-2, -2:] == 0.2)    # yhi outflow: u from the interior
+    assert np.all(Wp[1, :2, 2:-2] > 0) and np.all(Wp[2, 2:-2, :2] > 0)   # normal velocity inward

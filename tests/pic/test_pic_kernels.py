@@ -132,3 +132,67 @@ def test_params_derived_quantities():
     assert p.h_I == pytest.approx(3.5 * 287.0 * p.T_I)
     assert p.injection_cell == (200, 200) and p.dx == pytest.approx(4e-3)
     assert p.bc == ("open",) * 4 and p.p_far == (1e5,) * 4
+
+
+def _toro_hllc(WL, WR, gamma, axis):
+    """Independent HLLC, one face at a time, written from Toro (2009) section 10.4: Davis speeds,
+    S* (eq. 10.37), the star states U*_K (eq. 10.39) and the four-region flux (eqs. 10.38, 10.40)."""
+    n, t = 1 + axis, 2 - axis
+    out = np.empty_like(WL)
+    for i in range(WL.shape[1]):
+        (rl, pl), (rr, pr) = (WL[0, i], WL[3, i]), (WR[0, i], WR[3, i])
+        ul, vl, ur, vr = WL[n, i], WL[t, i], WR[n, i], WR[t, i]
+        cl, cr = np.sqrt(gamma * pl / rl), np.sqrt(gamma * pr / rr)
+        sl, sr = min(ul - cl, ur - cr), max(ul + cl, ur + cr)
+        ss = (pr - pl + rl * ul * (sl - ul) - rr * ur * (sr - ur)) / (rl * (sl - ul) - rr * (sr - ur))
+
+        def cons(r, u, v, p):
+            E = p / (gamma - 1) + 0.5 * r * (u * u + v * v)
+            return np.array([r, r * u, r * v, E])
+
+        def flux(r, u, v, p):
+            E = p / (gamma - 1) + 0.5 * r * (u * u + v * v)
+            return np.array([r * u, r * u * u + p, r * u * v, u * (E + p)])
+
+        def star(r, u, v, p, s):
+            E = p / (gamma - 1) + 0.5 * r * (u * u + v * v)
+            f = r * (s - u) / (s - ss)
+            return f * np.array([1.0, ss, v, E / r + (ss - u) * (ss + p / (r * (s - u)))])
+
+        L, R = (rl, ul, vl, pl), (rr, ur, vr, pr)
+        if 0 <= sl:
+            F = flux(*L)
+        elif sl <= 0 <= ss:
+            F = flux(*L) + sl * (star(*L, sl) - cons(*L))
+        elif ss <= 0 <= sr:
+            F = flux(*R) + sr * (star(*R, sr) - cons(*R))
+        else:
+            F = flux(*R)
+        # local (normal, tangential) -> grid components
+        out[0, i], out[n, i], out[t, i], out[3, i] = F[0], F[1], F[2], F[3]
+    return out
+
+
+@pytest.mark.parametrize("axis", [0, 1])
+def test_hllc_matches_independent_toro_implementation(axis):
+    """500 random pairs (subsonic and supersonic, both directions, density and pressure ratios up to
+    20) against the independent per-face implementation above, rtol 1e-12 (round-off of a few tens of
+    operations on O(1) quantities is ~1e-14; atol 1e-12 of the smallest component scale for fluxes
+    that cancel to ~0)."""
+    rng = np.random.default_rng(40 + axis)
+    n = 500
+    WL, WR = _random_states(rng, n), _random_states(rng, n)
+    WL[1:3] *= rng.choice([0.3, 1.0, 3.0], (2, n))
+    WR[1:3] *= rng.choice([0.3, 1.0, 3.0], (2, n))
+    F = hllc_flux(WL, WR, 1.4, axis)
+    G = _toro_hllc(WL, WR, 1.4, axis)
+    scale = np.abs(G).max(axis=1, keepdims=True)
+    np.testing.assert_allclose(F, G, rtol=1e-12, atol=1e-12 * scale.min())
+    # the sample covers all four regions of the wave fan
+    cl, cr = np.sqrt(1.4 * WL[3] / WL[0]), np.sqrt(1.4 * WR[3] / WR[0])
+    sl = np.minimum(WL[1 + axis] - cl, WR[1 + axis] - cr)
+    sr = np.maximum(WL[1 + axis] + cl, WR[1 + axis] + cr)
+    aL, aR = WL[0] * (sl - WL[1 + axis]), WR[0] * (sr - WR[1 + axis])
+    ss = (WR[3] - WL[3] + aL * WL[1 + axis] - aR * WR[1 + axis]) / (aL - aR)
+    assert (sl > 0).sum() > 10 and (sr < 0).sum() > 10
+    assert ((sl < 0) & (sr > 0) & (ss > 0)).sum() > 50 and ((sl < 0) & (sr > 0) & (ss < 0)).sum() > 50

@@ -33,7 +33,7 @@ def _row(res, seconds):
 
 def run(name, args):
     from cavitypde.io.output import atomic_dir
-    from cavitypde.verify import PROBLEMS, get, run as run_problem, write_outputs
+    from cavitypde.verify import PROBLEMS, check_cells, get, run as run_problem, write_outputs
 
     if args.cells is not None and args.cells <= 0:
         raise CavityInputError(f"--cells = {args.cells} is out of range: accepted a positive integer")
@@ -41,7 +41,8 @@ def run(name, args):
         raise CavityInputError(f"--cfl = {args.cfl} is out of range: accepted 0 < cfl <= 1")
     names = list(PROBLEMS) if args.problem == "all" else [args.problem]
     for n in names:
-        get(n)                                   # unknown names fail before any work
+        get(n)                                   # unknown names and bad sizes fail before any output
+        check_cells(n, args.cells)
     out = args.out or ("out/verify" if args.problem == "all" else f"out/verify/{args.problem}")
     results = []
     print(f"{'problem':<15} {'':<5} {'error':>11} {'tolerance':>11} {'time_s':>7}  metric")

@@ -15,10 +15,25 @@ Two ghost layers per side (the MUSCL stencil).  Per side (xlo, xhi, ylo, yhi):
         p_b = (p + p_far)/2 + Z u_n/2,      u_b = (p - p_far)/(2 Z) + u_n/2.
 
     Entropy and tangential velocity come from the interior on outflow (u_b > 0), from the far field
-    on inflow (rho_b = rho_far (p_b/p_far)^(1/gamma), no tangential velocity).  Supersonic outflow
-    copies the interior.  Outgoing acoustic waves leave without reflection to linear order, the
-    boundary pressure relaxes to p_far, and a gas at rest at p_far stays at rest whatever its density
-    (p_b = p_far and u_b = 0 exactly).
+    on inflow (rho_b = rho_far (p_b/p_far)^(1/gamma), and the far field's tangential velocity, which
+    is 0: the far field is at rest).  Supersonic normal flow, |u_n| >= c, copies the interior: on
+    outflow no characteristic enters; on inflow the far field at rest holds no supersonic stream to
+    take the state from, so the interior is extrapolated (zero gradient).  Outgoing acoustic waves
+    leave without reflection to linear order, and a gas at rest at p_far stays at rest whatever its
+    density (p_b = p_far and u_b = 0 exactly).
+
+    **Not a reservoir in steady through-flow.**  The condition fixes the incoming characteristic
+    p - Z u_n = p_far, so a steady flow through the side has
+
+        p_b = p_far + Z u_n        (u_n the outward normal velocity),
+
+    i.e. the side acts as an acoustic impedance Z = rho c: an inflow at speed |u_n| enters at
+    rho c |u_n| below p_far, an outflow leaves at rho c u_n above it.  In the ``packed-bed`` check
+    (u = 0.19 m/s in the channel) the inlet sits 80 Pa below its 1.02e5 Pa far field, 4 % of the
+    2000 Pa driving difference; at 1.5e5 Pa, 870 Pa.  Pressure disturbances relax to p_far only by
+    the waves leaving; a steady mass flux needs a pressure difference of Z |u_n| at each open end.
+    A problem that needs a prescribed pressure at a through-flow boundary must set p_far higher by
+    that amount (or compare with the measured boundary pressure, as the verification does).
 ``periodic``
     Ghosts copied from the opposite end.
 
@@ -53,8 +68,9 @@ def _open_state(Wi, far, gamma, axis, outward):
     G[n] = ub * outward
     G[t] = np.where(out, ut, 0.0)
     G[3] = pb
-    # supersonic outflow or a non-positive boundary pressure: copy the interior
-    copy = (un >= c) | (pb <= 0.0)
+    # supersonic flow either way (no incoming characteristic on outflow; on inflow the far field at
+    # rest holds no stream to take the state from) or a non-positive boundary pressure: copy
+    copy = (np.abs(un) >= c) | (pb <= 0.0)
     if np.any(copy):
         G[:, copy] = Wi[:, copy]
     return G

@@ -25,8 +25,13 @@ Discretisation (details and measured accuracy in ``docs/pic_gas.md``)
 * **Well-balanced nozzling.**  The nozzling term uses the same face values,
   (P grad alpha)_i = P_i (alpha_{i+1/2} - alpha_{i-1/2})/dx, and the normal-momentum balance of cell
   i is assembled as  -[alpha_{i+1/2}(F_{i+1/2} - P_i) - alpha_{i-1/2}(F_{i-1/2} - P_i)]/dx.
-  At rest at uniform P the HLLC momentum flux equals P exactly, so every term is exactly zero in
-  floating point: the gas stays at rest across any alpha_g field, sharp edges included.
+  At rest at uniform P the HLLC momentum flux equals P exactly, so the momentum residual is zero in
+  floating point; the mass and energy fluxes vanish up to one rounding of the star density
+  rho_K (S_K - u_K)/(S_K - S*) = rho_K.  Measured on seeded random fields: exactly at rest
+  for alpha_g in {0.03, 1} with density 0.1-10 and for alpha_g in [0.3, 1] with density 0.5-3; for
+  alpha_g in {0.01, 1} with density 0.1-10 a round-off drift, max|u| ~ 1e-13 m/s after 1000 steps
+  (bounded by n_steps eps c in the tests).  This holds with the CFL of :meth:`GasStepper.max_dt`,
+  which includes the alpha_f/alpha_i factor; without it such fields are unstable.
 * Method of lines with SSP Runge-Kutta (order 2, Heun, or 3, Shu-Osher) and
   dt = CFL / max[((|u|+c)/dx) a_x + ((|v|+c)/dy) a_y], with a_x = max(alpha_{i-1/2}, alpha_{i+1/2})/alpha_i
   (same in y) the amplification of the Courant number by the face/cell ratio of alpha_g

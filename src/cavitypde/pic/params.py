@@ -67,7 +67,9 @@ class GasParams:
     R_g : float
         Specific gas constant [J kg^-1 K^-1].
     cfl : float
-        Courant number in (0, 1]: ``dt = cfl / max((|u|+c)/dx + (|v|+c)/dy)`` [-].
+        Courant number in (0, 1]: ``dt = cfl / max((|u|+c)/dx a_x + (|v|+c)/dy a_y)`` [-], with
+        a_x = max(alpha_f of the two x faces)/alpha_g of the cell (same in y; 1 for uniform
+        alpha_g), see :meth:`cavitypde.pic.gas.GasStepper.max_dt`.
     limiter : str
         Slope limiter of the MUSCL reconstruction of (rho, u, v, P): ``minmod``, ``vanleer``, ``mc``.
     rk_order : int

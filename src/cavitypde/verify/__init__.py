@@ -26,6 +26,22 @@ PROBLEMS = {
 }
 
 
+#: smallest ``--cells`` each problem accepts (checked before any problem runs)
+MIN_CELLS = {"sod-x": 8, "sod-y": 8, "smooth": 16, "blast2d": 20, "quiescent-bed": 4,
+             "conservation": 4, "injection": 3, "packed-bed": 20}
+
+
+def check_cells(name, cells):
+    """CavityInputError unless ``cells`` is None or a positive integer >= the problem's minimum."""
+    if cells is None:
+        return
+    if not isinstance(cells, int) or isinstance(cells, bool) or cells <= 0:
+        raise CavityInputError(f"--cells = {cells!r} is out of range: accepted a positive integer")
+    lo = MIN_CELLS.get(name, 1)
+    if cells < lo:
+        raise CavityInputError(f"--cells = {cells} is out of range: accepted >= {lo} for {name}")
+
+
 def register(name, func):
     """Add a verification problem: ``func(cells=None) -> dict`` or a ``"module:function"`` string."""
     PROBLEMS[name] = func
@@ -46,8 +62,7 @@ def get(name):
 def run(name, cells=None, cfl=None):
     """Run problem ``name`` at ``cells`` (None: its default size) and Courant number ``cfl`` (None:
     the problem's own); returns its result dict."""
-    if cells is not None and (not isinstance(cells, int) or cells <= 0):
-        raise CavityInputError(f"--cells = {cells!r} is out of range: accepted a positive integer")
+    check_cells(name, cells)
     if cfl is not None:
         return get(name)(cells=cells, cfl=cfl)
     return get(name)(cells=cells)

@@ -28,10 +28,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from cavitypde.errors import CavityInputError
+from cavitypde.errors import CavityInputError, SolverFailure
 from cavitypde.pic.gas import solve
 from cavitypde.pic.params import GasParams
-from cavitypde.verify.common import record
+from cavitypde.verify.common import budget, record
 
 INNER = (1.0, 0.0, 1.0)
 OUTER = (0.125, 0.0, 0.1)
@@ -57,7 +57,11 @@ def radial_reference(nr, t_end=T_END, limiter="minmod", cfl=0.5):
     inside = r < R0
     W[0, :, 0] = np.where(inside, INNER[0], OUTER[0])
     W[3, :, 0] = np.where(inside, INNER[2], OUTER[2])
-    res = solve(pr, W, t_end, alpha_g=alpha, alpha_faces=(rf[:, None], afy))
+    faces = (rf[:, None], afy)
+    res = solve(budget(pr, W, t_end, alpha_g=alpha, alpha_faces=faces), W, t_end, alpha_g=alpha,
+                alpha_faces=faces)
+    if res.status != 0:
+        raise SolverFailure(f"radial reference: {res.message}", where="verify.blast2d")
     Wn = res.W[-1][:, :, 0]
     return r, Wn[0], Wn[1], Wn[3]
 
@@ -75,7 +79,7 @@ def blast_run(n, limiter="minmod", cfl=0.5):
     W = np.zeros((4, n, n))
     W[0] = f * INNER[0] + (1 - f) * OUTER[0]
     W[3] = f * INNER[2] + (1 - f) * OUTER[2]
-    res = solve(pr, W, T_END)
+    res = solve(budget(pr, W, T_END), W, T_END)
     return x, res.W[-1], res
 
 
@@ -112,7 +116,7 @@ def run(cells=None, cfl=None):
     r_ref, rho_ref, _, _ = radial_reference(max(2000, 20 * n), cfl=cfl)
     ref = (r_ref, rho_ref)
     (ex, ey, ed, ead), prof, res = profiles(n, ref, cfl)
-    (cx, cy, cd, cad), _, _ = profiles(n // 2, ref, cfl)
+    (cx, cy, cd, cad), _, res_half = profiles(n // 2, ref, cfl)
     err = max(ex, ey, ed, ead)
     coarse = max(cx, cy, cd, cad)
     tol = tolerance(n)
@@ -120,10 +124,12 @@ def run(cells=None, cfl=None):
                         ("rho_diagonal", "s", "diagonal"), ("rho_radial_ref", "-", "1-D radial")],
              "density")]
     floors = res.n_floor_rho + res.n_floor_p
+    status = max(abs(res.status), abs(res_half.status))
     return record("blast2d", err, tol, f"max L1 density error (x, y, diagonal, axis-diagonal) at {n}^2",
                   prof, plot,
-                  passed=err <= tol and coarse <= tolerance(n // 2) and err < coarse and floors == 0,
+                  passed=err <= tol and coarse <= tolerance(n // 2) and err < coarse and floors == 0
+                  and status == 0,
                   errors={"x_axis": ex, "y_axis": ey, "diagonal": ed, "axis_vs_diagonal": ead},
                   errors_half={"x_axis": cx, "y_axis": cy, "diagonal": cd, "axis_vs_diagonal": cad},
                   tolerance_half=tolerance(n // 2), cells=[n // 2, n], n_steps=res.n_steps,
-                  floor_hits=floors, params=res.params.to_dict())
+                  floor_hits=floors, status=status, params=res.params.to_dict())

@@ -15,7 +15,13 @@ and any further JSON-able details (orders, errors per resolution, step counts, f
 
 from __future__ import annotations
 
+import dataclasses
+import math
+
 import numpy as np
+
+#: step budget of a verification run, in multiples of its expected step count (see :func:`budget`)
+BUDGET_FACTOR = 20
 
 
 def observed_order(n_cells, errors):
@@ -23,6 +29,22 @@ def observed_order(n_cells, errors):
     n = np.asarray(n_cells, dtype=float)
     e = np.asarray(errors, dtype=float)
     return float(-np.polyfit(np.log(n), np.log(e), 1)[0])
+
+
+def budget(params, W0, t_end, alpha_g=None, alpha_faces=None, factor=BUDGET_FACTOR):
+    """``params`` with ``max_steps`` = ``factor`` x the expected step count t_end/dt0.
+
+    dt0 is the CFL step of the initial state.  The wave speeds of the verification problems grow by at
+    most a factor ~2 during a run (Sod: from c_L = 1.18 to u* + c* = 1.9; blast2d similar), so a
+    healthy run needs well under 20 x t_end/dt0 steps; a broken scheme (a run-away state with a
+    collapsing time step) ends with status -1 after that budget instead of hanging the suite.
+    """
+    from cavitypde.pic.gas import GasStepper, conserved
+
+    st = GasStepper(params, alpha_g=alpha_g, alpha_faces=alpha_faces)
+    dt0 = st.max_dt(conserved(np.asarray(W0, float), st.alpha, params.gamma))
+    n = 1 if not math.isfinite(dt0) else max(1, math.ceil(t_end / dt0))
+    return dataclasses.replace(params, max_steps=int(factor * n))
 
 
 def record(name, error, tolerance, metric, profile, plot, passed=None, **details):

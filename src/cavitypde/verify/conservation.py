@@ -17,7 +17,7 @@ import numpy as np
 from cavitypde.errors import CavityInputError
 from cavitypde.pic.gas import GasStepper, conserved, solve
 from cavitypde.pic.params import GasParams
-from cavitypde.verify.common import record
+from cavitypde.verify.common import budget, record
 
 TOL = 1e-12
 SEED = 4
@@ -43,7 +43,7 @@ def run(cells=None, cfl=None):
     st = GasStepper(pr, alpha_g=alpha)
     m0, e0 = st.totals(conserved(W, alpha, pr.gamma))
     times = np.linspace(0.0, 0.5, 11)
-    res = solve(pr, W, 0.5, alpha_g=alpha, t_eval=times)
+    res = solve(budget(pr, W, 0.5, alpha_g=alpha), W, 0.5, alpha_g=alpha, t_eval=times)
     em = np.abs(res.mass - m0) / m0
     ee = np.abs(res.energy - e0) / e0
     err = float(max(em.max(), ee.max()))
@@ -51,6 +51,7 @@ def run(cells=None, cfl=None):
     plot = [("t", [("rel_err_mass", "o-", "mass"), ("rel_err_energy", "s-", "energy")], "relative error")]
     floors = res.n_floor_rho + res.n_floor_p
     return record("conservation", err, TOL, "max relative error of total mass and energy", prof, plot,
-                  passed=err < TOL and floors == 0, n_steps=res.n_steps, mass_rel_err=float(em.max()),
+                  passed=err < TOL and floors == 0 and res.status == 0, n_steps=res.n_steps,
+                  status=res.status, mass_rel_err=float(em.max()),
                   energy_rel_err=float(ee.max()), floor_hits=floors, seed=SEED,
-                  params=pr.to_dict())
+                  params=res.params.to_dict())

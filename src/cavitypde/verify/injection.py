@@ -4,10 +4,13 @@ Air at P0 = 1e5 Pa, rho_g0 = 1.18 kg/m^3 at rest in a walled square of side N x 
 alpha_g = 0.4 inside a disk of radius 0.032 m around the injection cell (the paper's bed of S1, to
 exercise the nozzling term), Q_E = 5.6e4 J m^-1 s^-1 (case S1) into the centre cell as gas at
 T0 = P0/(rho_g0 R_g) = 295.27 K, h_I = gamma/(gamma-1) R_g T0 = 2.966e5 J/kg (eq. in section 2.2), to
-t = 1 ms with injection ending at t_inj = 0.6 ms (the step is cut to hit t_inj).
+t = 1 ms with injection ending at t_inj = 0.63 ms (the step is cut to hit t_inj; 0.63 ms is not one
+of the output times 0, 0.1, ..., 1 ms, so a step that crosses t_inj uncut would inject too much or too
+little and fail the check).
 
 Check: E(t) = E0 + Q_E min(t, t_inj) and M(t) = M0 + Q_E min(t, t_inj)/h_I with relative error below
-1e-12 at every stored time.
+1e-12 at every stored time.  The reference uses the enthalpy computed here from its definition,
+h_I = gamma/(gamma-1) R_g T0 with T0 = P0/(rho_g0 R_g), not the solver's ``params.h_I``.
 """
 
 from __future__ import annotations
@@ -17,12 +20,12 @@ import numpy as np
 from cavitypde.errors import CavityInputError
 from cavitypde.pic.gas import GasStepper, conserved, solve
 from cavitypde.pic.params import GasParams
-from cavitypde.verify.common import record
+from cavitypde.verify.common import budget, record
 
 TOL = 1e-12
 Q_E = 5.6e4
 T_END = 1.0e-3
-T_INJ = 0.6e-3
+T_INJ = 0.63e-3
 
 
 def run(cells=None, cfl=None):
@@ -40,10 +43,12 @@ def run(cells=None, cfl=None):
     st = GasStepper(pr, alpha_g=alpha)
     m0, e0 = st.totals(conserved(W, alpha, pr.gamma))
     times = np.linspace(0.0, T_END, 11)
-    res = solve(pr, W, T_END, alpha_g=alpha, t_eval=times)
+    res = solve(budget(pr, W, T_END, alpha_g=alpha), W, T_END, alpha_g=alpha, t_eval=times)
     tin = np.minimum(res.t, T_INJ)
     e_ex = e0 + Q_E * tin
-    m_ex = m0 + Q_E * tin / pr.h_I
+    T0 = 1.0e5 / (1.18 * 287.0)
+    h_I = 1.4 / (1.4 - 1.0) * 287.0 * T0                 # J/kg, section 2.2
+    m_ex = m0 + Q_E * tin / h_I
     em = np.abs(res.mass - m_ex) / m_ex
     ee = np.abs(res.energy - e_ex) / e_ex
     err = float(max(em.max(), ee.max()))
@@ -55,6 +60,7 @@ def run(cells=None, cfl=None):
              "relative error")]
     floors = res.n_floor_rho + res.n_floor_p
     return record("injection", err, TOL, "max relative error of total mass and energy vs exact", prof,
-                  plot, passed=err < TOL and floors == 0, n_steps=res.n_steps, h_I=pr.h_I,
+                  plot, passed=err < TOL and floors == 0 and res.status == 0, n_steps=res.n_steps,
+                  status=res.status, h_I=h_I,
                   mass_rel_err=float(em.max()), energy_rel_err=float(ee.max()), floor_hits=floors,
-                  p_max_Pa=float(res.p[-1].max()), params=pr.to_dict())
+                  p_max_Pa=float(res.p[-1].max()), params=res.params.to_dict())

@@ -12,7 +12,13 @@ limiter, SSP-RK3, CFL 0.4 on N/2 and N cells a side (default N = 64; the order i
 N/4, N/2, N when N >= 64).  Initial data and the reference are point values at cell centres
 (the difference from cell averages is O(h^2), consistent with a second-order scheme).
 
-Check: observed order of the L1 density error >= 1.8.
+Check: observed order of the L1 density error >= 1.8.  The default scheme of the solver (minmod,
+SSP-RK2) is run too, on N/2 and N: minmod sets the slope to zero in the cells where a component of
+the gradient changes sign (a band of O(1) cells along the vortex's ridge lines), a first-order error
+there, second order elsewhere.  Asymptotically that band's weight shrinks like h and the order tends to
+2, but at 32-64 cells it still counts; the floor 1.5 is halfway between first order (all-clipped) and
+second order, which a first-order reconstruction (order ~1) or a first-order time integrator fails.
+(Measured: 1.38 for 16 -> 32, 1.86 for 32 -> 64, 1.89 for 64 -> 128.)
 """
 
 from __future__ import annotations
@@ -22,9 +28,10 @@ import numpy as np
 from cavitypde.errors import CavityInputError
 from cavitypde.pic.gas import solve
 from cavitypde.pic.params import GasParams
-from cavitypde.verify.common import observed_order, record
+from cavitypde.verify.common import budget, observed_order, record
 
 ORDER_MIN = 1.8
+ORDER_MIN_MINMOD = 1.5
 L = 10.0
 T_END = 2.0
 B = 5.0
@@ -49,7 +56,8 @@ def vortex_error(n, limiter="mc", rk_order=3, cfl=0.4):
     pr = GasParams(nx=n, ny=n, lx=L, ly=L, bc="periodic", limiter=limiter, rk_order=rk_order,
                    cfl=cfl, R_g=1.0, p_far=1.0, rho_far=1.0, gamma=G)
     x = pr.x_centres()
-    res = solve(pr, vortex(x, x), T_END)
+    W0 = vortex(x, x)
+    res = solve(budget(pr, W0, T_END), W0, T_END)
     ex = vortex(x, x, T_END)
     err = float(np.mean(np.abs(res.rho[-1] - ex[0])))
     return err, x, res.rho[-1], ex[0], res
@@ -61,16 +69,29 @@ def run(cells=None, cfl=None):
     if n < 16:
         raise CavityInputError(f"--cells = {n} is out of range: accepted >= 16 for smooth")
     ns = [n // 4, n // 2, n] if n >= 64 else [n // 2, n]
-    errs = []
+    cfl = 0.4 if cfl is None else cfl
+    errs, status = [], 0
     for k in ns:
-        e, x, rho, rho_ex, res = vortex_error(k, cfl=0.4 if cfl is None else cfl)
+        e, x, rho, rho_ex, res = vortex_error(k, cfl=cfl)
         errs.append(e)
+        status = status or res.status
     order = observed_order(ns, errs)
+    # the default scheme (minmod, SSP-RK2) on the finest pair
+    ns2 = [n // 2, n]
+    errs2 = []
+    for k in ns2:
+        e2, *_, res2 = vortex_error(k, limiter="minmod", rk_order=2, cfl=cfl)
+        errs2.append(e2)
+        status = status or res2.status
+    order2 = observed_order(ns2, errs2)
     j = int(np.argmin(np.abs(x - (0.5 * L + T_END))))
     prof = {"x": x, "rho": rho[:, j], "rho_exact": rho_ex[:, j]}
     plot = [("x", [("rho", "o", "rho (y = y_c)"), ("rho_exact", "-", "exact")], "density")]
     pair_order = observed_order(ns[-2:], errs[-2:])
+    ok = order >= ORDER_MIN and pair_order >= ORDER_MIN and order2 >= ORDER_MIN_MINMOD and status == 0
     return record("smooth", order, ORDER_MIN, "observed order of the L1 density error (error = order)",
-                  prof, plot, passed=order >= ORDER_MIN and pair_order >= ORDER_MIN, cells=ns,
-                  l1_errors=errs, order=order, finest_pair_order=pair_order, order_min=ORDER_MIN,
+                  prof, plot, passed=ok, cells=ns, l1_errors=errs, order=order,
+                  finest_pair_order=pair_order, order_min=ORDER_MIN, cells_minmod_rk2=ns2,
+                  l1_errors_minmod_rk2=errs2, order_minmod_rk2=order2,
+                  order_min_minmod_rk2=ORDER_MIN_MINMOD, status=status,
                   n_steps=res.n_steps, params=res.params.to_dict())
