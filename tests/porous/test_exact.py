@@ -27,11 +27,12 @@ def test_darcy_is_eq_313():
     np.testing.assert_allclose(u, u313, rtol=1e-13)
 
 
+@pytest.mark.parametrize("Pc", [5e5, 0.9e5, 0.5e5])  # blowing and suction (P_c < P0: u < 0)
 @pytest.mark.parametrize("law", ["darcy", "ergun-local", "ergun-ambient"])
-def test_profile_satisfies_momentum_and_boundary_values(law):
+def test_profile_satisfies_momentum_and_boundary_values(law, Pc):
     """P(r) of the exact solution has P(R)=P_c, P(R_m)=P0 and uniform m = r rho u with u from 3.10."""
-    R, Rm, Pc = 0.01, 0.05, 5e5
-    r = np.linspace(R, Rm, 201)
+    R, Rm = 0.01, 0.05
+    r = np.linspace(R, Rm, 401)
     P = ex.steady_profile(r, R, Rm, Pc, MED, law)
     assert abs(P[0] / Pc - 1) < 1e-10 and abs(P[-1] / MED.P0 - 1) < 1e-12
     m = float(ex.steady_flux(R, Rm, Pc, MED, law, reference=True))
@@ -39,15 +40,17 @@ def test_profile_satisfies_momentum_and_boundary_values(law):
     rhoF = {"darcy": 0.0, "ergun-local": P / MED.RgT, "ergun-ambient": MED.rho_g0}[law]
     G = MED.mu / MED.K * u + MED.c_F * rhoF * u * np.abs(u)
     # integrate the momentum law with this u: int_r^Rm G dr = P(r) - P0
-    # trapezoidal int_r^Rm G dr on 201 points: error O(h^2) ~ 1e-4 of the drop
+    # trapezoidal int_r^Rm G dr on 401 points: error O(h^2), measured <= 1.2e-4 of the drop (ergun-ambient
+    # at P_c = 0.5 P0, the steepest profile; exactly 4x smaller than on 201 points)
     seg = 0.5 * (G[1:] + G[:-1]) * np.diff(r)
     drop = np.concatenate([np.cumsum(seg[::-1])[::-1], [0.0]])
-    np.testing.assert_allclose(drop, P - MED.P0, rtol=0, atol=3e-4 * (Pc - MED.P0))
+    np.testing.assert_allclose(drop, P - MED.P0, rtol=0, atol=3e-4 * abs(Pc - MED.P0))
 
 
-def test_ergun_local_closed_form_against_ode():
+@pytest.mark.parametrize("Pc", [1.2e6, 0.9e5, 0.5e5])  # suction too: the sign of the quadratic's root
+def test_ergun_local_closed_form_against_ode(Pc):
     """ergun-local: the quadratic closed form equals shooting on -dP/dr = A m/(rP) + c_F m|m| RgT/(r^2 P)."""
-    R, Rm, Pc = 0.003, 0.09, 1.2e6
+    R, Rm = 0.003, 0.09
     m = float(ex.ergun_local_flux(R, Rm, Pc, MED))
     A = MED.mu * MED.RgT / MED.K
     f = lambda r, y: [-(A * m / (r * y[0]) + MED.c_F * MED.RgT * m * abs(m) / (r * r * y[0]))]
@@ -96,6 +99,34 @@ def test_linear_in_overpressure():
             errs.append(abs(u / (eps * MED.P0) / lim - 1))
         assert errs[0] < 0.2 and errs[2] < 1e-3
         assert errs[0] / errs[1] > 8 and errs[1] / errs[2] > 8  # first order in eps
+
+
+def test_ambient_exact_tends_to_eq317_near_ambient_pressure():
+    """Eq. 3.17 is Ergun with rho_g0 integrated for incompressible flow (u = u_l R/r): the exact
+    ergun-ambient solution differs from it only through the density variation, so
+    u_exact/u_317 - 1 = O(P - P0): the Darcy part gives (P + P0)/(2P) - 1 = -eps/2 + O(eps^2), and the
+    inertial terms (both ~ eps^2 of the drop) agree to leading order."""
+    R, Rm = 0.01, 0.05
+    gaps = []
+    for eps in (1e-2, 1e-3, 1e-4):
+        P = MED.P0 * (1 + eps)
+        u_ex = float(ex.steady_velocity(R, Rm, P, MED, "ergun-ambient", reference=True))
+        u317 = float(leakoff.ergun_317(R, Rm, P, MED.P0, MED.K, MED.mu, MED.rho_g0, MED.d_p, MED.alpha_g))
+        gaps.append((u_ex / u317 - 1) / eps)
+    # (u_exact/u_317 - 1)/eps -> -1/2, itself with an O(eps) remainder (measured 0.017, 0.0025, 0.00025)
+    dev = np.abs(np.array(gaps) + 0.5)
+    assert np.all(dev < 5 * np.array([1e-2, 1e-3, 1e-4])) and np.all(dev[:-1] / dev[1:] > 5), gaps
+
+
+def test_medium_constants_from_the_paper():
+    """Kozeny-Carman K = alpha^3 d^2/(150 (1-alpha)^2) and the Forchheimer constant of Ergun's 1.75,
+    c_F = 1.75 (1 - alpha)/(alpha^3 d), written out for alpha_g = 0.4, d_p = 400 um."""
+    med = ex.Medium(d_p=400e-6)
+    assert med.alpha_g == 0.4
+    assert med.K == pytest.approx(0.4**3 * (400e-6) ** 2 / (150 * 0.6**2), rel=1e-14)
+    assert med.K == pytest.approx(1.8962962962962963e-10, rel=1e-14)
+    assert med.c_F == pytest.approx(1.75 * (1 - 0.4) / (0.4**3 * 400e-6), rel=1e-14)
+    assert med.c_F == pytest.approx(41015.625, rel=1e-14)
 
 
 def test_small_particles_reduce_to_darcy_and_eq314_to_313():

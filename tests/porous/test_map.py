@@ -33,20 +33,37 @@ def test_map_point_fipy_agrees(pt):
     assert abs(row["fipy_error_ambient"]) < 3e-3 and abs(row["fipy_error_local"]) < 3e-3
 
 
-def test_map_parallel_equals_serial_and_regions():
-    """A 2x3x2 map: 2 workers give bit-identical columns to 1 worker; region statement is consistent."""
+def test_map_parallel_equals_serial():
+    """A 2x3x2 map: 2 workers give bit-identical columns to 1 worker (in this process)."""
     a = leakmap.compute_map(2, 3, 2, method="fipy", cells=16, workers=1, progress=False, chunk=3)
     b = leakmap.compute_map(2, 3, 2, method="fipy", cells=16, workers=2, progress=False, chunk=3)
     assert a.keys() == b.keys()
     for k in a:
         np.testing.assert_array_equal(a[k], b[k])
-    s = leakmap.region_statement(a, "ratio_314_ambient")
-    err = np.abs(a["ratio_314_ambient"] - 1)
-    assert s["fraction_within_5pct"] == pytest.approx(np.mean(err < 0.05))
-    assert np.all(err[a["Re_star_ambient"] < s["Re_star_below_which_within_5pct"]] < 0.05)
     # the grid covers the paper's range
     assert a["P_ratio"].min() == pytest.approx(1.01) and a["P_ratio"].max() == pytest.approx(20)
     assert a["Rm_over_R"].max() == pytest.approx(50) and a["d_p_m"].min() == pytest.approx(5e-5)
+
+
+def test_region_statement_hand_built():
+    """Four points with errors 1%, 10%, 30%, 4%: the fractions, thresholds and per-d_p shares by hand."""
+    cols = {"ratio_314_ambient": np.array([1.01, 0.9, 1.3, 1.04]), "Re_star_ambient": np.array([1.0, 5.0, 20.0, 3.0]),
+            "P_ratio": np.array([1.5, 2.0, 10.0, 3.0]), "d_p_m": np.array([1e-4, 1e-4, 4e-4, 4e-4])}
+    s = leakmap.region_statement(cols, "ratio_314_ambient")
+    assert s["points"] == 4 and s["min_ratio"] == 0.9 and s["max_ratio"] == 1.3
+    assert s["max_abs_error"] == pytest.approx(0.3)
+    # 5%: points 1 and 4 pass; the failing ones have Re* 5, 20 and P/P0 2, 10
+    assert s["fraction_within_5pct"] == 0.5
+    assert s["Re_star_below_which_within_5pct"] == 5.0 and s["P_ratio_below_which_within_5pct"] == 2.0
+    assert s["fraction_within_5pct_by_d_p"] == {"100um": 0.5, "400um": 0.5}
+    # 20%: only point 3 fails
+    assert s["fraction_within_20pct"] == 0.75
+    assert s["Re_star_below_which_within_20pct"] == 20.0 and s["P_ratio_below_which_within_20pct"] == 10.0
+    assert s["fraction_within_20pct_by_d_p"] == {"100um": 1.0, "400um": 0.5}
+    # everything within: the thresholds are infinite
+    cols["ratio_314_ambient"] = np.ones(4)
+    s = leakmap.region_statement(cols, "ratio_314_ambient")
+    assert s["fraction_within_5pct"] == 1.0 and s["Re_star_below_which_within_5pct"] == float("inf")
 
 
 def test_progress_bar_writes_to_stream():
@@ -65,3 +82,19 @@ def test_map_bad_input():
         leakmap.compute_map(1, 3, 2, progress=False)
     with pytest.raises(CavityInputError):
         leakmap.compute_map(3, 3, 2, method="magic", progress=False)
+    for kw in ({"cells": 1}, {"workers": 0}, {"workers": -2}, {"cells": 2.5}):
+        with pytest.raises(CavityInputError):
+            leakmap.compute_map(2, 2, 2, progress=False, **kw)
+
+
+@pytest.mark.parametrize("argv", [["--cells", "1"], ["--workers", "0"], ["--workers", "-1"]])
+def test_map_cli_bad_counts_before_progress(argv, tmp_path, capsys):
+    """Bad --cells / --workers: one-line error, exit 2, no progress bar, nothing written."""
+    from cavitypde.cli.main import main
+
+    out = tmp_path / "m"
+    rc = main(["leakoff-map", "--out", str(out), "--n-P", "2", "--n-ratio", "2", "--n-dp", "2", *argv])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and err.startswith("cavitypde leakoff-map: error:") and "\n" not in err
+    assert "[" not in err and "/8" not in err  # the bar is "leakoff-map [###...] k/8"
+    assert not out.exists()

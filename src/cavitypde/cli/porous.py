@@ -44,8 +44,9 @@ def add_args(name, p):
         p.add_argument("--re-density", default="ambient",
                        help="density in Re* of eqs 3.14/3.17: ambient (default, as Pi4) | local")
         p.add_argument("--cells", type=int, default=200, help="FiPy cells across the ring (default 200)")
-        p.add_argument("--grading", default="1", help="cell-size ratio outward (default 1: uniform), "
-                       "'log' (uniform in ln r) or 'cos' (Chebyshev points of ln r: refined at both faces)")
+        p.add_argument("--grading", default="cos", help="'cos' (default: Chebyshev points of ln r, refined at both "
+                       "faces; second order also for thick rings), 'log' (uniform in ln r) or a cell-size ratio "
+                       "outward (1: uniform; inaccurate for R_m/R >> 10 at 200 cells)")
         _medium_args(p)
         p.add_argument("--transient", type=float, default=None, metavar="TAU",
                        help="with --out: also run the transient filling of the ring from P0 (cavity face held at P) "
@@ -82,7 +83,11 @@ def add_args(name, p):
         p.add_argument("--log", action="store_true", help="logarithmic colour scale")
 
 
-def leakoff_report(R, R_m, P, d_p, *, law="ergun-local", re_density="ambient", cells=200, grading=1.0,
+#: |u_resolved/u_exact - 1| above which ``leakoff`` warns on stderr that the mesh is too coarse
+MESH_WARNING = 1e-2
+
+
+def leakoff_report(R, R_m, P, d_p, *, law="ergun-local", re_density="ambient", cells=200, grading="cos",
                    alpha_g=0.4, mu=1.81e-5, P0=1.0e5, rho_g0=1.18):
     """Resolve one ring and compare with eqs 3.13, 3.14, 3.17.  Returns ``(report dict, RingSolution)``."""
     from cavitypde.model import leakoff
@@ -149,6 +154,11 @@ def _run_leakoff(args):
     rep, sol = leakoff_report(args.R, args.Rm, args.P, args.d_p, law=args.law, re_density=args.re_density,
                               cells=args.cells, grading=args.grading, alpha_g=args.alpha_g, mu=args.mu,
                               P0=args.P0, rho_g0=args.rho_g0)
+    err = rep["resolved_vs_exact_rel_error"]
+    if abs(err) > MESH_WARNING:
+        print(f"cavitypde leakoff: warning: the resolved leak-off differs from the exact solution by {100 * err:+.2g}% "
+              f"({sol.cells} cells, grading {args.grading}): refine --cells"
+              + ("" if args.grading == "cos" else " or use --grading cos"), file=sys.stderr)
     if args.out:
         from cavitypde.io.output import atomic_dir, write_json
         from cavitypde.io.vtk_porous import write_ring_vtu
@@ -202,15 +212,16 @@ def run(name, args):
 
         return run_audit_command(args)
     if name == "show":
-        from cavitypde.plot.show import render
+        from cavitypde.plot.show import load, render
 
         out = Path(args.out)
         if out.suffix.lower() != ".png":
             raise CavityInputError(f"--out {args.out!r}: accepted a .png path")
+        loaded = load(args.file, args.field, index=args.index)  # validate before creating anything
         out.parent.mkdir(parents=True, exist_ok=True)
         tmp = out.with_name(f".{out.name}.tmp.png")
         try:
-            render(args.file, args.field, tmp, index=args.index, log=args.log)
+            render(args.file, args.field, tmp, index=args.index, log=args.log, loaded=loaded)
             tmp.replace(out)
         finally:
             if tmp.exists():

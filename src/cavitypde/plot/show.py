@@ -30,22 +30,11 @@ def _dataset(path: Path, index: int | None):
     return pv.read(str(path)), ""
 
 
-def render(file: str | os.PathLike, field: str, out: str | os.PathLike, *, index: int | None = None,
-           window_size=(900, 800), cmap: str = "viridis", log: bool = False) -> Path:
-    """Render ``field`` of a VTK file to the PNG ``out``; returns its path.
+def load(file: str | os.PathLike, field: str, index: int | None = None):
+    """Read and check a VTK file and its ``field`` without writing anything; returns ``(mesh, label)``.
 
-    Parameters
-    ----------
-    file : path
-        ``.vtu``, ``.vtk``, ``.vtp`` or ``.pvd``.
-    field : str
-        Name of a cell or point array (e.g. ``P``, ``u``, ``rho``, ``Re_star``).
-    out : path
-        PNG to write (its folder must exist).
-    index : int, optional
-        Dataset of a ``.pvd`` (default: the last).
-    log : bool
-        Logarithmic colour scale.
+    Raises :class:`CavityInputError` (one line) for a missing, unknown or unreadable file, a bad
+    ``.pvd`` index or a field that is not in the dataset.
     """
     path = Path(file)
     if not path.is_file():
@@ -64,6 +53,32 @@ def render(file: str | os.PathLike, field: str, out: str | os.PathLike, *, index
     names = list(mesh.cell_data.keys()) + list(mesh.point_data.keys())
     if field not in names:
         raise CavityInputError(f"field {field!r} is not in {path.name}: accepted {' | '.join(names) or '(none)'}")
+    return mesh, label
+
+
+def render(file: str | os.PathLike, field: str, out: str | os.PathLike, *, index: int | None = None,
+           window_size=(900, 800), cmap: str = "viridis", log: bool = False, loaded=None) -> Path:
+    """Render ``field`` of a VTK file to the PNG ``out``; returns its path.
+
+    Parameters
+    ----------
+    file : path
+        ``.vtu``, ``.vtk``, ``.vtp`` or ``.pvd``.
+    field : str
+        Name of a cell or point array (e.g. ``P``, ``u``, ``rho``, ``Re_star``).
+    out : path
+        PNG to write (its folder must exist).
+    index : int, optional
+        Dataset of a ``.pvd`` (default: the last).
+    log : bool
+        Logarithmic colour scale.
+    loaded : tuple, optional
+        ``(mesh, label)`` from :func:`load` (the file is not read again).
+    """
+    import pyvista as pv
+
+    mesh, label = load(file, field, index) if loaded is None else loaded
+    pv.OFF_SCREEN = True
     pl = pv.Plotter(off_screen=True, window_size=list(window_size))
     pl.add_mesh(mesh, scalars=field, cmap=cmap, log_scale=log,
                 scalar_bar_args={"title": field, "vertical": True, "position_x": 0.8, "width": 0.08, "fmt": "%.3g"})

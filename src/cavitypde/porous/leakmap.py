@@ -147,10 +147,15 @@ def compute_map(n_P: int = 7, n_ratio: int = 7, n_dp: int = 4, *, R_m: float = 0
         raise CavityInputError(f"method = {method!r} is unknown: accepted {' | '.join(METHODS)}")
     if not (math.isfinite(R_m) and R_m > 0):
         raise CavityInputError(f"R_m = {R_m!r} is out of range: accepted > 0 [m]")
+    if not (isinstance(cells, (int, np.integer)) and not isinstance(cells, bool) and cells >= 2):
+        raise CavityInputError(f"cells = {cells!r} is out of range: accepted an integer >= 2")
+    if workers is not None and not (isinstance(workers, (int, np.integer)) and not isinstance(workers, bool)
+                                    and workers >= 1):
+        raise CavityInputError(f"workers = {workers!r} is out of range: accepted an integer >= 1")
     Ps, lams, dps = map_grid(n_P, n_ratio, n_dp)
     pts = [(float(p), float(l), float(d)) for d in dps for l in lams for p in Ps]
     chunks = [pts[i:i + chunk] for i in range(0, len(pts), chunk)]
-    workers = os.cpu_count() or 1 if workers is None else max(1, int(workers))
+    workers = (os.cpu_count() or 1) if workers is None else int(workers)
     bar = Progress(len(pts), "leakoff-map", enabled=progress)
     results: list = [None] * len(chunks)
     try:

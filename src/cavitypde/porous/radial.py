@@ -28,8 +28,11 @@ inside each step.
 
 Leak-off.  The mass flux through the cavity face is the conservative two-point flux
 ``m_0 = -R Gamma_0 (P_1 - P_c) / (r_1 - R)`` -- the flux the discrete mass balance of cell 1 uses -- and
-``u_l = m_0 R_g T0 / (R P_c)``.  (FiPy's ``faceGrad`` on a boundary face is not that flux and converges
-to the wrong value on cylindrical meshes.)  In steady state m_f is uniform over all faces.
+``u_l = m_0 R_g T0 / (R P_c)``.  (FiPy's cell gradient ``var.grad`` is the wrong route on cylindrical
+meshes: it is the Gauss sum (1/V) sum_f P_f A_f n_f = dP/dr + P/r, an O(1) error that does not decrease
+under refinement.  In FiPy 4.0.3 ``faceGrad`` on a constrained boundary face equals the two-point
+gradient, so it happens to give the same value as the flux used here.)  In steady state m_f is uniform
+over all faces.
 
 All pressures are in Pa, radii in m, times in s, fluxes per radian in kg m^-1 s^-1.
 """
