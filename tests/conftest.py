@@ -4,3 +4,23 @@ import os
 
 os.environ.setdefault("MPLBACKEND", "Agg")
 os.environ.setdefault("PYVISTA_OFF_SCREEN", "true")
+
+import pytest
+
+
+@pytest.fixture
+def bad_input(tmp_path, capsys):
+    """Check a CLI call fails as bad input must: exit 2, one stderr line naming ``needle``, nothing written.
+
+    Usage: ``bad_input(argv, needle)``; ``--out`` into a fresh folder under ``tmp_path`` is appended.
+    """
+    from cavitypde.cli.main import main
+
+    def check(argv, needle):
+        out = tmp_path / "bad"
+        assert main(list(argv) + ["--out", str(out)]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and needle in err, err
+        assert not out.exists() and not any(tmp_path.iterdir())
+
+    return check

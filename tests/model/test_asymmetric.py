@@ -274,9 +274,5 @@ def test_symmetric_columns_unchanged():
     (["run", "S4", "--model", "asymmetric"], "D_b"),
     (["run", "N4", "--model", "asymetric"], "unknown model"),
 ])
-def test_cli_bad_input_exit_2(tmp_path, capsys, argv, needle):
-    out = tmp_path / "bad"
-    assert main(argv + ["--out", str(out)]) == 2
-    err = capsys.readouterr().err
-    assert err.count("\n") == 1 and needle in err
-    assert not out.exists() and not any(tmp_path.iterdir())
+def test_cli_bad_input_exit_2(bad_input, argv, needle):
+    bad_input(argv, needle)

@@ -183,12 +183,8 @@ def test_bad_calibration_arguments(gao):
     (["calibrate", "--model", "bogus"], "unknown model"),
     (["calibrate", "--injection", "sometimes"], "injection"),
 ])
-def test_cli_bad_input_exit_2(tmp_path, capsys, argv, needle):
-    out = tmp_path / "bad"
-    assert main(argv + ["--out", str(out)]) == 2
-    err = capsys.readouterr().err
-    assert err.count("\n") == 1 and needle in err
-    assert not out.exists() and not any(tmp_path.iterdir())
+def test_cli_bad_input_exit_2(bad_input, argv, needle):
+    bad_input(argv, needle)
 
 
 def test_equivalent_parameters_for_experiment(gao):
