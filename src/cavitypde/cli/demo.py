@@ -97,8 +97,9 @@ def run(name, args):
         print(f"{cid}: R*(1) = {r['R_star_t1']:.4f}  peak P* = {r['peak_P_star']:.3f}  "
               f"t_cr* measured {r['t_cr_star_measured']:.3g} / estimate {r['t_cr_star_estimate']:.3g}")
     for name, r in report.get("verification", {}).items():
+        bound = "required >=" if "order" in str(r.get("metric", "")) else "tolerance"
         print(f"verify {name:<14} {'PASS' if r['passed'] else 'FAIL'}  {r.get('metric', 'error')} = {r['error']:.3g} "
-              f"(tolerance {r['tolerance']:.3g})")
+              f"({bound} {r['tolerance']:.3g})")
     for key, r in report.get("leakoff", {}).get("map", {}).items():
         print(f"leak-off map {key}: within 5% at {100 * r['fraction_within_5pct']:.0f}% of points, within 20% at "
               f"{100 * r['fraction_within_20pct']:.0f}%")
