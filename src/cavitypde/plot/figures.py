@@ -19,6 +19,18 @@ def _colors(n):
     return [cmap(i / max(n - 1, 1)) if n > 10 else cmap(i) for i in range(n)]
 
 
+def _finish(fig, ax, path, xlabel, ylabel, title, which="both") -> None:
+    """Labels, grid, legend, save and close: the common end of every figure here."""
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.grid(True, which=which, alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+
+
 def radius_figure(results: Sequence, labels: Sequence[str], path: str | os.PathLike, *, law: bool = True,
                   ylabel: str = r"$R^* = R/R_m^0$") -> None:
     """Log-log R* vs t* of each result, with the scaling law R* = C_R t*^(1/2) dashed."""
@@ -29,14 +41,7 @@ def radius_figure(results: Sequence, labels: Sequence[str], path: str | os.PathL
         if law:
             tt = np.geomspace(max(res.t_star[m][0], 1e-3), res.t_star[-1], 50)
             ax.loglog(tt, radius_law(tt, res.params.C_R), "--", color=c, lw=0.8)
-    ax.set_xlabel(r"$t^* = t Q_E/E_T$")
-    ax.set_ylabel(ylabel)
-    ax.set_title(r"cavity radius (dashed: $C_R t^{*1/2}$)")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
+    _finish(fig, ax, path, r"$t^* = t Q_E/E_T$", ylabel, r"cavity radius (dashed: $C_R t^{*1/2}$)")
 
 
 def overpressure_figure(results: Sequence, labels: Sequence[str], path: str | os.PathLike) -> None:
@@ -48,14 +53,7 @@ def overpressure_figure(results: Sequence, labels: Sequence[str], path: str | os
         tt = np.geomspace(max(res.t_star[m][0], 1e-2), res.t_star[-1], 50)
         ax.loglog(tt, overpressure_law(tt, res.params.C_P), "--", color=c, lw=0.8)
     ax.axhline(0.01, color="k", lw=0.6, ls=":")
-    ax.set_xlabel(r"$t^*$")
-    ax.set_ylabel(r"$|P^* - 1|$")
-    ax.set_title(r"cavity over-pressure (dashed: $C_P t^{*-2}$; dotted: 0.01)")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
+    _finish(fig, ax, path, r"$t^*$", r"$|P^* - 1|$", r"cavity over-pressure (dashed: $C_P t^{*-2}$; dotted: 0.01)")
 
 
 def comparison_figure(groups: dict, path: str | os.PathLike, title: str) -> None:
@@ -63,11 +61,4 @@ def comparison_figure(groups: dict, path: str | os.PathLike, title: str) -> None
     fig, ax = plt.subplots(figsize=(6, 4.5))
     for (lab, res), c in zip(groups.items(), _colors(len(groups))):
         ax.plot(res.t_star, res.R_star, color=c, label=lab)
-    ax.set_xlabel(r"$t^*$")
-    ax.set_ylabel(r"$R^*$")
-    ax.set_title(title)
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
+    _finish(fig, ax, path, r"$t^*$", r"$R^*$", title, which="major")
