@@ -47,7 +47,8 @@ from scipy.integrate import solve_ivp
 from cavitypde.errors import CavityInputError
 from cavitypde.model import leakoff
 from cavitypde.model.result import CavityResult
-from cavitypde.model.symmetric import CRITICAL_OVERPRESSURE, measured_critical_time, output_times, reynolds_density
+from cavitypde.model.symmetric import (CRITICAL_OVERPRESSURE, failure_message, measured_critical_time, output_times,
+                                      reynolds_density)
 from cavitypde.params import Params
 
 #: Leak-off laws the per-direction model accepts (``Params.leak``).
@@ -288,11 +289,9 @@ def solve(p: Params, *, outer_radius: Callable | float | None = None, model: str
             message = (f"{model} model (N = {n}) stopped at t = {when:.6g} s (t* = {when / tc:.6g}): the outline fell "
                        f"back to R0 in direction theta = {theta[i]:.4g} rad (collapse of the radial-flow model)")
             break
-        if sol.status != 0 or sol.t_events[1].size:
-            status = -1
-            when = sol.t_events[1][0] if sol.t_events[1].size else (sol.t[-1] if sol.t.size else a)
-            why = "a radius or P reached zero" if sol.t_events[1].size else sol.message
-            message = f"{model} model (N = {n}) failed at t = {when:.6g} s (t* = {when / tc:.6g}): {why}"
+        failed = failure_message(sol, a, 1.0, tc, f"{model} model (N = {n})", "a radius or P")
+        if failed:
+            status, message = -1, failed
             break
         y = sol.y[:, -1]
     t = np.concatenate(ts)

@@ -263,11 +263,9 @@ def solve(p: Params, *, formulation: str = "dimensional", model: str = "symmetri
         ys.append(sol.y)
         dense.append((a, sol.t[-1] * tscale if sol.t.size else a, sol.sol))
         crossings.extend((sol.t_events[0] * tscale).tolist())
-        if sol.status != 0 or sol.t_events[1].size:
-            status = -1
-            when = (sol.t_events[1][0] if sol.t_events[1].size else (sol.t[-1] if sol.t.size else a / tscale)) * tscale
-            why = "R or P reached zero" if sol.t_events[1].size else sol.message
-            message = f"{model} model ({formulation}) failed at t = {when:.6g} s (t* = {when / tc:.6g}): {why}"
+        failed = failure_message(sol, a, tscale, tc, f"{model} model ({formulation})", "R or P")
+        if failed:
+            status, message = -1, failed
             break
         y = sol.y[:, -1]
     t = np.concatenate(ts)
@@ -282,6 +280,19 @@ def solve(p: Params, *, formulation: str = "dimensional", model: str = "symmetri
                        t_events={"P_below_P0": np.array(crossings)})
     res.t_cr_measured = measured_critical_time(dense, t_end, tscale, 1.0 if formulation == "dimensionless" else P0)
     return res
+
+
+def failure_message(sol, a, tscale, t_c, label, what_zero):
+    """Why and when the segment ``sol`` (started at ``a`` [s]) failed, or None if it did not.
+
+    A segment fails when the integrator did not finish (``sol.status != 0``) or the zero guard (event 1)
+    fired; ``sol`` times are in units of ``tscale``, the message gives t [s] and t* = t/t_c.
+    """
+    if sol.status == 0 and not sol.t_events[1].size:
+        return None
+    when = (sol.t_events[1][0] if sol.t_events[1].size else (sol.t[-1] if sol.t.size else a / tscale)) * tscale
+    why = f"{what_zero} reached zero" if sol.t_events[1].size else sol.message
+    return f"{label} failed at t = {when:.6g} s (t* = {when / t_c:.6g}): {why}"
 
 
 def _event_pressure(Pref):
