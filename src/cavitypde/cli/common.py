@@ -1,8 +1,9 @@
-"""Helpers shared by the CLI modules: ``--set`` parsing, case loading with overrides."""
+"""Helpers shared by the CLI modules: ``--set`` parsing, case loading with overrides, ``--out``."""
 
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from cavitypde.cases import load_case
 from cavitypde.errors import CavityInputError
@@ -11,7 +12,25 @@ from cavitypde.params import coerce
 
 def add_set_arg(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
-                        help="override a parameter by its field name (SI), e.g. --set d_p=4e-4 --set leak=darcy")
+                        help="override a parameter by its field name (SI), e.g. --set d_p=4e-4 --set leak=darcy "
+                             "(every key: cavitypde keys)")
+
+
+def add_out_args(parser: argparse.ArgumentParser, default: str | None = None, help: str | None = None) -> None:
+    """``--out DIR`` and ``--overwrite`` (see :func:`cavitypde.io.output.check_out` for the rules)."""
+    text = help or ("output folder" + (f" (default {default})" if default else ""))
+    parser.add_argument("--out", default=default, metavar="DIR",
+                        help=text + "; an existing non-empty folder is refused unless --overwrite")
+    parser.add_argument("--overwrite", action="store_true",
+                        help="replace an existing --out folder (only once the new one is complete)")
+
+
+def out_dir(args: argparse.Namespace, default: str) -> Path:
+    """The checked ``--out`` folder of ``args`` (``default`` when unset); call it before computing."""
+    from cavitypde.io.output import check_out
+
+    value = default if args.out is None else args.out
+    return check_out(value, getattr(args, "overwrite", False))
 
 
 def parse_sets(items: list[str]) -> dict:

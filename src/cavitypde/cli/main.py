@@ -6,15 +6,33 @@ Each subcommand lives in its own module of :mod:`cavitypde.cli` exposing
 * ``add_args(name, parser)``: fill the subparser of command ``name``,
 * ``run(name, args) -> int``: execute it and return the exit status.
 
-Errors of type :class:`~cavitypde.errors.CavityInputError` become a one-line message on stderr and exit
-status 2 (the argparse convention for usage errors), never a traceback.
+Exit status (every command):
+
+===  =============================================================================================
+0    success
+1    a verification check failed (``verify``, ``demo``)
+2    bad input: one line ``cavitypde CMD: error: ...`` (:class:`~cavitypde.errors.CavityInputError`,
+     argparse usage errors, out of memory for the requested sizes)
+3    solver failure (what was computed is kept and the message says where), numerical overflow, or an
+     internal error (``cavitypde CMD: internal error: Type: message (please report)``; set
+     ``CAVITYPDE_DEBUG=1`` for the traceback)
+130  interrupted by Ctrl-C (SIGINT): one line ``cavitypde CMD: interrupted``
+143  terminated by SIGTERM: one line ``cavitypde CMD: terminated``
+===  =============================================================================================
+
+Output folders are never left half-written on any of these paths (see :mod:`cavitypde.io.output`).
+A closed stdout (``cavitypde cases | head``) is not an error: status 0.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
+import os
+import signal
 import sys
+import traceback
 
 from cavitypde.errors import CavityInputError, SolverFailure
 
@@ -27,6 +45,13 @@ MODULES = (
     "experiment",
     "porous",
 )
+
+EXIT_OK, EXIT_FAILED_CHECK, EXIT_INPUT, EXIT_SOLVER = 0, 1, 2, 3
+EXIT_SIGINT, EXIT_SIGTERM = 130, 143
+
+
+class Terminated(BaseException):
+    """Raised in the main thread by SIGTERM so that every ``finally``/cleanup runs (like Ctrl-C)."""
 
 
 def _load_modules():
@@ -44,36 +69,108 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict]:
     parser = _Parser(
         prog="cavitypde",
         description="Gas-driven cavity evolution in granular media (SI units throughout).",
+        epilog="exit status: 0 ok, 1 a verification failed, 2 bad input, 3 solver failure (partial results "
+               "kept), 130 interrupted (Ctrl-C), 143 terminated (SIGTERM)",
     )
     from cavitypde import __version__
 
     parser.add_argument("--version", action="version", version=f"cavitypde {__version__}")
+    parser.add_argument("-q", "--quiet", action="store_true", help="no progress reports on stderr")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
     table = {}
     for mod in _load_modules():
         for name, help_ in mod.COMMANDS:
             p = sub.add_parser(name, help=help_, description=help_)
+            p.add_argument("-q", "--quiet", action="store_true", default=argparse.SUPPRESS,
+                           help="no progress reports on stderr")
             mod.add_args(name, p)
             table[name] = mod
     return parser, table
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser, table = build_parser()
-    args = parser.parse_args(argv)
+def _raise_terminated(signum, frame):
+    raise Terminated()
+
+
+@contextlib.contextmanager
+def _sigterm_raises():
+    """SIGTERM -> :class:`Terminated` in the main thread while the command runs (restored after)."""
     try:
-        return int(table[args.command].run(args.command, args) or 0)
+        old = signal.signal(signal.SIGTERM, _raise_terminated)
+    except (ValueError, OSError):  # not the main thread: leave signals alone
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, old)
+
+
+def _one_line(exc: BaseException) -> str:
+    s = str(exc).strip()
+    return s.splitlines()[0] if s else type(exc).__name__
+
+
+def _say(cmd: str, text: str) -> None:
+    with contextlib.suppress(Exception):
+        print(f"cavitypde {cmd}: {text}" if cmd else f"cavitypde: {text}", file=sys.stderr, flush=True)
+
+
+def _debug() -> bool:
+    return os.environ.get("CAVITYPDE_DEBUG", "") not in ("", "0")
+
+
+def main(argv: list[str] | None = None) -> int:
+    try:
+        parser, table = build_parser()
+        args = parser.parse_args(argv)
+    except KeyboardInterrupt:  # Ctrl-C while the modules load
+        _say("", "interrupted")
+        return EXIT_SIGINT
+    cmd = args.command
+    from cavitypde import progress
+
+    was_quiet = progress.is_quiet()
+    if getattr(args, "quiet", False):
+        progress.set_quiet(True)
+    try:
+        with _sigterm_raises():
+            return int(table[cmd].run(cmd, args) or 0)
     except CavityInputError as exc:
-        msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        print(f"cavitypde {args.command}: error: {msg}", file=sys.stderr)
-        return 2
-    except BrokenPipeError:  # output piped into head & co.
-        sys.stderr.close()
-        return 0
+        _say(cmd, f"error: {_one_line(exc)}")
+        return EXIT_INPUT
     except SolverFailure as exc:
-        print(f"cavitypde {args.command}: solver failure: {str(exc).splitlines()[0]}", file=sys.stderr)
-        return 3
+        _say(cmd, f"solver failure: {_one_line(exc)}")
+        return EXIT_SOLVER
+    except KeyboardInterrupt:
+        _say(cmd, "interrupted")
+        return EXIT_SIGINT
+    except Terminated:
+        _say(cmd, "terminated")
+        return EXIT_SIGTERM
+    except BrokenPipeError:  # output piped into head & co.
+        with contextlib.suppress(Exception):
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())
+        return EXIT_OK
+    except MemoryError:
+        _say(cmd, "error: out of memory for the requested sizes (reduce n_out, n_dir, --cells or the grid)")
+        return EXIT_INPUT
+    except (FloatingPointError, OverflowError) as exc:
+        if _debug():
+            traceback.print_exc()
+        _say(cmd, f"numerical failure: {type(exc).__name__}: {_one_line(exc)} (inputs at the edge of the "
+                  "accepted range?)")
+        return EXIT_SOLVER
+    except Exception as exc:  # noqa: BLE001 - the last line of defence: one line, never a traceback
+        if _debug():
+            traceback.print_exc()
+        _say(cmd, f"internal error: {type(exc).__name__}: {_one_line(exc)} (please report; "
+                  "CAVITYPDE_DEBUG=1 shows the traceback)")
+        return EXIT_SOLVER
+    finally:
+        progress.set_quiet(was_quiet)
 
 
 if __name__ == "__main__":  # pragma: no cover
