@@ -236,3 +236,84 @@ def load_experiment(name: str = "gao2018") -> dict[str, Any]:
     out["path"] = Path(str(path))
     out["table"] = table
     return out
+
+
+# ----------------------------------------------------------------------------- --set keys
+def _attribute_docs() -> dict[str, tuple[str, str]]:
+    """name -> (type, description) from the numpydoc ``Attributes`` section of ``Params.__doc__``."""
+    import inspect
+
+    doc = inspect.cleandoc(Params.__doc__ or "")
+    lines = doc.splitlines()
+    try:
+        start = next(i for i, ln in enumerate(lines) if ln.strip() == "Attributes") + 2
+    except StopIteration:
+        return {}
+    out, names, typ, desc = {}, [], "", []
+
+    def flush():
+        for n in names:
+            out[n] = (typ, " ".join(desc).strip())
+
+    for ln in lines[start:]:
+        if ln and not ln.startswith(" "):
+            if re.match(r"^[A-Za-z_][\w, ]*:", ln):
+                flush()
+                head, _, typ = ln.partition(":")
+                names, typ, desc = [n.strip() for n in head.split(",")], typ.strip(), []
+                continue
+            if set(ln.strip()) <= set("-=") and ln.strip():  # next section underline
+                break
+            flush()
+            names = []
+            break
+        elif ln.strip():
+            desc.append(ln.strip())
+    else:
+        flush()
+    return out
+
+
+def _unit(desc: str) -> str:
+    m = re.findall(r"\[([^\]]+)\]", desc)
+    return m[0] if m else "-"
+
+
+def _accepted(base: Params, f) -> str:
+    """The accepted range of field ``f`` as the validator itself states it (probed with bad values)."""
+    t = str(f.type)
+    probes = (["?"] if t.startswith("str") else [-1, 0, 10**15] if t.startswith("int")
+              else [float("nan"), -1.0, 0.0, float("inf")])
+    for v in probes:
+        try:
+            base.replace(**{f.name: v})
+        except CavityInputError as exc:
+            msg = str(exc)
+            if f.name in msg and "accepted " in msg:
+                return msg.split("accepted ", 1)[1].strip()
+        except (TypeError, ValueError):
+            continue
+    return "any"
+
+
+def parameter_table() -> list[dict[str, str]]:
+    """Every ``--set`` key: name, type, default, unit, accepted range and meaning.
+
+    Generated from :class:`~cavitypde.params.Params` itself (field types and defaults, the numpydoc
+    ``Attributes`` section for meaning and unit, the validator's own messages for the range), so the
+    list cannot drift from the code.
+    """
+    import dataclasses
+
+    docs = _attribute_docs()
+    base = load_case("S1").params
+    rows = []
+    for f in dataclasses.fields(Params):
+        typ, desc = docs.get(f.name, (str(f.type), ""))
+        if f.default is not dataclasses.MISSING:
+            default = "unset" if f.default is None else repr(f.default) if isinstance(f.default, str) else f"{f.default:g}"
+        else:
+            default = "required"
+        rows.append({"key": f.name, "type": typ or str(f.type), "default": default, "unit": _unit(desc),
+                     "accepted": _accepted(base, f), "meaning": desc})
+    return rows

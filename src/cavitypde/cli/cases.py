@@ -6,11 +6,12 @@ import json
 
 from cavitypde.cases import case_ids, load_case
 from cavitypde.cli.common import add_set_arg, case_with_overrides
-from cavitypde.io.output import _jsonable
+from cavitypde.io.output import jsonable as _jsonable
 
 COMMANDS = (
     ("cases", "list the case library with the dimensionless numbers Pi1-Pi4"),
     ("pis", "print Pi1-Pi4, t_c, C_R, C_P and t_cr* of a case"),
+    ("keys", "every --set key of run/pis/compare: meaning, unit, default, accepted range (from Params)"),
 )
 
 
@@ -19,9 +20,21 @@ def add_args(name, p):
         p.add_argument("case", help="case id (S1-S7, N1-N25) or path to a TOML file")
         p.add_argument("--json", action="store_true", help="print JSON")
         add_set_arg(p)
+    elif name == "keys":
+        p.add_argument("--json", action="store_true", help="print JSON")
 
 
 def run(name, args):
+    if name == "keys":
+        if args.json:
+            from cavitypde.cases import parameter_table
+
+            print(json.dumps(parameter_table(), indent=2))
+        else:
+            from cavitypde.cli.run import print_keys
+
+            print_keys()
+        return 0
     if name == "cases":
         print(f"{'case':<6}{'table':<9}{'geometry':<10}{'Q_E [J/m/s]':>12}{'L [mm]':>8}{'d_p [um]':>9}"
               f"{'Pi1':>10}{'Pi2':>8}{'Pi3':>9}{'Pi4':>8}")

@@ -1,42 +1,100 @@
-"""``cavitypde run CASE``: integrate a closed model and write timeseries.csv and summary.json."""
+"""``cavitypde run CASE``: integrate a closed model and write timeseries.csv and summary.json.
+
+The model follows the case's geometry (buried -> per-direction ``asymmetric``, symmetric -> ``symmetric``)
+unless ``--model`` says otherwise; the leak-off law ``--set leak=resolved|transient`` couples the porous
+solvers (:func:`cavitypde.drivers.solve_case`).  ``--list-keys`` prints every ``--set`` key.
+The files and their columns are described in ``docs/outputs.md``.
+"""
 
 from __future__ import annotations
 
+import math
 import sys
 from pathlib import Path
 
+import numpy as np
+
 from cavitypde import __version__
-from cavitypde.cli.common import add_set_arg, case_with_overrides
+from cavitypde.cli.common import add_out_args, add_set_arg, case_with_overrides, out_dir
+from cavitypde.drivers import MODEL_NAMES, model_for, solve_case
+from cavitypde.errors import CavityInputError
 from cavitypde.io.output import atomic_dir, write_csv, write_json
-from cavitypde.model import MODEL_NAMES, solve
 
 COMMANDS = (("run", "integrate the closed model for a case; writes DIR/timeseries.csv and DIR/summary.json"),)
 
 
 def add_args(name, p):
-    p.add_argument("case", help="case id (S1-S7, N1-N25) or path to a TOML file")
-    p.add_argument("--model", default="symmetric", help=f"closed model: {' | '.join(MODEL_NAMES)} (default symmetric)")
+    p.add_argument("case", nargs="?", default=None, help="case id (S1-S7, N1-N25) or path to a TOML file")
+    p.add_argument("--model", default=None,
+                   help=f"closed model: {' | '.join(MODEL_NAMES)} (default: from the case geometry, "
+                        "symmetric -> symmetric, buried -> asymmetric)")
     add_set_arg(p)
     p.add_argument("--t-end", type=float, default=None, metavar="TSTAR", help="end time in units of t_c (default: the case's t_end_star)")
-    p.add_argument("--out", default=None, metavar="DIR", help="output folder (default out/run-CASE-MODEL)")
+    add_out_args(p, help="output folder (default out/run-CASE-MODEL)")
     p.add_argument("--plot", action="store_true", help="also write PNG figures (R* and |P*-1| vs t*, log-log)")
+    p.add_argument("--list-keys", action="store_true", help="print every --set key (meaning, unit, default, range) and exit")
+
+
+def _f(x) -> float | None:
+    try:
+        v = float(x)
+    except (TypeError, ValueError):
+        return None
+    return v if math.isfinite(v) else None
+
+
+def final_state(res) -> dict | None:
+    """The solver's end state (the last point of the result, which the solver places at its end time)."""
+    if len(res.t) == 0:
+        return None
+    p = res.params
+    r = "R_eff_m" if res.model == "asymmetric" else "R_cavity_m"
+    return {"t_s": _f(res.t[-1]), "t_star": _f(res.t[-1] / p.t_c), r: _f(res.R[-1]),
+            "R_star": _f(res.R[-1] / p.L), "Rdot_cavity_m_s": _f(res.Rdot[-1]), "P_cavity_Pa": _f(res.P[-1]),
+            "P_star": _f(res.P[-1] / p.P0), "R_outer_m": _f(res.R_m[-1])}
+
+
+def extrema(res) -> dict:
+    """Peaks of P and R with their times: the solver's own (every accepted step) when it gives them."""
+    ex = getattr(res, "extrema", None)
+    if ex:
+        out = {k: _f(v) for k, v in ex.items()}
+        out["source"] = "solver (every accepted step)"
+    elif len(res.t):
+        iP, jP, iR = int(np.argmax(res.P)), int(np.argmin(res.P)), int(np.argmax(res.R))
+        out = {"P_max_Pa": _f(res.P[iP]), "t_P_max_s": _f(res.t[iP]), "P_min_Pa": _f(res.P[jP]),
+               "t_P_min_s": _f(res.t[jP]), "R_max_m": _f(res.R[iR]), "t_R_max_s": _f(res.t[iR]),
+               "source": "output samples (this solver reports no extrema)"}
+    else:
+        return {"source": "none: the solver produced no output point"}
+    p = res.params
+    for k, scale in (("P_max", p.P0), ("P_min", p.P0)):
+        v = out.get(f"{k}_Pa")
+        out[f"{k}_star"] = None if v is None else v / scale
+    v = out.get("R_max_m")
+    out["R_max_star"] = None if v is None else v / p.L
+    return out
 
 
 def summary(case, res) -> dict:
-    """The summary.json content of a run."""
+    """The summary.json content of a run (see docs/outputs.md)."""
     p = res.params
+    ex = extrema(res)
     return {
         "cavitypde_version": __version__,
         "case": case.id,
+        "geometry": case.geometry,
         "model": res.model,
         "parameters": p.to_dict(),
         "derived": p.derived(),
-        "solver": {"status": res.status, "success": res.success, "message": res.message, "nfev": res.nfev},
-        "events": {k: list(v) for k, v in res.t_events.items()},
-        "critical_time": {"t_cr_star_measured": res.t_cr_star_measured, "t_cr_star_estimate": p.t_cr_star,
+        "solver": {"status": res.status, "success": res.success, "message": res.message, "nfev": res.nfev,
+                   "n_output_points": int(len(res.t))},
+        "events": {k: [float(x) for x in np.asarray(v).ravel()] for k, v in res.t_events.items()},
+        "critical_time": {"t_cr_star_measured": _f(res.t_cr_star_measured), "t_cr_star_estimate": p.t_cr_star,
                           "threshold_abs_P_star_minus_1": 0.01},
-        "final": {"t_star": float(res.t_star[-1]), "R_star": float(res.R_star[-1]), "P_star": float(res.P_star[-1])},
-        "peak_P_star": float(res.P_star.max()),
+        "final": final_state(res),
+        "extrema": ex,
+        "peak_P_star": ex.get("P_max_star"),
     }
 
 
@@ -46,11 +104,11 @@ def write_run(case, res, out: Path, plot: bool) -> None:
     write_json(out / "summary.json", summary(case, res))
     for name, table in res.extra.get("csv", {}).items():
         write_csv(out / name, table)
-    if plot:
+    if plot and len(res.t) >= 2:
         from cavitypde.plot.figures import overpressure_figure, radius_figure
 
         lab = f"{case.id} ({res.model})"
-        ylabel = r"$R_{eff}^* = R_{eff}/D_b$" if res.params.D_b is not None else r"$R^* = R/R_m^0$"
+        ylabel = r"$R_{eff}^* = R_{eff}/D_b$" if case.geometry == "buried" else r"$R^* = R/R_m^0$"
         radius_figure([res], [lab], out / "radius.png", ylabel=ylabel)
         overpressure_figure([res], [lab], out / "overpressure.png")
         if res.model == "asymmetric":
@@ -59,18 +117,48 @@ def write_run(case, res, out: Path, plot: bool) -> None:
             outline_figure(res, out / "outline.png", title=rf"{case.id}: cavity outline $R(\theta)/D_b$")
 
 
+def print_keys(stream=None) -> None:
+    """The ``--set`` keys table (generated from Params)."""
+    from cavitypde.cases import parameter_table
+
+    stream = stream or sys.stdout
+    rows = parameter_table()
+    w = max(len(r["key"]) for r in rows)
+    print(f"{'key':<{w}}  {'unit':<12} {'default':<12} accepted / meaning", file=stream)
+    for r in rows:
+        meaning = r["meaning"].replace("``", "")
+        print(f"{r['key']:<{w}}  {r['unit']:<12} {r['default']:<12} {r['accepted']}\n{'':<{w}}  {meaning}", file=stream)
+
+
 def run(name, args):
-    more = {"t_end_star": args.t_end}
-    case = case_with_overrides(args.case, args.sets, **more)
-    res = solve(case.params, model=args.model)
-    out = Path(args.out or f"out/run-{case.id}-{args.model}")
-    with atomic_dir(out) as tmp:
+    if args.list_keys:
+        print_keys()
+        return 0
+    if args.case is None:
+        raise CavityInputError("the case is missing: accepted a case id (cavitypde cases) or a .toml path")
+    if args.t_end is not None and not (math.isfinite(args.t_end) and args.t_end > 0):
+        raise CavityInputError(f"--t-end = {args.t_end!r} is out of range: accepted > 0 (finite) [t_c]")
+    case = case_with_overrides(args.case, args.sets, t_end_star=args.t_end)
+    model = model_for(case.params, args.model or case.default_model)
+    out = out_dir(args, f"out/run-{case.id}-{model}")
+    from cavitypde.progress import Progress
+
+    p = case.params
+    with Progress(p.t_end_star * p.t_c, f"{case.id} {model}", "s") as bar:
+        res = solve_case(p, model, progress=bar)
+    with atomic_dir(out, args.overwrite) as tmp:
         write_run(case, res, tmp, args.plot)
     if not res.success:
         print(f"cavitypde run: solver failure: {res.message} (what was computed is in {out})", file=sys.stderr)
         return 3
     if res.status == 1:  # stopped by a terminal physical event (e.g. collapse back to R0)
         print(f"cavitypde run: stopped early: {res.message}", file=sys.stderr)
-    print(f"{case.id} {res.model}: R*(t*={res.t_star[-1]:.3g}) = {res.R_star[-1]:.5g}, peak P* = {res.P_star.max():.4g}, "
-          f"t_cr* measured {res.t_cr_star_measured:.4g} (estimate {case.params.t_cr_star:.4g}) -> {out}")
+    s = summary(case, res)
+    fin, peak = s["final"], s["peak_P_star"]
+    if fin is None:
+        print(f"{case.id} {res.model}: no output point ({res.message}) -> {out}")
+        return 0
+    print(f"{case.id} {res.model}: R*(t*={fin['t_star']:.3g}) = {fin['R_star']:.5g}, peak P* = "
+          + (f"{peak:.4g}" if peak is not None else "n/a")
+          + f", t_cr* measured {res.t_cr_star_measured:.4g} (estimate {p.t_cr_star:.4g}) -> {out}")
     return 0
