@@ -1,109 +1,155 @@
-"""``cavitypde demo``: the main validation job (S1-S7 with paper-figure-4 style figures)."""
+"""``cavitypde demo``: the main validation job (S1-S7, N1-N25, the leak-off map, the gas verification).
+
+The demo writes only its own entries under ``--out`` (default ``out/``): ``symmetric/``, the three
+figure-4 PNGs, ``buried/``, ``leakoff/``, ``verify/`` and ``report.json``, and lists them in
+``out/.cavitypde-demo.json``.  A second demo replaces its own earlier entries (it knows them from that
+manifest) without a flag and leaves everything else under ``out/`` alone; an entry of the same name that
+the demo did not write is refused up front unless ``--overwrite``.  Everything is computed into a
+temporary folder first, so an interrupted demo leaves the previous output as it was.
+
+The pipelines live in :mod:`cavitypde.validate`; this module writes and plots their results.
+"""
 
 from __future__ import annotations
 
-import json
+import argparse
 import sys
 from pathlib import Path
 
-from cavitypde.cases import load_case
-from cavitypde.io.output import atomic_dir, write_json
-from cavitypde.model import symmetric
+from cavitypde.io.output import check_merge, merge_entries, write_csv, write_json
+from cavitypde import validate
 
-COMMANDS = (("demo", "validation run: S1-S7 of the closed model with paper-style figures under DIR"),)
-
-
-def _buried_step(out: Path) -> dict:
-    from cavitypde.cli.experiment import demo_step  # figures 2, 6, 7, 10 and the N1-N25 table
-
-    return demo_step(out)
+COMMANDS = (("demo", "validation run: S1-S7 and N1-N25 of the closed model, the leak-off map, the gas "
+                     "verification suite, with paper-style figures under DIR"),)
 
 
-def _leakoff_step(out: Path) -> dict:
+def add_args(name, p):
+    p.add_argument("--out", default="out", metavar="DIR",
+                   help="output folder (default out); only the demo's own entries in it are replaced")
+    p.add_argument("--overwrite", action="store_true",
+                   help="also replace entries of the demo's names that an earlier demo did not write")
+    # reduced set for the test suite: checks the wiring, not the science (hidden)
+    p.add_argument("--quick", action="store_true", help=argparse.SUPPRESS)
+
+
+def symmetric_step(out: Path, quick: bool = False) -> dict:
+    from cavitypde.cli.run import write_run
+    from cavitypde.plot.figures import comparison_figure, overpressure_figure, radius_figure
+
+    ids = ("S1", "S4") if quick else validate.SYMMETRIC_IDS
+    suite = validate.symmetric_suite(ids)
+    for cid, (case, res) in suite["runs"].items():
+        d = out / "symmetric" / cid
+        d.mkdir(parents=True)
+        write_run(case, res, d, plot=False)
+    results = [res for _, res in suite["runs"].values()]
+    radius_figure(results, list(ids), out / "fig4a_radius.png")
+    overpressure_figure(results, list(ids), out / "fig4b_overpressure.png")
+    comparison_figure(suite["variants"], out / "fig4d_S7_assumptions.png",
+                      "S7 under different assumptions (paper fig. 4d)")
+    return suite["report"]
+
+
+def buried_step(out: Path, quick: bool = False) -> dict:
+    """Figure 6 a-d outlines, R_eff* of N1-N7 (figures 6e/7), N8-N25 (figure 10), the N1-N25 table and
+    the comparison with Gao et al. (2018) (figure 2), under ``out/buried``."""
+    from cavitypde.model import calibrate as cal
+    from cavitypde.plot.asymmetric import effective_radius_figure, experiment_figure, outline_panels
+
+    d = out / "buried"
+    d.mkdir(parents=True)
+    ids = ("N1", "N3", "N8") if quick else validate.BURIED_IDS
+    suite = validate.buried_suite(ids, calibrate=not quick)
+    rows, results = suite["rows"], suite["results"]
+    write_csv(d / "buried_cases_t1.csv", rows)
+    fig6 = [c for c in validate.FIG6_IDS if c in results]
+    outline_panels([results[c]["asymmetric"] for c in fig6], fig6, d / "fig6ad_outlines.png")
+    first = [c for c in (f"N{i}" for i in range(1, 8)) if c in results]
+    late = [c for c in (f"N{i}" for i in range(8, 26)) if c in results]
+    effective_radius_figure({c: results[c] for c in first}, d / "fig6e_fig7_effective_radius.png")
+    if late:
+        effective_radius_figure({c: results[c] for c in late}, d / "fig10_effective_radius_N8_N25.png",
+                                title="effective cavity radius, N8-N25 (paper figure 10)")
+    t, R, p = suite["experiment"]
+    preds = {f"{m} (paper Q_E)": (r["result"].t, r["result"].R) for m, r in suite["compare"].items()}
+    fit = suite["fit"]
+    if fit is not None:
+        preds[f"equivalent, fitted Q_E = {fit.values['Q_E']:.4g}, t0 = {fit.t0 * 1e3:.3g} ms"] = \
+            (fit.result.t + fit.t0, fit.result.R)
+    experiment_figure(t, R, preds, d / "fig2_gao2018.png", D_b=p.L, t_c=p.t_c, C_R=p.C_R)
+    assert set(suite["compare"]) == set(cal.COMPARE_MODELS)
+    return suite["report"]
+
+
+def leakoff_step(out: Path, quick: bool = False) -> dict:
     """How good is eq. 3.14? The approximation map (exact resolved solutions) and the S1-S7 audit."""
-    from cavitypde.io.output import write_csv
     from cavitypde.porous import leakmap
 
     d = out / "leakoff"
     d.mkdir()
-    cols = leakmap.compute_map(9, 9, 4, method="exact", workers=1, progress=False)
-    write_csv(d / "map.csv", cols)
-    leakmap.map_figures(cols, d)
-    report = {"map": {k: leakmap.region_statement(cols, k) for k in ("ratio_314_ambient", "ratio_314_local")}}
-    for cid in [f"S{i}" for i in range(1, 8)]:
-        p = load_case(cid).params
-        report[cid] = leakmap.audit_summary(leakmap.audit(p, method="exact", every=4), p)
-    return report
+    suite = validate.leakoff_suite(grid=(3, 3, 2), ids=("S1",), every=16) if quick else validate.leakoff_suite()
+    write_csv(d / "map.csv", suite["map"])
+    leakmap.map_figures(suite["map"], d)
+    return suite["report"]
 
 
-def _verification_step(out: Path) -> dict:
+def verification_step(out: Path, quick: bool = False) -> dict:
     """The gas solver's verification suite (exact solutions, orders, conservation) at default sizes."""
     from cavitypde import verify
 
     report = {}
-    for name in verify.PROBLEMS:
-        res = verify.run(name)
+    for name, res in validate.verification_suite(["conservation"] if quick else None).items():
         verify.write_outputs(res, out / "verify" / name)
         report[name] = {k: res.get(k) for k in ("passed", "metric", "error", "tolerance") if k in res}
     return report
 
 
-#: Extra demo steps registered by other parts of the package: name -> callable(out_dir) -> dict.
-EXTRA_STEPS: dict = {
-    "buried": _buried_step,
-    "leakoff": _leakoff_step,
-    "verification": _verification_step,
+#: The demo's steps in order: name -> (callable(out_dir, quick) -> report dict, top-level entries it writes).
+STEPS: dict = {
+    "symmetric": (symmetric_step, ("symmetric", "fig4a_radius.png", "fig4b_overpressure.png",
+                                   "fig4d_S7_assumptions.png")),
+    "buried": (buried_step, ("buried",)),
+    "leakoff": (leakoff_step, ("leakoff",)),
+    "verification": (verification_step, ("verify",)),
 }
+#: Extra demo steps registered by other parts of the package: name -> callable(out_dir) -> dict,
+#: writing only under ``out_dir/name``.
+EXTRA_STEPS: dict = {}
+REPORT = "report.json"
 
 
-def add_args(name, p):
-    p.add_argument("--out", default="out", metavar="DIR", help="output folder (default out)")
-
-
-def symmetric_step(out: Path) -> dict:
-    from cavitypde.cli.run import write_run
-    from cavitypde.plot.figures import comparison_figure, overpressure_figure, radius_figure
-
-    ids = [f"S{i}" for i in range(1, 8)]
-    results, report = [], {}
-    for cid in ids:
-        case = load_case(cid)
-        res = symmetric.solve(case.params)
-        results.append(res)
-        d = out / "symmetric" / cid
-        d.mkdir(parents=True)
-        write_run(case, res, d, plot=False)
-        report[cid] = {"R_star_t1": float(res.R_star[-1]), "peak_P_star": float(res.P_star.max()),
-                       "t_cr_star_measured": res.t_cr_star_measured, "t_cr_star_estimate": case.params.t_cr_star,
-                       "status": res.message}
-    radius_figure(results, ids, out / "fig4a_radius.png")
-    overpressure_figure(results, ids, out / "fig4b_overpressure.png")
-    s7 = load_case("S7").params
-    variants = {"adiabatic, Ergun (3.14)": s7, "isothermal": s7.replace(thermo="isothermal"),
-                "no leak-off": s7.replace(leak="none"), "Darcy (3.13)": s7.replace(leak="darcy")}
-    comparison_figure({k: symmetric.solve(v) for k, v in variants.items()}, out / "fig4d_S7_assumptions.png",
-                      "S7 under different assumptions (paper fig. 4d)")
-    return report
+def _all_steps() -> dict:
+    steps = dict(STEPS)
+    for name, fn in EXTRA_STEPS.items():
+        steps[name] = ((lambda out, quick, fn=fn: fn(out)), (name,))
+    return steps
 
 
 def run(name, args):
+    from cavitypde.progress import Progress
+
+    steps = _all_steps()
+    entries = [e for _, ents in steps.values() for e in ents] + [REPORT]
+    check_merge(args.out, entries, args.overwrite)  # before any computation
     out = Path(args.out)
-    with atomic_dir(out) as tmp:
-        report = {"symmetric": symmetric_step(tmp)}
-        for step, fn in EXTRA_STEPS.items():
-            report[step] = fn(tmp)
-        write_json(tmp / "report.json", report)
+    report = {}
+    with merge_entries(out, entries, args.overwrite, label="cavitypde demo") as tmp:
+        with Progress(len(steps), "demo", "step", min_interval=0.0) as bar:
+            for step, (fn, _) in steps.items():
+                report[step] = fn(tmp, args.quick)
+                bar.step(note=step)
+        write_json(tmp / REPORT, report)
     for cid, r in report["symmetric"].items():
-        print(f"{cid}: R*(1) = {r['R_star_t1']:.4f}  peak P* = {r['peak_P_star']:.3f}  "
+        print(f"{cid}: R*({r['t_star_end']:.3g}) = {r['R_star_end']:.4f}  peak P* = {r['peak_P_star']:.3f}  "
               f"t_cr* measured {r['t_cr_star_measured']:.3g} / estimate {r['t_cr_star_estimate']:.3g}")
-    for name, r in report.get("verification", {}).items():
+    for vname, r in report.get("verification", {}).items():
         bound = "required >=" if "order" in str(r.get("metric", "")) else "tolerance"
-        print(f"verify {name:<14} {'PASS' if r['passed'] else 'FAIL'}  {r.get('metric', 'error')} = {r['error']:.3g} "
+        print(f"verify {vname:<14} {'PASS' if r['passed'] else 'FAIL'}  {r.get('metric', 'error')} = {r['error']:.3g} "
               f"({bound} {r['tolerance']:.3g})")
     for key, r in report.get("leakoff", {}).get("map", {}).items():
         print(f"leak-off map {key}: within 5% at {100 * r['fraction_within_5pct']:.0f}% of points, within 20% at "
               f"{100 * r['fraction_within_20pct']:.0f}%")
-    print(f"figures and data written to {out}/")
+    print(f"figures and data written to {out}/ (entries listed in {out}/.cavitypde-demo.json)")
     failed = [n for n, r in report.get("verification", {}).items() if not r["passed"]]
     if failed:
         print(f"cavitypde demo: verification failed: {', '.join(failed)}", file=sys.stderr)

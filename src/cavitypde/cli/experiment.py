@@ -17,10 +17,11 @@ import numpy as np
 
 from cavitypde import __version__
 from cavitypde.cases import load_experiment
-from cavitypde.cli.common import add_set_arg, case_with_overrides
+from cavitypde.cli.common import add_out_args, add_set_arg, case_with_overrides
 from cavitypde.errors import CavityInputError
-from cavitypde.io.output import atomic_dir, read_csv, write_csv, write_json
+from cavitypde.io.output import atomic_dir, check_out, read_csv, write_csv, write_json
 from cavitypde.model import calibrate as cal
+from cavitypde.validate import errors_json
 
 COMMANDS = (
     ("compare", "compare the buried-cavity models with a measured R_eff(t) (gao2018: Gao et al. 2018, case N1)"),
@@ -37,7 +38,7 @@ def add_args(name, p):
     add_set_arg(p)
     p.add_argument("--data", default=None, metavar="CSV",
                    help="measured data to use instead of the experiment's (columns t_ms,R_eff_mm)")
-    p.add_argument("--out", default=None, metavar="DIR", help=f"output folder (default out/{name}-EXP-MODEL)")
+    add_out_args(p, help=f"output folder (default out/{name}-EXP-MODEL)")
     if name == "compare":
         p.add_argument("--t0", type=float, default=0.0, metavar="SECONDS",
                        help="onset shift: the model starts at t = t0 of the experiment's clock [s] (default 0)")
@@ -79,10 +80,7 @@ def _models(arg: str):
     return list(cal.COMPARE_MODELS) if arg == "both" else [arg]
 
 
-def _errors_json(d: dict) -> dict:
-    keys = ("mean_rel_err_all", "max_rel_err_all", "mean_rel_err_late", "max_rel_err_late", "late_from_s",
-            "n_all", "n_late", "rms_abs_err_m")
-    return {k: d[k] for k in keys}
+_errors_json = errors_json
 
 
 def _print_table(t, R, preds: dict, errs: dict) -> None:
@@ -104,8 +102,8 @@ def run_compare(args) -> int:
     exp, case, t, R = _load(args)
     if not (math.isfinite(args.t0) and abs(args.t0) <= cal.T0_BOUND):
         raise CavityInputError(f"--t0 = {args.t0!r} s is out of range: accepted |t0| <= {cal.T0_BOUND:g} s")
+    out = check_out(args.out or f"out/compare-{exp['id']}-{args.model}", args.overwrite)
     results = {m: cal.compare(case.params, t, R, m, t0=args.t0) for m in models}
-    out = Path(args.out or f"out/compare-{exp['id']}-{args.model}")
     table = {"t_ms": t * 1e3, "R_eff_meas_mm": R * 1e3}
     for m, r in results.items():
         table[f"R_eff_{m}_mm"] = r["R_pred"] * 1e3
@@ -116,7 +114,7 @@ def run_compare(args) -> int:
               "parameters": p.to_dict(), "derived": p.derived(),
               "models": {m: {"errors": _errors_json(r), "nfev": r["result"].nfev, "message": r["result"].message,
                              "run_parameters": r["result"].params.to_dict()} for m, r in results.items()}}
-    with atomic_dir(out) as tmp:
+    with atomic_dir(out, args.overwrite) as tmp:
         write_csv(tmp / "comparison.csv", table)
         write_json(tmp / "comparison.json", report)
         from cavitypde.plot.asymmetric import experiment_figure
@@ -143,9 +141,9 @@ def run_calibrate(args) -> int:
     if args.weights not in cal.WEIGHTS:
         raise CavityInputError(f"--weights {args.weights!r}: accepted {' | '.join(cal.WEIGHTS)}")
     exp, case, t, R = _load(args)
+    out = check_out(args.out or f"out/calibrate-{exp['id']}-{model}", args.overwrite)
     c = cal.calibrate(case.params, t, R, model=model, fit=fit, injection=args.injection, weights=args.weights)
     paper_Q = exp.get("paper_Q_E")
-    out = Path(args.out or f"out/calibrate-{exp['id']}-{model}")
     start = cal.compare(case.params, t, R, model)
     report = {"cavitypde_version": __version__, "experiment": exp["id"], "case": case.id, "model": model,
               "fit": list(fit), "injection": args.injection, "weights": args.weights,
@@ -157,7 +155,7 @@ def run_calibrate(args) -> int:
               "fitted_parameters": c.params.to_dict(), "t0_s": c.t0}
     table = {"t_ms": t * 1e3, "R_eff_meas_mm": R * 1e3, "R_eff_fit_mm": c.summary["R_pred"] * 1e3,
              "rel_err_fit": c.summary["rel_err"], "R_eff_start_mm": start["R_pred"] * 1e3}
-    with atomic_dir(out) as tmp:
+    with atomic_dir(out, args.overwrite) as tmp:
         write_json(tmp / "calibration.json", report)
         write_csv(tmp / "calibration.csv", table)
         from cavitypde.plot.asymmetric import experiment_figure
@@ -189,62 +187,3 @@ def _fmt(name: str, v: float) -> str:
 
 def run(name, args):
     return run_compare(args) if name == "compare" else run_calibrate(args)
-
-
-# ----------------------------------------------------------------------------- demo step
-def buried_table(ids=None) -> dict:
-    """R_eff* at t* = 1 and at the case's end of both models for buried cases (default N1-N25)."""
-    from cavitypde.cases import load_case
-    from cavitypde.model import asymmetric, equivalent
-
-    ids = ids or [f"N{i}" for i in range(1, 26)]
-    rows = {k: [] for k in ("case", "Pi1", "Pi2", "Pi3", "Pi4", "R_eff_star_t1_asymmetric", "R_eff_star_t1_equivalent",
-                            "rel_diff_t1", "t_end_star", "t_end_star_asymmetric", "R_eff_star_end_asymmetric",
-                            "R_eff_star_end_equivalent")}
-    results = {}
-    for cid in ids:
-        p = load_case(cid).params
-        ra, re = asymmetric.solve(p), equivalent.solve(p)
-        results[cid] = {"asymmetric": ra, "equivalent": re}
-        a1, e1 = asymmetric.effective_radius_at(ra, 1.0), asymmetric.effective_radius_at(re, 1.0)
-        for k, v in zip(rows, (cid, *[p.pis[f"Pi{i}"] for i in range(1, 5)], a1, e1, e1 / a1 - 1.0, p.t_end_star,
-                               ra.t_star[-1], ra.R_star[-1], re.R_star[-1])):
-            rows[k].append(v)
-    return {"rows": rows, "results": results}
-
-
-def demo_step(out: Path) -> dict:
-    """Demo: figure 6 a-d outlines (N1, N3, N5, N7), R_eff* of N1-N7 with both models (figures 6e/7),
-    the N1-N25 table, and the comparison with Gao et al. (2018) (figure 2), under ``out/buried``."""
-    from cavitypde.plot.asymmetric import effective_radius_figure, experiment_figure, outline_panels
-
-    d = out / "buried"
-    d.mkdir(parents=True, exist_ok=True)
-    tab = buried_table()
-    rows, results = tab["rows"], tab["results"]
-    write_csv(d / "buried_cases_t1.csv", rows)
-    fig6 = ["N1", "N3", "N5", "N7"]
-    outline_panels([results[c]["asymmetric"] for c in fig6], fig6, d / "fig6ad_outlines.png")
-    effective_radius_figure({c: results[c] for c in [f"N{i}" for i in range(1, 8)]}, d / "fig6e_fig7_effective_radius.png")
-    effective_radius_figure({c: results[c] for c in [f"N{i}" for i in range(8, 26)]}, d / "fig10_effective_radius_N8_N25.png",
-                            title="effective cavity radius, N8-N25 (paper figure 10)")
-    exp = load_experiment("gao2018")
-    t = exp["table"]["t_ms"] * 1e-3
-    R = exp["table"]["R_eff_mm"] * 1e-3
-    from cavitypde.cases import load_case
-
-    p = load_case(exp["case"]).params
-    cmp = {m: cal.compare(p, t, R, m) for m in cal.COMPARE_MODELS}
-    fit = cal.calibrate(p, t, R, model="equivalent", fit=("Q_E", "t0"))
-    preds = {f"{m} (paper Q_E)": (r["result"].t, r["result"].R) for m, r in cmp.items()}
-    preds[f"equivalent, fitted Q_E = {fit.values['Q_E']:.4g}, t0 = {fit.t0 * 1e3:.3g} ms"] = (fit.result.t + fit.t0, fit.result.R)
-    experiment_figure(t, R, preds, d / "fig2_gao2018.png", D_b=p.L, t_c=p.t_c, C_R=p.C_R)
-    report = {"gao2018": {m: _errors_json(r) for m, r in cmp.items()},
-              "gao2018_calibrated_equivalent": {"Q_E": fit.values["Q_E"], "sigma_Q_E": fit.sigma["Q_E"],
-                                                "t0_s": fit.values["t0"], "sigma_t0_s": fit.sigma["t0"],
-                                                "errors": _errors_json(fit.summary)},
-              "R_eff_star_t1": {c: {"asymmetric": a, "equivalent": e} for c, a, e in
-                                zip(rows["case"], rows["R_eff_star_t1_asymmetric"], rows["R_eff_star_t1_equivalent"])},
-              "asymmetric_stopped_early": {c: results[c]["asymmetric"].message for c in rows["case"]
-                                           if results[c]["asymmetric"].status != 0}}
-    return report

@@ -45,7 +45,7 @@ import numpy as np
 
 from cavitypde.errors import CavityInputError
 
-__all__ = ["check_out", "atomic_dir", "merge_entries", "read_manifest", "write_json", "write_csv",
+__all__ = ["check_out", "atomic_dir", "check_merge", "merge_entries", "read_manifest", "write_json", "write_csv",
            "read_csv", "jsonable"]
 
 

@@ -1,0 +1,143 @@
+"""Validation pipelines of ``cavitypde demo``: compute, never write or plot.
+
+Each function runs one block of the validation and returns plain results (solver results, tables as
+dicts of columns, a JSON-ready report); :mod:`cavitypde.cli.demo` writes and plots them.  Layer: above
+``model``, ``porous``, ``pic``/``verify`` and :mod:`cavitypde.drivers`, below ``io``/``plot``/``cli``.
+
+* :func:`symmetric_suite` -- S1-S7 with the symmetric model, and S7 under four assumptions (paper fig. 4);
+* :func:`buried_table` / :func:`buried_suite` -- N1-N25 with the per-direction and equivalent-circle
+  models (figures 6, 7, 10) and the comparison with Gao et al. (2018) (figure 2);
+* :func:`leakoff_suite` -- the leak-off approximation map and the S1-S7 audit;
+* :func:`verification_suite` -- the gas solver's verification problems.
+"""
+
+from __future__ import annotations
+
+from cavitypde.cases import load_case, load_experiment
+from cavitypde.drivers import solve_case
+
+SYMMETRIC_IDS = tuple(f"S{i}" for i in range(1, 8))
+BURIED_IDS = tuple(f"N{i}" for i in range(1, 26))
+#: Buried cases of the outline panels (paper figure 6 a-d).
+FIG6_IDS = ("N1", "N3", "N5", "N7")
+
+
+def _steps(items, label, progress):
+    if not progress:
+        return list(items)
+    from cavitypde.progress import steps
+
+    return steps(items, label, "case")
+
+
+def errors_json(d: dict) -> dict:
+    """The error statistics of a :func:`cavitypde.model.calibrate.compare` result, JSON-ready."""
+    keys = ("mean_rel_err_all", "max_rel_err_all", "mean_rel_err_late", "max_rel_err_late", "late_from_s",
+            "n_all", "n_late", "rms_abs_err_m")
+    return {k: d[k] for k in keys}
+
+
+def symmetric_suite(ids=SYMMETRIC_IDS, *, progress: bool = False) -> dict:
+    """S1-S7 with the symmetric model and S7 under different assumptions (paper figure 4).
+
+    Returns
+    -------
+    dict
+        ``runs``: id -> (Case, CavityResult); ``report``: id -> R*(end), peak P*, t_cr* measured and
+        estimated, status; ``variants``: label -> CavityResult of S7 (adiabatic Ergun, isothermal, no
+        leak-off, Darcy).
+    """
+    runs, report = {}, {}
+    for cid in _steps(ids, "demo symmetric", progress):
+        case = load_case(cid)
+        res = solve_case(case.params, "symmetric")
+        runs[cid] = (case, res)
+        ex = getattr(res, "extrema", None)
+        peak = ex["P_max_Pa"] / case.params.P0 if ex else float(res.P_star.max()) if len(res.t) else float("nan")
+        report[cid] = {"R_star_end": float(res.R_star[-1]) if len(res.t) else float("nan"),
+                       "t_star_end": float(res.t_star[-1]) if len(res.t) else float("nan"),
+                       "peak_P_star": peak, "t_cr_star_measured": res.t_cr_star_measured,
+                       "t_cr_star_estimate": case.params.t_cr_star, "status": res.message}
+    s7 = load_case("S7").params
+    variants = {"adiabatic, Ergun (3.14)": s7, "isothermal": s7.replace(thermo="isothermal"),
+                "no leak-off": s7.replace(leak="none"), "Darcy (3.13)": s7.replace(leak="darcy")}
+    return {"runs": runs, "report": report,
+            "variants": {k: solve_case(v, "symmetric") for k, v in variants.items()}}
+
+
+def buried_table(ids=None) -> dict:
+    """R_eff* at t* = 1 and at the case's end of both models for buried cases (default N1-N25)."""
+    from cavitypde.model import asymmetric
+
+    ids = list(ids or BURIED_IDS)
+    rows = {k: [] for k in ("case", "Pi1", "Pi2", "Pi3", "Pi4", "R_eff_star_t1_asymmetric", "R_eff_star_t1_equivalent",
+                            "rel_diff_t1", "t_end_star", "t_end_star_asymmetric", "R_eff_star_end_asymmetric",
+                            "R_eff_star_end_equivalent")}
+    results = {}
+    for cid in ids:
+        p = load_case(cid).params
+        ra, re = solve_case(p, "asymmetric"), solve_case(p, "equivalent")
+        results[cid] = {"asymmetric": ra, "equivalent": re}
+        a1, e1 = asymmetric.effective_radius_at(ra, 1.0), asymmetric.effective_radius_at(re, 1.0)
+        for k, v in zip(rows, (cid, *[p.pis[f"Pi{i}"] for i in range(1, 5)], a1, e1, e1 / a1 - 1.0, p.t_end_star,
+                               ra.t_star[-1], ra.R_star[-1], re.R_star[-1])):
+            rows[k].append(v)
+    return {"rows": rows, "results": results}
+
+
+def buried_suite(ids=None, *, calibrate: bool = True) -> dict:
+    """The buried cases (:func:`buried_table`) and the Gao et al. (2018) comparison (paper figure 2).
+
+    Returns
+    -------
+    dict
+        ``rows``/``results`` of :func:`buried_table`; ``experiment``: (t [s], R_eff [m], Params of its
+        case); ``compare``: model -> compare result; ``fit``: the equivalent-model calibration of Q_E and
+        t0 (None if ``calibrate`` is False); ``report``: JSON-ready summary.
+    """
+    from cavitypde.model import calibrate as cal
+
+    tab = buried_table(ids)
+    rows, results = tab["rows"], tab["results"]
+    exp = load_experiment("gao2018")
+    t = exp["table"]["t_ms"] * 1e-3
+    R = exp["table"]["R_eff_mm"] * 1e-3
+    p = load_case(exp["case"]).params
+    cmp = {m: cal.compare(p, t, R, m) for m in cal.COMPARE_MODELS}
+    fit = cal.calibrate(p, t, R, model="equivalent", fit=("Q_E", "t0")) if calibrate else None
+    report = {"gao2018": {m: errors_json(r) for m, r in cmp.items()},
+              "R_eff_star_t1": {c: {"asymmetric": a, "equivalent": e} for c, a, e in
+                                zip(rows["case"], rows["R_eff_star_t1_asymmetric"], rows["R_eff_star_t1_equivalent"])},
+              "asymmetric_stopped_early": {c: results[c]["asymmetric"].message for c in rows["case"]
+                                           if results[c]["asymmetric"].status != 0}}
+    if fit is not None:
+        report["gao2018_calibrated_equivalent"] = {"Q_E": fit.values["Q_E"], "sigma_Q_E": fit.sigma["Q_E"],
+                                                   "t0_s": fit.values["t0"], "sigma_t0_s": fit.sigma["t0"],
+                                                   "errors": errors_json(fit.summary)}
+    return {"rows": rows, "results": results, "experiment": (t, R, p), "compare": cmp, "fit": fit,
+            "report": report}
+
+
+def leakoff_suite(grid=(9, 9, 4), ids=SYMMETRIC_IDS, every: int = 4) -> dict:
+    """How good is eq. 3.14?  The approximation map (exact resolved solutions) and the audit of ``ids``.
+
+    Returns ``{"map": columns of the map, "report": JSON-ready statements and audit summaries}``.
+    """
+    from cavitypde.porous import leakmap
+
+    cols = leakmap.compute_map(*grid, method="exact", workers=1, progress=False)
+    report = {"map": {k: leakmap.region_statement(cols, k) for k in ("ratio_314_ambient", "ratio_314_local")}}
+    for cid in ids:
+        p = load_case(cid).params
+        report[cid] = leakmap.audit_summary(leakmap.audit(p, method="exact", every=every), p)
+    return {"map": cols, "report": report}
+
+
+def verification_suite(names=None) -> dict:
+    """Run the gas solver's verification problems (default: all) at their default sizes.
+
+    Returns ``{name: result}`` (the dicts of :func:`cavitypde.verify.run`).
+    """
+    from cavitypde import verify
+
+    return {n: verify.run(n) for n in (names or list(verify.PROBLEMS))}
