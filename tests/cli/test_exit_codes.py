@@ -1,0 +1,89 @@
+"""Exit status and stderr of every failure class: one line, never a traceback (``cavitypde.cli.main``)."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+import cavitypde.cli.cases as cases_cmd
+from cavitypde import progress
+from cavitypde.cli.main import main
+from cavitypde.errors import SolverFailure
+
+
+def _raise(exc):
+    def run(name, args):
+        raise exc
+    return run
+
+
+@pytest.mark.parametrize("exc, code, needle", [
+    (ZeroDivisionError("float division by zero"), 3, "internal error: ZeroDivisionError: float division by zero (please report"),
+    (KeyError("x"), 3, "internal error: KeyError"),
+    (SolverFailure("ring failed at t = 1 s"), 3, "solver failure: ring failed at t = 1 s"),
+    (OverflowError("(34, 'Numerical result out of range')"), 3, "numerical failure: OverflowError"),
+    (FloatingPointError("overflow encountered"), 3, "numerical failure: FloatingPointError"),
+    (MemoryError(), 2, "out of memory"),
+    (KeyboardInterrupt(), 130, "interrupted"),
+])
+def test_exception_classes(monkeypatch, capsys, exc, code, needle):
+    monkeypatch.delenv("CAVITYPDE_DEBUG", raising=False)
+    monkeypatch.setattr(cases_cmd, "run", _raise(exc))
+    assert main(["cases"]) == code
+    err = capsys.readouterr().err
+    assert err.startswith("cavitypde cases: ") and needle in err and err.count("\n") == 1, err
+
+
+def test_debug_env_shows_traceback(monkeypatch, capsys):
+    monkeypatch.setenv("CAVITYPDE_DEBUG", "1")
+    monkeypatch.setattr(cases_cmd, "run", _raise(ValueError("bad thing")))
+    assert main(["cases"]) == 3
+    err = capsys.readouterr().err
+    assert "Traceback" in err and err.rstrip().endswith("CAVITYPDE_DEBUG=1 shows the traceback)")
+
+
+def test_broken_pipe_is_success(tmp_path):
+    """``cavitypde keys | head -1``: stdout closed early, status 0, nothing on stderr."""
+    proc = subprocess.Popen([sys.executable, "-m", "cavitypde.cli.main", "keys"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, cwd=tmp_path)
+    proc.stdout.readline()
+    proc.stdout.close()
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=60) == 0 and err == "", err
+
+
+def test_quiet_silences_progress_and_is_restored(monkeypatch, capsys):
+    seen = []
+    monkeypatch.setattr(cases_cmd, "run", lambda name, args: seen.append(progress.is_quiet()) or 0)
+    assert main(["--quiet", "cases"]) == 0
+    assert main(["cases", "-q"]) == 0
+    assert main(["cases"]) == 0
+    assert seen == [True, True, False] and not progress.is_quiet()
+
+
+def _start_long_run(tmp_path, out):
+    env = dict(os.environ, MPLBACKEND="Agg")
+    env.pop("CAVITYPDE_DEBUG", None)
+    return subprocess.Popen([sys.executable, "-m", "cavitypde.cli.main", "run", "S1", "--set", "leak=transient",
+                             "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            cwd=tmp_path, env=env)
+
+
+@pytest.mark.parametrize("sig, code, word", [(signal.SIGINT, 130, "interrupted"), (signal.SIGTERM, 143, "terminated")])
+def test_signal_during_run(tmp_path, sig, code, word):
+    """Ctrl-C / SIGTERM during a long run (the transient FiPy coupling takes about a minute): one line,
+    status 130 / 143, no traceback, no temporary folder, the user's files intact."""
+    (tmp_path / "mine.txt").write_text("user data")
+    out = tmp_path / "res"
+    proc = _start_long_run(tmp_path, out)
+    time.sleep(4.0)  # imports done, the solver is running
+    assert proc.poll() is None, proc.communicate()
+    proc.send_signal(sig)
+    stdout, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == code, stderr
+    assert stderr == f"cavitypde run: {word}\n", stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["mine.txt"]
+    assert (tmp_path / "mine.txt").read_text() == "user data"
