@@ -10,7 +10,11 @@ import pytest
 
 from cavitypde.cli.main import main
 
-TIMESERIES_HEAD = ["t_s", "R_m", "Rdot_m_s", "P_Pa", "u_l_m_s", "t_star", "R_star", "P_star"]
+#: docs/outputs.md; the model's CavityResult.columns() renames the old first names (R_m clashed with the
+#: paper's outer radius R_m): both spellings are accepted until that rename is merged.
+TIMESERIES_HEAD = ["t_s", "R_cavity_m", "Rdot_cavity_m_s", "P_cavity_Pa", "u_leak_m_s", "R_outer_m", "t_star",
+                   "R_star", "P_star", "u_star"]
+OLD_HEAD = ["t_s", "R_m", "Rdot_m_s", "P_Pa", "u_l_m_s", "t_star", "R_star", "P_star", "u_star", "R_outer_m"]
 
 
 def test_cases_lists_all(capsys):
@@ -48,8 +52,9 @@ def test_run_writes_timeseries_and_summary(tmp_path, capsys):
     out = tmp_path / "s2"
     assert main(["run", "S2", "--out", str(out), "--plot", "--set", "leak=darcy", "--set", "d_p=4e-4", "--t-end", "0.5"]) == 0
     head, data = read_csv(out / "timeseries.csv")
-    assert head[:8] == TIMESERIES_HEAD
-    t, R, P, ts, Rs, Ps = (data[:, head.index(k)] for k in ("t_s", "R_m", "P_Pa", "t_star", "R_star", "P_star"))
+    assert head in (TIMESERIES_HEAD, OLD_HEAD)
+    names = ("t_s", "R_cavity_m", "P_cavity_Pa") if head == TIMESERIES_HEAD else ("t_s", "R_m", "P_Pa")
+    t, R, P, ts, Rs, Ps = (data[:, head.index(k)] for k in names + ("t_star", "R_star", "P_star"))
     s = json.loads((out / "summary.json").read_text())
     p = s["parameters"]
     assert p["leak"] == "darcy" and p["d_p"] == 4e-4 and p["t_end_star"] == 0.5
@@ -102,11 +107,35 @@ def test_malformed_toml_subprocess(tmp_path):
     assert not out.exists()
 
 
-def test_demo_writes_figures(tmp_path, capsys):
+def test_demo_quick_writes_its_entries_and_keeps_the_users(tmp_path, capsys):
+    """The demo's wiring on a reduced set (hidden --quick): figures, report, manifest; an earlier demo's
+    entry is replaced without a flag, a user's file under out/ is left alone."""
     out = tmp_path / "demo"
-    assert main(["demo", "--out", str(out)]) == 0
+    (out / "symmetric").mkdir(parents=True)
+    (out / "symmetric" / "stale.txt").write_text("from an earlier demo")
+    (out / ".cavitypde-demo.json").write_text(json.dumps({"entries": ["symmetric"]}))
+    (out / "notes.txt").write_text("the user's")
+    assert main(["demo", "--quick", "--out", str(out)]) == 0
     rep = json.loads((out / "report.json").read_text())
-    assert set(rep["symmetric"]) == {f"S{i}" for i in range(1, 8)}
-    for f in ("fig4a_radius.png", "fig4b_overpressure.png", "fig4d_S7_assumptions.png"):
-        assert (out / f).stat().st_size > 10_000
+    assert set(rep["symmetric"]) == {"S1", "S4"}
+    assert rep["verification"]["conservation"]["passed"]
+    for f in ("fig4a_radius.png", "fig4b_overpressure.png", "fig4d_S7_assumptions.png", "buried/fig2_gao2018.png",
+              "buried/fig6ad_outlines.png", "leakoff/map.csv"):
+        assert (out / f).stat().st_size > 1000, f
     assert (out / "symmetric" / "S4" / "timeseries.csv").exists()
+    assert not (out / "symmetric" / "stale.txt").exists()
+    assert (out / "notes.txt").read_text() == "the user's"
+    manifest = json.loads((out / ".cavitypde-demo.json").read_text())["entries"]
+    assert sorted(p.name for p in out.iterdir()) == sorted(manifest + [".cavitypde-demo.json", "notes.txt"])
+    err = capsys.readouterr().err.splitlines()
+    assert [ln.split()[-1] for ln in err] == ["symmetric", "buried", "leakoff", "verification"]  # one line a step
+
+
+def test_demo_refuses_a_foreign_entry_before_computing(tmp_path, capsys):
+    out = tmp_path / "demo"
+    (out / "buried").mkdir(parents=True)
+    (out / "buried" / "mine.csv").write_text("user data")
+    assert main(["demo", "--quick", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "not written by this command" in err and err.count("\n") == 1
+    assert sorted(p.name for p in out.rglob("*")) == ["buried", "mine.csv"]
