@@ -14,7 +14,8 @@ $(STAMP): pyproject.toml
 
 venv: $(STAMP)
 
-# Main job: validation run of S1-S7 with figures under out/.
+# Main job: the validation run with figures under out/.  It replaces only its own earlier output
+# (listed in out/.cavitypde-demo.json) and leaves any other file under out/ alone.
 demo: $(STAMP)
 	MPLBACKEND=Agg PYVISTA_OFF_SCREEN=true $(VENV)/bin/cavitypde demo --out out
 
@@ -29,5 +30,6 @@ bench: $(STAMP)
 	$(PY) benchmarks/porous.py
 	$(PY) benchmarks/pic_gas.py
 
+# Build and test caches only: out/ holds results (and maybe the user's files), remove it yourself.
 clean:
-	rm -rf out build *.egg-info src/*.egg-info
+	rm -rf build *.egg-info src/*.egg-info .pytest_cache .hypothesis

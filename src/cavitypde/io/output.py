@@ -55,6 +55,11 @@ def _umask() -> int:
     return mask
 
 
+def _nonempty(folder) -> bool:
+    with os.scandir(folder) as it:
+        return next(it, None) is not None
+
+
 def _fail(option: str, path: str, why: str) -> None:
     raise CavityInputError(f"{option} {path!r}: {why}")
 
@@ -96,7 +101,7 @@ def check_out(path: str | os.PathLike, overwrite: bool = False, *, option: str =
     if p.exists() and not p.is_dir():
         _fail(option, s, "is an existing file: accepted a folder")
     if p.is_dir():
-        if not merge and not overwrite and any(os.scandir(p)):
+        if not merge and not overwrite and _nonempty(p):
             _fail(option, s, "exists and is not empty: accepted a new or empty folder, or add --overwrite")
         if merge and not os.access(p, os.W_OK | os.X_OK):
             _fail(option, s, "is not writable")
@@ -156,7 +161,7 @@ def _install(new: Path, dest: Path, overwrite: bool, option: str = "--out") -> N
             return
         if dest.is_symlink() or (dest.is_dir() != new.is_dir()):
             raise CavityInputError(f"{option} {str(dest)!r} changed while the command ran: refused to replace it")
-        if new.is_dir() and not any(os.scandir(dest)):
+        if new.is_dir() and not _nonempty(dest):
             os.rename(new, dest)  # rename(2) replaces an empty folder atomically
             return
         if not overwrite:
