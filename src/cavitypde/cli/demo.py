@@ -58,7 +58,7 @@ def buried_step(out: Path, quick: bool = False) -> dict:
 
     d = out / "buried"
     d.mkdir(parents=True)
-    ids = ("N1", "N3", "N8") if quick else validate.BURIED_IDS
+    ids = ("N1", "N8") if quick else validate.BURIED_IDS
     suite = validate.buried_suite(ids, calibrate=not quick)
     rows, results = suite["rows"], suite["results"]
     write_csv(d / "buried_cases_t1.csv", rows)

@@ -48,9 +48,9 @@ def final_state(res) -> dict | None:
     if len(res.t) == 0:
         return None
     p = res.params
-    r = "R_eff_m" if res.model == "asymmetric" else "R_cavity_m"
+    r, rs = ("R_eff_m", "R_eff_star") if res.model == "asymmetric" else ("R_cavity_m", "R_star")
     return {"t_s": _f(res.t[-1]), "t_star": _f(res.t[-1] / p.t_c), r: _f(res.R[-1]),
-            "R_star": _f(res.R[-1] / p.L), "Rdot_cavity_m_s": _f(res.Rdot[-1]), "P_cavity_Pa": _f(res.P[-1]),
+            rs: _f(res.R[-1] / p.L), "Rdot_cavity_m_s": _f(res.Rdot[-1]), "P_cavity_Pa": _f(res.P[-1]),
             "P_star": _f(res.P[-1] / p.P0), "R_outer_m": _f(res.R_m[-1])}
 
 
@@ -158,7 +158,8 @@ def run(name, args):
     if fin is None:
         print(f"{case.id} {res.model}: no output point ({res.message}) -> {out}")
         return 0
-    print(f"{case.id} {res.model}: R*(t*={fin['t_star']:.3g}) = {fin['R_star']:.5g}, peak P* = "
+    R_end = fin.get("R_star", fin.get("R_eff_star"))
+    print(f"{case.id} {res.model}: R*(t*={fin['t_star']:.3g}) = {R_end:.5g}, peak P* = "
           + (f"{peak:.4g}" if peak is not None else "n/a")
           + f", t_cr* measured {res.t_cr_star_measured:.4g} (estimate {p.t_cr_star:.4g}) -> {out}")
     return 0

@@ -178,7 +178,7 @@ def _install(new: Path, dest: Path, overwrite: bool, option: str = "--out") -> N
             except BaseException:
                 os.rename(old, dest)
                 raise
-    _remove(old)
+        _remove(old)  # still with signals deferred: no half-deleted old folder left behind
 
 
 def _remove(path: Path) -> None:
