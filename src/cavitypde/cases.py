@@ -206,10 +206,26 @@ def load_case(name: str | os.PathLike, **overrides: Any) -> Case:
                 path=Path(str(path)), meta=meta)
 
 
+def read_table(path) -> dict:
+    """Columns of a numeric CSV file with one header row (lines starting with '#' are comments).
+
+    ``path`` is a path or a :class:`importlib.resources.abc.Traversable`.  Raises ``ValueError``
+    (``UnicodeDecodeError`` included) or ``IndexError`` on a malformed file.
+    """
+    import csv
+
+    import numpy as np
+
+    text = path.read_bytes().decode("utf-8") if hasattr(path, "read_bytes") else Path(path).read_bytes().decode("utf-8")
+    lines = [ln for ln in text.splitlines() if not ln.startswith("#") and ln.strip()]
+    rows = list(csv.reader(lines))
+    header, body = rows[0], rows[1:]
+    data = np.array(body, dtype=float).reshape(len(body), len(header))
+    return {h: data[:, i] for i, h in enumerate(header)}
+
+
 def load_experiment(name: str = "gao2018") -> dict[str, Any]:
     """Load an experiment description and its data (columns as float arrays, SI-named keys kept)."""
-    from cavitypde.io.output import read_csv
-
     path = resolve_path(name)
     data = _read_toml(path)
     if data.get("kind") != "experiment":
@@ -227,8 +243,7 @@ def load_experiment(name: str = "gao2018") -> dict[str, Any]:
     if not csv_path.is_file():
         raise CavityInputError(f"data = {rel!r} in {path}: file not found")
     try:
-        with importlib.resources.as_file(csv_path) as real:
-            table = read_csv(real)
+        table = read_table(csv_path)
     except (ValueError, IndexError, UnicodeDecodeError) as exc:
         raise CavityInputError(f"cannot read data {rel!r} of {path}: {str(exc).splitlines()[0]}") from None
     out = dict(data)

@@ -30,8 +30,8 @@ from __future__ import annotations
 import contextlib
 import csv
 import ctypes
-import ctypes.util
 import errno
+import functools
 import json
 import math
 import os
@@ -122,14 +122,23 @@ _RENAME_EXCHANGE = 2
 _AT_FDCWD = -100
 
 
-def _exchange(a: Path, b: Path) -> bool:
-    """Atomically exchange two paths with Linux ``renameat2``; False where unavailable."""
+@functools.lru_cache(maxsize=1)
+def _renameat2():
+    """libc's ``renameat2`` (Linux, glibc >= 2.28), or None."""
     try:
-        libc = ctypes.CDLL(ctypes.util.find_library("c") or None, use_errno=True)
-        fn = libc.renameat2
+        fn = ctypes.CDLL(None, use_errno=True).renameat2
     except (OSError, AttributeError):
-        return False
+        return None
     fn.argtypes = [ctypes.c_int, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_uint]
+    fn.restype = ctypes.c_int
+    return fn
+
+
+def _exchange(a: Path, b: Path) -> bool:
+    """Atomically exchange two paths with Linux ``renameat2(RENAME_EXCHANGE)``; False where unavailable."""
+    fn = _renameat2()
+    if fn is None:
+        return False
     if fn(_AT_FDCWD, os.fsencode(a), _AT_FDCWD, os.fsencode(b), _RENAME_EXCHANGE) == 0:
         return True
     err = ctypes.get_errno()
@@ -333,10 +342,10 @@ def write_csv(path: str | os.PathLike, columns: Mapping[str, Sequence[float]]) -
 
 
 def read_csv(path: str | os.PathLike) -> dict[str, np.ndarray]:
-    """Read a CSV written by :func:`write_csv` (lines starting with '#' are comments)."""
-    with open(path, encoding="utf-8") as fh:
-        lines = [ln for ln in fh if not ln.startswith("#") and ln.strip()]
-    rows = list(csv.reader(lines))
-    header, body = rows[0], rows[1:]
-    data = np.array(body, dtype=float).reshape(len(body), len(header))
-    return {h: data[:, i] for i, h in enumerate(header)}
+    """Read a CSV written by :func:`write_csv` (lines starting with '#' are comments).
+
+    Raises ``ValueError`` (``UnicodeDecodeError`` included) or ``IndexError`` on a malformed file.
+    """
+    from cavitypde.cases import read_table  # the one reader; it lives below io for the case library
+
+    return read_table(path)
