@@ -67,12 +67,16 @@ def test_existing_nonempty_folder_refused_without_overwrite(in_tmp, capsys):
     assert sorted(p.name for p in d.iterdir()) == ["keep.txt"]
 
 
-def test_overwrite_replaces_only_when_complete(in_tmp, capsys):
+@pytest.mark.parametrize("exchange", [True, False], ids=["renameat2", "two-renames"])
+def test_overwrite_replaces_only_when_complete(in_tmp, capsys, monkeypatch, exchange):
     d = in_tmp / "res"
     d.mkdir()
     (d / "keep.txt").write_text("old run")
+    real, used = output._exchange, []
+    monkeypatch.setattr(output, "_exchange", lambda a, b: used.append(1) or (real(a, b) if exchange else False))
     assert main(["run", "S1", "--out", "res", "--overwrite", "--t-end", "0.05"]) == 0
     assert sorted(p.name for p in d.iterdir()) == ["summary.json", "timeseries.csv"]
+    assert used == [1]
     _no_temp(in_tmp)
 
 
