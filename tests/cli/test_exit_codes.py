@@ -55,6 +55,20 @@ def test_broken_pipe_is_success(tmp_path):
     assert proc.wait(timeout=60) == 0 and err == "", err
 
 
+@pytest.mark.parametrize("sig, code, word", [(signal.SIGINT, 130, "interrupted"), (signal.SIGTERM, 143, "terminated")])
+def test_signal_while_loading(monkeypatch, capsys, sig, code, word):
+    """A signal before the parser exists still names the command and gives one line."""
+    import cavitypde.cli.main as m
+
+    def slow_build():
+        signal.raise_signal(sig)
+        raise AssertionError("not reached")
+
+    monkeypatch.setattr(m, "build_parser", slow_build)
+    assert m.main(["run", "S1"]) == code
+    assert capsys.readouterr().err == f"cavitypde run: {word}\n"
+
+
 def test_quiet_silences_progress_and_is_restored(monkeypatch, capsys):
     seen = []
     monkeypatch.setattr(cases_cmd, "run", lambda name, args: seen.append(progress.is_quiet()) or 0)
@@ -79,7 +93,7 @@ def test_signal_during_run(tmp_path, sig, code, word):
     (tmp_path / "mine.txt").write_text("user data")
     out = tmp_path / "res"
     proc = _start_long_run(tmp_path, out)
-    time.sleep(4.0)  # imports done, the solver is running
+    time.sleep(8.0)  # imports done (a few s on a loaded machine), the solver is running (about a minute)
     assert proc.poll() is None, proc.communicate()
     proc.send_signal(sig)
     stdout, stderr = proc.communicate(timeout=60)

@@ -121,13 +121,26 @@ def _debug() -> bool:
     return os.environ.get("CAVITYPDE_DEBUG", "") not in ("", "0")
 
 
+def _command_word(argv) -> str:
+    """The command name as typed (for messages before the parser exists), or ''."""
+    return next((a for a in (sys.argv[1:] if argv is None else argv) if not a.startswith("-")), "")
+
+
 def main(argv: list[str] | None = None) -> int:
-    try:
-        parser, table = build_parser()
-        args = parser.parse_args(argv)
-    except KeyboardInterrupt:  # Ctrl-C while the modules load
-        _say("", "interrupted")
-        return EXIT_SIGINT
+    with _sigterm_raises():
+        try:
+            parser, table = build_parser()
+            args = parser.parse_args(argv)
+        except KeyboardInterrupt:  # Ctrl-C while the modules load
+            _say(_command_word(argv), "interrupted")
+            return EXIT_SIGINT
+        except Terminated:
+            _say(_command_word(argv), "terminated")
+            return EXIT_SIGTERM
+        return _run(table, args)
+
+
+def _run(table, args) -> int:
     cmd = args.command
     from cavitypde import progress
 
@@ -135,8 +148,7 @@ def main(argv: list[str] | None = None) -> int:
     if getattr(args, "quiet", False):
         progress.set_quiet(True)
     try:
-        with _sigterm_raises():
-            return int(table[cmd].run(cmd, args) or 0)
+        return int(table[cmd].run(cmd, args) or 0)
     except CavityInputError as exc:
         _say(cmd, f"error: {_one_line(exc)}")
         return EXIT_INPUT
