@@ -125,7 +125,7 @@ def leakoff_suite(grid=(9, 9, 4), ids=SYMMETRIC_IDS, every: int = 4) -> dict:
     """
     from cavitypde.porous import leakmap
 
-    cols = leakmap.compute_map(*grid, method="exact", workers=1, progress=False)
+    cols = leakmap.compute_map(*grid, method="exact", workers=1, progress=None)
     report = {"map": {k: leakmap.region_statement(cols, k) for k in ("ratio_314_ambient", "ratio_314_local")}}
     for cid in ids:
         p = load_case(cid).params

@@ -81,7 +81,7 @@ def test_quiet_silences_progress_and_is_restored(monkeypatch, capsys):
 def _start_long_run(tmp_path, out):
     env = dict(os.environ, MPLBACKEND="Agg")
     env.pop("CAVITYPDE_DEBUG", None)
-    return subprocess.Popen([sys.executable, "-m", "cavitypde.cli.main", "run", "S1", "--set", "leak=transient",
+    return subprocess.Popen([sys.executable, "-m", "cavitypde.cli.main", "-q", "run", "S1", "--set", "leak=transient",
                              "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             cwd=tmp_path, env=env)
 

@@ -74,7 +74,7 @@ def test_overwrite_replaces_only_when_complete(in_tmp, capsys, monkeypatch, exch
     (d / "keep.txt").write_text("old run")
     real, used = output._exchange, []
     monkeypatch.setattr(output, "_exchange", lambda a, b: used.append(1) or (real(a, b) if exchange else False))
-    assert main(["run", "S1", "--out", "res", "--overwrite", "--t-end", "0.05"]) == 0
+    assert main(["-q", "run", "S1", "--out", "res", "--overwrite", "--t-end", "0.05"]) == 0
     assert sorted(p.name for p in d.iterdir()) == ["summary.json", "timeseries.csv"]
     assert used == [1]
     _no_temp(in_tmp)
@@ -142,7 +142,7 @@ def test_crash_mid_write_keeps_old_folder(in_tmp, capsys, monkeypatch, exchange)
     monkeypatch.setattr(run_mod, "write_json", boom)
     if not exchange:
         monkeypatch.setattr(output, "_exchange", lambda a, b: False)
-    assert main(["run", "S1", "--out", "res", "--overwrite", "--t-end", "0.05"]) == 3
+    assert main(["-q", "run", "S1", "--out", "res", "--overwrite", "--t-end", "0.05"]) == 3
     _one_line_error(capsys, "internal error: RuntimeError: disk on fire")
     assert sorted(p.name for p in d.iterdir()) == ["keep.txt"]
     _no_temp(in_tmp)
@@ -158,7 +158,7 @@ def test_interrupt_mid_write_keeps_old_folder(in_tmp, capsys, monkeypatch):
         raise KeyboardInterrupt
 
     monkeypatch.setattr(run_mod, "write_json", interrupted)
-    assert main(["run", "S1", "--out", "res", "--overwrite", "--t-end", "0.05"]) == 130
+    assert main(["-q", "run", "S1", "--out", "res", "--overwrite", "--t-end", "0.05"]) == 130
     assert capsys.readouterr().err == "cavitypde run: interrupted\n"
     assert sorted(p.name for p in d.iterdir()) == ["keep.txt"]
     _no_temp(in_tmp)

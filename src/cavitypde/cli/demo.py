@@ -83,13 +83,16 @@ def buried_step(out: Path, quick: bool = False) -> dict:
 
 def leakoff_step(out: Path, quick: bool = False) -> dict:
     """How good is eq. 3.14? The approximation map (exact resolved solutions) and the S1-S7 audit."""
-    from cavitypde.porous import leakmap
+    try:
+        from cavitypde.plot.leakmap import map_figures
+    except ImportError:  # the map figures still in porous.leakmap (before they moved to plot/)
+        from cavitypde.porous.leakmap import map_figures
 
     d = out / "leakoff"
     d.mkdir()
     suite = validate.leakoff_suite(grid=(3, 3, 2), ids=("S1",), every=16) if quick else validate.leakoff_suite()
     write_csv(d / "map.csv", suite["map"])
-    leakmap.map_figures(suite["map"], d)
+    map_figures(suite["map"], d)
     return suite["report"]
 
 
