@@ -22,12 +22,18 @@ BURIED_IDS = tuple(f"N{i}" for i in range(1, 26))
 FIG6_IDS = ("N1", "N3", "N5", "N7")
 
 
-def _steps(items, label, progress):
+def _each(items, label: str, unit: str, progress: bool):
+    """Iterate over ``items``; with ``progress`` one report line per finished item, naming it."""
+    items = list(items)
     if not progress:
-        return list(items)
-    from cavitypde.progress import steps
+        yield from items
+        return
+    from cavitypde.progress import Progress
 
-    return steps(items, label, "case")
+    with Progress(len(items), label, unit, min_interval=0.0) as bar:
+        for item in items:
+            yield item
+            bar.step(note=str(item))
 
 
 def errors_json(d: dict) -> dict:
@@ -48,7 +54,7 @@ def symmetric_suite(ids=SYMMETRIC_IDS, *, progress: bool = False) -> dict:
         leak-off, Darcy).
     """
     runs, report = {}, {}
-    for cid in _steps(ids, "demo symmetric", progress):
+    for cid in _each(ids, "demo symmetric", "case", progress):
         case = load_case(cid)
         res = solve_case(case.params, "symmetric")
         runs[cid] = (case, res)
@@ -65,7 +71,7 @@ def symmetric_suite(ids=SYMMETRIC_IDS, *, progress: bool = False) -> dict:
             "variants": {k: solve_case(v, "symmetric") for k, v in variants.items()}}
 
 
-def buried_table(ids=None) -> dict:
+def buried_table(ids=None, *, progress: bool = False) -> dict:
     """R_eff* at t* = 1 and at the case's end of both models for buried cases (default N1-N25)."""
     from cavitypde.model import asymmetric
 
@@ -74,7 +80,7 @@ def buried_table(ids=None) -> dict:
                             "rel_diff_t1", "t_end_star", "t_end_star_asymmetric", "R_eff_star_end_asymmetric",
                             "R_eff_star_end_equivalent")}
     results = {}
-    for cid in ids:
+    for cid in _each(ids, "demo buried", "case", progress):
         p = load_case(cid).params
         ra, re = solve_case(p, "asymmetric"), solve_case(p, "equivalent")
         results[cid] = {"asymmetric": ra, "equivalent": re}
@@ -85,7 +91,7 @@ def buried_table(ids=None) -> dict:
     return {"rows": rows, "results": results}
 
 
-def buried_suite(ids=None, *, calibrate: bool = True) -> dict:
+def buried_suite(ids=None, *, calibrate: bool = True, progress: bool = False) -> dict:
     """The buried cases (:func:`buried_table`) and the Gao et al. (2018) comparison (paper figure 2).
 
     Returns
@@ -97,7 +103,7 @@ def buried_suite(ids=None, *, calibrate: bool = True) -> dict:
     """
     from cavitypde.model import calibrate as cal
 
-    tab = buried_table(ids)
+    tab = buried_table(ids, progress=progress)
     rows, results = tab["rows"], tab["results"]
     exp = load_experiment("gao2018")
     t = exp["table"]["t_ms"] * 1e-3
@@ -118,7 +124,7 @@ def buried_suite(ids=None, *, calibrate: bool = True) -> dict:
             "report": report}
 
 
-def leakoff_suite(grid=(9, 9, 4), ids=SYMMETRIC_IDS, every: int = 4) -> dict:
+def leakoff_suite(grid=(9, 9, 4), ids=SYMMETRIC_IDS, every: int = 4, *, progress: bool = False) -> dict:
     """How good is eq. 3.14?  The approximation map (exact resolved solutions) and the audit of ``ids``.
 
     Returns ``{"map": columns of the map, "report": JSON-ready statements and audit summaries}``.
@@ -127,17 +133,18 @@ def leakoff_suite(grid=(9, 9, 4), ids=SYMMETRIC_IDS, every: int = 4) -> dict:
 
     cols = leakmap.compute_map(*grid, method="exact", workers=1, progress=None)
     report = {"map": {k: leakmap.region_statement(cols, k) for k in ("ratio_314_ambient", "ratio_314_local")}}
-    for cid in ids:
+    for cid in _each(ids, "demo leak-off audit", "case", progress):
         p = load_case(cid).params
         report[cid] = leakmap.audit_summary(leakmap.audit(p, method="exact", every=every), p)
     return {"map": cols, "report": report}
 
 
-def verification_suite(names=None) -> dict:
+def verification_suite(names=None, *, progress: bool = False) -> dict:
     """Run the gas solver's verification problems (default: all) at their default sizes.
 
     Returns ``{name: result}`` (the dicts of :func:`cavitypde.verify.run`).
     """
     from cavitypde import verify
 
-    return {n: verify.run(n) for n in (names or list(verify.PROBLEMS))}
+    names = list(names or verify.PROBLEMS)
+    return {n: verify.run(n) for n in _each(names, "demo verification", "problem", progress)}

@@ -37,7 +37,7 @@ def symmetric_step(out: Path, quick: bool = False) -> dict:
     from cavitypde.plot.figures import comparison_figure, overpressure_figure, radius_figure
 
     ids = ("S1", "S4") if quick else validate.SYMMETRIC_IDS
-    suite = validate.symmetric_suite(ids)
+    suite = validate.symmetric_suite(ids, progress=not quick)
     for cid, (case, res) in suite["runs"].items():
         d = out / "symmetric" / cid
         d.mkdir(parents=True)
@@ -59,7 +59,7 @@ def buried_step(out: Path, quick: bool = False) -> dict:
     d = out / "buried"
     d.mkdir(parents=True)
     ids = ("N1", "N8") if quick else validate.BURIED_IDS
-    suite = validate.buried_suite(ids, calibrate=not quick)
+    suite = validate.buried_suite(ids, calibrate=not quick, progress=not quick)
     rows, results = suite["rows"], suite["results"]
     write_csv(d / "buried_cases_t1.csv", rows)
     fig6 = [c for c in validate.FIG6_IDS if c in results]
@@ -90,7 +90,8 @@ def leakoff_step(out: Path, quick: bool = False) -> dict:
 
     d = out / "leakoff"
     d.mkdir()
-    suite = validate.leakoff_suite(grid=(3, 3, 2), ids=("S1",), every=16) if quick else validate.leakoff_suite()
+    suite = (validate.leakoff_suite(grid=(3, 3, 2), ids=("S1",), every=16) if quick
+             else validate.leakoff_suite(progress=True))
     write_csv(d / "map.csv", suite["map"])
     map_figures(suite["map"], d)
     return suite["report"]
@@ -101,7 +102,7 @@ def verification_step(out: Path, quick: bool = False) -> dict:
     from cavitypde import verify
 
     report = {}
-    for name, res in validate.verification_suite(["conservation"] if quick else None).items():
+    for name, res in validate.verification_suite(["conservation"] if quick else None, progress=not quick).items():
         verify.write_outputs(res, out / "verify" / name)
         report[name] = {k: res.get(k) for k in ("passed", "metric", "error", "tolerance") if k in res}
     return report
