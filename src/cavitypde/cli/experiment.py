@@ -187,3 +187,11 @@ def _fmt(name: str, v: float) -> str:
 
 def run(name, args):
     return run_compare(args) if name == "compare" else run_calibrate(args)
+
+
+def demo_step(out: Path) -> dict:
+    """The buried block of ``cavitypde demo`` into ``out/buried`` (kept for existing callers: the
+    pipeline is :func:`cavitypde.validate.buried_suite`, the writing :func:`cavitypde.cli.demo.buried_step`)."""
+    from cavitypde.cli.demo import buried_step
+
+    return buried_step(Path(out))
