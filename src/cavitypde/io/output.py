@@ -86,6 +86,17 @@ def check_out(path: str | os.PathLike, overwrite: bool = False, *, option: str =
         One line naming ``option``, the path and why it is refused.
     """
     s = os.fspath(path)
+    try:
+        return _check_out(s, overwrite, option, merge)
+    except CavityInputError:
+        raise
+    except OSError as exc:  # e.g. a parent we may not even look into
+        _fail(option, s, f"cannot be inspected: {exc.strerror or exc}")
+    except ValueError as exc:  # e.g. an embedded NUL character
+        _fail(option, s, f"is not a usable path: {exc}")
+
+
+def _check_out(s: str, overwrite: bool, option: str, merge: bool) -> Path:
     if not s.strip():
         _fail(option, s, "empty: accepted the name of a new folder")
     p = Path(s)
