@@ -247,3 +247,16 @@ def test_merge_interrupted_leaves_previous_output(tmp_path):
             raise KeyboardInterrupt
     assert (out / "a").read_text() == "first"
     assert sorted(p.name for p in out.iterdir()) == [".cavitypde-demo.json", "a"]
+
+
+def test_unusable_and_uninspectable_paths(tmp_path, monkeypatch):
+    with pytest.raises(CavityInputError, match="not a usable path"):
+        check_out("a\x00b")
+    import pathlib
+
+    def denied(self):
+        raise PermissionError(13, "Permission denied")
+
+    monkeypatch.setattr(pathlib.Path, "is_symlink", denied)
+    with pytest.raises(CavityInputError, match="cannot be inspected: Permission denied"):
+        check_out(tmp_path / "x")
