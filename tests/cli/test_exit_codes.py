@@ -86,18 +86,23 @@ def _start_long_run(tmp_path, out):
                             cwd=tmp_path, env=env)
 
 
-@pytest.mark.parametrize("sig, code, word", [(signal.SIGINT, 130, "interrupted"), (signal.SIGTERM, 143, "terminated")])
-def test_signal_during_run(tmp_path, sig, code, word):
-    """Ctrl-C / SIGTERM during a long run (the transient FiPy coupling takes about a minute): one line,
-    status 130 / 143, no traceback, no temporary folder, the user's files intact."""
-    (tmp_path / "mine.txt").write_text("user data")
-    out = tmp_path / "res"
-    proc = _start_long_run(tmp_path, out)
-    time.sleep(8.0)  # imports done (a few s on a loaded machine), the solver is running (about a minute)
-    assert proc.poll() is None, proc.communicate()
-    proc.send_signal(sig)
-    stdout, stderr = proc.communicate(timeout=60)
-    assert proc.returncode == code, stderr
-    assert stderr == f"cavitypde run: {word}\n", stderr
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["mine.txt"]
-    assert (tmp_path / "mine.txt").read_text() == "user data"
+def test_signals_during_run(tmp_path):
+    """Ctrl-C (SIGINT) and SIGTERM during a long run (the transient FiPy coupling, about a minute; both
+    runs at once to share the wait): one line, status 130 / 143, no traceback, no temporary folder,
+    the user's files intact."""
+    runs = {}
+    for sig, code, word in ((signal.SIGINT, 130, "interrupted"), (signal.SIGTERM, 143, "terminated")):
+        d = tmp_path / word
+        d.mkdir()
+        (d / "mine.txt").write_text("user data")
+        runs[sig] = (d, code, word, _start_long_run(d, d / "res"))
+    time.sleep(8.0)  # imports done (a few s on a loaded machine), the solvers are running
+    for sig, (d, code, word, proc) in runs.items():
+        assert proc.poll() is None, proc.communicate()
+        proc.send_signal(sig)
+    for sig, (d, code, word, proc) in runs.items():
+        stdout, stderr = proc.communicate(timeout=60)
+        assert proc.returncode == code, stderr
+        assert stderr == f"cavitypde run: {word}\n", stderr
+        assert sorted(p.name for p in d.iterdir()) == ["mine.txt"]
+        assert (d / "mine.txt").read_text() == "user data"
