@@ -36,7 +36,8 @@ def _draw_outlines(ax, res, times, title, *, surface=True):
     L = res.params.L
     handles = []
     rmax = 0.0
-    cols = colors(len(times), "viridis")
+    cm = pyplot().get_cmap("viridis")
+    cols = [cm(0.85 * i / max(len(times) - 1, 1)) for i in range(len(times))]  # no pale yellow on the bed
     for ts, c in zip(times, cols):
         if ts > res.t_star[-1] * (1 + 1e-9):
             continue
@@ -101,6 +102,14 @@ def outline_panels(results: Sequence, labels: Sequence[str], path: str | os.Path
     return save(fig, path, return_fig=return_fig, rect=(0, 0.07, 1, 1))
 
 
+def panel_sizes(n_cases: int, curves_per_case: int = 2, max_curves: int = MAX_CURVES_PER_PANEL) -> list[int]:
+    """Cases per panel of a small-multiples figure: as few panels as keep each at or below
+    ``max_curves`` curves, the cases spread evenly (7 cases of 2 curves -> [3, 2, 2])."""
+    per_panel = max(max_curves // max(curves_per_case, 1), 1)
+    npan = max(math.ceil(n_cases / per_panel), 1)
+    return [n_cases // npan + (1 if i < n_cases % npan else 0) for i in range(npan)]
+
+
 def effective_radius_figure(groups: dict, path: str | os.PathLike, *, title: str = "", return_fig: bool = False):
     """Log-log R_eff* vs t*: ``groups`` maps a case label to ``{model_name: result}``.
 
@@ -113,9 +122,10 @@ def effective_radius_figure(groups: dict, path: str | os.PathLike, *, title: str
     names = {"asymmetric": "per-direction (3.16, 3.17, 3.19)", "equivalent": r"equivalent circle, $R_m^0 = \delta D_b$"}
     items = list(groups.items())
     per_case = max((len(v) for _, v in items), default=1)
-    per_panel = max(MAX_CURVES_PER_PANEL // max(per_case, 1), 1)
-    chunks = [items[i:i + per_panel] for i in range(0, len(items), per_panel)] or [[]]
-    npan = len(chunks)
+    sizes = panel_sizes(len(items), per_case)
+    npan = len(sizes)
+    starts = np.cumsum([0] + sizes)
+    chunks = [items[starts[i]:starts[i + 1]] for i in range(npan)]
     ncol = min(3, npan)
     nrow = math.ceil(npan / ncol)
     fig, axes = plt.subplots(nrow, ncol, figsize=(4.2 * ncol, 3.4 * nrow + 0.6), sharex=True, sharey=True,

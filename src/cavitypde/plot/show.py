@@ -46,6 +46,12 @@ def unit_of(name: str) -> str:
     return "?"
 
 
+def colorbar_title(field: str) -> str:
+    """The colour-bar title of a render: ``P_Pa [Pa]``, ``rho [kg/m^3]``; the bare name if no unit is known."""
+    unit = unit_of(field)
+    return f"{field} [{unit}]" if unit != "?" else field
+
+
 @contextlib.contextmanager
 def quiet_vtk():
     """Capture VTK's output window (errors, warnings such as "bad X server connection") for the
@@ -93,8 +99,10 @@ def _check_with_meshio(path: Path) -> None:
         return
     import meshio
 
+    # the format's own reader: ``meshio.read`` prints and calls sys.exit on a file it cannot parse
+    reader = meshio.vtu.read if path.suffix.lower() == ".vtu" else meshio.vtk.read
     try:
-        meshio.read(str(path))
+        reader(str(path))
     except Exception as exc:
         raise CavityInputError(f"cannot read {path.name}: not a valid VTK file ({_first_line(exc)})") from None
 
@@ -111,7 +119,7 @@ def _read(path: Path):
             raise CavityInputError(f"cannot read {path.name}: {_first_line(exc)}") from None
         vtk_text = captured().strip()
     if mesh is None or (mesh.n_points == 0 and mesh.n_cells == 0):
-        detail = vtk_text.splitlines()[0].strip() if vtk_text else "no points or cells"
+        detail = vtk_text.splitlines()[0].strip() if vtk_text else "VTK found no points or cells (corrupt or empty file)"
         raise CavityInputError(f"cannot read {path.name}: {detail[:200]}")
     return mesh
 
@@ -209,20 +217,21 @@ def render(file: str | os.PathLike, field: str, out: str | os.PathLike, *, index
 
     mesh, label = load(file, field, index) if loaded is None else loaded
     pv.OFF_SCREEN = True
-    unit = unit_of(field)
-    title = f"{field} [{unit}]" if unit != "?" else field
+    title = colorbar_title(field)
     out = Path(out)
     with quiet_vtk():
         pl = pv.Plotter(off_screen=True, window_size=list(window_size))
         try:
             pl.add_mesh(mesh, scalars=field, cmap=cmap, log_scale=log,
-                        scalar_bar_args={"title": title, "vertical": True, "position_x": 0.82, "position_y": 0.1,
-                                         "width": 0.08, "height": 0.8, "fmt": "%.3g", "title_font_size": 16,
-                                         "label_font_size": 14, "color": "black"})
+                        scalar_bar_args={"title": title, "vertical": True, "position_x": 0.80, "position_y": 0.08,
+                                         "width": 0.07, "height": 0.78, "fmt": "%.3g", "title_font_size": 18,
+                                         "label_font_size": 14, "color": "black", "n_labels": 5})
+            pl.scalar_bar.SetVerticalTitleSeparation(14)  # pixels between the title and the top label
             pl.set_background("white")
             if label:
                 pl.add_text(label, font_size=10, color="black")
             pl.view_xy()
+            pl.camera.zoom(0.9)
             pl.screenshot(str(out))
         finally:
             pl.close()
