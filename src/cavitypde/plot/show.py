@@ -152,7 +152,8 @@ def _arrays(mesh):
 def info(file: str | os.PathLike, index: int | None = None) -> list[str]:
     """One line per field of a VTK file: name, unit, association, min and max.
 
-    Vectors are summarised by their magnitude.  Example line::
+    Vectors are summarised by their magnitude, a single value (field data) is printed as such.
+    Example line::
 
         P_Pa  [Pa]  cell  min 1.000e+05  max 2.931e+05
 
@@ -173,6 +174,9 @@ def info(file: str | os.PathLike, index: int | None = None) -> list[str]:
         a = a[np.isfinite(a)] if a.size else a
         if a.size == 0:
             lines.append(f"{name}  [{unit_of(name)}]  {assoc}{what}  (no finite values)")
+            continue
+        if a.size == 1:
+            lines.append(f"{name}  [{unit_of(name)}]  {assoc}{what}  value {a[0]:.6g}")
             continue
         lines.append(f"{name}  [{unit_of(name)}]  {assoc}{what}  min {a.min():.4g}  max {a.max():.4g}")
     return lines
