@@ -6,7 +6,8 @@
 * :func:`experiment_figure` -- measured and predicted R_eff(t) (figure 2).
 
 theta = 0 is the bottom of the cavity; outlines are drawn in the plane (x/D_b, z/D_b) with z up, the
-injection point at the origin and the free surface at z/D_b = 1.  With ``return_fig=True`` a function
+injection point at the origin and the initial free surface at z/D_b = 1 (the bed above the cavity is
+pushed up as it grows, so an outline may pass that line).  With ``return_fig=True`` a function
 returns the open Figure after writing the PNG.
 """
 
@@ -51,7 +52,7 @@ def _draw_outlines(ax, res, times, title, *, surface=True):
     half = max(1.15 * rmax, 1.2)
     top = max(1.25, 1.1 * rmax)
     if surface:
-        ax.axhline(1.0, color="saddlebrown", lw=1.6, label="free surface ($z = D_b$)")
+        ax.axhline(1.0, color="saddlebrown", lw=1.6, label="initial free surface ($z = D_b$)")
         ax.axhspan(-half * 1.5, 1.0, color="tan", alpha=0.18, lw=0)
     ax.set_xlim(-half, half)
     ax.set_ylim(-max(half, rmax * 1.1), top)
@@ -94,7 +95,7 @@ def outline_panels(results: Sequence, labels: Sequence[str], path: str | os.Path
         ax.set_xlabel(r"$x/D_b$", fontsize=8)
     axes[0].set_ylabel(r"$z/D_b$ (up)", fontsize=8)
     surf = axes[0].get_legend_handles_labels()
-    handles = best + [h for h, l in zip(*surf) if l.startswith("free surface")]
+    handles = best + [h for h, l in zip(*surf) if "free surface" in l]
     fig.legend(handles, [h.get_label() for h in handles], loc="lower center", ncol=len(handles), fontsize=8,
                frameon=False)
     fig.suptitle(r"cavity outlines $R(\theta)/D_b$ (injection point +, free surface up; paper fig. 6a-d)",
