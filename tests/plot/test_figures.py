@@ -186,3 +186,22 @@ def test_no_backend_or_pyplot_at_import():
     env = {k: v for k, v in __import__("os").environ.items() if k != "MPLBACKEND"}
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
     assert r.returncode == 0, r.stderr
+
+
+def test_run_figure_short_and_failed_runs(tmp_path):
+    """A run that ends before the injection does, and a failure with no output at all, still plot."""
+    from cavitypde.model.result import CavityResult
+
+    c = load_case("S1", n_out=30, t_end_star=0.5)
+    res = symmetric.solve(c.params)
+    fig = F.run_figure(res, tmp_path / "short.png", label="S1", return_fig=True)
+    _not_blank(tmp_path / "short.png")
+    assert any("after the last output" in s for s in _labels(fig))
+    assert fig.axes[0].get_xlim()[1] < 0.6 * c.params.t_c * 1e3  # the axis is not stretched to t_inj
+    p = c.params
+    empty = np.array([])
+    failed = CavityResult(t=empty, R=empty, Rdot=empty, P=empty, u_l=empty, R_m=empty, params=p, status=-1,
+                          message="symmetric: step size collapsed at t = 1e-6 s")
+    fig = F.run_figure(failed, tmp_path / "failed.png", label="S1", return_fig=True)
+    assert (tmp_path / "failed.png").stat().st_size > 1000
+    assert any("step size collapsed" in t.get_text() for t in fig.texts)

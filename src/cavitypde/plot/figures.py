@@ -73,6 +73,8 @@ def overpressure_figure(results: Sequence, labels: Sequence[str], path: str | os
 
 def _max_rel_diff(a, b) -> float:
     """Largest |R*_a - R*_b| / R*_b over the common t* range (b interpolated onto a's times)."""
+    if len(a.t_star) < 2 or len(b.t_star) < 2:
+        return float("inf")
     lo, hi = max(a.t_star[0], b.t_star[0]), min(a.t_star[-1], b.t_star[-1])
     m = (a.t_star >= lo) & (a.t_star <= hi)
     if m.sum() < 2:
@@ -122,8 +124,9 @@ def run_figure(res, path: str | os.PathLike, *, label: str = "", overrides: Mapp
 
     Left: R [mm] vs t [ms] (dimensional, linear axes). Right: log-log R* = R/L and |P* - 1| vs
     t* = t/t_c with the scaling laws C_R t*^(1/2) and C_P t*^-2 dashed. Both panels mark the end of
-    the injection t_inj with a vertical line. The legend shows ``label`` and the ``--set``
-    ``overrides`` (a mapping or ``KEY=VALUE`` strings), e.g. ``S4, d_p=4e-4, leak=darcy``.
+    the injection t_inj with a vertical line (a run that ends earlier says so in the legend). The
+    legend shows ``label`` and the ``--set`` ``overrides`` (a mapping or ``KEY=VALUE`` strings), e.g.
+    ``S4, d_p=4e-4, leak=darcy``. A failed or stopped run shows its message under the panels.
 
     Parameters
     ----------
@@ -146,7 +149,12 @@ def run_figure(res, path: str | os.PathLike, *, label: str = "", overrides: Mapp
 
     # dimensional panel
     a1.plot(res.t * 1e3, res.R * 1e3, color="C0", lw=1.6, label=curve)
-    a1.axvline(t_inj * 1e3, color="0.4", ls=":", lw=1.0, label=f"end of injection, $t_{{inj}}$ = {t_inj * 1e3:.3g} ms")
+    inside = len(res.t) > 0 and t_inj <= res.t[-1] * (1 + 1e-9)
+    inj = f"end of injection, $t_{{inj}}$ = {t_inj * 1e3:.3g} ms"
+    if inside:
+        a1.axvline(t_inj * 1e3, color="0.4", ls=":", lw=1.0, label=inj)
+    else:  # the run ends before the injection does: say so instead of stretching the axis
+        a1.plot([], [], color="0.4", ls=":", lw=1.0, label=inj + " (after the last output)")
     a1.set_xlabel("t [ms]")
     a1.set_ylabel(r"$R_{eff}$ [mm]" if buried else "R [mm]")
     a1.set_title("dimensional", fontsize=10)
@@ -166,7 +174,8 @@ def run_figure(res, path: str | os.PathLike, *, label: str = "", overrides: Mapp
         tp = tt[tt >= min(max(0.1, tt[0]), tt[-1])]  # the late-stage law
         a2.loglog(tp, overpressure_law(tp, p.C_P), "--", color="C3", lw=0.9,
                   label=rf"$C_P\,t^{{*-2}}$, $C_P$ = {p.C_P:.3g}")
-    a2.axvline(t_inj / p.t_c, color="0.4", ls=":", lw=1.0, label=rf"$t^*_{{inj}}$ = {t_inj / p.t_c:.3g}")
+    if inside:
+        a2.axvline(t_inj / p.t_c, color="0.4", ls=":", lw=1.0, label=rf"$t^*_{{inj}}$ = {t_inj / p.t_c:.3g}")
     a2.set_xlabel(r"$t^* = t Q_E/E_T$")
     a2.set_ylabel(r"$R^*$, $|P^* - 1|$")
     a2.set_title(r"dimensionless (dashed: scaling laws; $C_P t^{*-2}$ for $t^* \geq 0.1$)", fontsize=10)
