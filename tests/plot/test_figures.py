@@ -27,6 +27,14 @@ def _not_blank(path):
     assert 1 - counts.max() / flat.shape[0] > 0.01
 
 
+@pytest.fixture(autouse=True)
+def _low_dpi(monkeypatch):
+    """Smaller PNGs keep these tests fast; what is drawn does not depend on the resolution."""
+    from cavitypde.plot import style
+
+    monkeypatch.setattr(style, "DPI", 60)
+
+
 @pytest.fixture(scope="module")
 def sym():
     """Two short symmetric runs (S1, S4) with few output points."""
