@@ -31,7 +31,7 @@ def add_args(name, p):
     add_set_arg(p)
     p.add_argument("--t-end", type=float, default=None, metavar="TSTAR", help="end time in units of t_c (default: the case's t_end_star)")
     add_out_args(p, help="output folder (default out/run-CASE-MODEL)")
-    p.add_argument("--plot", action="store_true", help="also write PNG figures (R* and |P*-1| vs t*, log-log)")
+    p.add_argument("--plot", action="store_true", help="also write PNG figures: run.png (R [mm] vs t [ms] beside R*, |P*-1| vs t*), radius.png, overpressure.png")
     p.add_argument("--list-keys", action="store_true", help="print every --set key (meaning, unit, default, range) and exit")
 
 
@@ -98,15 +98,16 @@ def summary(case, res) -> dict:
     }
 
 
-def write_run(case, res, out: Path, plot: bool) -> None:
-    """Write a run's files into folder ``out`` (which must exist)."""
+def write_run(case, res, out: Path, plot: bool, overrides=None) -> None:
+    """Write a run's files into folder ``out`` (which must exist); ``overrides`` are the ``--set`` items."""
     write_csv(out / "timeseries.csv", res.columns())
     write_json(out / "summary.json", summary(case, res))
     for name, table in res.extra.get("csv", {}).items():
         write_csv(out / name, table)
     if plot and len(res.t) >= 2:
-        from cavitypde.plot.figures import overpressure_figure, radius_figure
+        from cavitypde.plot.figures import overpressure_figure, radius_figure, run_figure
 
+        run_figure(res, out / "run.png", label=f"{case.id} ({res.model})", overrides=overrides)
         lab = f"{case.id} ({res.model})"
         ylabel = r"$R_{eff}^* = R_{eff}/D_b$" if case.geometry == "buried" else r"$R^* = R/R_m^0$"
         radius_figure([res], [lab], out / "radius.png", ylabel=ylabel)
@@ -147,7 +148,7 @@ def run(name, args):
     with Progress(p.t_end_star * p.t_c, f"{case.id} {model}", "s") as bar:
         res = solve_case(p, model, progress=bar)
     with atomic_dir(out, args.overwrite) as tmp:
-        write_run(case, res, tmp, args.plot)
+        write_run(case, res, tmp, args.plot, overrides=args.sets)
     if not res.success:
         print(f"cavitypde run: solver failure: {res.message} (what was computed is in {out})", file=sys.stderr)
         return 3
