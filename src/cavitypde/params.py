@@ -1,7 +1,7 @@
 """Frozen, validated physical and numerical parameters (SI units, per unit depth).
 
-One :class:`Params` object describes one run of the closed model (and carries the granular-medium
-constants the other solvers share).  Constants default to ``../shared/SPEC.md``:
+One :class:`Params` object describes one run of the closed model.  The medium constants default to
+those of :data:`cavitypde.constants.PAPER` (the seed paper's values):
 
 =========  ==================  ============================================================
 symbol     default             meaning
@@ -20,6 +20,24 @@ Derived (paper eq. 3.21, SPEC.md): ``t_c = E_T/Q_E``, ``K_KC = alpha_g^3 d_p^2/(
 ``Pi1 = P0 E_T^2/(rho_s Q_E^2 L^2)``, ``Pi2 = E_T/(P0 L^2)``, ``Pi3 = P0 K_KC E_T/(mu_g Q_E L^2)``,
 ``Pi4 = rho_g0 L d_p Q_E/((1-alpha_g) mu_g E_T)``, with ``L = R_m0`` (symmetric) or ``D_b`` (buried),
 ``C_R = sqrt((gamma-1) Pi2/(gamma pi))``, ``C_P = 1/(8 Pi1)``, ``t_cr* = sqrt(12.5/Pi1)``.
+
+The length scale follows ``geometry``: ``symmetric`` uses R_m0, ``buried`` uses D_b; with ``geometry``
+unset exactly one of R_m0 and D_b may be given (both set is an error, not a silent choice).
+
+Validation happens before anything is computed: every field's type and range, and every derived
+quantity (t_c, K_KC, Pi1-Pi4, C_R, C_P, t_cr*) must come out finite and positive, so no value accepted
+here overflows downstream.  Bounds that are not physical say why:
+
+* ``n_out <= 1e6`` and ``n_dir <= 1024``: the output arrays (~10 columns x n_out, and per direction
+  n_out x (2 n_dir + 1), see :data:`cavitypde.model.asymmetric.MAX_OUTPUT_VALUES`) and the dense
+  (2 n_dir + 1)^2 Jacobian of the per-direction model (34 MB at 1024) must fit in memory;
+* ``1e-13 <= rtol <= 1e-3``: scipy's solvers need rtol >= 100 eps, and a loose rtol silently changes
+  the answer (rtol = 0.09 moves the measured t_cr* of S1 tenfold);
+* ``1e-20 <= atol <= 1e-2`` (dimensionless state): below, the error control would demand more than
+  the floating-point resolution of R* ~ 1 near t = 0 and the step size collapses;
+* ``t_end_star <= 1e3``: by then the late-stage scaling laws of section 4.1 hold to many digits; the
+  step budget of the segment driver (:data:`cavitypde.model.segments.MAX_STEPS`) stops anything
+  that would otherwise crawl on.
 """
 
 from __future__ import annotations
@@ -29,10 +47,14 @@ import math
 from dataclasses import dataclass, field, fields
 from typing import Any, Mapping
 
+import numpy as np
+
+from cavitypde.constants import BETA, PAPER, kozeny_carman
 from cavitypde.errors import CavityInputError
 
-#: Ergun coefficient ratio beta = 1.75/150.
-BETA = 1.75 / 150.0
+__all__ = ["Params", "BETA", "kozeny_carman", "dimensionless_numbers", "field_names", "coerce", "CELL_EDGE",
+           "GEOMETRY_OPTIONS"]
+
 #: Default injection cell edge [m] (the paper's 1.6 m / 400 mesh).
 CELL_EDGE = 4.0e-3
 
@@ -42,6 +64,15 @@ LEAK_OPTIONS = ("none", "darcy", "ergun", "resolved", "transient")
 RE_DENSITY_OPTIONS = ("ambient", "local")
 LEAK_DIR_OPTIONS = ("eq317", "eq314")
 METHOD_OPTIONS = ("LSODA", "Radau", "BDF", "RK45", "DOP853")
+GEOMETRY_OPTIONS = ("symmetric", "buried")
+#: Upper bounds of the memory-sized fields (module docstring).
+MAX_N_OUT = 1_000_000
+MAX_N_DIR = 1024
+#: Tolerance ranges (module docstring).
+RTOL_RANGE = (1e-13, 1e-3)
+ATOL_RANGE = (1e-20, 1e-2)
+#: Largest end time [t_c] (module docstring).
+MAX_T_END_STAR = 1e3
 
 
 def _check(cond: bool, name: str, accepted: str, value: Any) -> None:
@@ -63,6 +94,8 @@ class Params:
         Initial outer radius of the granular disk [m] (symmetric cases).
     D_b : float or None
         Burial depth of the injection point [m] (non-centrally symmetric cases).
+    geometry : str or None
+        ``symmetric`` (L = R_m0), ``buried`` (L = D_b) or None (the one of R_m0, D_b that is set).
     E_T : float
         Total injected energy per unit depth [J m^-1].
     t_inj : float or None
@@ -107,14 +140,15 @@ class Params:
     d_p: float
     R_m0: float | None = None
     D_b: float | None = None
+    geometry: str | None = None
     E_T: float = 5.6e3
     t_inj: float | None = None
-    P0: float = 1.0e5
-    rho_s: float = 1500.0
-    alpha_g: float = 0.4
-    rho_g0: float = 1.18
-    mu_g: float = 1.81e-5
-    gamma: float = 1.4
+    P0: float = PAPER.P0
+    rho_s: float = PAPER.rho_s
+    alpha_g: float = PAPER.alpha_g
+    rho_g0: float = PAPER.rho_g0
+    mu_g: float = PAPER.mu_g
+    gamma: float = PAPER.gamma
     R0: float = math.sqrt(CELL_EDGE**2 / math.pi)
     thermo: str = "adiabatic"
     leak: str = "ergun"
@@ -137,7 +171,7 @@ class Params:
                     raise CavityInputError(f"{f.name} = {v!r} is not a number: accepted a real value [SI]")
             elif t == "int" and (isinstance(v, bool) or not isinstance(v, int)):
                 raise CavityInputError(f"{f.name} = {v!r} is not an integer")
-            elif t == "str" and not isinstance(v, str):
+            elif t.startswith("str") and not isinstance(v, str) and not (v is None and "None" in t):
                 raise CavityInputError(f"{f.name} = {v!r} is not a string")
         pos = ("Q_E", "d_p", "E_T", "P0", "rho_s", "rho_g0", "mu_g", "R0", "delta", "t_end_star")
         for name in pos:
@@ -151,6 +185,15 @@ class Params:
             _check(math.isfinite(self.R_m0) and self.R_m0 > self.R0, "R_m0", f"> R0 = {self.R0:g} m", self.R_m0)
         if self.D_b is not None:
             _check(math.isfinite(self.D_b) and self.D_b > self.R0, "D_b", f"> R0 = {self.R0:g} m", self.D_b)
+        _check(self.geometry is None or self.geometry in GEOMETRY_OPTIONS, "geometry",
+               " | ".join(GEOMETRY_OPTIONS) + " or unset", self.geometry)
+        if self.geometry is None and self.R_m0 is not None and self.D_b is not None:
+            raise CavityInputError("R_m0 and D_b are both set and geometry is unset: accepted geometry = "
+                                   "symmetric (L = R_m0) | buried (L = D_b), or only one of R_m0, D_b")
+        if self.geometry == "symmetric" and self.R_m0 is None:
+            raise CavityInputError("R_m0 is unset with geometry = symmetric: accepted R_m0 > R0 [m]")
+        if self.geometry == "buried" and self.D_b is None:
+            raise CavityInputError("D_b is unset with geometry = buried: accepted D_b > R0 [m]")
         if self.t_inj is not None:
             _check(math.isfinite(self.t_inj) and self.t_inj > 0, "t_inj", "> 0 [s] or unset", self.t_inj)
         _check(self.thermo in THERMO_OPTIONS, "thermo", " | ".join(THERMO_OPTIONS), self.thermo)
@@ -158,15 +201,43 @@ class Params:
         _check(self.re_density in RE_DENSITY_OPTIONS, "re_density", " | ".join(RE_DENSITY_OPTIONS), self.re_density)
         _check(self.leak_dir in LEAK_DIR_OPTIONS, "leak_dir", " | ".join(LEAK_DIR_OPTIONS), self.leak_dir)
         _check(self.method in METHOD_OPTIONS, "method", " | ".join(METHOD_OPTIONS), self.method)
-        _check(isinstance(self.n_dir, int) and self.n_dir >= 8, "n_dir", "integer >= 8", self.n_dir)
-        _check(isinstance(self.n_out, int) and self.n_out >= 2, "n_out", "integer >= 2", self.n_out)
-        _check(0 < self.rtol < 0.1, "rtol", "0 < rtol < 0.1", self.rtol)
-        _check(0 < self.atol < 1e-2, "atol", "0 < atol < 1e-2", self.atol)
+        _check(8 <= self.n_dir <= MAX_N_DIR, "n_dir", f"integer 8 <= n_dir <= {MAX_N_DIR} (dense Jacobian in memory)",
+               self.n_dir)
+        _check(2 <= self.n_out <= MAX_N_OUT, "n_out", f"integer 2 <= n_out <= {MAX_N_OUT:g} (output arrays in memory)",
+               self.n_out)
+        _check(RTOL_RANGE[0] <= self.rtol <= RTOL_RANGE[1], "rtol", f"{RTOL_RANGE[0]:g} <= rtol <= {RTOL_RANGE[1]:g}",
+               self.rtol)
+        _check(ATOL_RANGE[0] <= self.atol <= ATOL_RANGE[1], "atol", f"{ATOL_RANGE[0]:g} <= atol <= {ATOL_RANGE[1]:g}",
+               self.atol)
+        _check(self.t_end_star <= MAX_T_END_STAR, "t_end_star", f"0 < t_end_star <= {MAX_T_END_STAR:g} [t_c]",
+               self.t_end_star)
+        self._check_derived()
+
+    def _check_derived(self) -> None:
+        """Every derived quantity finite and > 0 (so nothing overflows downstream)."""
+        with np.errstate(all="ignore"):
+            try:
+                derived = self.derived()
+                derived["t_end_s"] = self.t_end_star * self.t_c
+                derived["K_KC/mu_g"] = self.K_KC / self.mu_g
+            except (OverflowError, ZeroDivisionError, ValueError):
+                derived = None
+        if derived is None:
+            raise CavityInputError("derived quantities overflow: inputs out of range (t_c = E_T/Q_E, K_KC, Pi1-Pi4 "
+                                   "must be finite)")
+        for name, v in derived.items():
+            if not (math.isfinite(v) and v > 0):
+                raise CavityInputError(f"derived {name} = {v!r} is not finite and > 0: inputs out of range "
+                                       f"(Q_E, d_p, E_T, lengths and medium constants must give finite {name})")
 
     # ----------------------------------------------------------------- derived quantities
     @property
     def L(self) -> float:
-        """Characteristic length [m]: R_m0 for symmetric cases, D_b for buried ones."""
+        """Characteristic length [m]: R_m0 for symmetric cases, D_b for buried ones (``geometry``)."""
+        if self.geometry == "symmetric":
+            return self.R_m0
+        if self.geometry == "buried":
+            return self.D_b
         return self.D_b if self.D_b is not None else self.R_m0
 
     @property
@@ -236,11 +307,6 @@ class Params:
         d.update(self.pis)
         d.update({"C_R": self.C_R, "C_P": self.C_P, "t_cr_star": self.t_cr_star})
         return d
-
-
-def kozeny_carman(d_p: float, alpha_g: float):
-    """Kozeny-Carman permeability [m^2] of a bed of spheres of diameter d_p [m] and porosity alpha_g."""
-    return alpha_g**3 * d_p**2 / (150.0 * (1.0 - alpha_g) ** 2)
 
 
 def dimensionless_numbers(p: Params, L: float) -> dict[str, float]:

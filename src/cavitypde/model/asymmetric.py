@@ -16,8 +16,8 @@ The theta integrals use the periodic trapezoid rule ``int f dtheta ~ (2 pi/N) su
 spectrally accurate for the smooth periodic outline; ``A_c = (1/2) int R^2 dtheta`` and
 ``R_eff = sqrt(A_c/pi)``.  Leak-off per direction (``Params.leak_dir``, with ``Params.leak``):
 
-* ``leak = 'ergun'``: eq. 3.17 in closed form (:func:`~cavitypde.model.leakoff.ergun_317`, default
-  ``leak_dir = 'eq317'``) or eq. 3.14/3.15 per direction (``leak_dir = 'eq314'``);
+* ``leak = 'ergun'``: eq. 3.17 in closed form (:func:`~cavitypde.model.kernels.ergun_317_velocity`,
+  default ``leak_dir = 'eq317'``) or eq. 3.14/3.15 per direction (``leak_dir = 'eq314'``);
 * ``leak = 'darcy'``: the Darcy limit of the chosen law (3.17 without the inertial term, or 3.13);
 * ``leak = 'none'``: no leak-off.
 
@@ -29,9 +29,13 @@ Reported effective quantities (``CavityResult.R``, ``Rdot``, ``u_l``, ``R_m``)::
 so that eq. 3.7 holds exactly with ``(R_eff, R_eff', u_eff)`` (``A_s`` is the conserved ring area).
 
 Initial state: ``R_i = R0``, ``R_i' = 0``, ``P = P0``.  The system of 2N+1 ODEs can be stiff (the thin
-upper ring has little inertia); it is integrated by ``scipy.integrate.solve_ivp`` with the method of
+upper ring has little inertia); it is integrated by the segment driver
+:func:`cavitypde.model.segments.integrate` (the one the symmetric model uses) with the method of
 ``Params.method`` (LSODA: stiffness detection) and an analytic (arrowhead) Jacobian, in two segments
-split at t_inj.  The run stops (status 1) if the outline falls back into the injection cell
+split at t_inj, with a step budget.  The equations are the kernels of :mod:`cavitypde.model.kernels`
+(3.16 is :func:`~cavitypde.model.kernels.radius_acceleration`, 3.19 is
+:func:`~cavitypde.model.kernels.pressure_rate` with the trapezoid-rule area and flux).  The run stops
+(status 1) if the outline falls back into the injection cell
 (``min R_i < 0.999 R0``): a directional collapse, a finite-time singularity of the radial-flow model
 (N23 at t* = 3.92, top direction).  See ``docs/asymmetric.md``.
 """
@@ -42,17 +46,28 @@ import math
 from typing import Callable
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from cavitypde.errors import CavityInputError
-from cavitypde.model import leakoff
+from cavitypde.model import kernels
 from cavitypde.model.result import CavityResult
-from cavitypde.model.symmetric import (CRITICAL_OVERPRESSURE, failure_message, measured_critical_time, output_times,
-                                      reynolds_density)
+from cavitypde.model.segments import CRITICAL_OVERPRESSURE, MAX_STEPS, Event, integrate
+from cavitypde.model.symmetric import output_times, reynolds_density
 from cavitypde.params import Params
+
+__all__ = ["solve", "directions", "paper_outer_radius", "leak_velocity_dir", "PerDirectionSystem",
+           "effective_radius_at", "energy_budget", "gas_mass", "COLLAPSE_FRACTION", "CRITICAL_OVERPRESSURE",
+           "MAX_OUTPUT_VALUES"]
 
 #: Leak-off laws the per-direction model accepts (``Params.leak``).
 LEAK_LAWS = ("none", "darcy", "ergun")
+#: The run stops when some R_i falls below this fraction of R0 (back into the injection cell).
+COLLAPSE_FRACTION = 0.999
+#: Largest n_out x (2 n_dir + 1) accepted: the per-direction output arrays (R, R', u, R_m per
+#: direction and time, 8 bytes each) stay below ~1 GB.
+MAX_OUTPUT_VALUES = 3e7
+
+energy_budget = CavityResult.energy_budget
+gas_mass = CavityResult.gas_mass
 
 
 def directions(n: int) -> np.ndarray:
@@ -65,9 +80,15 @@ def paper_outer_radius(theta, D_b: float):
     return D_b * (2.0 + np.cos(theta)) ** 2
 
 
-def ring_outer_radius(R, ring2):
-    """R_m = sqrt(R^2 + R_m0^2 - R0^2) [m] per direction; ``ring2 = R_m0(theta)^2 - R0^2`` [m^2]."""
-    return np.sqrt(np.asarray(R) ** 2 + ring2)
+def _leak_dir(p: Params, R, R_m, lnr, P):
+    """u_l per direction [m/s] (law ``p.leak``, form ``p.leak_dir``), lnr = ln(R_m/R)."""
+    if p.leak == "none":
+        return np.zeros_like(R)
+    mobility = p.K_KC / p.mu_g
+    b0 = kernels.inertial_coefficient(reynolds_density(p, P), p.d_p, p.mu_g, p.alpha_g) if p.leak == "ergun" else 0.0
+    if p.leak_dir == "eq317":
+        return kernels.ergun_317_velocity(R, R_m, lnr, P, p.P0, mobility, b0)
+    return kernels.ergun_velocity(kernels.darcy_velocity(R, lnr, P, p.P0, mobility), b0, R, R_m)
 
 
 def leak_velocity_dir(p: Params, R, R_m, P):
@@ -83,14 +104,8 @@ def leak_velocity_dir(p: Params, R, R_m, P):
         Shared cavity pressure [Pa].
     """
     R = np.asarray(R, dtype=float)
-    if p.leak == "none":
-        return np.zeros_like(R)
-    rho = reynolds_density(p, P) if p.leak == "ergun" else 0.0
-    if p.leak_dir == "eq317":
-        return leakoff.ergun_317(R, R_m, P, p.P0, p.K_KC, p.mu_g, rho, p.d_p, p.alpha_g)
-    if p.leak == "darcy":
-        return leakoff.darcy_313(R, R_m, P, p.P0, p.K_KC, p.mu_g)
-    return leakoff.ergun_314(R, R_m, P, p.P0, p.K_KC, p.mu_g, rho, p.d_p, p.alpha_g)
+    R_m = np.asarray(R_m, dtype=float)
+    return _leak_dir(p, R, R_m, np.log(R_m / R), P)
 
 
 class PerDirectionSystem:
@@ -109,6 +124,7 @@ class PerDirectionSystem:
         self.w = 2.0 * math.pi / self.n
         self.ring2 = R_m0**2 - p.R0**2
         self.k = 1.0 if p.thermo == "adiabatic" else p.gamma
+        self.drive = 1.0 / p.rho_s
         self.nfev = 0
         self.njev = 0
 
@@ -116,54 +132,40 @@ class PerDirectionSystem:
         n = self.n
         return y[:n], y[n:2 * n], y[2 * n]
 
+    def leak(self, R, P):
+        """u_l per direction [m/s] at radii R (N,) and pressure P."""
+        return _leak_dir(self.p, R, kernels.outer_radius(R, self.ring2), kernels.log_ratio(R, self.ring2), P)
+
     def rhs(self, t, y, Q: float):
         """dy/dt [SI] with injection rate Q [J m^-1 s^-1]; vectorised over directions."""
         p, n = self.p, self.n
         R, V, P = self.split(y)
-        R_m = np.sqrt(R * R + self.ring2)
-        lnr = 0.5 * np.log1p(self.ring2 / (R * R))  # ln(R_m/R), accurate for thin rings
-        u = leak_velocity_dir(p, R, R_m, P)
-        acc = ((P - p.P0) / p.rho_s + 0.5 * V * V * self.ring2 / (R_m * R_m)) / (R * lnr) - V * V / R
-        A_c = 0.5 * self.w * np.dot(R, R)
-        flux = self.w * np.dot(V + u, R)
-        dP = ((p.gamma - 1.0) * Q - p.gamma * P * flux) / (self.k * A_c)
-        out = np.empty(2 * n + 1)
-        out[:n] = V
-        out[n:2 * n] = acc
-        out[2 * n] = dP
+        u = self.leak(R, P)
+        acc = kernels.radius_acceleration(R, V, P, p.P0, self.drive, self.ring2)
+        dP = kernels.pressure_rate(P, 0.5 * self.w * np.dot(R, R), self.w * np.dot(V + u, R),
+                                   (p.gamma - 1.0) * Q, p.gamma, self.k)
         self.nfev += 1
-        return out
+        return np.concatenate([V, acc, [dP]])
 
     def jac(self, t, y, Q: float):
         """Analytic Jacobian (dense, arrowhead pattern) of :meth:`rhs`.
 
-        The leak-off derivatives du_i/dR_i and du_i/dP come from vectorised central differences of
-        :func:`leak_velocity_dir` (u_i depends on R_i and P only).
+        The radius rows are exact (:func:`~cavitypde.model.kernels.radius_acceleration_jac`); the
+        leak-off derivatives du_i/dR_i and du_i/dP come from vectorised central differences of the
+        leak-off kernel (u_i depends on R_i and P only).
         """
         p, n, w = self.p, self.n, self.w
         R, V, P = self.split(y)
-        c = self.ring2
-        Rm2 = R * R + c
-        R_m = np.sqrt(Rm2)
-        lnr = 0.5 * np.log1p(c / (R * R))
-        num = (P - p.P0) / p.rho_s + 0.5 * V * V * c / Rm2
-        den = R * lnr
-        dnum_dR = -V * V * c * R / (Rm2 * Rm2)
-        dden_dR = lnr - c / Rm2
-        dacc_dR = (dnum_dR * den - num * dden_dR) / (den * den) + V * V / (R * R)
-        dacc_dV = V * c / (Rm2 * den) - 2.0 * V / R
-        dacc_dP = 1.0 / (p.rho_s * den)
-        u = leak_velocity_dir(p, R, R_m, P)
+        dacc_dR, dacc_dV, dacc_dP = kernels.radius_acceleration_jac(R, V, P, p.P0, self.drive, self.ring2)
+        u = self.leak(R, P)
         hR = 1e-6 * R
-        up = leak_velocity_dir(p, R + hR, np.sqrt((R + hR) ** 2 + c), P)
-        um = leak_velocity_dir(p, R - hR, np.sqrt((R - hR) ** 2 + c), P)
-        du_dR = (up - um) / (2.0 * hR)
+        du_dR = (self.leak(R + hR, P) - self.leak(R - hR, P)) / (2.0 * hR)
         hP = 1e-6 * P
-        du_dP = (leak_velocity_dir(p, R, R_m, P + hP) - leak_velocity_dir(p, R, R_m, P - hP)) / (2.0 * hP)
+        du_dP = (self.leak(R, P + hP) - self.leak(R, P - hP)) / (2.0 * hP)
         A_c = 0.5 * w * np.dot(R, R)
         flux = w * np.dot(V + u, R)
         kA = self.k * A_c
-        dP = ((p.gamma - 1.0) * Q - p.gamma * P * flux) / kA
+        dP = kernels.pressure_rate(P, A_c, flux, (p.gamma - 1.0) * Q, p.gamma, self.k)
         J = np.zeros((2 * n + 1, 2 * n + 1))
         idx = np.arange(n)
         J[idx, n + idx] = 1.0
@@ -175,43 +177,6 @@ class PerDirectionSystem:
         J[2 * n, 2 * n] = -p.gamma * (flux + P * w * np.dot(R, du_dP)) / kA
         self.njev += 1
         return J
-
-
-def _segments(p: Params, t_end: float):
-    """(start, stop, Q/Q_E) of the injection and the free segment [s]."""
-    ti = p.t_injection
-    return [(0.0, ti, 1.0), (ti, t_end, 0.0)] if ti < t_end else [(0.0, t_end, 1.0)]
-
-
-def _pressure_event(P0):
-    def ev(t, y, *args):
-        return y[-1] - P0
-    ev.terminal = False
-    ev.direction = -1
-    return ev
-
-
-def _nonphysical(t, y, *args):
-    n = (y.size - 1) // 2
-    return min(float(np.min(y[:n])), float(y[2 * n]))
-
-
-_nonphysical.terminal = True
-_nonphysical.direction = -1
-
-
-#: The run stops when some R_i falls below this fraction of R0 (back into the injection cell).
-COLLAPSE_FRACTION = 0.999
-
-
-def _collapse_event(R0):
-    """min_i R_i - 0.999 R0: the outline falls back into the injection cell somewhere (terminal)."""
-    def ev(t, y, *args):
-        n = (y.size - 1) // 2
-        return float(np.min(y[:n])) - COLLAPSE_FRACTION * R0
-    ev.terminal = True
-    ev.direction = -1
-    return ev
 
 
 def _outer_radii(p: Params, theta: np.ndarray, outer_radius) -> np.ndarray:
@@ -229,7 +194,7 @@ def _outer_radii(p: Params, theta: np.ndarray, outer_radius) -> np.ndarray:
 
 
 def solve(p: Params, *, outer_radius: Callable | float | None = None, model: str = "asymmetric",
-          jacobian: bool = True) -> CavityResult:
+          jacobian: bool = True, progress=None, max_steps: int = MAX_STEPS) -> CavityResult:
     """Integrate the per-direction model from t = 0 to ``t_end_star * t_c``.
 
     Parameters
@@ -242,73 +207,55 @@ def solve(p: Params, *, outer_radius: Callable | float | None = None, model: str
         direction.  Default ``D_b (2 + cos theta)^2``.
     jacobian : bool
         Pass the analytic Jacobian to the integrator (ignored by the explicit methods).
+    progress : cavitypde.progress.Progress, optional
+        Updated with the simulated time [s] after every accepted step.
+    max_steps : int
+        Step budget of the run (status -1 with a message when spent).
 
     Returns
     -------
     CavityResult
         ``R``, ``Rdot``, ``u_l``, ``R_m`` are the effective quantities of the module docstring;
         ``extra`` holds ``theta`` (N,), ``R_m0_dir`` (N,), ``R_dir``, ``Rdot_dir``, ``u_dir``, ``R_m_dir``
-        (n_t, N), ``A_c`` (n_t,), ``njev`` and ``csv = {"outline.csv": {t_s, theta_rad, R_m}}`` (long
-        format at the output times).  ``status`` -1 and a message if the integrator failed; 1 if the
-        run stopped at a directional collapse (``t_events['collapse']``).
+        (n_t, N) [m, m/s], ``A_c`` (n_t,) [m^2] and ``csv = {"outline.csv": {t_s, theta_rad,
+        R_cavity_m, R_outer_m}}`` (long format at the output times).  ``status`` -1 and a message if
+        the integrator failed; 1 if the run stopped at a directional collapse (``t_events['collapse']``).
     """
     if p.leak not in LEAK_LAWS:
         raise CavityInputError(f"leak = {p.leak!r} is not available in the asymmetric model: accepted {' | '.join(LEAK_LAWS)}")
     n = p.n_dir
+    if p.n_out * (2 * n + 1) > MAX_OUTPUT_VALUES:
+        raise CavityInputError(f"n_out = {p.n_out} with n_dir = {n} is out of range: accepted "
+                               f"n_out x (2 n_dir + 1) <= {MAX_OUTPUT_VALUES:.0e} (output arrays in memory)")
     theta = directions(n)
     R_m0 = _outer_radii(p, theta, outer_radius)
     sysm = PerDirectionSystem(p, R_m0)
     L, tc, P0 = p.L, p.t_c, p.P0
     t_end = p.t_end_star * tc
-    t_out = output_times(t_end, p.n_out, extra=(p.t_injection,))
-    y = np.concatenate([np.full(n, p.R0), np.zeros(n), [P0]])
+    y0 = np.concatenate([np.full(n, p.R0), np.zeros(n), [P0]])
     scale = np.concatenate([np.full(n, L), np.full(n, L / tc), [P0]])
-    implicit = p.method in ("LSODA", "Radau", "BDF")
-    ts, ys, crossings, collapses, dense = [], [], [], [], []
-    status, message = 0, "success"
-    for (a, b, q) in _segments(p, t_end):
-        Q = q * p.Q_E
-        sel = t_out[(t_out >= a) & (t_out <= b)]
-        if ts and sel.size and sel[0] == a:
-            sel = sel[1:]
-        kw = {"jac": (lambda t, yy, Q=Q: sysm.jac(t, yy, Q))} if (jacobian and implicit) else {}
-        sol = solve_ivp(lambda t, yy, Q=Q: sysm.rhs(t, yy, Q), (a, b), y, method=p.method, t_eval=sel,
-                        rtol=p.rtol, atol=p.atol * scale,
-                        events=(_pressure_event(P0), _nonphysical, _collapse_event(p.R0)),
-                        dense_output=True, **kw)
-        ts.append(sol.t)
-        ys.append(sol.y)
-        if sol.sol is not None and sol.t.size:
-            dense.append((a, sol.t[-1], sol.sol))
-        crossings.extend(sol.t_events[0].tolist())
-        collapses.extend(sol.t_events[2].tolist())
-        if sol.t_events[2].size and not sol.t_events[1].size:
-            when = sol.t_events[2][0]
-            i = int(np.argmin(sol.y_events[2][0][:n]))
-            status = 1
-            message = (f"{model} model (N = {n}) stopped at t = {when:.6g} s (t* = {when / tc:.6g}): the outline fell "
-                       f"back to R0 in direction theta = {theta[i]:.4g} rad (collapse of the radial-flow model)")
-            break
-        failed = failure_message(sol, a, 1.0, tc, f"{model} model (N = {n})", "a radius or P")
-        if failed:
-            status, message = -1, failed
-            break
-        y = sol.y[:, -1]
-    t = np.concatenate(ts)
-    Y = np.concatenate(ys, axis=1)
-    res = _assemble(p, sysm, theta, R_m0, t, Y, model, status, message)
-    res.t_events = {"P_below_P0": np.array(crossings), "collapse": np.array(collapses)}
-    res.t_cr_measured = critical_time(dense, t_end, P0)
+    w = sysm.w
+
+    def describe_collapse(t, y):
+        i = int(np.argmin(y[:n]))
+        return (f"the outline fell back to R0 in direction theta = {theta[i]:.4g} rad "
+                "(collapse of the radial-flow model)")
+
+    events = (Event("nonphysical", lambda t, y: min(float(np.min(y[:n])), float(y[2 * n])), failure=True,
+                    describe=lambda t, y: "a radius or P reached zero"),
+              Event("collapse", lambda t, y: float(np.min(y[:n])) - COLLAPSE_FRACTION * p.R0, failure=False,
+                    describe=describe_collapse))
+    observe = lambda Y: (np.sqrt(0.5 * w * np.sum(Y[:n] ** 2, axis=0) / math.pi), Y[2 * n])
+    make_jac = (lambda q: (lambda t, yy: sysm.jac(t, yy, q * p.Q_E))) if jacobian else None
+    tr = integrate(lambda q: (lambda t, yy: sysm.rhs(t, yy, q * p.Q_E)), y0, t_end=t_end, t_inj=p.t_injection,
+                   t_out=output_times(t_end, p.n_out, extra=(p.t_injection,)), method=p.method, rtol=p.rtol,
+                   atol=p.atol * scale, observe=observe, P_ref=P0, t_c=tc, label=f"{model} model (N = {n})",
+                   events=events, make_jac=make_jac, max_steps=max_steps, progress=progress)
+    res = _assemble(p, sysm, theta, R_m0, tr.t, tr.y, model, tr.status, tr.message)
+    collapse = np.array([tr.t[-1]]) if tr.status == 1 else np.array([])
+    res.t_events = {"P_below_P0": tr.t_events["P_below_P0"], "collapse": collapse}
+    res.t_cr_measured, res.extrema, res.n_steps = tr.t_cr, tr.extrema, tr.n_steps
     return res
-
-
-def critical_time(dense, t_end: float, P0: float, thr: float = CRITICAL_OVERPRESSURE) -> float:
-    """Last time [s] at which |P/P0 - 1| = thr (0 if never above, NaN if still above at t_end).
-
-    ``dense`` is a list of ``(t_start, t_stop, OdeSolution)`` whose last state component is P [Pa];
-    the symmetric model's :func:`~cavitypde.model.symmetric.measured_critical_time` does the work.
-    """
-    return measured_critical_time(dense, t_end, 1.0, P0, thr, component=-1)
 
 
 def _assemble(p, sysm, theta, R_m0, t, Y, model, status, message) -> CavityResult:
@@ -316,19 +263,20 @@ def _assemble(p, sysm, theta, R_m0, t, Y, model, status, message) -> CavityResul
     Rd = Y[:n].T
     Vd = Y[n:2 * n].T
     P = Y[2 * n]
-    R_md = np.sqrt(Rd**2 + sysm.ring2)
-    ud = np.stack([leak_velocity_dir(p, Rd[k], R_md[k], P[k]) for k in range(t.size)]) if t.size else Rd * 0
+    R_md = kernels.outer_radius(Rd, sysm.ring2)
+    ud = np.stack([sysm.leak(Rd[k], P[k]) for k in range(t.size)]) if t.size else Rd * 0
     A_c = 0.5 * w * np.sum(Rd**2, axis=1)
     R_eff = np.sqrt(A_c / math.pi)
     Rdot_eff = w * np.sum(Rd * Vd, axis=1) / (2.0 * math.pi * R_eff)
     u_eff = w * np.sum(ud * Rd, axis=1) / (2.0 * math.pi * R_eff)
     A_s = 0.5 * w * np.sum(sysm.ring2)
     R_m_eff = np.sqrt((A_c + A_s) / math.pi)
-    outline = {"t_s": np.repeat(t, n), "theta_rad": np.tile(theta, t.size), "R_m": Rd.ravel()}
+    outline = {"t_s": np.repeat(t, n), "theta_rad": np.tile(theta, t.size), "R_cavity_m": Rd.ravel(),
+               "R_outer_m": R_md.ravel()}
     extra = {"theta": theta, "R_m0_dir": R_m0, "R_dir": Rd, "Rdot_dir": Vd, "u_dir": ud, "R_m_dir": R_md,
              "A_c": A_c, "njev": sysm.njev, "csv": {"outline.csv": outline}}
     return CavityResult(t=t, R=R_eff, Rdot=Rdot_eff, P=P, u_l=u_eff, R_m=R_m_eff, params=p, model=model,
-                        status=status, message=message, nfev=sysm.nfev, extra=extra)
+                        status=status, message=message, nfev=sysm.nfev, njev=sysm.njev, extra=extra)
 
 
 def effective_radius_at(res: CavityResult, t_star: float) -> float:
@@ -338,28 +286,3 @@ def effective_radius_at(res: CavityResult, t_star: float) -> float:
     m = res.t > 0
     f = CubicSpline(np.log(res.t_star[m]), res.R_star[m])
     return float(f(math.log(t_star)))
-
-
-def energy_budget(res: CavityResult) -> dict[str, np.ndarray]:
-    """Energy terms [J/m] of a per-direction run (an exact invariant for ``leak='none'``, adiabatic).
-
-    ``kinetic = sum_i (1/2) rho_s R_i^2 R_i'^2 ln(R_m,i/R_i) dtheta`` (summed over directions),
-    ``internal = P A_c/(gamma-1)``, ``work = P0 (A_c - A_c0)``, ``injected = Q_E min(t, t_inj)``;
-    ``total - injected`` is constant.
-    """
-    p = res.params
-    x = res.extra
-    w = 2.0 * math.pi / x["theta"].size
-    R, V, R_m = x["R_dir"], x["Rdot_dir"], x["R_m_dir"]
-    kin = 0.5 * p.rho_s * w * np.sum(R**2 * V**2 * np.log(R_m / R), axis=1)
-    A_c = x["A_c"]
-    internal = res.P * A_c / (p.gamma - 1.0)
-    work = p.P0 * (A_c - math.pi * p.R0**2)
-    injected = p.Q_E * np.minimum(res.t, p.t_injection)
-    return {"kinetic": kin, "internal": internal, "work": work, "injected": injected,
-            "total": kin + internal + work}
-
-
-def gas_mass(res: CavityResult) -> np.ndarray:
-    """Gas mass in the cavity P A_c/(R_g T0) [kg/m] (isothermal runs: m0 + Q_E t/h_I, leak 'none')."""
-    return res.P * res.extra["A_c"] / res.params.RgT0

@@ -10,8 +10,12 @@ third equation), state ``y = (R*, R*', P*)`` per case::
     b    = beta Pi4 c(R*)  (x P* for re_density = local),   c = (2 + alpha)/(2 + 2 alpha)
 
 with ``R_m*^2 = R*^2 + (R_m0^2 - R0^2)/L^2``, ``k = 1`` (adiabatic) or ``gamma`` (isothermal), and
-``q = 1`` for ``t* < t_inj/t_c``, else 0.  The leak-off laws are coefficients, so options can differ
-from case to case: ``none`` sets Pi3 to 0, ``darcy`` sets b to 0 (then u* = S exactly).
+``q = 1`` for ``t* < t_inj/t_c``, else 0.  These are the kernels of :mod:`cavitypde.model.kernels`
+(:func:`~cavitypde.model.kernels.symmetric_rhs` and its exact Jacobian
+:func:`~cavitypde.model.kernels.symmetric_rhs_jac`, evaluated on arrays of cases; the root u* is the
+overflow-safe :func:`~cavitypde.model.kernels.forchheimer_root`).  The leak-off laws are
+coefficients, so options can differ from case to case: ``none`` sets Pi3 to 0, ``darcy`` sets b to 0
+(then u* = S exactly).
 
 Method
 ------
@@ -47,7 +51,9 @@ from typing import Sequence
 import numpy as np
 
 from cavitypde.errors import CavityInputError
-from cavitypde.params import BETA, Params, dimensionless_numbers, kozeny_carman
+from cavitypde.constants import BETA, kozeny_carman
+from cavitypde.model import kernels
+from cavitypde.params import Params, dimensionless_numbers
 
 # ROS4, L-stable set (Hairer & Wanner), K-form: A, C strictly lower triangular; stage 4 reuses f of stage 3.
 _GAMMA1 = 0.57282
@@ -87,6 +93,12 @@ class BatchInputs:
 
     def take(self, idx) -> "BatchInputs":
         return BatchInputs(**{f: getattr(self, f)[idx] for f in self.__dataclass_fields__})
+
+    def coefficients(self) -> kernels.SymmetricCoefficients:
+        """The dimensionless coefficients of :func:`cavitypde.model.kernels.symmetric_rhs` (arrays)."""
+        return kernels.SymmetricCoefficients(drive=self.Pi1, P0=1.0, ring2=self.ring2, mobility=self.Pi3,
+                                             b0=self.bcoef, local=self.local, gamma=self.gamma, k=self.k,
+                                             source=(self.gamma - 1.0) * self.Pi2)
 
     @classmethod
     def from_params(cls, params: Sequence[Params]) -> "BatchInputs":
@@ -172,59 +184,23 @@ class BatchResult:
 
 
 # ------------------------------------------------------------------------------- right-hand side
-def rhs(R, V, P, q, c: BatchInputs):
-    """dy*/dt* for arrays of cases (shape (n,) each); ``q`` is 1 or 0 per case."""
-    Rm = np.sqrt(R * R + c.ring2)
-    lnr = np.log(Rm / R)
-    D = R * lnr
-    S = 0.5 * c.Pi3 * (P - 1.0 / P) / D
-    b = c.bcoef * (0.5 + 0.5 * R / Rm) * (1.0 + c.local * (P - 1.0))
-    u = 2.0 * S / (1.0 + np.sqrt(1.0 + 4.0 * b * np.abs(S)))
-    acc = (c.Pi1 * (P - 1.0) + 0.5 * V * V * (c.ring2 / (Rm * Rm))) / D - V * V / R
-    dP = ((c.gamma - 1.0) / math.pi * c.Pi2 * q - 2.0 * c.gamma * P * R * (V + u)) / (c.k * R * R)
-    return V, acc, dP
+def rhs(R, V, P, q, c):
+    """dy*/dt* for arrays of cases (shape (n,) each); ``q`` is 1 or 0 per case.
+
+    ``c``: :class:`BatchInputs` or its :meth:`BatchInputs.coefficients`; the equations are
+    :func:`cavitypde.model.kernels.symmetric_rhs`.
+    """
+    return kernels.symmetric_rhs(R, V, P, q, _coef(c))
 
 
-def rhs_jac(R, V, P, q, c: BatchInputs):
-    """dy*/dt* and the Jacobian rows 2, 3 (J21, J22, J23, J31, J32, J33); row 1 is (0, 1, 0)."""
-    R2 = R * R
-    Rm2 = R2 + c.ring2
-    Rm = np.sqrt(Rm2)
-    lnr = np.log(Rm / R)
-    D = R * lnr
-    dD = lnr - c.ring2 / Rm2                       # dD/dR
-    w = c.ring2 / Rm2                              # 1 - (R/R_m)^2
-    dw = -2.0 * c.ring2 * R / (Rm2 * Rm2)
-    # leak-off u*(R, P): u + b u|u| = S
-    S = 0.5 * c.Pi3 * (P - 1.0 / P) / D
-    S_R = -S * dD / D
-    S_P = 0.5 * c.Pi3 * (1.0 + 1.0 / (P * P)) / D
-    cf = 0.5 + 0.5 * R / Rm
-    dens = 1.0 + c.local * (P - 1.0)
-    b = c.bcoef * cf * dens
-    b_R = c.bcoef * dens * 0.5 * c.ring2 / (Rm2 * Rm)
-    b_P = c.bcoef * cf * c.local
-    u = 2.0 * S / (1.0 + np.sqrt(1.0 + 4.0 * b * np.abs(S)))
-    uu = u * np.abs(u)
-    den = 1.0 + 2.0 * b * np.abs(u)
-    u_R = (S_R - uu * b_R) / den
-    u_P = (S_P - uu * b_P) / den
-    # momentum
-    N = c.Pi1 * (P - 1.0) + 0.5 * V * V * w
-    V2 = V * V
-    acc = N / D - V2 / R
-    J21 = 0.5 * V2 * dw / D - N * dD / (D * D) + V2 / R2
-    J22 = V * w / D - 2.0 * V / R
-    J23 = c.Pi1 / D
-    # pressure
-    src = (c.gamma - 1.0) / math.pi * c.Pi2 * q / c.k
-    g2k = 2.0 * c.gamma / c.k
-    W = V + u
-    dP = src / R2 - g2k * P * W / R
-    J31 = -2.0 * src / (R2 * R) - g2k * P * (u_R / R - W / R2)
-    J32 = -g2k * P / R
-    J33 = -g2k * (W + P * u_P) / R
-    return (V, acc, dP), (J21, J22, J23, J31, J32, J33)
+def rhs_jac(R, V, P, q, c):
+    """dy*/dt* and the Jacobian rows 2, 3 (J21, J22, J23, J31, J32, J33); row 1 is (0, 1, 0)
+    (:func:`cavitypde.model.kernels.symmetric_rhs_jac`)."""
+    return kernels.symmetric_rhs_jac(R, V, P, q, _coef(c))
+
+
+def _coef(c):
+    return c.coefficients() if isinstance(c, BatchInputs) else c
 
 
 # ------------------------------------------------------------------------------- integrator
@@ -271,7 +247,8 @@ def _solve(c: BatchInputs, t_out, rtol, atol, fixed_steps, h0, max_steps) -> Bat
     nfev = 0
     # active-set arrays (compacted as cases finish)
     idx = np.arange(N)
-    cc = c
+    c_act = c                             # inputs of the active cases
+    cc = c.coefficients()
     R, V, P = c.R0.copy(), np.zeros(N), np.ones(N)
     t = np.zeros(N)
     cur = np.zeros(N, dtype=int)          # next output index
@@ -385,7 +362,8 @@ def _solve(c: BatchInputs, t_out, rtol, atol, fixed_steps, h0, max_steps) -> Bat
         if fin.any():
             keep = ~fin
             idx = idx[keep]
-            cc = cc.take(keep)
+            c_act = c_act.take(keep)
+            cc = c_act.coefficients()
             R, V, P, t, h, cur, tinj, facmax, attempts = (x[keep] for x in (R, V, P, t, h, cur, tinj, facmax, attempts))
     nf = int((status != 0).sum())
     msg = "success" if nf == 0 else f"{nf} of {N} cases failed (status -1; see t_fail)"

@@ -7,8 +7,8 @@ model (3.4, 3.7 or 3.9, 3.14) of a circular cavity in a ring of initial outer ra
 
 with the shape factor ``delta = Params.delta`` (2.0 by default, the paper's value).  Everything else
 (leak-off law, thermodynamics, R0, injection) is that of the symmetric model.  The dimensionless
-numbers and ``R* = R/L`` are reported with ``L = D_b`` (Tables 2 and 3 do so), which is what
-:attr:`cavitypde.params.Params.L` returns when ``D_b`` is set.
+numbers and ``R* = R/L`` are reported with ``L = D_b`` (Tables 2 and 3 do so): the modified
+parameters carry ``geometry = 'buried'``, for which :attr:`cavitypde.params.Params.L` is D_b.
 """
 
 from __future__ import annotations
@@ -26,13 +26,16 @@ def equivalent_params(p: Params) -> Params:
     R_m0 = p.delta * p.D_b
     if R_m0 <= p.R0:
         raise CavityInputError(f"delta * D_b = {R_m0:g} m is out of range: accepted > R0 = {p.R0:g} m (raise delta)")
-    return p.replace(R_m0=R_m0)
+    return p.replace(R_m0=R_m0, geometry="buried")
 
 
-def solve(p: Params, *, formulation: str = "dimensional") -> CavityResult:
+def solve(p: Params, *, formulation: str = "dimensional", leak_velocity=None, progress=None) -> CavityResult:
     """Integrate the equivalent-circle model: :func:`cavitypde.model.symmetric.solve` on
-    :func:`equivalent_params` ``(p)``, with ``model = 'equivalent'``.
+    :func:`equivalent_params` ``(p)``, with ``model = 'equivalent'`` (``leak_velocity``, ``progress``
+    as there).
 
-    ``result.params`` is the modified parameter set (``R_m0 = delta D_b``, ``D_b`` unchanged).
+    ``result.params`` is the modified parameter set (``R_m0 = delta D_b``, ``D_b`` unchanged,
+    ``geometry = 'buried'`` so that L = D_b).
     """
-    return symmetric.solve(equivalent_params(p), formulation=formulation, model="equivalent")
+    return symmetric.solve(equivalent_params(p), formulation=formulation, model="equivalent",
+                           leak_velocity=leak_velocity, progress=progress)

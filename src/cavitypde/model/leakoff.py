@@ -7,20 +7,34 @@ All functions are pure, vectorised over numpy arrays, and SI.  Notation::
     eq. 3.14 + 3.15:   (1 + b |u|) u = S   =>   u = 2 S / (1 + sqrt(1 + 4 b |S|))
     eq. 3.17:  (mu/K) [u R ln(R_m/R) + b0 u|u| R (1 - R/R_m)] = P - P0,  b0 = beta rho d_p/(mu (1-alpha_g))
 
-with ``alpha = R_m/R - 1`` and ``beta = 1.75/150``.  Eq. 3.14 is quadratic in u once Re* is written out
-(SPEC.md); the closed form above is the root with the sign of S and is free of cancellation.  The
+with ``alpha = R_m/R - 1`` and ``beta = 1.75/150``.  Eq. 3.14 is quadratic in u once Re* is written out;
+the closed form above is the root with the sign of S (:func:`cavitypde.model.kernels.forchheimer_root`,
+evaluated without cancellation or overflow).  This module is the (R, R_m)-signature face of the
+kernels in :mod:`cavitypde.model.kernels`, where each law is written once.  The
 paper's fixed-point iteration is kept as :func:`ergun_314_fixed_point` (a reference for tests).
 
 Eq. 3.17 integrates Ergun's law along r with u'(r) = u_l R/r (incompressible, mass-conserving); it is
 also quadratic in u_l: ``a u|u| + c u = D`` with ``a = b0 R (1 - R/R_m)``, ``c = R ln(R_m/R)``,
-``D = K (P - P0)/mu``, so ``u = 2 D / (c + sqrt(c^2 + 4 a |D|))``.
+``D = K (P - P0)/mu``, i.e. ``u (1 + (a/c)|u|) = D/c``: the same root.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from cavitypde.params import BETA
+from cavitypde.model import kernels
+from cavitypde.model.kernels import average_velocity_factor, inertial_coefficient, reynolds_star
+
+__all__ = ["darcy_313", "inertial_coefficient", "average_velocity_factor", "solve_quadratic_velocity",
+           "ergun_314", "ergun_314_fixed_point", "ergun_317", "reynolds_star"]
+
+#: The root u of (1 + b|u|) u = S with the sign of S (:func:`cavitypde.model.kernels.forchheimer_root`).
+solve_quadratic_velocity = kernels.forchheimer_root
+
+
+def _lnr(R, R_m):
+    R = np.asarray(R, dtype=float)
+    return R, np.log(np.asarray(R_m, dtype=float) / R)
 
 
 def darcy_313(R, R_m, P, P0, K, mu):
@@ -37,25 +51,8 @@ def darcy_313(R, R_m, P, P0, K, mu):
     mu : float
         Gas viscosity [Pa s].
     """
-    R = np.asarray(R, dtype=float)
-    return K * (P * P - P0 * P0) / (2.0 * mu * R * P * np.log(R_m / R))
-
-
-def inertial_coefficient(rho, d_p, mu, alpha_g):
-    """b0 = beta rho d_p / (mu (1 - alpha_g)) [s/m]: Re* beta = b0 |u|."""
-    return BETA * rho * d_p / (mu * (1.0 - alpha_g))
-
-
-def average_velocity_factor(R, R_m):
-    """c = (2 + alpha)/(2 + 2 alpha) of eq. 3.15 (u_bar = c u_l), alpha = R_m/R - 1 [-]."""
-    alpha = np.asarray(R_m, dtype=float) / R - 1.0
-    return (2.0 + alpha) / (2.0 + 2.0 * alpha)
-
-
-def solve_quadratic_velocity(S, b):
-    """Root u of (1 + b|u|) u = S with the sign of S: 2S/(1 + sqrt(1 + 4 b |S|)) [m/s]."""
-    S = np.asarray(S, dtype=float)
-    return 2.0 * S / (1.0 + np.sqrt(1.0 + 4.0 * b * np.abs(S)))
+    R, lnr = _lnr(R, R_m)
+    return kernels.darcy_velocity(R, lnr, P, P0, K / mu)
 
 
 def ergun_314(R, R_m, P, P0, K, mu, rho, d_p, alpha_g):
@@ -64,8 +61,7 @@ def ergun_314(R, R_m, P, P0, K, mu, rho, d_p, alpha_g):
     ``rho`` is the density used in Re* [kg/m^3] (ambient rho_g0, or the local cavity density).
     """
     S = darcy_313(R, R_m, P, P0, K, mu)
-    b = inertial_coefficient(rho, d_p, mu, alpha_g) * average_velocity_factor(R, R_m)
-    return solve_quadratic_velocity(S, b)
+    return kernels.ergun_velocity(S, inertial_coefficient(rho, d_p, mu, alpha_g), np.asarray(R, dtype=float), R_m)
 
 
 def ergun_314_fixed_point(R, R_m, P, P0, K, mu, rho, d_p, alpha_g, *, tol=1e-13, maxiter=1_000_000):
@@ -77,7 +73,7 @@ def ergun_314_fixed_point(R, R_m, P, P0, K, mu, rho, d_p, alpha_g, *, tol=1e-13,
     stay well above 1e-15.  Returns ``(u, iterations)``; raises ``RuntimeError`` after ``maxiter``.
     """
     S = np.asarray(darcy_313(R, R_m, P, P0, K, mu), dtype=float)
-    b = inertial_coefficient(rho, d_p, mu, alpha_g) * average_velocity_factor(R, R_m)
+    b = inertial_coefficient(rho, d_p, mu, alpha_g) * average_velocity_factor(np.asarray(R, dtype=float), R_m)
     b = np.broadcast_to(b, S.shape)
     u = S.copy()
     active = np.ones(S.shape, dtype=bool)
@@ -97,14 +93,6 @@ def ergun_314_fixed_point(R, R_m, P, P0, K, mu, rho, d_p, alpha_g, *, tol=1e-13,
 
 def ergun_317(R, R_m, P, P0, K, mu, rho, d_p, alpha_g):
     """Leak-off of eq. 3.17 (Ergun integrated along r with u'(r) = u_l R/r), closed form [m/s]."""
-    R = np.asarray(R, dtype=float)
-    b0 = inertial_coefficient(rho, d_p, mu, alpha_g)
-    a = b0 * R * (1.0 - R / R_m)
-    c = R * np.log(R_m / R)
-    D = K * (np.asarray(P) - P0) / mu
-    return 2.0 * D / (c + np.sqrt(c * c + 4.0 * a * np.abs(D)))
-
-
-def reynolds_star(u, rho, d_p, mu, alpha_g):
-    """Modified particle Reynolds number Re* = rho |u| d_p / (mu (1 - alpha_g)) [-]."""
-    return rho * np.abs(u) * d_p / (mu * (1.0 - alpha_g))
+    R, lnr = _lnr(R, R_m)
+    return kernels.ergun_317_velocity(R, np.asarray(R_m, dtype=float), lnr, np.asarray(P, dtype=float), P0, K / mu,
+                                      inertial_coefficient(rho, d_p, mu, alpha_g))

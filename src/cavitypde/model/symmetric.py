@@ -6,34 +6,47 @@ State ``y = (R, dR/dt, P)``; the ring area is conserved, ``R_m = sqrt(R^2 + R_m0
     k pi R^2 P' + 2 pi gamma P R R' = -2 pi gamma R P u_l + (gamma - 1) Q(t)         (3.7, 3.9)
 
 with ``k = 1`` adiabatic (3.7), ``k = gamma`` isothermal (3.9), ``Q(t) = Q_E`` for ``t <= t_inj``, and
-``u_l`` from :mod:`cavitypde.model.leakoff` (``none``, ``darcy`` 3.13, ``ergun`` 3.14/3.15).
+``u_l`` the closed-form leak-off (``none``, ``darcy`` 3.13, ``ergun`` 3.14/3.15) or, for
+``leak = 'resolved'``, a callable ``leak_velocity(R, R_m, P)`` supplied by the caller (the FiPy ring
+flow lives in a higher layer: :func:`cavitypde.drivers.solve_case` dispatches it).
 
-Dimensionless form (t* = t/t_c, R* = R/L, P* = P/P0, u* = u_l t_c/L; eq. 3.20 with the third
-equation corrected, see ``docs/model.md``)::
+The equations are those of :mod:`cavitypde.model.kernels` (:func:`~cavitypde.model.kernels.symmetric_rhs`
+and its exact Jacobian), with coefficients of either formulation (:func:`coefficients`):
 
-    ln(1+alpha)(R* R*'' + R*'^2) + (1/2) R*'^2 (1/(1+alpha)^2 - 1) = Pi1 (P* - 1)
-    k R*^2 P*' + 2 gamma R* R*' P* = ((gamma-1)/pi) Pi2 q(t*) - 2 gamma P* R* u*
-    (1 + beta Re* ) ln(1+alpha) R* u* = (Pi3/2) (P* - 1/P*),   Re* = Pi4 u_bar* (x P* if local)
+* ``dimensional`` (default, these govern): SI state;
+* ``dimensionless`` (t* = t/t_c, R* = R/L, P* = P/P0, u* = u_l t_c/L; eq. 3.20 with the third equation
+  corrected, see ``docs/model.md``).  The same kernel with the Pi numbers as coefficients; it is
+  integrated separately, in other variables and with another error scaling, and serves as an
+  independent check of the dimensional solve (the tests require agreement to 1e-6; the two formulas
+  are one code, so the check is on the scalings and the Pi numbers, not on the kernel itself).
 
-Initial state (SPEC.md): R = R0, R' = 0, P = P0.  Both formulations are integrated with
-scipy's ``solve_ivp`` solvers (LSODA by default; :func:`cavitypde.model._fast_ivp.lean_solve_ivp` runs solve_ivp's step loop
-with the event and output bookkeeping vectorised after the loop) in two segments split at t_inj.
+Both are integrated by :func:`cavitypde.model.segments.integrate` (scipy's public ODE solver objects,
+LSODA by default, two segments split at t_inj, events, extrema, critical time, step budget).
 """
 
 from __future__ import annotations
 
 import math
+from typing import Callable
+
 import numpy as np
-from scipy.optimize import brentq
 
 from cavitypde.errors import CavityInputError
-from cavitypde.model import leakoff
-from cavitypde.model._fast_ivp import evaluate, lean_solve_ivp
+from cavitypde.model import kernels
+from cavitypde.model.kernels import SymmetricCoefficients
 from cavitypde.model.result import CavityResult
-from cavitypde.params import BETA, Params
+from cavitypde.model.segments import CRITICAL_OVERPRESSURE, Event, integrate
+from cavitypde.params import Params
 
-#: |P*-1| threshold of the measured critical time (section 4.1).
-CRITICAL_OVERPRESSURE = 0.01
+__all__ = ["solve", "coefficients", "leak_velocity", "rhs_dimensional", "output_times", "ring_outer_radius",
+           "require_symmetric", "CRITICAL_OVERPRESSURE", "energy_budget", "gas_mass"]
+
+FORMULATIONS = ("dimensional", "dimensionless")
+#: Leak-off laws with a closed form (``resolved`` needs ``leak_velocity=``; ``transient`` is a coupled solve).
+CLOSED_FORM_LEAKS = ("none", "darcy", "ergun")
+
+energy_budget = CavityResult.energy_budget
+gas_mass = CavityResult.gas_mass
 
 
 def require_symmetric(p: Params) -> None:
@@ -43,7 +56,8 @@ def require_symmetric(p: Params) -> None:
 
 def ring_outer_radius(R, R_m0: float, R0: float):
     """R_m = sqrt(R^2 + R_m0^2 - R0^2) [m]: the ring area is conserved."""
-    return np.sqrt(np.asarray(R) ** 2 + (R_m0 * R_m0 - R0 * R0))
+    R = np.asarray(R, dtype=float)
+    return kernels.outer_radius(R, R_m0 * R_m0 - R0 * R0)
 
 
 def reynolds_density(p: Params, P):
@@ -51,20 +65,34 @@ def reynolds_density(p: Params, P):
     return p.rho_g0 if p.re_density == "ambient" else p.rho_g0 * np.asarray(P) / p.P0
 
 
-def leak_velocity(p: Params, R, R_m, P):
-    """Leak-off velocity u_l [m/s] of law ``p.leak`` at cavity radius R, ring radius R_m, pressure P."""
-    if p.leak == "none":
-        return np.zeros_like(np.asarray(P, dtype=float))
-    if p.leak == "darcy":
-        return leakoff.darcy_313(R, R_m, P, p.P0, p.K_KC, p.mu_g)
-    if p.leak == "ergun":
-        rho = reynolds_density(p, P)
-        return leakoff.ergun_314(R, R_m, P, p.P0, p.K_KC, p.mu_g, rho, p.d_p, p.alpha_g)
-    if p.leak == "resolved":
-        from cavitypde.porous.resolved import resolved_leakoff
+def coefficients(p: Params, formulation: str = "dimensional") -> SymmetricCoefficients:
+    """Coefficients of :func:`~cavitypde.model.kernels.symmetric_rhs` for ``p`` (table in
+    :class:`~cavitypde.model.kernels.SymmetricCoefficients`); ``source`` is that of q = 1."""
+    leak = p.leak if p.leak in CLOSED_FORM_LEAKS else "none"
+    k = 1.0 if p.thermo == "adiabatic" else p.gamma
+    local = 1.0 if p.re_density == "local" else 0.0
+    ring2 = p.R_m0 * p.R_m0 - p.R0 * p.R0
+    if formulation == "dimensional":
+        mobility = p.K_KC / p.mu_g
+        b0 = kernels.inertial_coefficient(p.rho_g0, p.d_p, p.mu_g, p.alpha_g)
+        drive, P0, source = 1.0 / p.rho_s, p.P0, (p.gamma - 1.0) * p.Q_E
+    else:
+        pis = p.pis
+        mobility, b0 = pis["Pi3"], kernels.BETA * pis["Pi4"]
+        drive, P0, source, ring2 = pis["Pi1"], 1.0, (p.gamma - 1.0) * pis["Pi2"], ring2 / (p.L * p.L)
+    return SymmetricCoefficients(drive=drive, P0=P0, ring2=ring2, mobility=0.0 if leak == "none" else mobility,
+                                 b0=b0 if leak == "ergun" else 0.0, local=local, gamma=p.gamma, k=k, source=source)
 
-        return resolved_leakoff(p, R, R_m, P)
-    raise CavityInputError(f"leak = {p.leak!r} has no instantaneous velocity (transient is a coupled solve)")
+
+def leak_velocity(p: Params, R, R_m, P):
+    """Closed-form leak-off velocity u_l [m/s] of law ``p.leak`` at cavity radius R, ring radius R_m [m]
+    and pressure P [Pa] (arrays or floats)."""
+    if p.leak not in CLOSED_FORM_LEAKS:
+        raise CavityInputError(f"leak = {p.leak!r} has no closed-form velocity: accepted {' | '.join(CLOSED_FORM_LEAKS)} "
+                               "(resolved/transient are dispatched by cavitypde.drivers.solve_case)")
+    R, R_m, P = (np.asarray(x, dtype=float) for x in (R, R_m, P))
+    c = coefficients(p)
+    return kernels.symmetric_leak(R, R_m, np.log(R_m / R), P, c)[2] * np.ones(np.broadcast(R, R_m, P).shape)
 
 
 def injection_rate(p: Params, t: float) -> float:
@@ -72,279 +100,115 @@ def injection_rate(p: Params, t: float) -> float:
     return p.Q_E if t <= p.t_injection else 0.0
 
 
-def rhs_dimensional(t, y, p: Params, Q: float):
-    """dy/dt of the dimensional state y = (R [m], R' [m/s], P [Pa]) with injection rate Q."""
-    R, V, P = y
-    R_m = math.sqrt(R * R + p.R_m0 * p.R_m0 - p.R0 * p.R0)
-    lnr = math.log(R_m / R)
-    u = float(leak_velocity(p, R, R_m, P))
-    acc = ((P - p.P0) / p.rho_s - 0.5 * V * V * ((R / R_m) ** 2 - 1.0)) / (R * lnr) - V * V / R
-    k = 1.0 if p.thermo == "adiabatic" else p.gamma
-    dP = ((p.gamma - 1.0) * Q - 2.0 * math.pi * p.gamma * R * P * (V + u)) / (k * math.pi * R * R)
-    return (V, acc, dP)
+def rhs_dimensional(t, y, p: Params, Q: float, leak: Callable | None = None):
+    """dy/dt of the dimensional state y = (R [m], R' [m/s], P [Pa]) with injection rate Q [W/m].
 
-
-def leak_star(p: Params, Rs, Rms, Ps):
-    """Dimensionless leak-off u* of the corrected third equation of 3.20."""
-    if p.leak == "none":
-        return np.zeros_like(np.asarray(Ps, dtype=float))
-    pis = p.pis
-    lnr = np.log(Rms / Rs)
-    S = 0.5 * pis["Pi3"] * (Ps - 1.0 / Ps) / (Rs * lnr)
-    if p.leak == "darcy":
-        return S
-    if p.leak == "ergun":
-        b = BETA * pis["Pi4"] * leakoff.average_velocity_factor(Rs, Rms)
-        if p.re_density == "local":
-            b = b * Ps
-        return leakoff.solve_quadratic_velocity(S, b)
-    L, tc = p.L, p.t_c
-    return leak_velocity(p, Rs * L, Rms * L, Ps * p.P0) * tc / L
-
-
-def rhs_dimensionless(ts, y, p: Params, q: float, consts):
-    """dy*/dt* of y* = (R*, R*', P*); q is Q(t)/Q_E (1 or 0)."""
-    Rs, Vs, Ps = y
-    Pi1, Pi2, ring2 = consts
-    Rms = math.sqrt(Rs * Rs + ring2)
-    lnr = math.log(Rms / Rs)
-    us = float(leak_star(p, Rs, Rms, Ps))
-    acc = (Pi1 * (Ps - 1.0) - 0.5 * Vs * Vs * ((Rs / Rms) ** 2 - 1.0)) / (Rs * lnr) - Vs * Vs / Rs
-    k = 1.0 if p.thermo == "adiabatic" else p.gamma
-    dP = ((p.gamma - 1.0) / math.pi * Pi2 * q - 2.0 * p.gamma * Ps * Rs * (Vs + us)) / (k * Rs * Rs)
-    return (Vs, acc, dP)
-
-
-def _fast_rhs(p: Params, formulation: str, q: float):
-    """A float-only closure equal to :func:`rhs_dimensional` / :func:`rhs_dimensionless`, or ``None``
-    for a leak law it does not cover.
-
-    ``q`` is Q(t)/Q_E (1 or 0).  The operations are those of the generic right-hand sides in the same
-    order (constants hoisted out only where that leaves every rounding unchanged), so the solver takes
-    the same steps; it exists because the generic ones call numpy on scalars, which made the
-    right-hand side the larger part of the cost of one case.
+    ``leak(R, R_m, P) -> u_l`` [m/s] replaces the closed-form law when given.
     """
-    if p.leak not in ("none", "darcy", "ergun"):
-        return None
-    g = p.gamma
-    k = 1.0 if p.thermo == "adiabatic" else g
-    sqrt, log, pi = math.sqrt, math.log, math.pi
-    leak, local = p.leak, p.re_density == "local"
-    two_g = 2.0 * g
-    if formulation == "dimensional":
-        P0, rho_s, R_m0, R0 = p.P0, p.rho_s, p.R_m0, p.R0
-        K, two_mu = p.K_KC, 2.0 * p.mu_g
-        rho_g0, d_p, mu_a = p.rho_g0, p.d_p, p.mu_g * (1.0 - p.alpha_g)
-        b_amb = BETA * rho_g0 * d_p / mu_a
-        src = (g - 1.0) * (q * p.Q_E)
-        two_pi_g, k_pi = 2.0 * pi * g, k * pi
+    R, V, P = (float(v) for v in y)
+    c = coefficients(p)
+    u = None if leak is None else float(leak(R, kernels.outer_radius(R, c.ring2), P))
+    return kernels.symmetric_rhs(R, V, P, Q / p.Q_E, c, u=u)
 
-        def fun(t, y):
-            R, V, P = y
-            R_m = sqrt(R * R + R_m0 * R_m0 - R0 * R0)
-            lnr = log(R_m / R)
-            if leak == "none":
-                u = 0.0
-            else:
-                u = K * (P * P - P0 * P0) / (two_mu * R * P * log(R_m / R))
-                if leak == "ergun":
-                    b0 = BETA * (rho_g0 * P / P0) * d_p / mu_a if local else b_amb
-                    alpha = R_m / R - 1.0
-                    b = b0 * ((2.0 + alpha) / (2.0 + 2.0 * alpha))
-                    u = 2.0 * u / (1.0 + sqrt(1.0 + 4.0 * b * abs(u)))
-            acc = ((P - P0) / rho_s - 0.5 * V * V * ((R / R_m) ** 2 - 1.0)) / (R * lnr) - V * V / R
-            dP = (src - two_pi_g * R * P * (V + u)) / (k_pi * R * R)
-            return (V, acc, dP)
-
-        return fun
-    pis = p.pis
-    Pi1 = pis["Pi1"]
-    ring2 = (p.R_m0**2 - p.R0**2) / p.L**2
-    src = (g - 1.0) / pi * pis["Pi2"] * q
-    cS = 0.5 * pis["Pi3"]
-    cb = BETA * pis["Pi4"]
-
-    def fun(t, y):
-        Rs, Vs, Ps = y
-        Rms = sqrt(Rs * Rs + ring2)
-        lnr = log(Rms / Rs)
-        if leak == "none":
-            us = 0.0
-        else:
-            us = cS * (Ps - 1.0 / Ps) / (Rs * lnr)
-            if leak == "ergun":
-                alpha = Rms / Rs - 1.0
-                b = cb * ((2.0 + alpha) / (2.0 + 2.0 * alpha))
-                if local:
-                    b = b * Ps
-                us = 2.0 * us / (1.0 + sqrt(1.0 + 4.0 * b * abs(us)))
-        acc = (Pi1 * (Ps - 1.0) - 0.5 * Vs * Vs * ((Rs / Rms) ** 2 - 1.0)) / (Rs * lnr) - Vs * Vs / Rs
-        dP = (src - two_g * Ps * Rs * (Vs + us)) / (k * Rs * Rs)
-        return (Vs, acc, dP)
-
-    return fun
 
 def output_times(t_end: float, n: int, extra=()) -> np.ndarray:
-    """Output times [s]: 0 and a geometric grid from 1e-4 t_end to t_end, plus ``extra``."""
-    grid = np.geomspace(1e-4 * t_end, t_end, n - 1)
-    return np.unique(np.concatenate([[0.0], grid, [e for e in extra if 0 < e < t_end]]))
+    """Output times [s]: 0, a geometric grid from 1e-4 t_end to t_end (n - 1 points, or t_end alone
+    for n = 2), t_end itself, and the ``extra`` times inside (0, t_end)."""
+    grid = np.geomspace(1e-4 * t_end, t_end, n - 1) if n > 2 else np.array([t_end])
+    return np.unique(np.concatenate([[0.0], grid, [t_end], [e for e in extra if 0 < e < t_end]]))
 
 
-def _segments(p: Params, t_end: float):
-    ti = p.t_injection
-    if ti < t_end:
-        return [(0.0, ti, 1.0), (ti, t_end, 0.0)]
-    return [(0.0, t_end, 1.0)]
+def _system(p: Params, formulation: str, leak: Callable | None):
+    """(make_fun, make_jac, y0, atol scale, tscale, observe) of one formulation."""
+    c = coefficients(p, formulation)
+    L, tc, P0 = p.L, p.t_c, p.P0
+    dimless = formulation == "dimensionless"
+    if dimless:
+        y0, scale, tscale = np.array([p.R0 / L, 0.0, 1.0]), np.ones(3), tc
+        ul = None if leak is None else (lambda R, Rm, P: leak(R * L, Rm * L, P * P0) * tc / L)
+        observe = lambda Y: (Y[0] * L, Y[2] * P0)
+    else:
+        y0, scale, tscale = np.array([p.R0, 0.0, P0]), np.array([L, L / tc, P0]), 1.0
+        ul = leak
+        observe = lambda Y: (Y[0], Y[2])
+    ring2 = c.ring2
+
+    def make_fun(q):
+        if ul is None:
+            return lambda t, y: kernels.symmetric_rhs(float(y[0]), float(y[1]), float(y[2]), q, c)
+        return lambda t, y: kernels.symmetric_rhs(float(y[0]), float(y[1]), float(y[2]), q, c,
+                                                  u=float(ul(float(y[0]), kernels.outer_radius(float(y[0]), ring2),
+                                                             float(y[2]))))
+
+    def make_jac(q):
+        def jac(t, y):
+            _, (J21, J22, J23, J31, J32, J33) = kernels.symmetric_rhs_jac(float(y[0]), float(y[1]), float(y[2]), q, c)
+            return np.array([[0.0, 1.0, 0.0], [J21, J22, J23], [J31, J32, J33]])
+        return jac
+
+    return make_fun, (make_jac if ul is None else None), y0, scale, tscale, observe
 
 
-def _nonphysical(t, y, *args):
-    return min(y[0], y[2])
+_ZERO_GUARD = Event("nonphysical", lambda t, y: min(y[0], y[2]), failure=True,
+                    describe=lambda t, y: "R or P reached zero")
 
 
-_nonphysical.terminal = True
-_nonphysical.direction = -1
+def check_leak_options(p: Params, leak_velocity: Callable | None) -> None:
+    """The leak-off law is closed-form, or ``resolved`` with a ``leak_velocity`` callable."""
+    if p.leak == "transient":
+        raise CavityInputError("leak = 'transient' is a coupled porous-flow solve: it is dispatched by "
+                               "cavitypde.drivers.solve_case (or 'cavitypde run'), not by the closed model")
+    if p.leak == "resolved" and leak_velocity is None:
+        raise CavityInputError("leak = 'resolved' needs leak_velocity=(R, R_m, P) -> u_l: it is dispatched by "
+                               "cavitypde.drivers.solve_case (or 'cavitypde run')")
+    if leak_velocity is not None and p.leak != "resolved":
+        raise CavityInputError(f"leak_velocity is given with leak = {p.leak!r}: accepted only with leak = 'resolved'")
+    if leak_velocity is not None and not callable(leak_velocity):
+        raise CavityInputError("leak_velocity must be a callable (R [m], R_m [m], P [Pa]) -> u_l [m/s]")
 
 
-def solve(p: Params, *, formulation: str = "dimensional", model: str = "symmetric") -> CavityResult:
+def solve(p: Params, *, formulation: str = "dimensional", model: str = "symmetric",
+          leak_velocity: Callable | None = None, progress=None) -> CavityResult:
     """Integrate the symmetric model from t = 0 to ``t_end_star * t_c``.
 
     Parameters
     ----------
     p : Params
-        Parameters (``R_m0`` must be set).  ``p.leak == 'transient'`` hands over to the coupled
-        FiPy solver :func:`cavitypde.porous.coupled.solve_transient`.
+        Parameters (``R_m0`` must be set; ``leak`` none | darcy | ergun, or resolved with ``leak_velocity``).
     formulation : {'dimensional', 'dimensionless'}
         Which equation set to integrate; both give the same trajectory to solver tolerance.
+    leak_velocity : callable, optional
+        ``(R [m], R_m [m], P [Pa]) -> u_l [m/s]``, used instead of the closed-form law; required when
+        ``p.leak == 'resolved'``, refused otherwise.
+    progress : cavitypde.progress.Progress, optional
+        Updated with the simulated time [s] after every accepted step.
 
     Returns
     -------
     CavityResult
         ``status`` 0 on success, -1 when the integrator failed (the result holds what was computed
-        up to the failure and ``message`` says where and when).
+        up to the failure and ``message`` says where and when).  ``extrema`` from the solver's steps.
     """
     require_symmetric(p)
-    if formulation not in ("dimensional", "dimensionless"):
-        raise CavityInputError(f"formulation = {formulation!r}: accepted dimensional | dimensionless")
-    if p.leak == "transient":
-        from cavitypde.porous.coupled import solve_transient
-
-        return solve_transient(p)
+    if formulation not in FORMULATIONS:
+        raise CavityInputError(f"formulation = {formulation!r}: accepted {' | '.join(FORMULATIONS)}")
+    check_leak_options(p, leak_velocity)
+    make_fun, make_jac, y0, scale, tscale, observe = _system(p, formulation, leak_velocity)
     t_end = p.t_end_star * p.t_c
     t_out = output_times(t_end, p.n_out, extra=(p.t_injection,))
-    L, tc, P0 = p.L, p.t_c, p.P0
-    if formulation == "dimensional":
-        y0 = np.array([p.R0, 0.0, P0])
-        scale = np.array([L, L / tc, P0])
-        tscale = 1.0
-        def make(Q):
-            return _fast_rhs(p, formulation, Q) or (lambda t, y: rhs_dimensional(t, y, p, Q * p.Q_E))
-    else:
-        y0 = np.array([p.R0 / L, 0.0, 1.0])
-        scale = np.ones(3)
-        tscale = tc
-        consts = (p.pis["Pi1"], p.pis["Pi2"], (p.R_m0**2 - p.R0**2) / L**2)
-        def make(q):
-            return _fast_rhs(p, formulation, q) or (lambda t, y: rhs_dimensionless(t, y, p, q, consts))
-
-    ts, ys, nfev, status, message = [], [], 0, 0, "success"
-    crossings = []
-    dense = []
-    y = y0
-    for (a, b, q) in _segments(p, t_end):
-        fun = make(q)
-        sel = t_out[(t_out >= a) & (t_out <= b)]
-        if ts and sel.size and sel[0] == a:
-            sel = sel[1:]
-        ev = _event_pressure(1.0 if formulation == "dimensionless" else P0)
-        sol = lean_solve_ivp(fun, (a / tscale, b / tscale), y, method=p.method, t_eval=sel / tscale,
-                              rtol=p.rtol, atol=p.atol * scale, events=(ev, _nonphysical))
-        nfev += sol.nfev
-        ts.append(sol.t * tscale)
-        ys.append(sol.y)
-        dense.append((a, sol.t[-1] * tscale if sol.t.size else a, sol.sol))
-        crossings.extend((sol.t_events[0] * tscale).tolist())
-        failed = failure_message(sol, a, tscale, tc, f"{model} model ({formulation})", "R or P")
-        if failed:
-            status, message = -1, failed
-            break
-        y = sol.y[:, -1]
-    t = np.concatenate(ts)
-    Y = np.concatenate(ys, axis=1)
-    if formulation == "dimensionless":
-        Y = Y * np.array([L, L / tc, P0])[:, None]
-    R, V, P = Y
+    tr = integrate(make_fun, y0, t_end=t_end / tscale, t_inj=p.t_injection / tscale, t_out=t_out / tscale,
+                   method=p.method, rtol=p.rtol, atol=p.atol * scale, observe=observe, P_ref=p.P0, t_c=p.t_c,
+                   label=f"{model} model ({formulation})", events=(_ZERO_GUARD,), make_jac=make_jac,
+                   progress=progress, tscale=tscale)
+    R, V, P = tr.y * (np.array([p.L, p.L / p.t_c, p.P0])[:, None] if formulation == "dimensionless" else 1.0)
     R_m = ring_outer_radius(R, p.R_m0, p.R0)
-    u = np.asarray(leak_velocity(p, R, R_m, P), dtype=float) * np.ones_like(R)
-    res = CavityResult(t=t, R=R, Rdot=V, P=P, u_l=u, R_m=R_m, params=p, model=model,
-                       status=status, message=message, nfev=nfev,
-                       t_events={"P_below_P0": np.array(crossings)})
-    res.t_cr_measured = measured_critical_time(dense, t_end, tscale, 1.0 if formulation == "dimensionless" else P0)
-    return res
+    if leak_velocity is None:
+        u = leak_velocity_closed(p, R, R_m, P)
+    else:
+        u = np.array([float(leak_velocity(a, b, c)) for a, b, c in zip(R, R_m, P)])
+    return CavityResult(t=tr.t, R=R, Rdot=V, P=P, u_l=u, R_m=R_m, params=p, model=model, status=tr.status,
+                        message=tr.message, nfev=tr.nfev, njev=tr.njev, n_steps=tr.n_steps,
+                        t_events=tr.t_events, t_cr_measured=tr.t_cr, extrema=tr.extrema)
 
 
-def failure_message(sol, a, tscale, t_c, label, what_zero):
-    """Why and when the segment ``sol`` (started at ``a`` [s]) failed, or None if it did not.
-
-    A segment fails when the integrator did not finish (``sol.status != 0``) or the zero guard (event 1)
-    fired; ``sol`` times are in units of ``tscale``, the message gives t [s] and t* = t/t_c.
-    """
-    if sol.status == 0 and not sol.t_events[1].size:
-        return None
-    when = (sol.t_events[1][0] if sol.t_events[1].size else (sol.t[-1] if sol.t.size else a / tscale)) * tscale
-    why = f"{what_zero} reached zero" if sol.t_events[1].size else sol.message
-    return f"{label} failed at t = {when:.6g} s (t* = {when / t_c:.6g}): {why}"
-
-
-def _event_pressure(Pref):
-    def ev(t, y, *args):
-        return y[2] - Pref
-    ev.terminal = False
-    ev.direction = -1
-    return ev
-
-
-def measured_critical_time(dense, t_end, tscale, Pref, thr=CRITICAL_OVERPRESSURE, component=2) -> float:
-    """Last time [s] at which |P/P0 - 1| = thr (after it the overpressure stays below thr).
-
-    ``dense`` is a list of ``(t_start, t_stop, OdeSolution)`` with solution times in units of
-    ``tscale``; row ``component`` of the state is the pressure in units of ``Pref``.  Returns 0 if
-    the overpressure never reaches thr, NaN if |P/P0 - 1| >= thr at the end.
-    """
-    last = None
-    for a, b, sol in dense:
-        if sol is None or b <= a:
-            continue
-        tt = np.linspace(a, b, 4001) / tscale
-        g = np.abs(evaluate(sol, tt, component=component) / Pref - 1.0) - thr
-        idx = np.flatnonzero(g >= 0)
-        if idx.size:
-            last = (tt, g, idx[-1], sol)
-    if last is None:
-        return 0.0
-    tt, g, i, sol = last
-    if i == tt.size - 1:
-        return float("nan") if tt[-1] * tscale >= t_end * (1 - 1e-12) else tt[-1] * tscale
-    f = lambda s: abs(sol(s)[component] / Pref - 1.0) - thr
-    return float(brentq(f, tt[i], tt[i + 1], xtol=1e-14 * max(1.0, tt[i + 1]))) * tscale
-
-
-def energy_budget(res: CavityResult) -> dict[str, np.ndarray]:
-    """Energy terms [J/m] along a trajectory (exact invariant for ``leak='none'``, adiabatic).
-
-    ``kinetic = pi rho_s R^2 R'^2 ln(R_m/R)``, ``internal = P A/(gamma-1)``, ``work = P0 (A - A0)``,
-    ``injected = Q_E min(t, t_inj)``; ``total - injected`` is constant.
-    """
-    p = res.params
-    A = math.pi * res.R**2
-    A0 = math.pi * p.R0**2
-    kin = math.pi * p.rho_s * res.R**2 * res.Rdot**2 * np.log(res.R_m / res.R)
-    internal = res.P * A / (p.gamma - 1.0)
-    work = p.P0 * (A - A0)
-    injected = p.Q_E * np.minimum(res.t, p.t_injection)
-    return {"kinetic": kin, "internal": internal, "work": work, "injected": injected,
-            "total": kin + internal + work}
-
-
-def gas_mass(res: CavityResult) -> np.ndarray:
-    """Gas mass in the cavity per unit depth P A/(R_g T0) [kg/m] (isothermal model)."""
-    return res.P * math.pi * res.R**2 / res.params.RgT0
+leak_velocity_closed = leak_velocity
