@@ -237,9 +237,10 @@ def test_bad_inputs_raise_one_line_errors(n1):
 
 
 # ----------------------------------------------------------------------------- CLI
-ASYM_COLUMNS = ["t_s", "R_eff_m", "Rdot_m_s", "P_Pa", "u_l_m_s", "t_star", "R_star", "P_star", "u_star",
-                "R_outer_m", "R_eff_star"]
-SYM_COLUMNS = ["t_s", "R_m", "Rdot_m_s", "P_Pa", "u_l_m_s", "t_star", "R_star", "P_star", "u_star", "R_outer_m"]
+ASYM_COLUMNS = ["t_s", "R_eff_m", "Rdot_cavity_m_s", "P_cavity_Pa", "u_leak_m_s", "R_outer_m", "t_star", "R_eff_star",
+                "P_star", "u_star"]
+SYM_COLUMNS = ["t_s", "R_cavity_m", "Rdot_cavity_m_s", "P_cavity_Pa", "u_leak_m_s", "R_outer_m", "t_star", "R_star",
+               "P_star", "u_star"]
 
 
 def test_cli_run_asymmetric_writes_timeseries_and_outline(tmp_path, capsys):
@@ -249,10 +250,10 @@ def test_cli_run_asymmetric_writes_timeseries_and_outline(tmp_path, capsys):
     ts = read_csv(out / "timeseries.csv")
     assert list(ts) == ASYM_COLUMNS
     ol = read_csv(out / "outline.csv")
-    assert list(ol) == ["t_s", "theta_rad", "R_m"]
+    assert list(ol) == ["t_s", "theta_rad", "R_cavity_m", "R_outer_m"]
     n_t = ts["t_s"].size
     assert ol["t_s"].size == 16 * n_t
-    R = ol["R_m"].reshape(n_t, 16)
+    R = ol["R_cavity_m"].reshape(n_t, 16)
     assert np.allclose(ol["t_s"].reshape(n_t, 16)[:, 0], ts["t_s"], rtol=0, atol=0)
     assert np.allclose(ol["theta_rad"][:16], 2 * np.pi * np.arange(16) / 16)
     R_eff = np.sqrt(0.5 * (2 * np.pi / 16) * np.sum(R**2, axis=1) / np.pi)
@@ -262,7 +263,7 @@ def test_cli_run_asymmetric_writes_timeseries_and_outline(tmp_path, capsys):
         assert (out / f).is_file()
 
 
-def test_symmetric_columns_unchanged():
+def test_symmetric_columns():
     res = symmetric.solve(load_case("S4").params.replace(n_out=10))
     assert list(res.columns()) == SYM_COLUMNS
 

@@ -54,7 +54,9 @@ def s_cases():
     return ps, [reference(p) for p in ps]
 
 
-def test_rhs_equals_scalar_symmetric_rhs():
+def test_rhs_equals_scaled_dimensional_rhs():
+    """The batch's dimensionless right-hand side (arrays of cases, Pi numbers) is the SI one of
+    ``symmetric.rhs_dimensional`` (floats, SI coefficients) in the scalings of eq. 3.20."""
     ps = random_params(24, seed=3)
     c = BatchInputs.from_params(ps)
     rng = np.random.default_rng(4)
@@ -64,9 +66,10 @@ def test_rhs_equals_scalar_symmetric_rhs():
     for q in (1.0, 0.0):
         f = np.array(rhs(R, V, P, q, c))
         for i, p in enumerate(ps):
-            consts = (p.pis["Pi1"], p.pis["Pi2"], (p.R_m0**2 - p.R0**2) / p.L**2)
-            ref = np.array(symmetric.rhs_dimensionless(0.0, (R[i], V[i], P[i]), p, q, consts))
-            np.testing.assert_allclose(f[:, i], ref, rtol=1e-12, atol=1e-12 * np.abs(ref).max())
+            L, tc = p.L, p.t_c
+            dim = symmetric.rhs_dimensional(0.0, (R[i] * L, V[i] * L / tc, P[i] * p.P0), p, q * p.Q_E)
+            ref = np.array(dim) * np.array([tc / L, tc * tc / L, tc / p.P0])
+            np.testing.assert_allclose(f[:, i], ref, rtol=1e-11, atol=1e-12 * np.abs(ref).max())
 
 
 def test_analytic_jacobian_equals_finite_differences():

@@ -76,8 +76,8 @@ def test_cli_run_equivalent(tmp_path, capsys):
     out = tmp_path / "n4e"
     assert main(["run", "N4", "--model", "equivalent", "--set", "n_out=40", "--out", str(out)]) == 0
     ts = read_csv(out / "timeseries.csv")
-    assert "R_m" in ts and "R_eff_m" not in ts
-    assert np.allclose(ts["R_star"], ts["R_m"] / 0.064, rtol=1e-14)
+    assert "R_cavity_m" in ts and "R_eff_m" not in ts
+    assert np.allclose(ts["R_star"], ts["R_cavity_m"] / 0.064, rtol=1e-14)
     s = json.loads((out / "summary.json").read_text())
     assert s["model"] == "equivalent"
     assert s["derived"]["L_m"] == 0.064

@@ -139,17 +139,15 @@ def test_local_density_reduces_inertia_at_high_pressure():
     assert u_loc < amb.u_l[i]
 
 
-def test_failure_is_reported_with_time(monkeypatch):
-    """A step-size collapse is reported with its time, and what was computed up to it is kept."""
-    import cavitypde.porous.resolved as resolved
-
-    # an absurd suction law: the leak-off drains the cavity within a few microseconds
-    monkeypatch.setattr(resolved, "resolved_leakoff", lambda p, R, R_m, P: 1e4 + 0.0 * np.asarray(P))
+def test_failure_is_reported_with_time():
+    """A failure is reported with its time, and what was computed up to it is kept."""
+    # an absurd leak-off law: it drains the cavity within microseconds, and R then shrinks to zero
     p = load_case("S1", leak="resolved").params
-    r = symmetric.solve(p)
+    r = symmetric.solve(p, leak_velocity=lambda R, R_m, P: 1e4)
     assert r.status == -1 and not r.success
-    assert "failed at t = " in r.message and "step budget" in r.message
+    assert "failed at t = " in r.message and "(t* = " in r.message
     assert r.t.size >= 2 and np.all(np.isfinite(r.P)) and r.t[-1] < p.t_c
+    assert r.R[-1] < 1e-3 * p.R0          # kept up to the collapse
 
 
 @pytest.mark.parametrize("leak", ["none", "darcy", "ergun"])
@@ -172,6 +170,6 @@ def test_reported_leakoff_is_the_one_that_drives_the_pressure(cid, opts):
     i = slice(1, None, 7)
     for t, R, V, P, u in zip(r.t[i], r.R[i], r.Rdot[i], r.P[i], r.u_l[i]):
         Q = symmetric.injection_rate(p, t)
-        dP = symmetric._fast_rhs(p, "dimensional", Q / p.Q_E)(t, (R, V, P))[2]
+        dP = symmetric.rhs_dimensional(t, (R, V, P), p, Q)[2]
         u_implied = ((p.gamma - 1) * Q - k * np.pi * R * R * dP) / (2 * np.pi * p.gamma * R * P) - V
         assert u_implied == pytest.approx(u, rel=1e-9, abs=1e-9 * max(abs(V), 1e-3))

@@ -120,15 +120,21 @@ def predict(p: Params, model: str, t, *, t0: float = 0.0, Q_E: float | None = No
 
 
 def error_summary(t, R_meas, R_pred, late: float = LATE_TIME) -> dict:
-    """Signed relative errors and their mean/max |.| over all times and over t >= ``late`` [s]."""
+    """Signed relative errors and their mean/max |.| over all times and over t >= ``late`` [s].
+
+    The late statistics are NaN (``n_late = 0``) when no measurement lies at or after ``late``.
+    """
     t = np.asarray(t, dtype=float)
     e = (np.asarray(R_pred) - np.asarray(R_meas)) / np.asarray(R_meas)
     a = np.abs(e)
     late_m = t >= late - 1e-12
+    n_late = int(late_m.sum())
+    nan = float("nan")
     return {"rel_err": e,
             "mean_rel_err_all": float(a.mean()), "max_rel_err_all": float(a.max()),
-            "mean_rel_err_late": float(a[late_m].mean()), "max_rel_err_late": float(a[late_m].max()),
-            "late_from_s": late, "n_all": int(t.size), "n_late": int(late_m.sum()),
+            "mean_rel_err_late": float(a[late_m].mean()) if n_late else nan,
+            "max_rel_err_late": float(a[late_m].max()) if n_late else nan,
+            "late_from_s": late, "n_all": int(t.size), "n_late": n_late,
             "rms_abs_err_m": float(np.sqrt(np.mean((np.asarray(R_pred) - R_meas) ** 2)))}
 
 
