@@ -50,7 +50,7 @@ import numpy as np
 from cavitypde.errors import CavityInputError
 from cavitypde.model import kernels
 from cavitypde.model.result import CavityResult
-from cavitypde.model.segments import CRITICAL_OVERPRESSURE, MAX_STEPS, Event, integrate
+from cavitypde.model.segments import CRITICAL_OVERPRESSURE, Event, integrate
 from cavitypde.model.symmetric import output_times, reynolds_density
 from cavitypde.params import Params
 
@@ -62,6 +62,9 @@ __all__ = ["solve", "directions", "paper_outer_radius", "leak_velocity_dir", "Pe
 LEAK_LAWS = ("none", "darcy", "ergun")
 #: The run stops when some R_i falls below this fraction of R0 (back into the injection cell).
 COLLAPSE_FRACTION = 0.999
+#: Step budget of one per-direction run: N1-N25 take 200-520 steps at the default tolerances (10x
+#: headroom); a step costs ~1 ms at N = 64, so a step-size collapse ends within seconds.
+MAX_STEPS_PER_DIRECTION = 5_000
 #: Largest n_out x (2 n_dir + 1) accepted: the per-direction output arrays (R, R', u, R_m per
 #: direction and time, 8 bytes each) stay below ~1 GB.
 MAX_OUTPUT_VALUES = 3e7
@@ -194,7 +197,7 @@ def _outer_radii(p: Params, theta: np.ndarray, outer_radius) -> np.ndarray:
 
 
 def solve(p: Params, *, outer_radius: Callable | float | None = None, model: str = "asymmetric",
-          jacobian: bool = True, progress=None, max_steps: int = MAX_STEPS) -> CavityResult:
+          jacobian: bool = True, progress=None, max_steps: int = MAX_STEPS_PER_DIRECTION) -> CavityResult:
     """Integrate the per-direction model from t = 0 to ``t_end_star * t_c``.
 
     Parameters
