@@ -211,3 +211,24 @@ def test_demo_step_writes_buried_figures_and_table(tmp_path):
     assert abs(cal_q["Q_E"] / 5.6e4 - 1.0) < 0.1 and cal_q["sigma_Q_E"] > 0
     with open(d / "buried_cases_t1.csv") as fh:
         assert sum(1 for _ in fh) == 26
+
+
+def test_calibration_with_relative_weights_runs(gao):
+    """``calibrate --model equivalent --weights relative`` died in brentq (a sign error in the critical
+    time of a trial run); it now fits.  Relative weights let the three onset points (R near R0) dominate,
+    so the fitted rate is far from the absolute-weight one; the fit minimises the relative residuals."""
+    _, p, t, R = gao
+    c = cal.calibrate(p, t, R, model="equivalent", fit=("Q_E",), weights="relative")
+    a = cal.calibrate(p, t, R, model="equivalent", fit=("Q_E",))
+    assert c.weights == "relative" and math.isfinite(c.sigma["Q_E"]) and c.sigma["Q_E"] > 0
+    assert c.values["Q_E"] != pytest.approx(a.values["Q_E"], rel=1e-3)
+    rel = lambda x: np.sum(((x.summary["R_pred"] - R) / R) ** 2)
+    assert rel(c) <= rel(a) * (1 + 1e-9)        # it minimises the relative residuals
+
+
+def test_error_summary_of_data_ending_before_the_late_window():
+    """Data ending before 20 ms passed the check and then crashed (max of an empty array)."""
+    t = np.array([2e-3, 5e-3, 10e-3])
+    s = cal.error_summary(t, np.array([1.0, 2.0, 3.0]), np.array([1.1, 2.0, 2.7]))
+    assert s["n_late"] == 0 and math.isnan(s["mean_rel_err_late"]) and math.isnan(s["max_rel_err_late"])
+    assert s["max_rel_err_all"] == pytest.approx(0.1)

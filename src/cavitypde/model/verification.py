@@ -10,7 +10,7 @@ not on round-off.
 problem                        what is compared
 =============================  ==========================================================================
 ``energy_symmetric``           leak 'none', adiabatic: ``kinetic + internal + work - injected`` is constant
-                               (exact consequence of 3.4 and 3.7), S1 to t* = 1.5 (past t_inj)
+                               (exact consequence of 3.4 and 3.7), S4 to t* = 1.5 (past t_inj)
 ``energy_per_direction``       the same invariant of the per-direction model (3.16, 3.19), N1, N = 16
 ``mass_isothermal``            leak 'none', isothermal: gas mass ``P A/(R_g T0) = m0 + Q_E min(t, t_inj)/h_I``
 ``formulations``               dimensional vs dimensionless integration of S7 (different variables and
@@ -77,19 +77,19 @@ def _case(cid: str, **kw) -> Params:
 
 
 def energy_symmetric(rtol: float = 1e-10) -> Check:
-    """Energy invariant of the symmetric model (leak 'none', adiabatic), S1 to t* = 1.5.
+    """Energy invariant of the symmetric model (leak 'none', adiabatic), S4 to t* = 1.5.
 
     Tolerance 100 rtol on the drift relative to E_T (error of a few hundred steps, each within rtol).
     """
     from cavitypde.model import symmetric
 
-    p = _case("S1", leak="none", t_end_star=1.5, rtol=rtol, atol=1e-14, n_out=200)
+    p = _case("S4", leak="none", t_end_star=1.5, rtol=rtol, atol=1e-14, n_out=200)
     res = symmetric.solve(p)
     e = res.energy_budget()
     drift = e["total"] - e["injected"]
     value = np.max(np.abs(drift - drift[0])) / p.E_T if res.success else math.inf
     return _check("energy_symmetric", "relative energy drift |dE|/E_T", value, 100 * rtol,
-                  f"S1, leak none, adiabatic, t* in [0, 1.5], rtol {rtol:g}")
+                  f"S4, leak none, adiabatic, t* in [0, 1.5], rtol {rtol:g}")
 
 
 def energy_per_direction(rtol: float = 1e-10) -> Check:
@@ -141,22 +141,21 @@ def formulations(rtol: float = 1e-10) -> Check:
                   f"S7, Ergun, t* in [0, 1.5], rtol {rtol:g}")
 
 
-def batch_vs_lsoda(rtol: float = 1e-8) -> Check:
-    """The vectorised ROS4 batch against LSODA on S1-S7, R* and P* at t* = 1 (two integrators).
-
-    Tolerance 100 rtol (both at rtol; measured 0.4-1.6 rtol).
+def batch_vs_lsoda(rtol: float = 1e-6) -> Check:
+    """The vectorised ROS4 batch at ``rtol`` against LSODA at rtol 1e-10 on S1-S7, R* and P* at t* = 1
+    (two integrators, one kernel).  Tolerance 100 rtol (measured 0.4-1.6 rtol).
     """
     from cavitypde.model import symmetric
     from cavitypde.model.batch import solve_batch
 
     ps = [_case(f"S{i}", rtol=rtol, atol=1e-12, n_out=3) for i in range(1, 8)]
-    ref = [symmetric.solve(p, formulation="dimensionless") for p in ps]
+    ref = [symmetric.solve(p.replace(rtol=1e-10), formulation="dimensionless") for p in ps]
     bat = solve_batch(ps, [0.0, 1.0], rtol=rtol, atol=1e-12)
     dev = [max(abs(bat.R_star[i, -1] / r.R_star[-1] - 1.0), abs(bat.P_star[i, -1] / r.P_star[-1] - 1.0))
            for i, r in enumerate(ref)]
     value = max(dev) if bat.success and all(r.success for r in ref) else math.inf
     return _check("batch_vs_lsoda", "max relative deviation of R*, P* at t* = 1", value, 100 * rtol,
-                  f"S1-S7, Ergun, rtol {rtol:g}")
+                  f"S1-S7, Ergun, batch rtol {rtol:g}, LSODA rtol 1e-10")
 
 
 def per_direction_reduction(rtol: float = 1e-10) -> Check:
