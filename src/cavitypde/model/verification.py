@@ -76,6 +76,14 @@ def _case(cid: str, **kw) -> Params:
     return load_case(cid, **kw).params
 
 
+def _energy(name: str, res, detail: str) -> Check:
+    """The energy invariant of a leak-free adiabatic run: drift of total - injected relative to E_T."""
+    e = res.energy_budget()
+    drift = e["total"] - e["injected"]
+    value = np.max(np.abs(drift - drift[0])) / res.params.E_T if res.success else math.inf
+    return _check(name, "relative energy drift |dE|/E_T", value, 100 * res.params.rtol, detail)
+
+
 def energy_symmetric(rtol: float = 1e-10) -> Check:
     """Energy invariant of the symmetric model (leak 'none', adiabatic), S4 to t* = 1.5.
 
@@ -84,12 +92,7 @@ def energy_symmetric(rtol: float = 1e-10) -> Check:
     from cavitypde.model import symmetric
 
     p = _case("S4", leak="none", t_end_star=1.5, rtol=rtol, atol=1e-14, n_out=200)
-    res = symmetric.solve(p)
-    e = res.energy_budget()
-    drift = e["total"] - e["injected"]
-    value = np.max(np.abs(drift - drift[0])) / p.E_T if res.success else math.inf
-    return _check("energy_symmetric", "relative energy drift |dE|/E_T", value, 100 * rtol,
-                  f"S4, leak none, adiabatic, t* in [0, 1.5], rtol {rtol:g}")
+    return _energy("energy_symmetric", symmetric.solve(p), f"S4, leak none, adiabatic, t* in [0, 1.5], rtol {rtol:g}")
 
 
 def energy_per_direction(rtol: float = 1e-10) -> Check:
@@ -100,12 +103,8 @@ def energy_per_direction(rtol: float = 1e-10) -> Check:
     from cavitypde.model import asymmetric
 
     p = _case("N1", leak="none", n_dir=16, t_end_star=1.2, rtol=rtol, atol=1e-14, n_out=100)
-    res = asymmetric.solve(p)
-    e = res.energy_budget()
-    drift = e["total"] - e["injected"]
-    value = np.max(np.abs(drift - drift[0])) / p.E_T if res.success else math.inf
-    return _check("energy_per_direction", "relative energy drift |dE|/E_T", value, 100 * rtol,
-                  f"N1, N = 16, leak none, adiabatic, t* in [0, 1.2], rtol {rtol:g}")
+    return _energy("energy_per_direction", asymmetric.solve(p),
+                   f"N1, N = 16, leak none, adiabatic, t* in [0, 1.2], rtol {rtol:g}")
 
 
 def mass_isothermal(rtol: float = 1e-10) -> Check:
