@@ -7,7 +7,9 @@ Usage::
 Measures, in one run (rtol 1e-6 everywhere, t* from 0 to 1):
 
 * one case, :func:`cavitypde.model.symmetric.solve` on S1 (LSODA, both formulations; best, median wall
-  and median CPU time of 100 runs), and the best of 20 runs of each of S1-S7;
+  and median CPU time of 100 runs), and the best of 20 runs of each of S1-S7; and, as the floor the
+  segment driver adds to, the bare public LSODA stepping of the same S1 right-hand side
+  (``solver.step()`` and ``solver.dense_output()`` only, nothing recorded);
 * the batch: :func:`cavitypde.model.batch.solve_batch` (vectorised Rosenbrock ROS4) on ``--n-batch``
   random cases within the ranges of Tables 2-3 (Q_E log-uniform in 5.6e4-4.48e6 J/m/s, R_m0 uniform
   in 30-96 mm, d_p log-uniform in 50-1000 um; Ergun, adiabatic, ambient Re* density; 16 output times);
@@ -37,7 +39,7 @@ from pathlib import Path
 
 import numpy as np
 import scipy
-from scipy.integrate import solve_ivp
+from scipy.integrate import LSODA, solve_ivp
 
 from cavitypde.cases import load_case
 from cavitypde.model import leakoff, symmetric
@@ -83,16 +85,12 @@ def timed(f, repeat):
 
 
 def rhs_fixed_point(t, y, p: Params, Q: float, fp_tol: float):
-    """rhs_dimensional of symmetric.py with u_l from the paper's fixed-point iteration of eq. 3.14."""
-    R, V, P = y
-    R_m = math.sqrt(R * R + p.R_m0 * p.R_m0 - p.R0 * p.R0)
-    lnr = math.log(R_m / R)
-    u, _ = leakoff.ergun_314_fixed_point(np.array([R]), np.array([R_m]), np.array([P]), p.P0, p.K_KC, p.mu_g,
-                                         p.rho_g0, p.d_p, p.alpha_g, tol=fp_tol)
-    u = float(u[0])
-    acc = ((P - p.P0) / p.rho_s - 0.5 * V * V * ((R / R_m) ** 2 - 1.0)) / (R * lnr) - V * V / R
-    dP = ((p.gamma - 1.0) * Q - 2.0 * math.pi * p.gamma * R * P * (V + u)) / (math.pi * R * R)
-    return (V, acc, dP)
+    """``symmetric.rhs_dimensional`` with u_l from the paper's fixed-point iteration of eq. 3.14."""
+    def law(R, R_m, P):
+        u, _ = leakoff.ergun_314_fixed_point(np.array([R]), np.array([R_m]), np.array([P]), p.P0, p.K_KC, p.mu_g,
+                                             p.rho_g0, p.d_p, p.alpha_g, tol=fp_tol)
+        return float(u[0])
+    return symmetric.rhs_dimensional(t, y, p, Q, leak=law)
 
 
 def solve_fixed_point(p: Params, fp_tol: float):
@@ -138,6 +136,16 @@ def main(argv=None):
         p = load_case("S1", rtol=RTOL).params
         symmetric.solve(p, formulation=form)
         single[form] = timed(lambda: symmetric.solve(p, formulation=form), 100)
+    p = load_case("S1", rtol=RTOL).params
+    make_fun, make_jac, y0, scale, _, _ = symmetric.system(p, "dimensional", None)
+
+    def bare():
+        s = LSODA(make_fun(1.0), 0.0, y0, p.t_c, rtol=RTOL, atol=p.atol * scale, jac=make_jac(1.0))
+        while s.status == "running":
+            s.step()
+            s.dense_output()
+
+    bare_t = timed(bare, 100)
     per_case = []
     for i in range(1, 8):
         p = load_case(f"S{i}", rtol=RTOL).params
@@ -179,6 +187,9 @@ def main(argv=None):
                         ("dimensionless", "one case, S1, dimensionless formulation")):
         w, b, cpu = single[form]
         say(f"| {label} | {b*1e3:.2f} ms best of 100 ({w*1e3:.2f} ms median wall, {cpu*1e3:.2f} ms median CPU) |")
+    w, b, cpu = bare_t
+    say(f"| floor: bare LSODA stepping of S1 (step + dense_output, public API) | {b*1e3:.2f} ms best of 100 "
+        f"({w*1e3:.2f} ms median wall, {cpu*1e3:.2f} ms median CPU) |")
     best7 = [x[1] for x in per_case]
     say(f"| one case, S1-S7 (default dimensional), best of 20 each | median {np.median(best7)*1e3:.2f} ms, "
         f"max {max(best7)*1e3:.2f} ms (medians of the runs: {np.median([x[0] for x in per_case])*1e3:.2f} ms) |")

@@ -53,7 +53,7 @@ from cavitypde.constants import BETA, PAPER, kozeny_carman
 from cavitypde.errors import CavityInputError
 
 __all__ = ["Params", "BETA", "kozeny_carman", "dimensionless_numbers", "field_names", "coerce", "CELL_EDGE",
-           "GEOMETRY_OPTIONS"]
+           "GEOMETRY_OPTIONS", "CRITICAL_OVERPRESSURE"]
 
 #: Default injection cell edge [m] (the paper's 1.6 m / 400 mesh).
 CELL_EDGE = 4.0e-3
@@ -73,6 +73,9 @@ RTOL_RANGE = (1e-13, 1e-3)
 ATOL_RANGE = (1e-20, 1e-2)
 #: Largest end time [t_c] (module docstring).
 MAX_T_END_STAR = 1e3
+#: |P/P0 - 1| threshold of the critical time (paper section 4.1): the estimate t_cr* solves
+#: C_P t*^-2 = threshold, the measured one is the last time |P* - 1| = threshold.
+CRITICAL_OVERPRESSURE = 0.01
 
 
 def _check(cond: bool, name: str, accepted: str, value: Any) -> None:
@@ -287,8 +290,8 @@ class Params:
 
     @property
     def t_cr_star(self) -> float:
-        """Estimated critical time sqrt(12.5/Pi1) [-] (section 4.1)."""
-        return math.sqrt(12.5 / self.pis["Pi1"])
+        """Estimated critical time [-] (section 4.1): C_P t*^-2 = 0.01, i.e. sqrt(12.5/Pi1)."""
+        return math.sqrt(self.C_P / CRITICAL_OVERPRESSURE)
 
     def replace(self, **changes: Any) -> "Params":
         """A copy with fields changed (validated again)."""

@@ -215,15 +215,16 @@ def test_demo_step_writes_buried_figures_and_table(tmp_path):
 
 def test_calibration_with_relative_weights_runs(gao):
     """``calibrate --model equivalent --weights relative`` died in brentq (a sign error in the critical
-    time of a trial run); it now fits.  Relative weights let the three onset points (R near R0) dominate,
-    so the fitted rate is far from the absolute-weight one; the fit minimises the relative residuals."""
+    time of a trial run); it now fits.  Relative weights let the three onset points (R near R0) dominate;
+    the fit minimises the relative residuals: moving Q_E by 1 % either way makes them larger."""
     _, p, t, R = gao
     c = cal.calibrate(p, t, R, model="equivalent", fit=("Q_E",), weights="relative")
-    a = cal.calibrate(p, t, R, model="equivalent", fit=("Q_E",))
     assert c.weights == "relative" and math.isfinite(c.sigma["Q_E"]) and c.sigma["Q_E"] > 0
-    assert c.values["Q_E"] != pytest.approx(a.values["Q_E"], rel=1e-3)
-    rel = lambda x: np.sum(((x.summary["R_pred"] - R) / R) ** 2)
-    assert rel(c) <= rel(a) * (1 + 1e-9)        # it minimises the relative residuals
+    rel = lambda pred: np.sum(((pred - R) / R) ** 2)
+    best = rel(c.summary["R_pred"])
+    for f in (0.99, 1.01):
+        pred, _ = cal.predict(p, "equivalent", t, Q_E=f * c.values["Q_E"])
+        assert rel(pred) > best
 
 
 def test_error_summary_of_data_ending_before_the_late_window():

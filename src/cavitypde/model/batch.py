@@ -53,7 +53,7 @@ import numpy as np
 from cavitypde.errors import CavityInputError
 from cavitypde.constants import BETA, kozeny_carman
 from cavitypde.model import kernels
-from cavitypde.params import Params, dimensionless_numbers
+from cavitypde.params import ATOL_RANGE, RTOL_RANGE, Params, dimensionless_numbers
 
 # ROS4, L-stable set (Hairer & Wanner), K-form: A, C strictly lower triangular; stage 4 reuses f of stage 3.
 _GAMMA1 = 0.57282
@@ -231,8 +231,10 @@ def solve_batch(cases, t_star_out, rtol: float = 1e-6, *, atol: float = 1e-9, fi
     t_out = np.unique(np.asarray(t_star_out, dtype=float))
     if t_out.size == 0 or t_out[0] < 0 or not np.all(np.isfinite(t_out)):
         raise CavityInputError("t_star_out must be finite times >= 0")
-    if not (0 < rtol < 0.1) or not (0 < atol < 1e-2):
-        raise CavityInputError(f"rtol = {rtol!r}, atol = {atol!r}: accepted 0 < rtol < 0.1, 0 < atol < 1e-2")
+    (r0, r1), (a0, a1) = RTOL_RANGE, ATOL_RANGE
+    if not (r0 <= rtol <= r1) or not (a0 <= atol <= a1):
+        raise CavityInputError(f"rtol = {rtol!r}, atol = {atol!r}: accepted {r0:g} <= rtol <= {r1:g}, "
+                               f"{a0:g} <= atol <= {a1:g} (as Params)")
     return _solve(c, t_out, rtol, atol, fixed_steps, h0, max_steps)
 
 

@@ -48,7 +48,8 @@ class CavityResult(SolverResult):
     t_events : dict
         Event name -> times [s] (``P_below_P0``: downward crossings of P0; ``collapse``).
     t_cr_measured : float
-        Measured critical time [s]: after it |P/P0 - 1| stays below 0.01 (NaN if never).
+        Measured critical time [s]: after it |P/P0 - 1| stays below
+        :data:`cavitypde.params.CRITICAL_OVERPRESSURE` (0 if never above, NaN if still above at the end).
     extrema : dict
         ``P_max_Pa, t_P_max_s, P_min_Pa, t_P_min_s, R_max_m, t_R_max_s`` [Pa, s, m]: the true extrema
         over every accepted integrator step and the dense output between (not the output samples).

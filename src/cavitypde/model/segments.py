@@ -32,11 +32,9 @@ import numpy as np
 from scipy.integrate import BDF, DOP853, LSODA, RK45, Radau
 from scipy.optimize import brentq, minimize_scalar
 
+from cavitypde.params import CRITICAL_OVERPRESSURE
 from cavitypde.result import STATUS_EVENT, STATUS_FAILED, STATUS_SUCCESS
 
-#: |P/P0 - 1| threshold of the measured critical time (paper section 4.1): after t_cr the
-#: over-pressure stays below 1 %.
-CRITICAL_OVERPRESSURE = 0.01
 #: Default step budget of one run (S1-S7 need a few hundred steps; N1-N25 up to a few thousand).
 MAX_STEPS = 20_000
 

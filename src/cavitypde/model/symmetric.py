@@ -118,8 +118,9 @@ def output_times(t_end: float, n: int, extra=()) -> np.ndarray:
     return np.unique(np.concatenate([[0.0], grid, [t_end], [e for e in extra if 0 < e < t_end]]))
 
 
-def _system(p: Params, formulation: str, leak: Callable | None):
-    """(make_fun, make_jac, y0, atol scale, tscale, observe) of one formulation."""
+def system(p: Params, formulation: str, leak: Callable | None):
+    """(make_fun, make_jac, y0, atol scale, tscale, observe) of one formulation, as
+    :func:`cavitypde.model.segments.integrate` takes them (make_jac None with a leak_velocity)."""
     c = coefficients(p, formulation)
     L, tc, P0 = p.L, p.t_c, p.P0
     dimless = formulation == "dimensionless"
@@ -193,7 +194,7 @@ def solve(p: Params, *, formulation: str = "dimensional", model: str = "symmetri
     if formulation not in FORMULATIONS:
         raise CavityInputError(f"formulation = {formulation!r}: accepted {' | '.join(FORMULATIONS)}")
     check_leak_options(p, leak_velocity)
-    make_fun, make_jac, y0, scale, tscale, observe = _system(p, formulation, leak_velocity)
+    make_fun, make_jac, y0, scale, tscale, observe = system(p, formulation, leak_velocity)
     t_end = p.t_end_star * p.t_c
     t_out = output_times(t_end, p.n_out, extra=(p.t_injection,))
     tr = integrate(make_fun, y0, t_end=t_end / tscale, t_inj=p.t_injection / tscale, t_out=t_out / tscale,
