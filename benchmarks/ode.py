@@ -47,6 +47,18 @@ from cavitypde.model.batch import BatchInputs, solve_batch
 from cavitypde.params import Params
 
 RTOL = 1e-6
+#: The measurement behind the removal of the private LSODA shim (written into RESULTS.md with each run).
+HISTORY = (
+    "Removal of `model/_fast_ivp.py` (it read LSODA's private work arrays and imported "
+    "`scipy.integrate._ivp.lsoda`). Measured 2026-12-15 07:12 UTC on this machine, S1 at rtol 1e-6, best of "
+    "100, three alternating runs in separate processes of the code before (commit 1eeed6b, `_fast_ivp` + "
+    "float-only right-hand side) and after (the public segment driver + the kernels, exact Jacobian): "
+    "before 24.1 / 23.8 / 27.1 ms, after 46.7 / 47.1 / 63.5 ms (median CPU 20.2 / 15.3 / 19.0 against "
+    "34.2 / 27.1 / 39.7 ms; load average 5 on 2 cores, so about 4x the unloaded times of 3.2 ms before). "
+    "The gain of the shim is about 2x on one case: not large, and irrelevant next to the batch integrator "
+    "for many cases (10^4 cases in the time of ~40 single solves), so it was removed. The driver's cost "
+    "above the bare public stepping (the floor row) is the dense output evaluated at the output times and "
+    "the extrema, event and critical-time refinement.")
 T_OUT = np.geomspace(1e-3, 1.0, 16)
 RANGES = {"Q_E": (5.6e4, 4.48e6), "R_m0": (0.030, 0.096), "d_p": (50e-6, 1e-3)}
 
@@ -222,6 +234,8 @@ def main(argv=None):
         "The closed-form loop was timed on 200 cases and extrapolated the same way. The single-case "
         "times are wall-clock on a shared machine (see the load average): the best of N is the figure "
         "least affected by other jobs (as the timeit documentation recommends), the median shows the load.")
+    say("")
+    say(HISTORY)
     if args.write:
         write_section("\n".join(lines))
 

@@ -103,8 +103,11 @@ def injection_rate(p: Params, t: float) -> float:
 def rhs_dimensional(t, y, p: Params, Q: float, leak: Callable | None = None):
     """dy/dt of the dimensional state y = (R [m], R' [m/s], P [Pa]) with injection rate Q [W/m].
 
-    ``leak(R, R_m, P) -> u_l`` [m/s] replaces the closed-form law when given.
+    ``leak(R, R_m, P) -> u_l`` [m/s] replaces the closed-form law when given (required for
+    ``p.leak = 'resolved'``).
     """
+    if leak is None and p.leak not in CLOSED_FORM_LEAKS:
+        raise CavityInputError(f"leak = {p.leak!r} has no closed-form velocity: pass leak=(R, R_m, P) -> u_l")
     R, V, P = (float(v) for v in y)
     c = coefficients(p)
     u = None if leak is None else float(leak(R, kernels.outer_radius(R, c.ring2), P))
