@@ -245,3 +245,19 @@ def test_right_hand_side_evaluation_budget(cid, model, nfev_max, steps_max):
     r = solve(load_case(cid).params, model)
     assert r.status >= 0
     assert r.nfev < nfev_max and r.n_steps < steps_max
+
+
+def test_progress_object_of_the_project_reports_plain_lines():
+    """With a real :class:`cavitypde.progress.Progress` on a non-terminal stream: plain lines, the last at 100 %."""
+    import io
+
+    from cavitypde.progress import Progress
+
+    p = load_case("S1", n_out=20).params
+    buf = io.StringIO()
+    pr = Progress(p.t_end_star * p.t_c, "S1", "s", stream=buf, min_interval=0.0)
+    r = symmetric.solve(p, progress=pr)
+    pr.close()
+    lines = buf.getvalue().splitlines()
+    assert r.success and 1 <= len(lines) <= r.n_steps and "\r" not in buf.getvalue()
+    assert lines[-1].startswith("S1: 100%")
