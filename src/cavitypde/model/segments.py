@@ -238,7 +238,7 @@ class _Run:
                 if 0 < j < T.size and self.interps:
                     lo, hi = float(T[j - 1]), float(T[j])
                     r = minimize_scalar(lambda x: -sign * self.at(x, comp, j), bounds=(lo, hi), method="bounded",
-                                        options={"xatol": 1e-10 * (hi - lo)})
+                                        options={"xatol": 1e-7 * (hi - lo)})
                     if -r.fun > sign * best_v:
                         best_t, best_v = float(r.x), float(-r.fun * sign)
             return best_v, best_t
