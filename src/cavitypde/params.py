@@ -44,8 +44,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass, field, fields
-from typing import Any, Mapping
+from dataclasses import dataclass, fields
+from typing import Any
 
 import numpy as np
 

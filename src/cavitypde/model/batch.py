@@ -43,7 +43,6 @@ case) then takes about 1 s of CPU on one core, ten times under the 10 s target, 
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from types import SimpleNamespace
 from typing import Sequence

@@ -7,14 +7,14 @@ accepted step's end state and dense output (``solver.dense_output()``).  From th
 
 * the output grid values (``t_out`` inside the step);
 * the terminal events (checked at every step end, as ``solve_ivp`` does; root by ``brentq`` on the
-  step's interpolant): a zero guard
-  (R or P reached zero: a failure, ``status = -1``) and model events (e.g. a directional collapse,
-  ``status = 1``);
+  step's interpolant): a zero guard (R or P reached zero: a failure, ``status = -1``) and model
+  events (e.g. a directional collapse, ``status = 1``);
 * the downward crossings of P0 (non-terminal event ``P_below_P0``);
 * the true extrema of P and R over the whole run: the best of the step ends and output samples,
   refined by a bounded scalar search on the interpolants of the two steps around it (not the extrema
   of the output samples);
-* the critical time (:func:`critical_time`): the last time at which ``|P/P0 - 1| = CRITICAL_OVERPRESSURE``.
+* the critical time: the last time at which ``|P/P0 - 1| = CRITICAL_OVERPRESSURE``
+  (:data:`cavitypde.params.CRITICAL_OVERPRESSURE`, 0.01), root on the dense output.
 
 Failures end the run with ``status = -1`` and a one-line message saying where (label) and when
 (t [s], t*): the integrator's own failure, a non-finite state, or the step budget ``max_steps``
@@ -24,8 +24,7 @@ The output grid always holds t = 0, t_inj (if inside) and the time the run reall
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Callable, Sequence
 
 import numpy as np
@@ -35,7 +34,8 @@ from scipy.optimize import brentq, minimize_scalar
 from cavitypde.params import CRITICAL_OVERPRESSURE
 from cavitypde.result import STATUS_EVENT, STATUS_FAILED, STATUS_SUCCESS
 
-#: Default step budget of one run (S1-S7 need a few hundred steps; N1-N25 up to a few thousand).
+#: Default step budget of one run (S1-S7 need 220-400 steps at the default tolerances, ~1500 at the
+#: tightest, rtol 1e-13; a symmetric step costs ~20-50 us, so a spent budget ends within about a second).
 MAX_STEPS = 20_000
 
 SOLVERS = {"LSODA": LSODA, "Radau": Radau, "BDF": BDF, "RK45": RK45, "DOP853": DOP853}

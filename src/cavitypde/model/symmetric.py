@@ -26,7 +26,6 @@ LSODA by default, two segments split at t_inj, events, extrema, critical time, s
 
 from __future__ import annotations
 
-import math
 from typing import Callable
 
 import numpy as np
