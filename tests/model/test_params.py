@@ -5,6 +5,8 @@ import math
 from pathlib import Path
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from cavitypde.cases import case_ids, load_case, load_experiment
 from cavitypde.errors import CavityInputError
@@ -106,3 +108,21 @@ def test_experiment_data():
     assert len(t) == 24 and t[0] == 5 and t[-1] == 120
     assert R[0] == pytest.approx(1.4447) and R[-1] == pytest.approx(75.151)
     assert exp["case"] == "N1" and exp["paper_Q_E"] == 5.6e4
+
+
+# ----------------------------------------------------------------------------- fuzz: refused or finite
+_FLOAT_FIELDS = ["Q_E", "d_p", "R_m0", "E_T", "t_inj", "P0", "rho_s", "alpha_g", "rho_g0", "mu_g", "gamma", "R0",
+                 "delta", "t_end_star", "rtol", "atol"]
+
+
+@settings(max_examples=300, deadline=None)
+@given(name=st.sampled_from(_FLOAT_FIELDS), value=st.floats(allow_nan=True, allow_infinity=True))
+def test_any_float_is_refused_in_one_line_or_gives_finite_derived_quantities(name, value):
+    base = dict(Q_E=56000.0, d_p=9e-5, R_m0=0.032)
+    try:
+        p = Params(**{**base, name: value})
+    except CavityInputError as exc:
+        assert "\n" not in str(exc) and str(exc)
+        return
+    for k, v in p.derived().items():
+        assert math.isfinite(v) and v > 0, (k, v)
