@@ -261,3 +261,32 @@ def test_progress_object_of_the_project_reports_plain_lines():
     lines = buf.getvalue().splitlines()
     assert r.success and 1 <= len(lines) <= r.n_steps and "\r" not in buf.getvalue()
     assert lines[-1].startswith("S1: 100%")
+
+
+@pytest.mark.filterwarnings("ignore:lsoda:UserWarning")
+def test_trial_state_with_negative_pressure_is_not_a_traceback():
+    """Found by fuzzing: with the local Re* density a trial state P < 0 made b < 0 and math.sqrt raised
+    'math domain error' out of the solver.  Now b uses |P| and the run ends with a status and message."""
+    import warnings
+
+    p = Params(Q_E=7.996954947570523, d_p=0.012879098502053299, R_m0=38.88788048620009,
+               alpha_g=0.050337182522975116, mu_g=1.0535023813115251e-182, t_end_star=0.16375677694065,
+               leak="ergun", thermo="isothermal", re_density="local", n_out=5, rtol=7.942473992666256e-05,
+               atol=1.0596197695611652e-14)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)      # no numpy overflow chatter either
+        r = symmetric.solve(p)
+    assert r.status in (-1, 0, 1) and r.message and r.t[0] == 0.0
+    if r.status == -1:
+        assert "failed at t = " in r.message
+
+
+def test_local_density_factor_uses_the_magnitude_of_P():
+    from cavitypde.model import kernels
+
+    c = symmetric.coefficients(load_case("S7", re_density="local").params)
+    R, Rm = 0.01, 0.05
+    lnr = math.log(Rm / R)
+    S, b, u = kernels.symmetric_leak(R, Rm, lnr, -2.0e5, c)
+    assert b > 0 and math.isfinite(u)
+    assert kernels.symmetric_leak(R, Rm, lnr, 2.0e5, c)[1] == b

@@ -204,8 +204,14 @@ def symmetric_leak(R, Rm, lnr, P, c: SymmetricCoefficients):
     """(S, b, u): Darcy velocity, inertial factor and Ergun leak-off (3.13-3.15) of the symmetric system
     (u = S when b0 = 0, u = 0 when the mobility is 0)."""
     S = darcy_velocity(R, lnr, P, c.P0, c.mobility)
-    b = c.b0 * average_velocity_factor(R, Rm) * (1.0 + c.local * (P / c.P0 - 1.0))
+    b = c.b0 * average_velocity_factor(R, Rm) * _density_factor(P, c)
     return S, b, forchheimer_root(S, b)
+
+
+def _density_factor(P, c: SymmetricCoefficients):
+    """rho/rho_g0 in Re*: 1 (ambient) or |P|/P0 (local; |P| keeps b >= 0 at the non-physical P < 0 an
+    integrator may try within a step)."""
+    return 1.0 + c.local * (abs(P) / c.P0 - 1.0)
 
 
 def symmetric_rhs(R, V, P, q, c: SymmetricCoefficients, u=None):
@@ -235,9 +241,8 @@ def symmetric_rhs_jac(R, V, P, q, c: SymmetricCoefficients):
     S, b, u = symmetric_leak(R, Rm, lnr, P, c)
     S_R = -S * (lnr - ring2 / Rm2) / D             # D = R ln(R_m/R), dD/dR = ln(R_m/R) - ring2/R_m^2
     S_P = c.mobility * (1.0 + c.P0 * c.P0 / (P * P)) / (2.0 * D)
-    dens = 1.0 + c.local * (P / c.P0 - 1.0)
-    b_R = c.b0 * dens * 0.5 * ring2 / (Rm2 * Rm)   # d/dR of (1 + R/R_m)/2 = ring2/(2 R_m^3)
-    b_P = c.b0 * average_velocity_factor(R, Rm) * c.local / c.P0
+    b_R = c.b0 * _density_factor(P, c) * 0.5 * ring2 / (Rm2 * Rm)   # d/dR of (1 + R/R_m)/2 = ring2/(2 R_m^3)
+    b_P = c.b0 * average_velocity_factor(R, Rm) * c.local / c.P0     # (P > 0)
     u_S, u_b = forchheimer_root_derivatives(u, b)
     u_R = u_S * S_R + u_b * b_R
     u_P = u_S * S_P + u_b * b_P

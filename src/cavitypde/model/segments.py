@@ -24,6 +24,7 @@ The output grid always holds t = 0, t_inj (if inside) and the time the run reall
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import Callable, Sequence
 
@@ -35,8 +36,9 @@ from cavitypde.params import CRITICAL_OVERPRESSURE
 from cavitypde.result import STATUS_EVENT, STATUS_FAILED, STATUS_SUCCESS
 
 #: Default step budget of one run (S1-S7 need 220-400 steps at the default tolerances, ~1500 at the
-#: tightest, rtol 1e-13; a symmetric step costs ~20-50 us, so a spent budget ends within about a second).
-MAX_STEPS = 20_000
+#: tightest, rtol 1e-13, ~1000 to t* = 1e3; a symmetric step costs ~20-50 us unloaded, so a spent
+#: budget ends within about half a second).
+MAX_STEPS = 10_000
 
 SOLVERS = {"LSODA": LSODA, "Radau": Radau, "BDF": BDF, "RK45": RK45, "DOP853": DOP853}
 IMPLICIT = ("LSODA", "Radau", "BDF")
@@ -91,6 +93,17 @@ def _fail(label, t, t_c, why):
     return f"{label} failed at t = {t:.6g} s (t* = {t / t_c:.6g}): {why}"
 
 
+def _quiet(f):
+    """Run ``f`` with numpy's floating-point warnings off: the integrator's trial states may overflow
+    (the step is then rejected, or the run fails with a message: a non-finite state)."""
+    @functools.wraps(f)
+    def run(*args, **kwargs):
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+            return f(*args, **kwargs)
+    return run
+
+
+@_quiet
 def integrate(make_fun: Callable, y0, *, t_end: float, t_inj: float, t_out: np.ndarray, method: str,
               rtol: float, atol, observe: Callable, P_ref: float, t_c: float, label: str,
               events: Sequence[Event] = (), make_jac: Callable | None = None, max_steps: int = MAX_STEPS,

@@ -60,8 +60,9 @@ def ring_outer_radius(R, R_m0: float, R0: float):
 
 
 def reynolds_density(p: Params, P):
-    """Density in Re* [kg/m^3]: rho_g0 (ambient) or rho_g0 P/P0 (local)."""
-    return p.rho_g0 if p.re_density == "ambient" else p.rho_g0 * np.asarray(P) / p.P0
+    """Density in Re* [kg/m^3]: rho_g0 (ambient) or rho_g0 |P|/P0 (local; |P| for the non-physical
+    trial states P < 0 an integrator may try)."""
+    return p.rho_g0 if p.re_density == "ambient" else p.rho_g0 * np.abs(P) / p.P0
 
 
 def coefficients(p: Params, formulation: str = "dimensional") -> SymmetricCoefficients:
