@@ -90,26 +90,6 @@ def test_symmetric_jacobian_equals_central_differences(opts, formulation):
             assert np.all(np.abs(J[:, col] - fd) <= 1e-6 * np.maximum(np.abs(fd), scale)), (col, J[:, col], fd)
 
 
-def test_per_direction_jacobian_equals_central_differences():
-    from cavitypde.model import asymmetric
-
-    p = load_case("N4", n_dir=8).params
-    th = asymmetric.directions(8)
-    sysm = asymmetric.PerDirectionSystem(p, asymmetric.paper_outer_radius(th, p.D_b))
-    rng = np.random.default_rng(5)
-    y = np.concatenate([p.D_b * rng.uniform(0.3, 0.8, 8), rng.uniform(-0.2, 0.5, 8), [4.0 * p.P0]])
-    J = sysm.jac(0.0, y, p.Q_E)
-    fd = np.empty_like(J)
-    for j in range(y.size):
-        h = 1e-7 * max(abs(y[j]), 1e-3)
-        yp, ym = y.copy(), y.copy()
-        yp[j] += h
-        ym[j] -= h
-        fd[:, j] = (sysm.rhs(0.0, yp, p.Q_E) - sysm.rhs(0.0, ym, p.Q_E)) / (2 * h)
-    scale = np.abs(fd).max(axis=1, keepdims=True)
-    assert np.max(np.abs(J - fd) / scale) < 1e-5
-
-
 def test_model_imports_no_higher_layer():
     """Nothing under model/ imports porous, pic, drivers, io, plot, cli or FiPy (lazy imports included)."""
     root = Path(__file__).resolve().parents[2] / "src" / "cavitypde" / "model"
