@@ -50,15 +50,15 @@ RTOL = 1e-6
 #: The measurement behind the removal of the private LSODA shim (written into RESULTS.md with each run).
 HISTORY = (
     "Removal of `model/_fast_ivp.py` (it read LSODA's private work arrays and imported "
-    "`scipy.integrate._ivp.lsoda`). Measured 2026-12-15 07:12 UTC on this machine, S1 at rtol 1e-6, best of "
-    "100, three alternating runs in separate processes of the code before (commit 1eeed6b, `_fast_ivp` + "
-    "float-only right-hand side) and after (the public segment driver + the kernels, exact Jacobian): "
-    "before 24.1 / 23.8 / 27.1 ms, after 46.7 / 47.1 / 63.5 ms (median CPU 20.2 / 15.3 / 19.0 against "
-    "34.2 / 27.1 / 39.7 ms; load average 5 on 2 cores, so about 4x the unloaded times of 3.2 ms before). "
-    "The gain of the shim is about 2x on one case: not large, and irrelevant next to the batch integrator "
-    "for many cases (10^4 cases in the time of ~40 single solves), so it was removed. The driver's cost "
-    "above the bare public stepping (the floor row) is the dense output evaluated at the output times and "
-    "the extrema, event and critical-time refinement.")
+    "`scipy.integrate._ivp.lsoda`). Measured 2026-12-15 on this machine, S1 at rtol 1e-6, best of 100, "
+    "alternating runs in separate processes of the code before (commit 1eeed6b, `_fast_ivp` + float-only "
+    "right-hand side) and after (the public segment driver + the kernels, exact Jacobian): at 07:47 UTC "
+    "(load average 1.9) before 10.5 / 10.8 ms, after 22.2 / 21.8 ms (median CPU 12.7 / 12.7 against "
+    "24.7 / 25.1 ms); at 07:12 UTC (load 5) before 24.1 / 23.8 / 27.1 ms, after 46.7 / 47.1 / 63.5 ms. "
+    "The same S1 run took 3.2 ms before on 2026-12-14 (a faster moment of the shared machine). The gain "
+    "of the shim is about 2x on one case: not large, and irrelevant next to the batch integrator for many "
+    "cases, so it was removed. The driver's cost above the bare public stepping (the floor row) is the "
+    "dense output evaluated at the output times and the extrema, event and critical-time refinement.")
 T_OUT = np.geomspace(1e-3, 1.0, 16)
 RANGES = {"Q_E": (5.6e4, 4.48e6), "R_m0": (0.030, 0.096), "d_p": (50e-6, 1e-3)}
 
