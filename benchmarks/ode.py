@@ -7,7 +7,9 @@ Usage::
 Measures, in one run (rtol 1e-6 everywhere, t* from 0 to 1):
 
 * one case, :func:`cavitypde.model.symmetric.solve` on S1 (LSODA, both formulations; best, median wall
-  and median CPU time of 100 runs), and the best of 20 runs of each of S1-S7;
+  and median CPU time of 100 runs), and the best of 20 runs of each of S1-S7; and, as the floor the
+  segment driver adds to, the bare public LSODA stepping of the same S1 right-hand side
+  (``solver.step()`` and ``solver.dense_output()`` only, nothing recorded);
 * the batch: :func:`cavitypde.model.batch.solve_batch` (vectorised Rosenbrock ROS4) on ``--n-batch``
   random cases within the ranges of Tables 2-3 (Q_E log-uniform in 5.6e4-4.48e6 J/m/s, R_m0 uniform
   in 30-96 mm, d_p log-uniform in 50-1000 um; Ergun, adiabatic, ambient Re* density; 16 output times);
@@ -37,7 +39,7 @@ from pathlib import Path
 
 import numpy as np
 import scipy
-from scipy.integrate import solve_ivp
+from scipy.integrate import LSODA, solve_ivp
 
 from cavitypde.cases import load_case
 from cavitypde.model import leakoff, symmetric
@@ -45,6 +47,18 @@ from cavitypde.model.batch import BatchInputs, solve_batch
 from cavitypde.params import Params
 
 RTOL = 1e-6
+#: The measurement behind the removal of the private LSODA shim (written into RESULTS.md with each run).
+HISTORY = (
+    "Removal of `model/_fast_ivp.py` (it read LSODA's private work arrays and imported "
+    "`scipy.integrate._ivp.lsoda`). Measured 2026-12-15 on this machine, S1 at rtol 1e-6, best of 100, "
+    "alternating runs in separate processes of the code before (commit 1eeed6b, `_fast_ivp` + float-only "
+    "right-hand side) and after (the public segment driver + the kernels, exact Jacobian): at 07:47 UTC "
+    "(load average 1.9) before 10.5 / 10.8 ms, after 22.2 / 21.8 ms (median CPU 12.7 / 12.7 against "
+    "24.7 / 25.1 ms); at 07:12 UTC (load 5) before 24.1 / 23.8 / 27.1 ms, after 46.7 / 47.1 / 63.5 ms. "
+    "The same S1 run took 3.2 ms before on 2026-12-14 (a faster moment of the shared machine). The gain "
+    "of the shim is about 2x on one case: not large, and irrelevant next to the batch integrator for many "
+    "cases, so it was removed. The driver's cost above the bare public stepping (the floor row) is the "
+    "dense output evaluated at the output times and the extrema, event and critical-time refinement.")
 T_OUT = np.geomspace(1e-3, 1.0, 16)
 RANGES = {"Q_E": (5.6e4, 4.48e6), "R_m0": (0.030, 0.096), "d_p": (50e-6, 1e-3)}
 
@@ -83,16 +97,12 @@ def timed(f, repeat):
 
 
 def rhs_fixed_point(t, y, p: Params, Q: float, fp_tol: float):
-    """rhs_dimensional of symmetric.py with u_l from the paper's fixed-point iteration of eq. 3.14."""
-    R, V, P = y
-    R_m = math.sqrt(R * R + p.R_m0 * p.R_m0 - p.R0 * p.R0)
-    lnr = math.log(R_m / R)
-    u, _ = leakoff.ergun_314_fixed_point(np.array([R]), np.array([R_m]), np.array([P]), p.P0, p.K_KC, p.mu_g,
-                                         p.rho_g0, p.d_p, p.alpha_g, tol=fp_tol)
-    u = float(u[0])
-    acc = ((P - p.P0) / p.rho_s - 0.5 * V * V * ((R / R_m) ** 2 - 1.0)) / (R * lnr) - V * V / R
-    dP = ((p.gamma - 1.0) * Q - 2.0 * math.pi * p.gamma * R * P * (V + u)) / (math.pi * R * R)
-    return (V, acc, dP)
+    """``symmetric.rhs_dimensional`` with u_l from the paper's fixed-point iteration of eq. 3.14."""
+    def law(R, R_m, P):
+        u, _ = leakoff.ergun_314_fixed_point(np.array([R]), np.array([R_m]), np.array([P]), p.P0, p.K_KC, p.mu_g,
+                                             p.rho_g0, p.d_p, p.alpha_g, tol=fp_tol)
+        return float(u[0])
+    return symmetric.rhs_dimensional(t, y, p, Q, leak=law)
 
 
 def solve_fixed_point(p: Params, fp_tol: float):
@@ -138,6 +148,16 @@ def main(argv=None):
         p = load_case("S1", rtol=RTOL).params
         symmetric.solve(p, formulation=form)
         single[form] = timed(lambda: symmetric.solve(p, formulation=form), 100)
+    p = load_case("S1", rtol=RTOL).params
+    make_fun, make_jac, y0, scale, _, _ = symmetric.system(p, "dimensional", None)
+
+    def bare():
+        s = LSODA(make_fun(1.0), 0.0, y0, p.t_c, rtol=RTOL, atol=p.atol * scale, jac=make_jac(1.0))
+        while s.status == "running":
+            s.step()
+            s.dense_output()
+
+    bare_t = timed(bare, 100)
     per_case = []
     for i in range(1, 8):
         p = load_case(f"S{i}", rtol=RTOL).params
@@ -179,6 +199,9 @@ def main(argv=None):
                         ("dimensionless", "one case, S1, dimensionless formulation")):
         w, b, cpu = single[form]
         say(f"| {label} | {b*1e3:.2f} ms best of 100 ({w*1e3:.2f} ms median wall, {cpu*1e3:.2f} ms median CPU) |")
+    w, b, cpu = bare_t
+    say(f"| floor: bare LSODA stepping of S1 (step + dense_output, public API) | {b*1e3:.2f} ms best of 100 "
+        f"({w*1e3:.2f} ms median wall, {cpu*1e3:.2f} ms median CPU) |")
     best7 = [x[1] for x in per_case]
     say(f"| one case, S1-S7 (default dimensional), best of 20 each | median {np.median(best7)*1e3:.2f} ms, "
         f"max {max(best7)*1e3:.2f} ms (medians of the runs: {np.median([x[0] for x in per_case])*1e3:.2f} ms) |")
@@ -211,6 +234,8 @@ def main(argv=None):
         "The closed-form loop was timed on 200 cases and extrapolated the same way. The single-case "
         "times are wall-clock on a shared machine (see the load average): the best of N is the figure "
         "least affected by other jobs (as the timeit documentation recommends), the median shows the load.")
+    say("")
+    say(HISTORY)
     if args.write:
         write_section("\n".join(lines))
 
