@@ -10,11 +10,9 @@ import pytest
 
 from cavitypde.cli.main import main
 
-#: docs/outputs.md; the model's CavityResult.columns() renames the old first names (R_m clashed with the
-#: paper's outer radius R_m): both spellings are accepted until that rename is merged.
+#: The timeseries.csv header of docs/outputs.md (no bare R_m: that is the paper's outer radius).
 TIMESERIES_HEAD = ["t_s", "R_cavity_m", "Rdot_cavity_m_s", "P_cavity_Pa", "u_leak_m_s", "R_outer_m", "t_star",
                    "R_star", "P_star", "u_star"]
-OLD_HEAD = ["t_s", "R_m", "Rdot_m_s", "P_Pa", "u_l_m_s", "t_star", "R_star", "P_star", "u_star", "R_outer_m"]
 
 
 def test_cases_lists_all(capsys):
@@ -52,8 +50,8 @@ def test_run_writes_timeseries_and_summary(tmp_path, capsys):
     out = tmp_path / "s2"
     assert main(["run", "S2", "--out", str(out), "--plot", "--set", "leak=darcy", "--set", "d_p=4e-4", "--t-end", "0.5"]) == 0
     head, data = read_csv(out / "timeseries.csv")
-    assert head in (TIMESERIES_HEAD, OLD_HEAD)
-    names = ("t_s", "R_cavity_m", "P_cavity_Pa") if head == TIMESERIES_HEAD else ("t_s", "R_m", "P_Pa")
+    assert head == TIMESERIES_HEAD
+    names = ("t_s", "R_cavity_m", "P_cavity_Pa")
     t, R, P, ts, Rs, Ps = (data[:, head.index(k)] for k in names + ("t_star", "R_star", "P_star"))
     s = json.loads((out / "summary.json").read_text())
     p = s["parameters"]

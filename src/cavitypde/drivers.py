@@ -15,8 +15,6 @@ This module sits above ``model`` and ``porous`` (it imports both), below ``io``/
 
 from __future__ import annotations
 
-import inspect
-
 from cavitypde.errors import CavityInputError
 
 __all__ = ["MODEL_NAMES", "model_for", "solve_case"]
@@ -27,39 +25,16 @@ MODEL_NAMES = ("symmetric", "equivalent", "asymmetric")
 POROUS_LEAKS = ("resolved", "transient")
 
 
-def geometry_of(params) -> str:
-    """``symmetric`` or ``buried``: ``params.geometry`` if it has one, else from the length it sets."""
-    g = getattr(params, "geometry", None)
-    if g:
-        return g
-    if params.R_m0 is not None and params.D_b is not None:
-        raise CavityInputError("R_m0 and D_b are both set and geometry is unset: accepted geometry = "
-                               "symmetric (L = R_m0) | buried (L = D_b)")
-    return "buried" if params.D_b is not None else "symmetric"
-
-
 def model_for(params, model: str | None = None) -> str:
     """The closed model to run: ``model`` if given (validated), else the one of the geometry."""
+    from cavitypde.model import default_model
+
     if model is None or model == "auto":
-        return "asymmetric" if geometry_of(params) == "buried" else "symmetric"
+        return default_model(params)
     if model not in MODEL_NAMES:
         raise CavityInputError(f"unknown model {model!r}: accepted {' | '.join(MODEL_NAMES)} (default: from the "
                                "case geometry)")
     return model
-
-
-def _accepts(fn, name: str) -> bool:
-    """True if callable ``fn`` has a keyword parameter ``name`` (solvers gain ``progress=`` one by one)."""
-    try:
-        return name in inspect.signature(fn).parameters
-    except (TypeError, ValueError):
-        return False
-
-
-def _call(fn, *args, progress=None, **kw):
-    if progress is not None and _accepts(fn, "progress"):
-        kw["progress"] = progress
-    return fn(*args, **kw)
 
 
 def solve_case(params, model: str | None = None, *, progress=None):
@@ -87,20 +62,15 @@ def solve_case(params, model: str | None = None, *, progress=None):
         if params.leak == "transient":
             from cavitypde.porous.coupled import solve_transient
 
-            return _call(solve_transient, params, progress=progress)
-        from cavitypde.model import symmetric
+            return solve_transient(params)
         from cavitypde.porous.resolved import resolved_leakoff
 
-        if _accepts(symmetric.solve, "leak_velocity"):
-            def leak(R, R_m, P):
-                return resolved_leakoff(params, R, R_m, P)
+        def leak(R, R_m, P):
+            return resolved_leakoff(params, R, R_m, P)
 
-            return _call(symmetric.solve, params, progress=progress, leak_velocity=leak)
-        return _call(symmetric.solve, params, progress=progress)  # the model still resolves it itself
-    if name == "symmetric":
-        from cavitypde.model.symmetric import solve
-    elif name == "equivalent":
-        from cavitypde.model.equivalent import solve
-    else:
-        from cavitypde.model.asymmetric import solve
-    return _call(solve, params, progress=progress)
+        from cavitypde.model import solve
+
+        return solve(params, name, progress=progress, leak_velocity=leak)
+    from cavitypde.model import solve
+
+    return solve(params, name, progress=progress)

@@ -18,6 +18,7 @@ from cavitypde import __version__
 from cavitypde.cli.common import add_out_args, add_set_arg, case_with_overrides, out_dir
 from cavitypde.drivers import MODEL_NAMES, model_for, solve_case
 from cavitypde.errors import CavityInputError
+from cavitypde.params import CRITICAL_OVERPRESSURE
 from cavitypde.io.output import atomic_dir, write_csv, write_json
 
 COMMANDS = (("run", "integrate the closed model for a case; writes DIR/timeseries.csv and DIR/summary.json"),)
@@ -91,7 +92,7 @@ def summary(case, res) -> dict:
                    "n_output_points": int(len(res.t))},
         "events": {k: [float(x) for x in np.asarray(v).ravel()] for k, v in res.t_events.items()},
         "critical_time": {"t_cr_star_measured": _f(res.t_cr_star_measured), "t_cr_star_estimate": p.t_cr_star,
-                          "threshold_abs_P_star_minus_1": 0.01},
+                          "threshold_abs_P_star_minus_1": CRITICAL_OVERPRESSURE},
         "final": final_state(res),
         "extrema": ex,
         "peak_P_star": ex.get("P_max_star"),
