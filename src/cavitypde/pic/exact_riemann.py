@@ -27,23 +27,37 @@ def _fK(p, rho, pK, gamma):
     return 2.0 * c / (gamma - 1.0) * ((p / pK) ** e - 1.0), (p / pK) ** (-(gamma + 1.0) / (2.0 * gamma)) / (rho * c)
 
 
-def star_state(left, right, gamma):
-    """Star pressure and velocity (p*, u*) of the Riemann problem ``left = (rho, u, p)``, ``right``."""
+def star_state(left, right, gamma, *, maxiter=100, rtol=1e-15):
+    """Star pressure and velocity (p*, u*) of the Riemann problem ``left = (rho, u, p)``, ``right``.
+
+    Newton's method on the pressure function, stopped when two iterates agree to ``rtol``
+    (relative).  Raises :class:`~cavitypde.errors.SolverFailure` when ``maxiter`` iterations do not
+    reach that (never returns an unconverged iterate), ``ValueError`` for data that generate vacuum.
+    """
+    from cavitypde.errors import SolverFailure
+
     rL, uL, pL = left
     rR, uR, pR = right
     cL, cR = np.sqrt(gamma * pL / rL), np.sqrt(gamma * pR / rR)
     if 2.0 * (cL + cR) / (gamma - 1.0) <= uR - uL:
         raise ValueError("the Riemann data generate vacuum")
     p = max(1e-12 * min(pL, pR), 0.5 * (pL + pR) - 0.125 * (uR - uL) * (rL + rR) * (cL + cR))
-    for _ in range(100):
+    change = float("inf")
+    for _ in range(int(maxiter)):
         fL, dL = _fK(p, rL, pL, gamma)
         fR, dR = _fK(p, rR, pR, gamma)
         dp = (fL + fR + uR - uL) / (dL + dR)
         pn = max(p - dp, 1e-12 * p)
-        if abs(pn - p) <= 1e-15 * (pn + p):
-            p = pn
-            break
+        change = abs(pn - p) / (pn + p)
         p = pn
+        if change <= rtol:
+            break
+    else:
+        # a last Newton correction below 1e3 rtol in relative size counts as converged (round-off)
+        if not change <= 1e3 * rtol:
+            raise SolverFailure(f"exact Riemann star pressure: Newton not converged in {maxiter} "
+                                f"iterations (last relative change {change:.3g} > {rtol:g})",
+                                where="pic.exact_riemann.star_state")
     fL, _ = _fK(p, rL, pL, gamma)
     fR, _ = _fK(p, rR, pR, gamma)
     return p, 0.5 * (uL + uR + fR - fL)

@@ -55,11 +55,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cavitypde.errors import CavityInputError, SolverFailure
+from cavitypde.errors import CavityInputError
 from cavitypde.pic.boundary import close_faces, face_alpha, fill_ghosts
 from cavitypde.pic.params import GasParams
 from cavitypde.pic.reconstruct import muscl_faces
 from cavitypde.pic.riemann import hllc_flux
+from cavitypde.result import SolverResult
 
 
 def conserved(W, alpha, gamma):
@@ -83,13 +84,8 @@ def primitive(U, alpha, gamma, out=None):
     return W
 
 
-def temperature(W, R_g):
-    """Gas temperature P/(rho R_g) [K], shape (nx, ny)."""
-    return W[3] / (W[0] * R_g)
-
-
 @dataclass
-class GasResult:
+class GasResult(SolverResult):
     """What :func:`solve` returns (like scipy's ``OdeResult``).
 
     Attributes
@@ -111,9 +107,12 @@ class GasResult:
     n_floor_rho, n_floor_p : int
         Number of cell resets to the density and pressure floors (over all stages).
     status : int
-        0: reached t_end; 1: stopped by the callback; -1: step budget exhausted.
+        0: reached t_end; 1: stopped by the callback; -1: failed (step budget exhausted or a
+        non-finite state).
     message : str
+        One line; for a failure where (step, cell) and when (t [s]).
     success : bool
+        Derived: ``status >= 0``.
     """
 
     t: np.ndarray
@@ -129,7 +128,6 @@ class GasResult:
     n_floor_p: int = 0
     status: int = 0
     message: str = ""
-    success: bool = True
     params: GasParams | None = None
 
     @property
@@ -356,16 +354,24 @@ class GasStepper:
 
         The injection is on for the whole step when ``t < t_inj``: cut steps at t_inj (as
         :func:`solve` does) for the injected mass and energy to be exact.
+
+        After the step ``self.P_step`` (nx, ny) [Pa] holds the pressure averaged over the stages with
+        the Runge-Kutta weights of the step (1/2, 1/2 for RK2; 1/6, 1/6, 2/3 for RK3): the nozzling
+        term of the step is exactly P_step grad(alpha), so a parcel force -V grad(P_step) is its
+        discrete counterpart (total momentum of gas and parcels conserved to round-off).
         """
         inj = t < self.params.t_inj
         need_W = self.beta is not None and callable(self.beta)
         W0 = self.primitive(U) if need_W else None
+        P_in = self.Wp[3, 2:-2, 2:-2]
         U1 = U + dt * self.rhs(U, t, inj)
+        P0 = P_in.copy()
         self._implicit_drag(U1, W0, dt)
         self._floors(U1)
         if self.params.rk_order == 2:
             W1 = self.primitive(U1) if need_W else None
             U2 = U1 + dt * self.rhs(U1, t + dt, inj)
+            self.P_step = 0.5 * (P0 + P_in)
             U2 += U
             U2 *= 0.5
             self._implicit_drag(U2, W1, 0.5 * dt)
@@ -373,10 +379,12 @@ class GasStepper:
             return U2
         W1 = self.primitive(U1) if need_W else None
         U2 = 0.75 * U + 0.25 * (U1 + dt * self.rhs(U1, t + dt, inj))
+        P1 = P_in.copy()
         self._implicit_drag(U2, W1, 0.25 * dt)
         self._floors(U2)
         W2 = self.primitive(U2) if need_W else None
         U3 = (1.0 / 3.0) * U + (2.0 / 3.0) * (U2 + dt * self.rhs(U2, t + 0.5 * dt, inj))
+        self.P_step = (P0 + P1) / 6.0 + (2.0 / 3.0) * P_in
         self._implicit_drag(U3, W2, (2.0 / 3.0) * dt)
         self._floors(U3)
         return U3
@@ -388,8 +396,8 @@ class GasStepper:
 
 
 def solve(params, W0, t_end, *, alpha_g=None, u_p=None, f_d=None, q_d=None, beta=None,
-          t_eval=None, callback=None, alpha_faces=None, max_dt=math.inf):
-    """Integrate the gas equations (2.1)-(2.3) from ``W0`` to ``t_end``.
+          t_eval=None, callback=None, alpha_faces=None, max_dt=math.inf, progress=None):
+    """Integrate the gas equations (2.1)-(2.3) from ``W0`` to ``t_end`` on :func:`cavitypde.pic.driver.march`.
 
     Parameters
     ----------
@@ -406,18 +414,22 @@ def solve(params, W0, t_end, *, alpha_g=None, u_p=None, f_d=None, q_d=None, beta
         ``callback(stepper, t, U) -> bool`` after every step; True stops the run (status 1).
     max_dt : float
         Upper bound of the step [s].
+    progress : cavitypde.progress.Progress, optional
+        Updated with the simulated time [s].
 
     Returns
     -------
     GasResult
+        ``status`` 0 (t_end reached), 1 (callback), -1 (step budget exhausted, or a non-finite state:
+        the message says in which step and at what time; the last good state is kept and recorded).
 
     Raises
     ------
     CavityInputError
         Bad shapes or non-positive initial density/pressure.
-    SolverFailure
-        A non-finite state; ``partial`` holds the result up to the last good step.
     """
+    from cavitypde.pic.driver import march
+
     nx, ny = params.nx, params.ny
     W0 = np.asarray(W0, dtype=float)
     if W0.shape != (4, nx, ny):
@@ -428,68 +440,38 @@ def solve(params, W0, t_end, *, alpha_g=None, u_p=None, f_d=None, q_d=None, beta
         raise CavityInputError(f"t_end = {t_end!r} is out of range: accepted a finite time >= 0 [s]")
     st = GasStepper(params, alpha_g=alpha_g, u_p=u_p, f_d=f_d, q_d=q_d, beta=beta,
                     alpha_faces=alpha_faces)
-    U = conserved(W0, st.alpha, params.gamma)
-    marks = sorted({float(s) for s in (() if t_eval is None else t_eval) if 0 <= s < t_end} | {float(t_end)})
-    if params.Q_E > 0 and 0 < params.t_inj < t_end:
-        stops = sorted(set(marks) | {params.t_inj})
-    else:
-        stops = marks
+    state = {"U": conserved(W0, st.alpha, params.gamma)}
     out_t, out_W, out_m, out_e = [], [], [], []
 
-    def record(t, U):
+    def record(t):
+        U = state["U"]
         out_t.append(t)
         out_W.append(st.primitive(U))
         m, e = st.totals(U)
         out_m.append(m)
         out_e.append(e)
 
-    def result(U, status, message, n):
-        return GasResult(t=np.array(out_t), W=np.array(out_W).reshape(-1, 4, nx, ny),
-                         alpha_g=st.alpha, x=params.x_centres(), y=params.y_centres(),
-                         mass=np.array(out_m), energy=np.array(out_e), U=U, n_steps=n,
-                         n_floor_rho=st.n_floor_rho, n_floor_p=st.n_floor_p, status=status,
-                         message=message, success=status >= 0, params=params)
-
-    t, n = 0.0, 0
-    if marks and marks[0] == 0.0 and t_end > 0:
-        record(0.0, U)
-    k = 0
-    while t < t_end:
-        while k < len(stops) and stops[k] <= t:
-            k += 1
-        target = stops[k]
-        dt = min(st.max_dt(U), max_dt)
-        if not math.isfinite(dt):
-            if dt == math.inf:
-                dt = target - t
-            else:
-                raise SolverFailure("non-finite CFL time step", where="pic.gas.solve", t=t,
-                                    partial=result(U, -2, "non-finite state", n))
-        last = t + dt >= target * (1 - 1e-14)
-        if last:
-            dt = target - t
-        Un = st.step(U, dt, t)
+    def advance(dt, t):
+        Un = st.step(state["U"], dt, t)
         if not np.all(np.isfinite(Un)):
-            raise SolverFailure(f"non-finite gas state after step {n + 1} at t = {t:.6g} s",
-                                where="pic.gas.solve", t=t, partial=result(U, -2, "non-finite", n))
-        U = Un
-        t = target if last else t + dt
-        n += 1
-        if last and t in marks:
-            record(t, U)
-        if callback is not None and callback(st, t, U):
-            if not out_t or out_t[-1] != t:
-                record(t, U)
-            return result(U, 1, f"stopped by callback at t = {t:.6g} s", n)
-        if n >= params.max_steps and t < t_end:
-            record(t, U)
-            return result(U, -1, f"step budget max_steps = {params.max_steps} exhausted", n)
-    if not out_t or out_t[-1] != t_end:
-        record(t_end, U)
-    msg = "reached t_end"
-    if st.n_floor_rho or st.n_floor_p:
+            bad = np.argwhere(~np.all(np.isfinite(Un), axis=0))[0]
+            return f"gas cell ({bad[0]}, {bad[1]})"
+        state["U"] = Un
+        return None
+
+    cb = None if callback is None else (lambda t: callback(st, t, state["U"]))
+    cuts = (params.t_inj,) if params.Q_E > 0 else ()
+    out = march(lambda t: st.max_dt(state["U"]), advance, record, t_end, t_eval=t_eval, cuts=cuts,
+                max_steps=params.max_steps, dt_cap=max_dt, callback=cb, progress=progress,
+                where="pic.gas.solve")
+    msg = out.message
+    if out.status == 0 and (st.n_floor_rho or st.n_floor_p):
         msg += f" (floors hit: rho {st.n_floor_rho}, p {st.n_floor_p})"
-    return result(U, 0, msg, n)
+    return GasResult(t=np.array(out_t), W=np.array(out_W).reshape(-1, 4, nx, ny), alpha_g=st.alpha,
+                     x=params.x_centres(), y=params.y_centres(), mass=np.array(out_m),
+                     energy=np.array(out_e), U=state["U"], n_steps=out.n_steps,
+                     n_floor_rho=st.n_floor_rho, n_floor_p=st.n_floor_p, status=out.status,
+                     message=msg, params=params)
 
 
 def solve_steps(params, W0, n_steps, dt, **coupling):

@@ -1,0 +1,476 @@
+r"""Coarse-grained DEM of the parcels: linear spring-dashpot contacts with Coulomb friction.
+
+Contact law (Cundall & Strack 1979, in the linear form of e.g. Luding 2008, "Cohesive, frictional
+powders: contact models for tension", and of the MFiX DEM documentation), for two disks i, j in
+contact (overlap delta = r_i + r_j - |x_j - x_i| > 0, unit normal n from i to j, tangent
+t = (-n_y, n_x)):
+
+* normal force on j: F_n = (k_n delta - eta_n v_n) n, v_n = (v_j - v_i) . n (tension allowed while
+  delta > 0, so that the restitution coefficient is the one of the damped oscillator, below);
+* tangential spring: the tangential displacement xi (stored per contact, reset when the contact
+  opens) grows with the relative velocity of the contact points,
+  v_t = (v_j - v_i) . t - (omega_i r_i + omega_j r_j); the trial force is F_t = -k_t xi - eta_t v_t,
+  capped by Coulomb, |F_t| <= mu max(F_n, 0); when capped (sliding) the spring is reset to
+  xi = -(F_t + eta_t v_t)/k_t (Cundall's rescaling);
+* torques: -r_i F_t on i and -r_j F_t on j (the contact force acts at the surface);
+* parcel-wall: the same law with the wall a body at rest of infinite mass (n the inward normal).
+
+Rolling: each parcel carries an angular velocity omega [rad/s] with the moment of inertia of a disk,
+I = M r^2/2, so a disk rolls without slipping when friction allows it.  No rolling resistance.
+
+Constants and their sources
+---------------------------
+* Damping from restitution: the linear oscillator m* x'' + eta x' + k x = 0 released at x = 0 with
+  speed v leaves at x = 0 with speed e v, e = exp(-pi zeta/sqrt(1 - zeta^2)), zeta = eta/(2 sqrt(k m*)),
+  so zeta = -ln e/sqrt(pi^2 + ln^2 e) (:func:`damping_from_restitution`); contact duration
+  t_c = pi/sqrt(k/m* - (eta/2m*)^2) (:func:`contact_time`).
+* Stiffness from a maximum overlap: an undamped head-on impact at the characteristic speed v_c stops
+  at delta_max = v_c sqrt(m*/k), so k_n = m* v_c^2/delta_max^2 (:func:`stiffness_from_overlap`;
+  default delta_max = 1 % of the radius, the usual CG-DEM choice, e.g. Sakai & Koshizuka 2009).
+* k_t = k_n/3: for a disk (I = M r^2/2) the contact point moves tangentially with the effective mass
+  m*/3, so k_t = k_n/3 gives the tangential oscillation the period of the normal one (the 2-D
+  counterpart of the k_t = 2/7 k_n of spheres); eta_t = eta_n/sqrt(3) gives it the same damping
+  ratio.  Then a contact that sticks throughout reverses its contact-point tangential velocity with
+  the normal restitution e, and it sticks iff |v_t| <= 3 mu |v_n| (tested).
+* DEM sub-step dt = t_c/``steps_per_contact`` (default 20) with the smallest pair mass m* = M_min/2
+  (or M_min against a wall), symplectic Euler (kick then drift), second order for the conservative
+  part.
+
+Contact search: :class:`NeighbourList`, scipy's ``cKDTree.query_pairs`` with a Verlet skin (cut-off
+2 r_max + skin), rebuilt only when a parcel has moved more than half the skin since the last build;
+periodic axes via the tree's ``boxsize`` and the minimum-image convention.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from cavitypde.errors import CavityInputError
+
+__all__ = ["DEMParams", "damping_from_restitution", "restitution_from_damping", "contact_time",
+           "stiffness_from_overlap", "contact_forces", "wall_forces", "NeighbourList", "DEM"]
+
+
+# ------------------------------------------------------------------------- helpers (tested)
+def damping_ratio(e):
+    """Damping ratio zeta of the linear spring-dashpot that gives restitution ``e`` in (0, 1]."""
+    e = float(e)
+    if not 0.0 < e <= 1.0:
+        raise CavityInputError(f"restitution = {e!r} is out of range: accepted 0 < e <= 1")
+    le = math.log(e)
+    return -le / math.sqrt(math.pi**2 + le * le)
+
+
+def damping_from_restitution(kn, m_eff, e):
+    """Dashpot coefficient eta [kg/s] giving restitution ``e`` for stiffness ``kn`` [N/m] and pair mass
+    ``m_eff`` [kg] (arrays broadcast): eta = 2 zeta sqrt(kn m_eff)."""
+    return 2.0 * damping_ratio(e) * np.sqrt(np.asarray(kn, float) * np.asarray(m_eff, float))
+
+
+def restitution_from_damping(kn, m_eff, eta):
+    """Inverse of :func:`damping_from_restitution`: e = exp(-pi zeta/sqrt(1 - zeta^2))."""
+    z = np.asarray(eta, float) / (2.0 * np.sqrt(np.asarray(kn, float) * np.asarray(m_eff, float)))
+    return np.exp(-np.pi * z / np.sqrt(1.0 - z * z))
+
+
+def contact_time(kn, m_eff, eta):
+    """Duration [s] of a linear spring-dashpot contact: pi/sqrt(kn/m* - (eta/2m*)^2)."""
+    m = np.asarray(m_eff, float)
+    return np.pi / np.sqrt(np.asarray(kn, float) / m - (np.asarray(eta, float) / (2.0 * m)) ** 2)
+
+
+def stiffness_from_overlap(m_eff, v_char, delta_max):
+    """Normal stiffness [N/m] that stops a head-on impact at speed ``v_char`` [m/s] within the overlap
+    ``delta_max`` [m] (undamped energy balance): kn = m* v_c^2/delta_max^2."""
+    return float(m_eff) * float(v_char) ** 2 / float(delta_max) ** 2
+
+
+def _num(name, v, lo=None, hi=None, lo_open=True, accepted=""):
+    ok = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+    if ok and lo is not None:
+        ok = v > lo if lo_open else v >= lo
+    if ok and hi is not None:
+        ok = v <= hi
+    if not ok:
+        raise CavityInputError(f"{name} = {v!r} is out of range: accepted {accepted}")
+
+
+@dataclass(frozen=True, kw_only=True)
+class DEMParams:
+    """Contact law and DEM numerics (SI), frozen and validated.
+
+    Attributes
+    ----------
+    kn : float
+        Normal stiffness per unit... of the parcel pair [N/m]; build it with
+        :func:`stiffness_from_overlap` (see :meth:`for_parcels`).
+    restitution : float
+        Normal restitution coefficient e in (0, 1] (parcel-parcel and parcel-wall).
+    mu : float
+        Coulomb friction coefficient >= 0 (parcel-parcel and parcel-wall).
+    kt_ratio : float
+        k_t/k_n (default 1/3, period of the tangential oscillation of a disk = the normal one).
+    steps_per_contact : int
+        Sub-steps per contact duration (dt_DEM = t_c/steps_per_contact), >= 8.
+    skin : float
+        Verlet skin of the neighbour list [m] (> 0).
+    """
+
+    kn: float
+    restitution: float = 0.9
+    mu: float = 0.3
+    kt_ratio: float = 1.0 / 3.0
+    steps_per_contact: int = 20
+    skin: float = 1e-3
+
+    def __post_init__(self):
+        _num("kn", self.kn, 0.0, accepted="a stiffness > 0 [N/m]")
+        _num("restitution", self.restitution, 0.0, 1.0, accepted="0 < e <= 1")
+        _num("mu", self.mu, 0.0, 1e3, lo_open=False, accepted="0 <= mu <= 1e3")
+        _num("kt_ratio", self.kt_ratio, 0.0, 1e3, lo_open=False, accepted="0 <= kt_ratio <= 1e3")
+        if not (isinstance(self.steps_per_contact, int) and 8 <= self.steps_per_contact <= 100_000):
+            raise CavityInputError(f"steps_per_contact = {self.steps_per_contact!r} is out of range: "
+                                   "accepted an integer in [8, 100000]")
+        _num("skin", self.skin, 0.0, accepted="a length > 0 [m]")
+
+    @classmethod
+    def for_parcels(cls, M_min, r_min, v_char, overlap=0.01, **kw):
+        """Stiffness from the maximum-overlap criterion: a head-on impact of the lightest pair
+        (m* = M_min/2) at ``v_char`` [m/s] overlaps at most ``overlap`` r_min; skin 0.2 r_min."""
+        kn = stiffness_from_overlap(0.5 * M_min, v_char, overlap * r_min)
+        kw.setdefault("skin", 0.2 * r_min)
+        return cls(kn=kn, **kw)
+
+    @property
+    def zeta(self) -> float:
+        """Damping ratio of the normal (and tangential) dashpot."""
+        return damping_ratio(self.restitution)
+
+    @property
+    def kt(self) -> float:
+        """Tangential stiffness [N/m]."""
+        return self.kt_ratio * self.kn
+
+    def dt(self, m_eff_min):
+        """DEM sub-step [s] for the lightest pair mass ``m_eff_min`` [kg]."""
+        eta = damping_from_restitution(self.kn, m_eff_min, self.restitution)
+        return float(contact_time(self.kn, m_eff_min, eta)) / self.steps_per_contact
+
+
+# ------------------------------------------------------------------------- kernels
+def _pair_law(n, delta, vn, vt, kn, eta, mu, kt, eta_t, xi, dt):
+    """Normal and tangential force magnitudes (on body j) and the new tangential displacement."""
+    Fn = kn * delta - eta * vn
+    if xi is None:
+        return Fn, np.zeros_like(Fn), None
+    xi_new = xi + vt * dt
+    Ft = -kt * xi_new - eta_t * vt
+    cap = mu * np.maximum(Fn, 0.0)
+    slide = np.abs(Ft) > cap
+    if np.any(slide):
+        Ft = np.where(slide, np.sign(Ft) * cap, Ft)
+        if kt > 0:
+            xi_new = np.where(slide, -(Ft + eta_t * vt) / kt, xi_new)
+        else:
+            xi_new = np.where(slide, 0.0, xi_new)
+    return Fn, Ft, xi_new
+
+
+def min_image(d, box):
+    """Apply the minimum-image convention in place to separations ``d`` (P, 2) on periodic axes
+    (``box`` = (Lx or 0, Ly or 0) [m], 0 for a non-periodic axis)."""
+    if box is None:
+        return d
+    for a in (0, 1):
+        L = box[a]
+        if L:
+            d[:, a] -= L * np.round(d[:, a] / L)
+    return d
+
+
+def contact_forces(x, v, w, r, pairs, kn, eta, mu, *, kt=0.0, eta_t=0.0, xi=None, dt=0.0, box=None):
+    """Forces and torques of the parcel-parcel contacts (pure; arrays in SI).
+
+    Parameters
+    ----------
+    x, v : ndarray (N, 2)
+        Positions [m] and velocities [m/s].
+    w : ndarray (N,)
+        Angular velocities [rad/s] (counter-clockwise).
+    r : ndarray (N,)
+        Collision radii [m].
+    pairs : ndarray (P, 2) of int
+        Candidate pairs (i, j) (e.g. from :class:`NeighbourList`); pairs not in contact give zero.
+    kn : float
+        Normal stiffness [N/m].
+    eta : float or ndarray (P,)
+        Normal dashpot coefficient [kg/s] (per pair: :func:`damping_from_restitution` of its m*).
+    mu : float
+        Friction coefficient [-].
+    kt, eta_t : float, float or ndarray (P,)
+        Tangential stiffness [N/m] and dashpot [kg/s].
+    xi : ndarray (P,), optional
+        Tangential spring displacement of each pair [m] at the start of the step; None: no
+        tangential force (frictionless normal contacts only).
+    dt : float
+        Step [s] over which ``xi`` grows with the tangential velocity.
+    box : (float, float), optional
+        Periodic lengths (0 for a non-periodic axis) for the minimum image.
+
+    Returns
+    -------
+    F : ndarray (N, 2)
+        Contact force on each parcel [N].
+    T : ndarray (N,)
+        Contact torque on each parcel [N m].
+    xi_new : ndarray (P,) or None
+        Tangential displacement after the step (0 for pairs not in contact).
+    """
+    N = len(x)
+    F = np.zeros((N, 2))
+    T = np.zeros(N)
+    if len(pairs) == 0:
+        return F, T, (None if xi is None else np.zeros(0))
+    i, j = pairs[:, 0], pairs[:, 1]
+    d = min_image(x[j] - x[i], box)
+    dist = np.sqrt(d[:, 0] ** 2 + d[:, 1] ** 2)
+    delta = r[i] + r[j] - dist
+    on = delta > 0.0
+    xi_out = None if xi is None else np.zeros(len(pairs))
+    if not np.any(on):
+        return F, T, xi_out
+    i, j, d, dist, delta = i[on], j[on], d[on], dist[on], delta[on]
+    eta_on = eta[on] if np.ndim(eta) else eta
+    eta_t_on = eta_t[on] if np.ndim(eta_t) else eta_t
+    n = d / dist[:, None]
+    t = np.column_stack([-n[:, 1], n[:, 0]])
+    dv = v[j] - v[i]
+    vn = np.einsum("ij,ij->i", dv, n)
+    vt = np.einsum("ij,ij->i", dv, t) - (w[i] * r[i] + w[j] * r[j])
+    Fn, Ft, xin = _pair_law(n, delta, vn, vt, kn, eta_on, mu, kt, eta_t_on,
+                            None if xi is None else xi[on], dt)
+    f = Fn[:, None] * n + Ft[:, None] * t
+    for k in (0, 1):
+        F[:, k] += np.bincount(j, f[:, k], N) - np.bincount(i, f[:, k], N)
+    T -= np.bincount(i, r[i] * Ft, N) + np.bincount(j, r[j] * Ft, N)
+    if xi is not None:
+        xi_out[on] = xin
+    return F, T, xi_out
+
+
+def wall_forces(x, v, w, r, walls, kn, eta, mu, *, kt=0.0, eta_t=0.0, xi=None, dt=0.0):
+    """Forces and torques of plane walls on the parcels.
+
+    ``walls`` is a list of (axis, position [m], inward sign +1/-1): the wall x_axis = position with
+    the domain on the side ``sign``.  ``eta``, ``eta_t`` per parcel (N,) or scalars (the wall has
+    infinite mass, m* = M).  ``xi`` (N, len(walls)) the tangential displacement per parcel and wall.
+    Returns (F (N, 2), T (N,), xi_new).
+    """
+    N = len(x)
+    F = np.zeros((N, 2))
+    T = np.zeros(N)
+    xi_out = None if xi is None else np.zeros_like(xi)
+    for k, (axis, pos, sign) in enumerate(walls):
+        gap = sign * (x[:, axis] - pos)
+        delta = r - gap
+        on = np.nonzero(delta > 0.0)[0]
+        if len(on) == 0:
+            continue
+        n = np.zeros((len(on), 2))
+        n[:, axis] = sign
+        t = np.column_stack([-n[:, 1], n[:, 0]])
+        vv = v[on]
+        vn = np.einsum("ij,ij->i", vv, n)
+        vt = np.einsum("ij,ij->i", vv, t) - w[on] * r[on]
+        e_on = eta[on] if np.ndim(eta) else eta
+        et_on = eta_t[on] if np.ndim(eta_t) else eta_t
+        Fn, Ft, xin = _pair_law(n, delta[on], vn, vt, kn, e_on, mu, kt, et_on,
+                                None if xi is None else xi[on, k], dt)
+        F[on] += Fn[:, None] * n + Ft[:, None] * t
+        T[on] -= r[on] * Ft
+        if xi is not None:
+            xi_out[on, k] = xin
+    return F, T, xi_out
+
+
+# ------------------------------------------------------------------------- contact search
+class NeighbourList:
+    """Verlet list of candidate pairs from ``scipy.spatial.cKDTree``.
+
+    Pairs closer than 2 r_max + skin are kept; :meth:`update` rebuilds only when some parcel has
+    moved more than skin/2 since the last build (then no pair can have come into contact unseen).
+    ``n_builds`` counts the rebuilds.
+    """
+
+    def __init__(self, skin, box=None, origin=(0.0, 0.0)):
+        self.skin = float(skin)
+        self.box = box
+        self.origin = np.asarray(origin, float)
+        self.pairs = np.zeros((0, 2), dtype=np.intp)
+        self.x_ref = None
+        self.n_builds = 0
+
+    def needs_rebuild(self, x):
+        if self.x_ref is None or len(self.x_ref) != len(x):
+            return True
+        d = min_image(x - self.x_ref, self.box)
+        return float(np.max(np.einsum("ij,ij->i", d, d), initial=0.0)) > (0.5 * self.skin) ** 2
+
+    def build(self, x, r):
+        from scipy.spatial import cKDTree
+
+        cut = 2.0 * float(np.max(r, initial=0.0)) + self.skin
+        if len(x) < 2:
+            self.pairs = np.zeros((0, 2), dtype=np.intp)
+        else:
+            if self.box is not None and any(self.box):
+                L = np.array([b if b else np.inf for b in self.box])
+                pts = x - self.origin
+                for a in (0, 1):
+                    if self.box[a]:
+                        pts[:, a] = np.mod(pts[:, a], self.box[a])
+                        pts[:, a] = np.where(pts[:, a] >= self.box[a], 0.0, pts[:, a])
+                # cKDTree wants a finite box on every axis: pad a non-periodic one
+                span = np.ptp(pts, axis=0) + 4 * cut + 1.0
+                Lb = np.where(np.isfinite(L), L, span)
+                pts = np.where(np.isfinite(L), pts, pts - pts.min(axis=0) + 2 * cut)
+                tree = cKDTree(pts, boxsize=Lb)
+            else:
+                tree = cKDTree(x)
+            self.pairs = tree.query_pairs(cut, output_type="ndarray").astype(np.intp)
+            if len(self.pairs):
+                self.pairs.sort(axis=1)
+                order = np.lexsort((self.pairs[:, 1], self.pairs[:, 0]))
+                self.pairs = self.pairs[order]
+        self.x_ref = x.copy()
+        self.n_builds += 1
+        return self.pairs
+
+    def update(self, x, r):
+        """The pair list for positions ``x``; True as second value if it was rebuilt."""
+        if self.needs_rebuild(x):
+            return self.build(x, r), True
+        return self.pairs, False
+
+
+def carry_history(old_pairs, old_xi, new_pairs, n):
+    """Tangential displacements of ``new_pairs`` taken from ``old_pairs`` (0 for new pairs)."""
+    new_xi = np.zeros(len(new_pairs))
+    if len(old_pairs) == 0 or len(new_pairs) == 0 or old_xi is None:
+        return new_xi
+    ko = old_pairs[:, 0].astype(np.int64) * n + old_pairs[:, 1]
+    kn_ = new_pairs[:, 0].astype(np.int64) * n + new_pairs[:, 1]
+    order = np.argsort(ko)
+    ko_s = ko[order]
+    pos = np.searchsorted(ko_s, kn_)
+    pos = np.minimum(pos, len(ko_s) - 1)
+    hit = ko_s[pos] == kn_
+    new_xi[hit] = old_xi[order[pos[hit]]]
+    return new_xi
+
+
+# ------------------------------------------------------------------------- the DEM integrator
+class DEM:
+    """Contacts, histories and the symplectic-Euler sub-step of a set of parcels.
+
+    Parameters
+    ----------
+    params : DEMParams
+    parcels : cavitypde.pic.parcels.Parcels
+        Advanced in place.
+    walls : list of (axis, position, sign)
+        Plane walls (see :func:`wall_forces`).
+    box : (float, float), optional
+        Periodic lengths (0 for a non-periodic axis); positions are wrapped into
+        [origin, origin + L) on periodic axes.
+    origin : (float, float)
+        Lower-left corner of the domain [m].
+    """
+
+    def __init__(self, params, parcels, walls=(), box=None, origin=(0.0, 0.0)):
+        self.params = params
+        self.p = parcels
+        self.walls = list(walls)
+        self.box = box if box is not None and any(box) else None
+        self.origin = np.asarray(origin, float)
+        self.nlist = NeighbourList(params.skin, self.box, origin)
+        self.xi = np.zeros(0)
+        self.xi_wall = np.zeros((parcels.n, len(self.walls)))
+        self._eta = None
+        self.n_substeps = 0
+        self.F = np.zeros((parcels.n, 2))
+        self.T = np.zeros(parcels.n)
+
+    def dt_max(self):
+        """The DEM sub-step [s] from the lightest parcel (pair mass M_min/2)."""
+        if self.p.n == 0:
+            return math.inf
+        return self.params.dt(0.5 * float(np.min(self.p.M)))
+
+    def _pair_damping(self, pairs):
+        M = self.p.M
+        m_eff = M[pairs[:, 0]] * M[pairs[:, 1]] / (M[pairs[:, 0]] + M[pairs[:, 1]])
+        eta = damping_from_restitution(self.params.kn, m_eff, self.params.restitution)
+        return eta
+
+    def remove(self, keep):
+        """Drop parcels where ``keep`` is False (histories follow; the pair list is rebuilt)."""
+        self.xi_wall = self.xi_wall[keep]
+        self.F, self.T = self.F[keep], self.T[keep]
+        self.nlist.x_ref = None
+        self.xi = np.zeros(0)
+        self.nlist.pairs = np.zeros((0, 2), dtype=np.intp)
+
+    def forces(self, dt):
+        """Contact forces and torques at the current state; histories advanced over ``dt``."""
+        p, prm = self.p, self.params
+        old_pairs = self.nlist.pairs
+        pairs, rebuilt = self.nlist.update(p.x, p.r)
+        if rebuilt:
+            self.xi = carry_history(old_pairs, self.xi, pairs, p.n)
+            self._eta = self._pair_damping(pairs) if len(pairs) else np.zeros(0)
+        eta = self._eta
+        sq = math.sqrt(prm.kt_ratio)
+        F, T, self.xi = contact_forces(p.x, p.v, p.w, p.r, pairs, prm.kn, eta, prm.mu, kt=prm.kt,
+                                       eta_t=eta * sq, xi=self.xi, dt=dt, box=self.box)
+        if self.walls:
+            eta_w = damping_from_restitution(prm.kn, p.M, prm.restitution)
+            Fw, Tw, self.xi_wall = wall_forces(p.x, p.v, p.w, p.r, self.walls, prm.kn, eta_w, prm.mu,
+                                               kt=prm.kt, eta_t=eta_w * sq, xi=self.xi_wall, dt=dt)
+            F += Fw
+            T += Tw
+        return F, T
+
+    def substep(self, dt, force=None, accel=None):
+        """One symplectic-Euler sub-step: v += dt (F_c + force)/M + dt accel; x += dt v.
+
+        ``force`` (N, 2) [N] and ``accel`` (2,) [m/s^2] are further constant forces (drag, pressure
+        gradient, gravity).  The contact force of the step is kept in ``self.F`` [N], ``self.T`` [N m].
+        """
+        p = self.p
+        F, T = self.forces(dt)
+        self.F, self.T = F, T
+        tot = F if force is None else F + force
+        p.v += dt * tot / p.M[:, None]
+        if accel is not None:
+            p.v += dt * np.asarray(accel, float)
+        p.w += dt * T / p.I
+        p.x += dt * p.v
+        if self.box is not None:
+            for a in (0, 1):
+                L = self.box[a]
+                if L:
+                    p.x[:, a] = self.origin[a] + np.mod(p.x[:, a] - self.origin[a], L)
+        self.n_substeps += 1
+
+    def run(self, t_end, dt=None, force=None, accel=None):
+        """Sub-steps of at most ``dt`` (default :meth:`dt_max`) up to ``t_end`` [s]; returns the count."""
+        dt = self.dt_max() if dt is None else dt
+        n = max(1, math.ceil(t_end / dt - 1e-9))
+        h = t_end / n
+        for _ in range(n):
+            self.substep(h, force, accel)
+        return n
