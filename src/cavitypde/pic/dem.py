@@ -161,12 +161,13 @@ class DEMParams:
 
 
 # ------------------------------------------------------------------------- kernels
-def _pair_law(n, delta, vn, vt, kn, eta, mu, kt, eta_t, xi, dt):
-    """Normal and tangential force magnitudes (on body j) and the new tangential displacement."""
+def _pair_law(delta, vn, vt, kn, eta, mu, kt, eta_t, xi, dxi):
+    """Normal and tangential force magnitudes (on body j) and the new tangential displacement
+    (``dxi`` its increment over the step)."""
     Fn = kn * delta - eta * vn
     if xi is None:
         return Fn, np.zeros_like(Fn), None
-    xi_new = xi + vt * dt
+    xi_new = xi + dxi
     Ft = -kt * xi_new - eta_t * vt
     cap = mu * np.maximum(Fn, 0.0)
     slide = np.abs(Ft) > cap
@@ -191,7 +192,8 @@ def min_image(d, box):
     return d
 
 
-def contact_forces(x, v, w, r, pairs, kn, eta, mu, *, kt=0.0, eta_t=0.0, xi=None, dt=0.0, box=None):
+def contact_forces(x, v, w, r, pairs, kn, eta, mu, *, kt=0.0, eta_t=0.0, xi=None, dt=0.0, box=None,
+                   disp=None):
     """Forces and torques of the parcel-parcel contacts (pure; arrays in SI).
 
     Parameters
@@ -219,6 +221,10 @@ def contact_forces(x, v, w, r, pairs, kn, eta, mu, *, kt=0.0, eta_t=0.0, xi=None
         Step [s] over which ``xi`` grows with the tangential velocity.
     box : (float, float), optional
         Periodic lengths (0 for a non-periodic axis) for the minimum image.
+    disp : (ndarray (N, 2), ndarray (N,)), optional
+        Displacements [m] and rotations [rad] of the parcels over the step; when given, ``xi`` grows
+        by the relative tangential displacement of the contact points (second order in a
+        velocity-Verlet step) instead of v_t dt.
 
     Returns
     -------
@@ -250,8 +256,14 @@ def contact_forces(x, v, w, r, pairs, kn, eta, mu, *, kt=0.0, eta_t=0.0, xi=None
     dv = v[j] - v[i]
     vn = np.einsum("ij,ij->i", dv, n)
     vt = np.einsum("ij,ij->i", dv, t) - (w[i] * r[i] + w[j] * r[j])
-    Fn, Ft, xin = _pair_law(n, delta, vn, vt, kn, eta_on, mu, kt, eta_t_on,
-                            None if xi is None else xi[on], dt)
+    if disp is not None and xi is not None:
+        ddx, dth = disp
+        dd = ddx[j] - ddx[i]
+        dxi = np.einsum("ij,ij->i", dd, t) - (dth[i] * r[i] + dth[j] * r[j])
+    else:
+        dxi = vt * dt
+    Fn, Ft, xin = _pair_law(delta, vn, vt, kn, eta_on, mu, kt, eta_t_on,
+                            None if xi is None else xi[on], dxi)
     f = Fn[:, None] * n + Ft[:, None] * t
     for k in (0, 1):
         F[:, k] += np.bincount(j, f[:, k], N) - np.bincount(i, f[:, k], N)
@@ -261,13 +273,13 @@ def contact_forces(x, v, w, r, pairs, kn, eta, mu, *, kt=0.0, eta_t=0.0, xi=None
     return F, T, xi_out
 
 
-def wall_forces(x, v, w, r, walls, kn, eta, mu, *, kt=0.0, eta_t=0.0, xi=None, dt=0.0):
+def wall_forces(x, v, w, r, walls, kn, eta, mu, *, kt=0.0, eta_t=0.0, xi=None, dt=0.0, disp=None):
     """Forces and torques of plane walls on the parcels.
 
     ``walls`` is a list of (axis, position [m], inward sign +1/-1): the wall x_axis = position with
     the domain on the side ``sign``.  ``eta``, ``eta_t`` per parcel (N,) or scalars (the wall has
-    infinite mass, m* = M).  ``xi`` (N, len(walls)) the tangential displacement per parcel and wall.
-    Returns (F (N, 2), T (N,), xi_new).
+    infinite mass, m* = M).  ``xi`` (N, len(walls)) the tangential displacement per parcel and wall;
+    ``disp`` as in :func:`contact_forces`.  Returns (F (N, 2), T (N,), xi_new).
     """
     N = len(x)
     F = np.zeros((N, 2))
@@ -287,8 +299,12 @@ def wall_forces(x, v, w, r, walls, kn, eta, mu, *, kt=0.0, eta_t=0.0, xi=None, d
         vt = np.einsum("ij,ij->i", vv, t) - w[on] * r[on]
         e_on = eta[on] if np.ndim(eta) else eta
         et_on = eta_t[on] if np.ndim(eta_t) else eta_t
-        Fn, Ft, xin = _pair_law(n, delta[on], vn, vt, kn, e_on, mu, kt, et_on,
-                                None if xi is None else xi[on, k], dt)
+        if disp is not None and xi is not None:
+            dxi = np.einsum("ij,ij->i", disp[0][on], t) - disp[1][on] * r[on]
+        else:
+            dxi = vt * dt
+        Fn, Ft, xin = _pair_law(delta[on], vn, vt, kn, e_on, mu, kt, et_on,
+                                None if xi is None else xi[on, k], dxi)
         F[on] += Fn[:, None] * n + Ft[:, None] * t
         T[on] -= r[on] * Ft
         if xi is not None:
@@ -400,6 +416,8 @@ class DEM:
         self.xi = np.zeros(0)
         self.xi_wall = np.zeros((parcels.n, len(self.walls)))
         self._eta = None
+        self._eta_w = None
+        self._fresh = False
         self.n_substeps = 0
         self.F = np.zeros((parcels.n, 2))
         self.T = np.zeros(parcels.n)
@@ -423,10 +441,14 @@ class DEM:
         self.nlist.x_ref = None
         self.xi = np.zeros(0)
         self.nlist.pairs = np.zeros((0, 2), dtype=np.intp)
+        self._fresh = False
 
-    def forces(self, dt):
-        """Contact forces and torques at the current state; histories advanced over ``dt``."""
+    def forces(self, dt=0.0, disp=None, v=None, w=None):
+        """Contact forces [N] and torques [N m] at the current positions (velocities ``v``, ``w``,
+        default the parcels'), the tangential histories advanced by ``disp`` (or v_t dt)."""
         p, prm = self.p, self.params
+        v = p.v if v is None else v
+        w = p.w if w is None else w
         old_pairs = self.nlist.pairs
         pairs, rebuilt = self.nlist.update(p.x, p.r)
         if rebuilt:
@@ -434,37 +456,109 @@ class DEM:
             self._eta = self._pair_damping(pairs) if len(pairs) else np.zeros(0)
         eta = self._eta
         sq = math.sqrt(prm.kt_ratio)
-        F, T, self.xi = contact_forces(p.x, p.v, p.w, p.r, pairs, prm.kn, eta, prm.mu, kt=prm.kt,
-                                       eta_t=eta * sq, xi=self.xi, dt=dt, box=self.box)
+        F, T, self.xi = contact_forces(p.x, v, w, p.r, pairs, prm.kn, eta, prm.mu, kt=prm.kt,
+                                       eta_t=eta * sq, xi=self.xi, dt=dt, box=self.box, disp=disp)
         if self.walls:
-            eta_w = damping_from_restitution(prm.kn, p.M, prm.restitution)
-            Fw, Tw, self.xi_wall = wall_forces(p.x, p.v, p.w, p.r, self.walls, prm.kn, eta_w, prm.mu,
-                                               kt=prm.kt, eta_t=eta_w * sq, xi=self.xi_wall, dt=dt)
+            if self._eta_w is None or len(self._eta_w) != p.n:
+                self._eta_w = damping_from_restitution(prm.kn, p.M, prm.restitution)
+            eta_w = self._eta_w
+            Fw, Tw, self.xi_wall = wall_forces(p.x, v, w, p.r, self.walls, prm.kn, eta_w, prm.mu,
+                                               kt=prm.kt, eta_t=eta_w * sq, xi=self.xi_wall, dt=dt,
+                                               disp=disp)
             F += Fw
             T += Tw
         return F, T
 
     def substep(self, dt, force=None, accel=None):
-        """One symplectic-Euler sub-step: v += dt (F_c + force)/M + dt accel; x += dt v.
+        """One velocity-Verlet sub-step of ``dt`` [s].
 
-        ``force`` (N, 2) [N] and ``accel`` (2,) [m/s^2] are further constant forces (drag, pressure
-        gradient, gravity).  The contact force of the step is kept in ``self.F`` [N], ``self.T`` [N m].
+        With a = (F_c + force)/M + accel, alpha = T/I:  x += dt v + dt^2 a/2; the contact forces at
+        the new positions with the predicted velocities v + dt a (the dashpot's velocity, second
+        order); v += dt (a_old + a_new)/2 (same for omega).  ``force`` (N, 2) [N] and ``accel`` (2,)
+        [m/s^2] are constant over the step (drag, pressure gradient, gravity).  The contact force and
+        torque at the end of the step are kept in ``self.F``, ``self.T``.
         """
         p = self.p
-        F, T = self.forces(dt)
-        self.F, self.T = F, T
-        tot = F if force is None else F + force
-        p.v += dt * tot / p.M[:, None]
-        if accel is not None:
-            p.v += dt * np.asarray(accel, float)
-        p.w += dt * T / p.I
-        p.x += dt * p.v
+        if not self._fresh or len(self.F) != p.n:
+            self.F, self.T = self.forces(0.0, (np.zeros((p.n, 2)), np.zeros(p.n)))
+            self._fresh = True
+        ext = np.zeros((p.n, 2)) if force is None else np.asarray(force, float)
+        g = np.zeros(2) if accel is None else np.asarray(accel, float)
+        a0 = (self.F + ext) / p.M[:, None] + g
+        al0 = self.T / p.I
+        dx = dt * p.v + (0.5 * dt * dt) * a0
+        dth = dt * p.w + (0.5 * dt * dt) * al0
+        p.x += dx
         if self.box is not None:
             for a in (0, 1):
                 L = self.box[a]
                 if L:
                     p.x[:, a] = self.origin[a] + np.mod(p.x[:, a] - self.origin[a], L)
+        v_pred = p.v + dt * a0
+        F, T = self.forces(dt, (dx, dth), v_pred, p.w + dt * al0)
+        a1 = (F + ext) / p.M[:, None] + g
+        v_old = p.v.copy()
+        p.v += (0.5 * dt) * (a0 + a1)
+        p.w += (0.5 * dt) * (al0 + T / p.I)
+        self._opening_closing(p.x - dx, v_old, v_pred, dt)
+        self.F, self.T = F, T
         self.n_substeps += 1
+
+    def _opening_closing(self, x_old, v_old, v_pred, h):
+        r"""Second-order treatment of contacts that open or close inside the step.
+
+        The dashpot force -eta v_n does not vanish at zero overlap, so the normal force jumps when a
+        contact closes or opens, and the trapezoidal rule of the Verlet step would make the
+        restitution first order in h (a 23 % error for e = 0.1 at t_c/20).  For each contact whose
+        overlap changes sign in the step, the fraction s of the step spent before closing (or before
+        opening) follows from the linear interpolation of the overlap, and the normal impulse of the
+        step is replaced by the trapezoid over the part in contact:
+
+        closing:  (1 - s) h (F_close + F_n1)/2 instead of h F_n1/2,   F_close = -eta v_n(start);
+        opening:  s h (F_n0 + F_open)/2 instead of h F_n0/2,          F_open = -eta v_n(predicted end);
+
+        applied as equal and opposite velocity corrections along n (momentum conserved exactly).
+        """
+        p, prm = self.p, self.params
+        pairs = self.nlist.pairs
+        x_new = p.x
+        if len(pairs):
+            i, j = pairs[:, 0], pairs[:, 1]
+            d0 = min_image(x_old[j] - x_old[i], self.box)
+            d1 = min_image(x_new[j] - x_new[i], self.box)
+            l0 = np.sqrt(np.einsum("ij,ij->i", d0, d0))
+            l1 = np.sqrt(np.einsum("ij,ij->i", d1, d1))
+            rs = p.r[i] + p.r[j]
+            del0, del1 = rs - l0, rs - l1
+            ev = np.nonzero((del0 > 0) != (del1 > 0))[0]
+            if len(ev):
+                i, j, eta = i[ev], j[ev], self._eta[ev]
+                n = d1[ev] / l1[ev, None]
+                dJ = self._event_impulse(del0[ev], del1[ev], n, v_old[j] - v_old[i],
+                                         v_pred[j] - v_pred[i], eta, h)
+                np.add.at(p.v, j, dJ[:, None] * n / p.M[j, None])
+                np.add.at(p.v, i, -dJ[:, None] * n / p.M[i, None])
+        for axis, pos, sign in self.walls:
+            del0 = p.r - sign * (x_old[:, axis] - pos)
+            del1 = p.r - sign * (x_new[:, axis] - pos)
+            ev = np.nonzero((del0 > 0) != (del1 > 0))[0]
+            if len(ev):
+                n = np.zeros((len(ev), 2))
+                n[:, axis] = sign
+                dJ = self._event_impulse(del0[ev], del1[ev], n, v_old[ev], v_pred[ev],
+                                         self._eta_w[ev], h)
+                p.v[ev] += dJ[:, None] * n / p.M[ev, None]
+
+    def _event_impulse(self, del0, del1, n, dv0, dv1, eta, h):
+        kn = self.params.kn
+        vn0 = np.einsum("ij,ij->i", dv0, n)
+        vn1 = np.einsum("ij,ij->i", dv1, n)
+        closing = del1 > 0
+        s = del0 / (del0 - del1)                       # fraction of the step before the sign change
+        F0 = kn * del0 - eta * vn0
+        F1 = kn * del1 - eta * vn1
+        return np.where(closing, (1.0 - s) * h * 0.5 * (-eta * vn0 + F1) - 0.5 * h * F1,
+                        s * h * 0.5 * (F0 - eta * vn1) - 0.5 * h * F0)
 
     def run(self, t_end, dt=None, force=None, accel=None):
         """Sub-steps of at most ``dt`` (default :meth:`dt_max`) up to ``t_end`` [s]; returns the count."""

@@ -1,0 +1,363 @@
+r"""Two-way coupling of the gas and the parcels (paper eqs 2.1-2.4) and the coupled stepper.
+
+One coupled step of size dt (the gas CFL step, also bounded so that no parcel crosses more than
+``parcel_cfl`` cells):
+
+1. **Deposit** the parcels (:mod:`cavitypde.pic.mapping`): alpha_g = max(1 - alpha_s, alpha_g_min)
+   (clips counted), and the solid velocity u_p = sum(w V v)/sum(w V) of the nozzling term.
+2. **Drag exchange** (:func:`drag_exchange`) over dt, exact for each parcel-cell pair.
+3. **Gas step** (:class:`cavitypde.pic.gas.GasStepper`, SSP-RK) with the exchange as the constant
+   sources f_d = -(deposited pair impulses)/(V_cell dt), q_d = f_d . u_p.
+4. **DEM sub-cycle** (:class:`cavitypde.pic.dem.DEM`): ceil(dt/dt_DEM) symplectic-Euler sub-steps with
+   the contact forces, the drag impulse of step 2 spread evenly (force J/dt), the pressure-gradient
+   force -V grad P_step (P_step the stage-weighted pressure of the gas step, so that it is the exact
+   counterpart of the gas's nozzling term) and gravity.
+5. Parcels whose centre has left the domain through an open side are removed (count and mass kept).
+
+Drag exchange
+-------------
+A parcel j (volume V_j, mass M_j) and the gas of cell c share the weight S_jc of the kernel.  The
+drag per slip of parcel j is K_j = V_j beta_j/(1 - alpha_g), beta_j from :mod:`cavitypde.pic.drag`
+at the interpolated gas state and slip, so that sum_j S_jc K_j/V_cell = beta of the cell, the
+coefficient of f_d = -beta (u_g - u_p) in (2.2).  The pair (j, c) is a two-body problem: the parcel's
+share S_jc M_j, the gas share m_c S_jc K_j/K_c (m_c the gas mass of the cell, K_c = sum_j S_jc K_j),
+coupled by k = S_jc K_j.  Its slip w = u_c - v_j obeys
+
+    dw/dt = -lambda w + (a_g,c - a_p,j),     lambda = K_c/m_c + K_j/M_j,
+
+(a_g, a_p the non-drag accelerations of gas and parcel, taken from the previous step: gas from its
+measured momentum change less the drag, parcel from gravity, the pressure and the mean contact force),
+solved exactly over dt; the momentum the parcel gains is
+
+    J_jc = S_jc K_j [w_eq dt + (w_0 - w_eq) (1 - exp(-lambda dt))/lambda],   w_eq = (a_g - a_p)/lambda,
+
+and the gas of cell c loses exactly the same J_jc (the same numbers, summed once per side: the
+exchange is exact to round-off).  Each pair relaxes towards its equilibrium slip without overshoot for
+any lambda dt, so small grains (tau_p << dt) and dense beds (gas relaxation << dt) are stable; for a
+steady uniform state the impulse is exact, and a settling parcel falls at its terminal velocity
+whatever dt.  With ``two_way=False`` the gas is an infinite reservoir (K_c/m_c -> 0, no source).
+
+Energy: the gas gains -J_jc . v_bar_j with v_bar_j the parcel's mean velocity over the exchange
+(v_j + J_j/(2 M_j)), so the work of the drag on the parcels is taken from the gas and the
+dissipation heats it (q_d = f_d . u_p of eq. 2.3).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from cavitypde.errors import CavityInputError
+from cavitypde.pic import drag as drag_law
+from cavitypde.pic.dem import DEM
+from cavitypde.pic.gas import GasStepper, conserved
+from cavitypde.pic.mapping import Grid, deposit, gas_fraction, interpolate, pressure_gradient, stencil
+from cavitypde.result import SolverResult
+
+__all__ = ["drag_exchange", "CoupledStepper", "PicResult", "solve"]
+
+
+def drag_exchange(K, M, idx, wt, u_cells, v, m_cells, K_cells, dt, a_rel=None, two_way=True):
+    """Momentum [N s] each parcel gains from the gas over ``dt`` (see the module docstring).
+
+    Parameters
+    ----------
+    K : ndarray (N,)
+        Drag per slip of each parcel [kg/s].
+    M : ndarray (N,)
+        Parcel masses [kg].
+    idx, wt : ndarray (N, 9)
+        Kernel stencil (:func:`cavitypde.pic.mapping.stencil`).
+    u_cells : ndarray (2, ncells)
+        Gas velocity of each cell [m/s] (flattened cells).
+    v : ndarray (N, 2)
+        Parcel velocities [m/s].
+    m_cells, K_cells : ndarray (ncells,)
+        Gas mass [kg] and deposited drag per slip [kg/s] of each cell.
+    dt : float
+        Step [s].
+    a_rel : ndarray (N, 9, 2), optional
+        Non-drag acceleration of the gas of the cell minus that of the parcel [m/s^2].
+    two_way : bool
+        False: the gas is an infinite reservoir.
+
+    Returns
+    -------
+    Jp : ndarray (N, 9, 2)
+        Pair impulses on the parcels; the gas of cell ``idx[j, k]`` receives ``-Jp[j, k]``.
+    """
+    w0 = np.moveaxis(u_cells[:, idx], 0, -1) - v[:, None, :]          # (N, 9, 2)
+    lam = (K / M)[:, None]
+    if two_way:
+        lam = lam + K_cells[idx] / m_cells[idx]
+    x = lam * dt
+    # (1 - exp(-x))/x, = 1 at x = 0
+    phi = np.where(x > 1e-12, -np.expm1(-x) / np.where(x > 1e-12, x, 1.0), 1.0 - 0.5 * x)
+    coef = (wt * K[:, None] * dt)[:, :, None]
+    if a_rel is None:
+        return coef * (w0 * phi[:, :, None])
+    w_eq = a_rel / lam[:, :, None]
+    return coef * (w_eq + (w0 - w_eq) * phi[:, :, None])
+
+
+@dataclass
+class PicResult(SolverResult):
+    """What :func:`solve` returns (arrays in SI units).
+
+    Attributes
+    ----------
+    t : ndarray (nt,)
+        Output times [s].
+    W : ndarray (nt, 4, nx, ny)
+        Gas primitive fields (rho [kg/m^3], u [m/s], v [m/s], P [Pa]).
+    alpha_g : ndarray (nt, nx, ny)
+        Gas volume fraction [-] used by the gas at each output.
+    x_p, v_p : list of ndarray (N_k, 2)
+        Parcel positions [m] and velocities [m/s] at each output.
+    momentum : ndarray (nt, 2)
+        Total momentum of gas and parcels in the whole Hele-Shaw width [kg m/s].
+    gas_mass, parcel_mass : ndarray (nt,)
+        Gas mass and parcel mass in the domain [kg] (whole width).
+    removed_mass : float
+        Parcel mass that left through open sides [kg]; ``n_removed`` their count.
+    n_alpha_clip : int
+        Cell updates in which alpha_g was clipped at ``alpha_g_min``.
+    n_steps, n_substeps : int
+        Gas steps and DEM sub-steps.
+    status : int
+        0 reached t_end, 1 stopped by the callback, -1 failure (message: where and when).
+    message : str
+    """
+
+    t: np.ndarray
+    W: np.ndarray
+    alpha_g: np.ndarray
+    x_p: list
+    v_p: list
+    momentum: np.ndarray
+    gas_mass: np.ndarray
+    parcel_mass: np.ndarray
+    removed_mass: float = 0.0
+    n_removed: int = 0
+    n_alpha_clip: int = 0
+    n_steps: int = 0
+    n_substeps: int = 0
+    n_floor_rho: int = 0
+    n_floor_p: int = 0
+    status: int = 0
+    message: str = ""
+    parcels: object = field(default=None, repr=False)
+
+
+class CoupledStepper:
+    """Gas + parcels, advanced together one gas step at a time (see the module docstring).
+
+    Parameters
+    ----------
+    gas : GasParams
+    parcel_params : ParcelParams
+    dem_params : DEMParams
+    parcels : Parcels
+        Advanced in place.
+    W0 : ndarray (4, nx, ny)
+        Initial gas primitive state.
+    parcel_cfl : float
+        At most this fraction of a cell crossed by any parcel per gas step.
+    fixed : bool
+        Parcels held in place (a fixed bed: drag and contacts act on the gas only, no DEM).
+    """
+
+    def __init__(self, gas, parcel_params, dem_params, parcels, W0, parcel_cfl=0.25, fixed=False):
+        self.gp, self.pp, self.dp = gas, parcel_params, dem_params
+        self.p = parcels
+        if abs(parcels.rho_p - parcel_params.rho_p) > 1e-12 * parcel_params.rho_p:
+            raise CavityInputError(f"parcels.rho_p = {parcels.rho_p!r} differs from ParcelParams.rho_p"
+                                   f" = {parcel_params.rho_p!r}: accepted equal")
+        if not 0.0 < parcel_cfl <= 1.0:
+            raise CavityInputError(f"parcel_cfl = {parcel_cfl!r} is out of range: accepted (0, 1]")
+        self.parcel_cfl = parcel_cfl
+        self.fixed = fixed
+        self.grid = Grid.from_gas(gas, parcel_params.depth)
+        bc = gas.bc
+        walls = []
+        for side, (axis, pos, sign) in enumerate(((0, gas.x0, 1.0), (0, gas.x0 + gas.lx, -1.0),
+                                                  (1, gas.y0, 1.0), (1, gas.y0 + gas.ly, -1.0))):
+            if bc[side] in ("wall", "symmetry"):
+                walls.append((axis, pos, sign))
+        self.dem = DEM(dem_params, parcels, walls=walls, box=self.grid.box, origin=(gas.x0, gas.y0))
+        W0 = np.asarray(W0, float)
+        if W0.shape != (4, gas.nx, gas.ny):
+            raise CavityInputError(f"W0 has shape {W0.shape}: accepted (4, {gas.nx}, {gas.ny})")
+        self.n_alpha_clip = 0
+        alpha, up = self._deposit()
+        self.gas = GasStepper(gas, alpha_g=alpha, u_p=up)
+        self.U = conserved(W0, alpha, gas.gamma)
+        nc = gas.nx * gas.ny
+        self.a_gas = np.zeros((2, nc))                 # non-drag gas acceleration, previous step
+        # mean contact force of the previous step [N] (at start: the contacts of the initial state)
+        self.F_contact = self.dem.forces(0.0)[0] if parcels.n else np.zeros((0, 2))
+        self.F_pressure = np.zeros((parcels.n, 2))     # pressure force, previous step [N]
+        self.n_substeps = 0
+        self.t = 0.0
+
+    # ------------------------------------------------------------------ pieces
+    def _deposit(self):
+        p, g = self.p, self.grid
+        st = stencil(p.x, g)
+        alpha, a_s, n = gas_fraction(p.x, p.V, g, self.pp.alpha_g_min, st)
+        self.n_alpha_clip += n
+        vol = deposit(p.x, p.V, g, st)
+        mom = deposit(p.x, p.V[:, None] * p.v, g, st)
+        up = np.where(vol > 0, mom / np.where(vol > 0, vol, 1.0), 0.0)
+        self._st = st
+        return alpha, up
+
+    def parcel_accel(self):
+        """Non-drag acceleration of each parcel from the previous step [m/s^2], (N, 2)."""
+        M = self.p.M[:, None]
+        return np.asarray(self.pp.gravity)[None, :] + (self.F_contact + self.F_pressure) / M
+
+    def max_dt(self):
+        """Gas CFL step, bounded by ``parcel_cfl`` cells of parcel travel [s]."""
+        dt = self.gas.max_dt(self.U)
+        if self.p.n and not self.fixed:
+            vmax = float(np.max(np.abs(self.p.v), initial=0.0))
+            if vmax > 0:
+                dt = min(dt, self.parcel_cfl * min(self.grid.dx, self.grid.dy) / vmax)
+        return dt
+
+    def totals(self):
+        """(momentum (2,) [kg m/s], gas mass [kg], parcel mass [kg]) in the whole width."""
+        a = self.grid.dx * self.grid.dy * self.grid.depth
+        gas_mom = self.U[1:3].sum(axis=(1, 2)) * a
+        return gas_mom + self.p.momentum(), float(self.U[0].sum() * a), float(self.p.M.sum())
+
+    # ------------------------------------------------------------------ the step
+    def step(self, dt):
+        """Advance gas and parcels by ``dt`` [s]; returns None or a description of a non-finite state."""
+        gp, pp, p, g = self.gp, self.pp, self.p, self.grid
+        alpha, up = self._deposit()
+        idx, wt = self._st
+        self.gas.set_coupling(alpha_g=alpha, u_p=up)
+        W = self.gas.primitive(self.U)
+        n, nc = p.n, gp.nx * gp.ny
+        Vc = g.cell_volume
+        f_d = q_d = None
+        J = np.zeros((n, 2))
+        if n:
+            a_j = interpolate(alpha, p.x, g, self._st)
+            rho_j = interpolate(W[0], p.x, g, self._st)
+            ug_j = interpolate(W[1:3], p.x, g, self._st)
+            slip = np.hypot(ug_j[:, 0] - p.v[:, 0], ug_j[:, 1] - p.v[:, 1])
+            beta = drag_law.blended_beta(a_j, rho_j, slip, pp.d_p, pp.mu_g)
+            K = p.V * beta / np.maximum(1.0 - a_j, 1e-12)
+            K_c = np.bincount(idx.ravel(), (wt * K[:, None]).ravel(), nc)
+            m_c = (self.U[0] * Vc).ravel()
+            a_p = self.parcel_accel() if not self.fixed else np.zeros((n, 2))
+            a_rel = np.moveaxis(self.a_gas[:, idx], 0, -1) - a_p[:, None, :]
+            two_way = pp.two_way
+            Jp = drag_exchange(K, np.full(n, np.inf) if self.fixed else p.M, idx, wt,
+                               W[1:3].reshape(2, -1), p.v, m_c, K_c, dt, a_rel, two_way)
+            J = Jp.sum(axis=1)
+            if two_way:
+                fl = idx.ravel()
+                f_d = np.empty((2, gp.nx, gp.ny))
+                for k in (0, 1):
+                    f_d[k] = -np.bincount(fl, Jp[:, :, k].ravel(), nc).reshape(gp.nx, gp.ny)
+                f_d /= Vc * dt
+                vbar = p.v if self.fixed else p.v + 0.5 * J / p.M[:, None]
+                work = np.einsum("pkd,pd->pk", Jp, vbar)
+                q_d = -np.bincount(fl, work.ravel(), nc).reshape(gp.nx, gp.ny) / (Vc * dt)
+        self.gas.set_coupling(u_p=up, f_d=f_d, q_d=q_d)
+        Un = self.gas.step(self.U, dt, self.t)
+        if not np.all(np.isfinite(Un)):
+            bad = np.argwhere(~np.all(np.isfinite(Un), axis=0))[0]
+            return f"gas cell ({bad[0]}, {bad[1]})"
+        # non-drag gas acceleration of this step (for the next exchange)
+        dm = (Un[1:3] - self.U[1:3]) / dt
+        if f_d is not None:
+            dm = dm - f_d
+        self.a_gas = (dm / Un[0]).reshape(2, -1)
+        self.U = Un
+        if n and not self.fixed:
+            gradP = pressure_gradient(self.gas.P_step, g)
+            Fp = -p.V[:, None] * interpolate(gradP, p.x, g, self._st) if pp.pressure_force else \
+                np.zeros((n, 2))
+            force = Fp + J / dt
+            h = self.dem.dt_max()
+            ns = max(1, math.ceil(dt / h - 1e-9))
+            hs = dt / ns
+            Fc = np.zeros((n, 2))
+            for _ in range(ns):
+                self.dem.substep(hs, force, pp.gravity)
+                Fc += self.dem.F
+            self.n_substeps += ns
+            self.F_contact = Fc / ns
+            self.F_pressure = Fp
+            if not (np.all(np.isfinite(p.x)) and np.all(np.isfinite(p.v))):
+                j = int(np.argwhere(~np.all(np.isfinite(p.v), axis=1) | ~np.all(np.isfinite(p.x), axis=1))[0, 0])
+                return f"parcel {j}"
+            self._remove_outside()
+        self.t += dt
+        return None
+
+    def _remove_outside(self):
+        gp, p = self.gp, self.p
+        keep = np.ones(p.n, bool)
+        for side, (axis, lo, hi) in enumerate(((0, gp.x0, None), (0, None, gp.x0 + gp.lx),
+                                               (1, gp.y0, None), (1, None, gp.y0 + gp.ly))):
+            if gp.bc[side] != "open":
+                continue
+            if lo is not None:
+                keep &= p.x[:, axis] >= lo
+            else:
+                keep &= p.x[:, axis] <= hi
+        if not np.all(keep):
+            p.keep(keep)
+            self.dem.remove(keep)
+            self.F_contact, self.F_pressure = self.F_contact[keep], self.F_pressure[keep]
+
+
+def solve(stepper, t_end, *, t_eval=None, callback=None, progress=None, max_steps=None):
+    """Advance a :class:`CoupledStepper` to ``t_end`` [s] on :func:`cavitypde.pic.driver.march`.
+
+    ``callback(stepper, t) -> bool`` after every step (True stops, status 1).  The step budget is the
+    gas parameters' ``max_steps`` unless given.  Returns :class:`PicResult`.
+    """
+    from cavitypde.pic.driver import march
+
+    if not (t_end >= 0 and math.isfinite(t_end)):
+        raise CavityInputError(f"t_end = {t_end!r} is out of range: accepted a finite time >= 0 [s]")
+    st = stepper
+    out = {k: [] for k in ("t", "W", "alpha", "x", "v", "mom", "mg", "mp")}
+
+    def record(t):
+        out["t"].append(t)
+        out["W"].append(st.gas.primitive(st.U))
+        out["alpha"].append(st.gas.alpha.copy())
+        out["x"].append(st.p.x.copy())
+        out["v"].append(st.p.v.copy())
+        mom, mg, mp = st.totals()
+        out["mom"].append(mom)
+        out["mg"].append(mg)
+        out["mp"].append(mp)
+
+    cb = None if callback is None else (lambda t: callback(st, t))
+    gp = st.gp
+    cuts = (gp.t_inj,) if gp.Q_E > 0 else ()
+    res = march(lambda t: st.max_dt(), lambda dt, t: st.step(dt), record, t_end, t_eval=t_eval,
+                cuts=cuts, max_steps=gp.max_steps if max_steps is None else max_steps, callback=cb,
+                progress=progress, where="pic.coupling.solve", t0=st.t)
+    nx, ny = gp.nx, gp.ny
+    msg = res.message
+    if res.status == 0 and st.n_alpha_clip:
+        msg += f" (alpha_g clipped at {st.pp.alpha_g_min} in {st.n_alpha_clip} cell updates)"
+    return PicResult(t=np.array(out["t"]), W=np.array(out["W"]).reshape(-1, 4, nx, ny),
+                     alpha_g=np.array(out["alpha"]).reshape(-1, nx, ny), x_p=out["x"], v_p=out["v"],
+                     momentum=np.array(out["mom"]).reshape(-1, 2), gas_mass=np.array(out["mg"]),
+                     parcel_mass=np.array(out["mp"]), removed_mass=st.p.removed_mass,
+                     n_removed=st.p.n_removed, n_alpha_clip=st.n_alpha_clip, n_steps=res.n_steps,
+                     n_substeps=st.n_substeps, n_floor_rho=st.gas.n_floor_rho,
+                     n_floor_p=st.gas.n_floor_p, status=res.status, message=msg, parcels=st.p)
