@@ -29,8 +29,8 @@ Constants and their sources
   default delta_max = 1 % of the radius, the usual CG-DEM choice, e.g. Sakai & Koshizuka 2009).
 * k_t = k_n/3: for a disk (I = M r^2/2) the contact point moves tangentially with the effective mass
   m*/3, so k_t = k_n/3 gives the tangential oscillation the period of the normal one (the 2-D
-  counterpart of the k_t = 2/7 k_n of spheres); eta_t = eta_n/sqrt(3) gives it the same damping
-  ratio.  Then a contact that sticks throughout reverses its contact-point tangential velocity with
+  counterpart of the k_t = 2/7 k_n of spheres); eta_t = eta_n sqrt(k_t/(3 k_n)) (= eta_n/3) gives it
+  the same damping ratio.  Then a contact that sticks throughout reverses its contact-point tangential velocity with
   the normal restitution e, and it sticks iff |v_t| <= 3 mu |v_n| (tested).
 * DEM sub-step dt = t_c/``steps_per_contact`` (default 20) with the smallest pair mass m* = M_min/2
   (or M_min against a wall), symplectic Euler (kick then drift), second order for the conservative
@@ -105,7 +105,7 @@ class DEMParams:
     Attributes
     ----------
     kn : float
-        Normal stiffness per unit... of the parcel pair [N/m]; build it with
+        Normal stiffness of a contact [N/m] (parcel-parcel and parcel-wall); build it with
         :func:`stiffness_from_overlap` (see :meth:`for_parcels`).
     restitution : float
         Normal restitution coefficient e in (0, 1] (parcel-parcel and parcel-wall).
@@ -455,7 +455,7 @@ class DEM:
             self.xi = carry_history(old_pairs, self.xi, pairs, p.n)
             self._eta = self._pair_damping(pairs) if len(pairs) else np.zeros(0)
         eta = self._eta
-        sq = math.sqrt(prm.kt_ratio)
+        sq = math.sqrt(prm.kt_ratio / 3.0)     # eta_t/eta_n for the damping ratio of the normal dashpot
         F, T, self.xi = contact_forces(p.x, v, w, p.r, pairs, prm.kn, eta, prm.mu, kt=prm.kt,
                                        eta_t=eta * sq, xi=self.xi, dt=dt, box=self.box, disp=disp)
         if self.walls:

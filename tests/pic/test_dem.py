@@ -1,0 +1,266 @@
+"""CG-DEM of the parcels against the exact answers of the linear spring-dashpot model."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import quad
+
+from cavitypde.errors import CavityInputError
+from cavitypde.pic.dem import (DEM, DEMParams, NeighbourList, contact_forces, contact_time,
+                               damping_from_restitution, damping_ratio, restitution_from_damping,
+                               stiffness_from_overlap)
+from cavitypde.pic.parcels import Parcels
+
+R = 1e-3
+KN = 1e4
+
+
+def _pair(e, spc, shift=0.0, mu=0.0):
+    """Two equal parcels approaching head-on at 1 m/s relative speed, ``shift`` of a sub-step apart
+    from touching (sets the phase of the contact against the sub-steps)."""
+    p = Parcels.from_radii([[0.0, 0.0], [2 * R, 0.0]], R, 1.0, v=[[0.5, 0.0], [-0.5, 0.0]])
+    d = DEM(DEMParams(kn=KN, restitution=e, mu=mu, steps_per_contact=spc), p)
+    h = d.dt_max()
+    p.x[1, 0] += (shift + 1e-3) * h
+    return p, d, h
+
+
+def _collide(e, spc, shift):
+    """Run through the collision; returns (restitution, contact duration / t_c, KE ratio)."""
+    p, d, h = _pair(e, spc, shift)
+    ke0 = p.kinetic_energy()
+    t, ov_prev, t_in, t_out = 0.0, 2 * R - (p.x[1, 0] - p.x[0, 0]), None, None
+    for _ in range(4 * spc):
+        d.substep(h)
+        ov = 2 * R - (p.x[1, 0] - p.x[0, 0])
+        if ov_prev <= 0 < ov:
+            t_in = t + h * ov_prev / (ov_prev - ov)        # linear interpolation of the zero crossing
+        if ov_prev > 0 >= ov:
+            t_out = t + h * ov_prev / (ov_prev - ov)
+        t += h
+        ov_prev = ov
+    m = 0.5 * p.M[0]
+    tc = float(contact_time(KN, m, damping_from_restitution(KN, m, e)))
+    return (p.v[1, 0] - p.v[0, 0]) / 1.0, (t_out - t_in) / tc, p.kinetic_energy() / ke0
+
+
+def test_damping_helpers_invert_and_validate():
+    for e in (0.1, 0.5, 0.9, 1.0):
+        eta = damping_from_restitution(KN, 2e-3, e)
+        assert restitution_from_damping(KN, 2e-3, eta) == pytest.approx(e, rel=1e-12)
+    assert damping_from_restitution(KN, 2e-3, 1.0) == 0.0
+    # zeta = -ln e/sqrt(pi^2 + ln^2 e): e = exp(-pi) gives zeta = 1/sqrt(2)
+    assert damping_ratio(math.exp(-math.pi)) == pytest.approx(1 / math.sqrt(2), rel=1e-14)
+    for bad in (0.0, -0.1, 1.5, float("nan")):
+        with pytest.raises(CavityInputError, match="restitution"):
+            damping_from_restitution(KN, 1.0, bad)
+    with pytest.raises(CavityInputError, match="^kn = "):
+        DEMParams(kn=-1.0)
+    with pytest.raises(CavityInputError, match="steps_per_contact"):
+        DEMParams(kn=1.0, steps_per_contact=3)
+
+
+def test_stiffness_from_overlap_bounds_the_overlap():
+    """An undamped head-on impact at the characteristic speed reaches the maximum overlap."""
+    p = Parcels.from_radii([[0.0, 0.0], [2 * R, 0.0]], R, 1.0, v=[[0.5, 0.0], [-0.5, 0.0]])
+    kn = stiffness_from_overlap(0.5 * p.M[0], 1.0, 0.01 * R)
+    d = DEM(DEMParams(kn=kn, restitution=1.0, mu=0.0, steps_per_contact=200), p)
+    h = d.dt_max()
+    ov = 0.0
+    for _ in range(250):
+        d.substep(h)
+        ov = max(ov, 2 * R - (p.x[1, 0] - p.x[0, 0]))
+    # the sampled maximum of a sine sampled 200 times per half period (1 - cos(pi/200) = 1.2e-4 low)
+    # and the second-order error of the sub-step (energy 2.6e-5 (20/200)^2; measured 3.1e-5 high)
+    assert abs(ov / (0.01 * R) - 1) < 2e-4
+
+
+@pytest.mark.parametrize("e", [0.1, 0.5, 0.9])
+def test_head_on_restitution_and_contact_time(e):
+    """Within 1 % at t_c/50 for every phase of the contact against the sub-steps (the error is
+    second order, measured worst 5.0 %, 1.0 %, 0.12 % at t_c/20 for e = 0.1, 0.5, 0.9); duration
+    within 2 %."""
+    for shift in np.linspace(0.0, 1.0, 9)[:-1]:
+        e_num, dur, _ = _collide(e, 50, shift)
+        assert abs(e_num / e - 1) < 0.01, (shift, e_num)
+        assert abs(dur - 1) < 0.02, (shift, dur)
+
+
+def test_restitution_error_is_second_order():
+    errs = [abs(_collide(0.1, n, 0.8)[0] / 0.1 - 1) for n in (20, 40, 80)]
+    order = math.log(errs[0] / errs[2], 2) / 2
+    assert order >= 1.8, errs
+
+
+def test_elastic_collision_conserves_energy():
+    """e = 1: kinetic energy conserved to 1e-6 at t_c/100 (error second order: 2.6e-5 at t_c/20)."""
+    for shift in np.linspace(0.0, 1.0, 5)[:-1]:
+        _, _, ke = _collide(1.0, 100, shift)
+        assert abs(ke - 1) < 1e-6, shift
+
+
+def test_bounces_on_a_wall_mfix_dem01():
+    """MFiX DEM01: a parcel dropped from h0 on a wall rebounds to h_k = (h0 - r) e^(2k) + r.
+
+    The contact lasts t_c = 1e-3 s; gravity acting during it shifts each apex by less than g t_c/v
+    (v the impact speed, >= 0.8 m/s here: 1.2 %; measured 0.3 % at the third bounce), and the
+    restitution error at t_c/40 is 0.03 % (e = 0.9), 0.06 % per bounce in height: tolerance 1 %
+    of the rebound height (at t_c/20 the restitution error, 0.12 %, makes it 0.26 % per bounce)."""
+    e, h0, g = 0.9, 0.05, 9.81
+    p = Parcels.from_radii([[0.0, h0]], R, 1.0)
+    M = p.M[0]
+    kn = M * (math.pi / 1e-3) ** 2                # t_c ~ 1e-3 s against a wall (m* = M)
+    d = DEM(DEMParams(kn=kn, restitution=e, mu=0.0, steps_per_contact=40), p, walls=[(1, 0.0, 1.0)])
+    h = d.params.dt(M)
+    apex, going_up, top = [], False, -1.0
+    t = 0.0
+    while len(apex) < 3 and t < 1.0:
+        d.substep(h, accel=(0.0, -g))
+        t += h
+        vy = p.v[0, 1]
+        if vy > 0:
+            going_up = True
+            top = max(top, p.x[0, 1])
+        elif going_up:
+            going_up = False
+            apex.append(max(top, p.x[0, 1]))
+            top = -1.0
+    assert len(apex) == 3
+    for k, hk in enumerate(apex, start=1):
+        expect = (h0 - R) * e ** (2 * k) + R
+        assert abs(hk - expect) < 0.01 * (expect - R), (k, hk, expect)
+
+
+def _normal_impulse_positive(e, m):
+    """Integral of max(F_n, 0) over a linear spring-dashpot contact at unit approach speed [N s]."""
+    eta = float(damping_from_restitution(KN, m, e))
+    w0 = math.sqrt(KN / m)
+    z = eta / (2 * math.sqrt(KN * m))
+    wd = w0 * math.sqrt(1 - z * z)
+    delta = lambda t: math.exp(-z * w0 * t) / wd * math.sin(wd * t)
+    ddelta = lambda t: math.exp(-z * w0 * t) * (math.cos(wd * t) - z * w0 / wd * math.sin(wd * t))
+    F = lambda t: max(KN * delta(t) + eta * ddelta(t), 0.0)
+    return quad(F, 0.0, math.pi / wd, limit=200, points=[0.95 * math.pi / wd])[0]
+
+
+def _oblique(vt0, mu, e=0.9, spc=50):
+    """A parcel hitting the wall y = 0 at v_n = 1 m/s with tangential speed vt0, no spin."""
+    p = Parcels.from_radii([[0.0, R + 1e-9]], R, 1.0, v=[[vt0, -1.0]])
+    d = DEM(DEMParams(kn=KN, restitution=e, mu=mu, steps_per_contact=spc), p, walls=[(1, 0.0, 1.0)])
+    h = d.params.dt(p.M[0])
+    for _ in range(3 * spc):
+        d.substep(h)
+    return p
+
+
+def test_oblique_impact_sliding_regime():
+    """Gross sliding (v_t > 3 mu (1 + e) v_n): the tangential impulse is mu times the compressive
+    normal impulse: v_t' = v_t - mu J+/M, omega' = -2 mu J+/(M r) (I = M r^2/2); rebound angle from
+    v_t'/v_n'.  Tolerance 1 %: the restitution error at t_c/50 (0.05 %) and the sampling of the
+    end of the compressive phase."""
+    mu, e = 0.1, 0.9
+    p = _oblique(3.0, mu, e)
+    M = p.M[0]
+    Jp = _normal_impulse_positive(e, M)
+    assert p.v[0, 1] == pytest.approx(e, rel=2e-3)
+    assert p.v[0, 0] == pytest.approx(3.0 - mu * Jp / M, rel=1e-3)
+    assert p.w[0] * R == pytest.approx(-2 * mu * Jp / M, rel=1e-2)
+    angle = math.atan2(p.v[0, 0], p.v[0, 1])
+    assert angle == pytest.approx(math.atan2(3.0 - mu * Jp / M, e), rel=1e-3)
+
+
+def test_oblique_impact_sticking_regime():
+    """Sticking (|v_t| < 3 mu v_n): with k_t = k_n/3 and the same damping ratio the tangential
+    oscillation of the contact point has the normal period, so the contact-point tangential velocity
+    reverses with the normal restitution: v_c' = -e v_c (the tangential restitution is -e).  2 %: the
+    brief tensile end of the contact, where friction cannot hold."""
+    mu, e = 0.5, 0.9
+    vt0 = 0.5 * 3 * mu                       # half the sticking limit
+    p = _oblique(vt0, mu, e)
+    vc = p.v[0, 0] + p.w[0] * R              # contact point of the bottom of the disk
+    assert vc / vt0 == pytest.approx(-e, rel=0.02)
+    # angular momentum about the contact point, M r (v_x - r w/2), is conserved by the impact
+    assert p.v[0, 0] - 0.5 * p.w[0] * R == pytest.approx(vt0, rel=1e-9)
+
+
+@pytest.mark.parametrize("mu, rolls", [(0.3, True), (0.05, False)])
+def test_disk_on_an_incline(mu, rolls):
+    """theta = 20 deg (tan(theta)/3 = 0.121): rolls without slipping at (2/3) g sin(theta) for mu =
+    0.3; slides at g (sin - mu cos) and spins up at 2 mu g cos/r for mu = 0.05.  Accelerations from
+    a quadratic fit over 0.04 s (1.4 m/s^2 x 0.04 s^2/2 = 1.1 mm of travel); 1 %."""
+    th, g = math.radians(20.0), 9.81
+    p = Parcels.from_radii([[0.0, R]], R, 1.0)
+    M = p.M[0]
+    kn = M * (math.pi / 2.5e-4) ** 2
+    p.x[0, 1] = R - M * g * math.cos(th) / kn          # start at the static overlap
+    d = DEM(DEMParams(kn=kn, restitution=0.5, mu=mu, steps_per_contact=20), p, walls=[(1, 0.0, 1.0)])
+    h = d.params.dt(M)
+    acc = (g * math.sin(th), -g * math.cos(th))
+    ts, xs, ws = [], [], []
+    t = 0.0
+    for k in range(int(0.04 / h)):
+        d.substep(h, accel=acc)
+        t += h
+        if k % 20 == 0:
+            ts.append(t)
+            xs.append(p.x[0, 0])
+            ws.append(p.w[0])
+    ts, xs, ws = map(np.asarray, (ts, xs, ws))
+    a_fit = 2 * np.polyfit(ts, xs, 2)[0]
+    alpha_fit = np.polyfit(ts, ws, 1)[0]
+    if rolls:
+        assert a_fit == pytest.approx(2 / 3 * g * math.sin(th), rel=1e-2)
+        assert alpha_fit * R == pytest.approx(-a_fit, rel=1e-2)        # no slip: w = -v/r
+    else:
+        assert a_fit == pytest.approx(g * (math.sin(th) - mu * math.cos(th)), rel=1e-2)
+        assert alpha_fit == pytest.approx(-2 * mu * g * math.cos(th) / R, rel=1e-2)
+
+
+def _random_parcels(n, seed, box):
+    rng = np.random.default_rng(seed)
+    x = rng.uniform(0, 1, (n, 2)) * box
+    r = rng.uniform(0.8, 1.2, n) * 0.02
+    p = Parcels.from_radii(x, r, 1.0)
+    p.v[:] = rng.normal(0, 0.1, (n, 2))
+    p.w[:] = rng.normal(0, 1.0, n)
+    return p
+
+
+@pytest.mark.parametrize("periodic", [False, True])
+def test_neighbour_list_finds_every_contact(periodic):
+    """Forces from the Verlet list equal the forces over all pairs (brute force), also across
+    periodic edges; the list is rebuilt only after a parcel moved more than half the skin."""
+    box = np.array([0.5, 0.4])
+    p = _random_parcels(200, 3, box)
+    bx = tuple(box) if periodic else None
+    nl = NeighbourList(skin=0.01, box=bx)
+    pairs = nl.build(p.x, p.r)
+    allp = np.array([(i, j) for i in range(p.n) for j in range(i + 1, p.n)])
+    eta = 0.3
+    F1, T1, _ = contact_forces(p.x, p.v, p.w, p.r, pairs, 50.0, eta, 0.3, box=bx)
+    F2, T2, _ = contact_forces(p.x, p.v, p.w, p.r, allp, 50.0, eta, 0.3, box=bx)
+    np.testing.assert_allclose(F1, F2, rtol=0, atol=1e-14)
+    # in contact across the periodic edge only when periodic
+    i, j = allp[:, 0], allp[:, 1]
+    d = p.x[j] - p.x[i]
+    d_img = d - box * np.round(d / box)
+    across = (np.hypot(*d_img.T) < p.r[i] + p.r[j]) & (np.hypot(*d.T) >= p.r[i] + p.r[j])
+    assert np.any(across) == periodic or not periodic
+    x2 = p.x.copy()
+    x2[0, 0] += 0.004                        # less than skin/2 = 0.005: no rebuild
+    assert not nl.needs_rebuild(x2)
+    x2[0, 0] += 0.002
+    assert nl.needs_rebuild(x2)
+    assert np.all(F1.sum(axis=0) == pytest.approx(0.0, abs=1e-12))   # action = reaction
+
+
+def test_dem_run_conserves_momentum_periodic():
+    box = np.array([0.5, 0.4])
+    p = _random_parcels(150, 5, box)
+    d = DEM(DEMParams(kn=50.0, restitution=0.7, mu=0.4, skin=0.005), p, box=tuple(box))
+    m0 = p.momentum()
+    d.run(0.5)
+    assert d.n_substeps > 20 and d.nlist.n_builds >= 2
+    np.testing.assert_allclose(p.momentum(), m0, rtol=0, atol=1e-13 * np.abs(p.M).sum())
+    assert np.all((p.x >= 0) & (p.x < box))
