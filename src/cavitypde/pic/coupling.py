@@ -167,9 +167,16 @@ class CoupledStepper:
         At most this fraction of a cell crossed by any parcel per gas step.
     fixed : bool
         Parcels held in place (a fixed bed: drag and contacts act on the gas only, no DEM).
+    parcel_walls : list of (axis, position [m], sign), optional
+        Further plane walls that only the parcels see (e.g. a gas distributor: the gas flows
+        through, the parcels rest on it); the sides of kind ``wall``/``symmetry`` are walls anyway.
+
+    With ``ParcelParams.two_way = False`` the gas sees neither the drag nor the parcels' volume
+    (alpha_g = 1 for the gas); the drag law still uses the local deposited alpha_g.
     """
 
-    def __init__(self, gas, parcel_params, dem_params, parcels, W0, parcel_cfl=0.25, fixed=False):
+    def __init__(self, gas, parcel_params, dem_params, parcels, W0, parcel_cfl=0.25, fixed=False,
+                 parcel_walls=()):
         self.gp, self.pp, self.dp = gas, parcel_params, dem_params
         self.p = parcels
         if abs(parcels.rho_p - parcel_params.rho_p) > 1e-12 * parcel_params.rho_p:
@@ -186,14 +193,15 @@ class CoupledStepper:
                                                   (1, gas.y0, 1.0), (1, gas.y0 + gas.ly, -1.0))):
             if bc[side] in ("wall", "symmetry"):
                 walls.append((axis, pos, sign))
+        walls.extend((int(a), float(q), float(sg)) for a, q, sg in parcel_walls)
         self.dem = DEM(dem_params, parcels, walls=walls, box=self.grid.box, origin=(gas.x0, gas.y0))
         W0 = np.asarray(W0, float)
         if W0.shape != (4, gas.nx, gas.ny):
             raise CavityInputError(f"W0 has shape {W0.shape}: accepted (4, {gas.nx}, {gas.ny})")
         self.n_alpha_clip = 0
         alpha, up = self._deposit()
-        self.gas = GasStepper(gas, alpha_g=alpha, u_p=up)
-        self.U = conserved(W0, alpha, gas.gamma)
+        self.gas = GasStepper(gas, alpha_g=self._gas_alpha(alpha), u_p=up)
+        self.U = conserved(W0, self.gas.alpha, gas.gamma)
         nc = gas.nx * gas.ny
         self.a_gas = np.zeros((2, nc))                 # non-drag gas acceleration, previous step
         # mean contact force of the previous step [N] (at start: the contacts of the initial state)
@@ -213,6 +221,9 @@ class CoupledStepper:
         up = np.where(vol > 0, mom / np.where(vol > 0, vol, 1.0), 0.0)
         self._st = st
         return alpha, up
+
+    def _gas_alpha(self, alpha):
+        return alpha if self.pp.two_way else np.ones_like(alpha)
 
     def parcel_accel(self):
         """Non-drag acceleration of each parcel from the previous step [m/s^2], (N, 2)."""
@@ -240,7 +251,8 @@ class CoupledStepper:
         gp, pp, p, g = self.gp, self.pp, self.p, self.grid
         alpha, up = self._deposit()
         idx, wt = self._st
-        self.gas.set_coupling(alpha_g=alpha, u_p=up)
+        if self.pp.two_way:
+            self.gas.set_coupling(alpha_g=alpha, u_p=up)
         W = self.gas.primitive(self.U)
         n, nc = p.n, gp.nx * gp.ny
         Vc = g.cell_volume
@@ -270,7 +282,7 @@ class CoupledStepper:
                 vbar = p.v if self.fixed else p.v + 0.5 * J / p.M[:, None]
                 work = np.einsum("pkd,pd->pk", Jp, vbar)
                 q_d = -np.bincount(fl, work.ravel(), nc).reshape(gp.nx, gp.ny) / (Vc * dt)
-        self.gas.set_coupling(u_p=up, f_d=f_d, q_d=q_d)
+        self.gas.set_coupling(u_p=up if pp.two_way else None, f_d=f_d, q_d=q_d)
         Un = self.gas.step(self.U, dt, self.t)
         if not np.all(np.isfinite(Un)):
             bad = np.argwhere(~np.all(np.isfinite(Un), axis=0))[0]
@@ -288,6 +300,12 @@ class CoupledStepper:
             force = Fp + J / dt
             h = self.dem.dt_max()
             ns = max(1, math.ceil(dt / h - 1e-9))
+            vmax = float(np.max(np.abs(p.v), initial=0.0)) + float(np.max(np.abs(force), initial=0.0)
+                                                                  / p.M.min()) * dt
+            vmax += float(np.hypot(*pp.gravity)) * dt
+            if ns > 1 and self.dem.contact_free(2.0 * vmax * dt):
+                ns = 1                           # no contact possible: the constant forces are exact
+
             hs = dt / ns
             Fc = np.zeros((n, 2))
             for _ in range(ns):
@@ -320,11 +338,13 @@ class CoupledStepper:
             self.F_contact, self.F_pressure = self.F_contact[keep], self.F_pressure[keep]
 
 
-def solve(stepper, t_end, *, t_eval=None, callback=None, progress=None, max_steps=None):
+def solve(stepper, t_end, *, t_eval=None, callback=None, progress=None, max_steps=None,
+          max_dt=math.inf):
     """Advance a :class:`CoupledStepper` to ``t_end`` [s] on :func:`cavitypde.pic.driver.march`.
 
     ``callback(stepper, t) -> bool`` after every step (True stops, status 1).  The step budget is the
-    gas parameters' ``max_steps`` unless given.  Returns :class:`PicResult`.
+    gas parameters' ``max_steps`` unless given; ``max_dt`` [s] bounds every step.  Returns
+    :class:`PicResult`.
     """
     from cavitypde.pic.driver import march
 
@@ -349,6 +369,7 @@ def solve(stepper, t_end, *, t_eval=None, callback=None, progress=None, max_step
     cuts = (gp.t_inj,) if gp.Q_E > 0 else ()
     res = march(lambda t: st.max_dt(), lambda dt, t: st.step(dt), record, t_end, t_eval=t_eval,
                 cuts=cuts, max_steps=gp.max_steps if max_steps is None else max_steps, callback=cb,
+                dt_cap=max_dt,
                 progress=progress, where="pic.coupling.solve", t0=st.t)
     nx, ny = gp.nx, gp.ny
     msg = res.message

@@ -428,6 +428,18 @@ class DEM:
             return math.inf
         return self.params.dt(0.5 * float(np.min(self.p.M)))
 
+    def contact_free(self, span):
+        """True if no contact can form while every parcel moves less than ``span`` [m]: the
+        neighbour list is empty and no parcel comes within ``span`` of a wall."""
+        p = self.p
+        pairs, _ = self.nlist.update(p.x, p.r)
+        if len(pairs) or not (span < 0.5 * self.nlist.skin):
+            return False
+        for axis, pos, sign in self.walls:
+            if np.any(sign * (p.x[:, axis] - pos) - p.r <= span):
+                return False
+        return True
+
     def _pair_damping(self, pairs):
         M = self.p.M
         m_eff = M[pairs[:, 0]] * M[pairs[:, 1]] / (M[pairs[:, 0]] + M[pairs[:, 1]])
