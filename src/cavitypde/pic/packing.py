@@ -1,0 +1,292 @@
+r"""Bed preparation (paper section 6.2): lattice, gravitational settling, radius rescaling, clipping.
+
+1. **Lattice.**  ``nx x ny`` parcels on a lattice of pitch 2.1 r_max (no contacts; rows shifted by
+   +-1/4 pitch alternately, a seeded horizontal jitter within the free gap), radii drawn uniformly in
+   [r (1 - spread), r (1 + spread)] from ``numpy.random.default_rng(seed)``: unequal radii prevent
+   hexagonal crystallisation.
+2. **Settling.**  Pure DEM (no gas) in a box with walls left, right and bottom under gravity g, with
+   the contact stiffness of a 10 % overlap at the free-fall speed sqrt(2 g H) over the lattice height H
+   (:meth:`cavitypde.pic.dem.DEMParams.for_parcels`), restitution 0.1 and friction 0.3 (strong damping
+   to settle quickly; the template's contact law is not the one of the later runs).  **Rest
+   criterion**: the kinetic energy (translation + rotation) is below ``ke_tol`` times sum(M g r)
+   (default 1e-5: a mean speed of about sqrt(2e-5 g r), 0.44 mm/s for r = 1 mm), checked every
+   ``check_every`` sub-steps; a budget of ``max_substeps`` ends the run with status -1 otherwise.
+3. **Rescaling.**  The settled disks fill the area fraction phi (measured in the bed interior, one
+   r_max from the walls and 3 r_max below the top).  The collision radii stay (the contact network
+   is that of the settled disks) and each parcel gets the volume of eq. 6.1,
+   V = pi d R_c^2 alpha_d/alpha_cp, so the solid fraction becomes phi alpha_d/alpha_cp.  The paper
+   takes alpha_cp = 0.9069 for monodisperse disks and advises estimating it by simulation for
+   polydisperse ones: ``alpha_cp=None`` (default) uses the measured phi of the template, so that the
+   solid fraction of the bed is alpha_d = 0.60.
+4. **Clipping**: :func:`clip_disk` (symmetric runs) and :func:`clip_bed` (buried runs).
+
+The template is cached in ``$CAVITYPDE_CACHE`` or else ``$XDG_CACHE_HOME/cavitypde`` or else
+``~/.cache/cavitypde`` (never the source tree), as ``bed-<hash>.npz`` keyed by the SHA-256 of the
+parameters; a cached template is the same bit for bit as a fresh one (same seed, same arithmetic).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from cavitypde.errors import CavityInputError
+from cavitypde.pic.dem import DEM, DEMParams
+from cavitypde.pic.parcels import ALPHA_CP, ALPHA_D, Parcels, parcel_volume
+from cavitypde.result import SolverResult
+
+__all__ = ["PackingParams", "Bed", "settle", "prepare_bed", "clip_disk", "clip_bed", "cache_dir"]
+
+#: version of the settling algorithm, part of the cache key
+ALGORITHM = 1
+
+
+def _bad(name, v, accepted):
+    raise CavityInputError(f"{name} = {v!r} is out of range: accepted {accepted}")
+
+
+@dataclass(frozen=True, kw_only=True)
+class PackingParams:
+    """Parameters of a bed template (SI).
+
+    Attributes
+    ----------
+    nx, ny : int
+        Lattice columns and rows (1..2000 each, at most 1e6 parcels).
+    r : float
+        Mean collision radius [m].
+    spread : float
+        Relative half-width of the uniform radius distribution, in [0, 0.5).
+    depth : float
+        Hele-Shaw width d [m].
+    rho_p : float
+        Grain material density [kg/m^3].
+    g : float
+        Settling acceleration [m/s^2].
+    seed : int
+        Seed of the radii.
+    ke_tol : float
+        Rest criterion, KE < ke_tol sum(M g r).
+    alpha_d : float
+        Target solid fraction (0.60).
+    alpha_cp : float or None
+        Packing of the settled disks used in eq. 6.1; None: the measured one.
+    max_substeps : int
+        DEM budget of the settling.
+    """
+
+    nx: int = 10
+    ny: int = 10
+    r: float = 1e-3
+    spread: float = 0.2
+    depth: float = 0.01
+    rho_p: float = 2500.0
+    g: float = 9.81
+    seed: int = 0
+    ke_tol: float = 1e-5
+    alpha_d: float = ALPHA_D
+    alpha_cp: float | None = None
+    max_substeps: int = 2_000_000
+    check_every: int = 200
+
+    def __post_init__(self):
+        for name in ("nx", "ny"):
+            v = getattr(self, name)
+            if not (isinstance(v, int) and not isinstance(v, bool) and 1 <= v <= 2000):
+                _bad(name, v, "an integer in [1, 2000]")
+        for name in ("r", "depth", "rho_p", "g", "ke_tol"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                _bad(name, v, "a finite number > 0")
+        if not (isinstance(self.spread, (int, float)) and 0.0 <= self.spread < 0.5):
+            _bad("spread", self.spread, "0 <= spread < 0.5")
+        if not 0.0 < self.alpha_d < 1.0:
+            _bad("alpha_d", self.alpha_d, "0 < alpha_d < 1")
+        if self.alpha_cp is not None and not 0.0 < self.alpha_cp <= 1.0:
+            _bad("alpha_cp", self.alpha_cp, "None or 0 < alpha_cp <= 1")
+        if not (isinstance(self.seed, int) and self.seed >= 0):
+            _bad("seed", self.seed, "an integer >= 0")
+        if not (isinstance(self.max_substeps, int) and 1 <= self.max_substeps <= 10**9):
+            _bad("max_substeps", self.max_substeps, "an integer in [1, 1e9]")
+
+    def key(self) -> str:
+        """SHA-256 of the parameters and the algorithm version (the cache key)."""
+        d = dataclasses.asdict(self)
+        d["algorithm"] = ALGORITHM
+        return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:32]
+
+    @property
+    def width(self) -> float:
+        """Box width [m]: the lattice pitch 2.1 r_max times nx."""
+        return self.nx * self.pitch
+
+    @property
+    def pitch(self) -> float:
+        return 2.1 * self.r * (1.0 + self.spread)
+
+
+@dataclass
+class Bed(SolverResult):
+    """A settled bed template.
+
+    Attributes
+    ----------
+    x : ndarray (N, 2)
+        Parcel centres [m], box [0, width] x [0, ...).
+    r : ndarray (N,)
+        Collision radii [m].
+    V : ndarray (N,)
+        Parcel volumes [m^3] after the rescaling (eq. 6.1 with ``alpha_cp``).
+    width, height : float
+        Box width and bed height (top of the highest parcel) [m].
+    phi_settled : float
+        Area fraction of the settled disks in the interior window [-].
+    alpha_cp : float
+        The packing used for the rescaling [-].
+    solid_fraction : float
+        sum(V)/(A d) in the interior window after the rescaling [-].
+    n_substeps : int
+        DEM sub-steps of the settling.
+    kinetic_energy : float
+        Final kinetic energy [J]; the rest criterion is ``ke_tol sum(M g r)``.
+    status, message
+        0 settled; -1 budget exhausted (message says when).
+    """
+
+    x: np.ndarray
+    r: np.ndarray
+    V: np.ndarray
+    width: float
+    height: float
+    phi_settled: float
+    alpha_cp: float
+    solid_fraction: float
+    n_substeps: int
+    kinetic_energy: float
+    status: int = 0
+    message: str = ""
+    depth: float = 0.01
+    rho_p: float = 2500.0
+
+    def parcels(self) -> Parcels:
+        """The template as parcels at rest."""
+        n = len(self.x)
+        return Parcels(x=self.x.copy(), v=np.zeros((n, 2)), w=np.zeros(n), V=self.V.copy(),
+                       r=self.r.copy(), rho_p=self.rho_p)
+
+
+def _window_fraction(x, area_disk, width, top, rmax):
+    """Fraction of the interior window [rmax, width - rmax] x [rmax, top - 3 rmax] covered by the
+    items of area ``area_disk`` whose centres lie in it (centre counting: unbiased on average)."""
+    lo_x, hi_x, lo_y, hi_y = rmax, width - rmax, rmax, top - 3 * rmax
+    if hi_x <= lo_x or hi_y <= lo_y:
+        return float("nan")
+    inside = (x[:, 0] >= lo_x) & (x[:, 0] < hi_x) & (x[:, 1] >= lo_y) & (x[:, 1] < hi_y)
+    return float(area_disk[inside].sum() / ((hi_x - lo_x) * (hi_y - lo_y)))
+
+
+def settle(pp: PackingParams) -> Bed:
+    """Settle a lattice under gravity (steps 1-3 of the module docstring); no cache."""
+    rng = np.random.default_rng(pp.seed)
+    n = pp.nx * pp.ny
+    r = pp.r * (1.0 + pp.spread * rng.uniform(-1.0, 1.0, n))
+    a = pp.pitch
+    i, j = np.meshgrid(np.arange(pp.nx), np.arange(pp.ny), indexing="ij")
+    i, j = i.ravel(), j.ravel()
+    # odd rows shifted by a quarter pitch, and a horizontal jitter within the free gap: no stacked
+    # columns (which friction would hold up at the square-lattice packing)
+    gap = 0.5 * a - r
+    jitter = gap * rng.uniform(-0.9, 0.9, n)
+    x = np.column_stack([(i + 0.5 + 0.25 * (j % 2 * 2 - 1)) * a + jitter, (j + 0.5) * a])
+    x[:, 0] = np.clip(x[:, 0], r * 1.01, pp.nx * a - r * 1.01)
+    p = Parcels.from_radii(x, r, pp.depth, rho_p=pp.rho_p, alpha_cp=1.0, alpha_d=1.0)  # true disks
+    H = pp.ny * a
+    dp = DEMParams.for_parcels(float(p.M.min()), float(r.min()), math.sqrt(2 * pp.g * H), overlap=0.1,
+                               restitution=0.1, mu=0.3)
+    width = pp.width
+    dem = DEM(dp, p, walls=[(0, 0.0, 1.0), (0, width, -1.0), (1, 0.0, 1.0)])
+    h = dem.dt_max()
+    ke_ref = pp.ke_tol * float(np.sum(p.M * pp.g * p.r))
+    steps, status, msg = 0, -1, ""
+    g = (0.0, -pp.g)
+    # at least the free-fall time of the lattice height before checking the criterion
+    t_min = math.sqrt(2 * H / pp.g)
+    while steps < pp.max_substeps:
+        for _ in range(pp.check_every):
+            dem.substep(h, accel=g)
+        steps += pp.check_every
+        if steps * h >= t_min and p.kinetic_energy() < ke_ref:
+            status, msg = 0, f"settled after {steps} DEM sub-steps ({steps * h:.4g} s)"
+            break
+    else:
+        msg = (f"packing: not at rest after the budget of {pp.max_substeps} DEM sub-steps "
+               f"(t = {steps * h:.4g} s, KE = {p.kinetic_energy():.3g} J > {ke_ref:.3g} J)")
+    top = float(np.max(p.x[:, 1] + p.r))
+    rmax = float(r.max())
+    phi = _window_fraction(p.x, np.pi * p.r**2, width, top, rmax)
+    alpha_cp = phi if pp.alpha_cp is None else pp.alpha_cp
+    V = parcel_volume(p.r, pp.depth, alpha_cp, pp.alpha_d)
+    sf = _window_fraction(p.x, V / pp.depth, width, top, rmax)
+    return Bed(x=p.x.copy(), r=p.r.copy(), V=V, width=width, height=top, phi_settled=phi,
+               alpha_cp=alpha_cp, solid_fraction=sf, n_substeps=steps,
+               kinetic_energy=p.kinetic_energy(), status=status, message=msg, depth=pp.depth,
+               rho_p=pp.rho_p)
+
+
+def cache_dir() -> Path:
+    """``$CAVITYPDE_CACHE``, else ``$XDG_CACHE_HOME/cavitypde``, else ``~/.cache/cavitypde``."""
+    env = os.environ.get("CAVITYPDE_CACHE")
+    if env:
+        return Path(env)
+    xdg = os.environ.get("XDG_CACHE_HOME")
+    return Path(xdg) / "cavitypde" if xdg else Path.home() / ".cache" / "cavitypde"
+
+
+_FIELDS = ("x", "r", "V", "width", "height", "phi_settled", "alpha_cp", "solid_fraction",
+           "n_substeps", "kinetic_energy", "status", "depth", "rho_p")
+
+
+def prepare_bed(pp: PackingParams, cache: bool = True) -> Bed:
+    """The settled template of ``pp``, from the cache when present (written there after settling).
+
+    Only a settled template (status 0) is cached.
+    """
+    path = cache_dir() / f"bed-{pp.key()}.npz"
+    if cache and path.is_file():
+        with np.load(path) as z:
+            d = {k: z[k] for k in _FIELDS}
+            msg = str(z["message"])
+        kw = {k: (v if v.ndim else v.item()) for k, v in d.items()}
+        return Bed(message=msg, **kw)
+    bed = settle(pp)
+    if cache and bed.status == 0:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(f".tmp{os.getpid()}.npz")
+        np.savez(tmp, message=np.array(bed.message), **{k: np.asarray(getattr(bed, k)) for k in _FIELDS})
+        os.replace(tmp, path)
+    return bed
+
+
+def clip_disk(parcels: Parcels, centre, radius) -> Parcels:
+    """The parcels whose centres lie within ``radius`` [m] of ``centre`` (a symmetric-case disk)."""
+    c = np.asarray(centre, float)
+    keep = np.hypot(parcels.x[:, 0] - c[0], parcels.x[:, 1] - c[1]) <= radius
+    out = parcels.copy()
+    out.keep(keep)
+    out.removed_mass, out.n_removed = 0.0, 0
+    return out
+
+
+def clip_bed(parcels: Parcels, height) -> Parcels:
+    """The parcels whose tops lie below ``height`` [m] (a buried-case bed of height H)."""
+    out = parcels.copy()
+    out.keep(parcels.x[:, 1] + parcels.r <= height)
+    out.removed_mass, out.n_removed = 0.0, 0
+    return out
