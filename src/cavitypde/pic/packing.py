@@ -182,14 +182,25 @@ class Bed(SolverResult):
                        r=self.r.copy(), rho_p=self.rho_p)
 
 
-def _window_fraction(x, area_disk, width, top, rmax):
+def _window_fraction(x, r, width, top, rmax, samples=300):
     """Fraction of the interior window [rmax, width - rmax] x [rmax, top - 3 rmax] covered by the
-    items of area ``area_disk`` whose centres lie in it (centre counting: unbiased on average)."""
+    disks (x, r), from a ``samples`` x ``samples`` grid of points (unbiased at the window edges, which
+    cut through disks; resolution error ~ perimeter/area x spacing/2 averages out)."""
+    from scipy.spatial import cKDTree
+
     lo_x, hi_x, lo_y, hi_y = rmax, width - rmax, rmax, top - 3 * rmax
     if hi_x <= lo_x or hi_y <= lo_y:
         return float("nan")
-    inside = (x[:, 0] >= lo_x) & (x[:, 0] < hi_x) & (x[:, 1] >= lo_y) & (x[:, 1] < hi_y)
-    return float(area_disk[inside].sum() / ((hi_x - lo_x) * (hi_y - lo_y)))
+    sx = lo_x + (np.arange(samples) + 0.5) * (hi_x - lo_x) / samples
+    sy = lo_y + (np.arange(samples) + 0.5) * (hi_y - lo_y) / samples
+    pts = np.column_stack([np.repeat(sx, samples), np.tile(sy, samples)])
+    tree = cKDTree(x)
+    covered = np.zeros(len(pts), bool)
+    for k, near in enumerate(tree.query_ball_point(pts, rmax)):
+        if near:
+            d = np.hypot(*(x[near] - pts[k]).T)
+            covered[k] = bool(np.any(d <= r[near]))
+    return float(covered.mean())
 
 
 def settle(pp: PackingParams) -> Bed:
@@ -230,10 +241,10 @@ def settle(pp: PackingParams) -> Bed:
                f"(t = {steps * h:.4g} s, KE = {p.kinetic_energy():.3g} J > {ke_ref:.3g} J)")
     top = float(np.max(p.x[:, 1] + p.r))
     rmax = float(r.max())
-    phi = _window_fraction(p.x, np.pi * p.r**2, width, top, rmax)
+    phi = _window_fraction(p.x, p.r, width, top, rmax)
     alpha_cp = phi if pp.alpha_cp is None else pp.alpha_cp
     V = parcel_volume(p.r, pp.depth, alpha_cp, pp.alpha_d)
-    sf = _window_fraction(p.x, V / pp.depth, width, top, rmax)
+    sf = phi * pp.alpha_d / alpha_cp          # every parcel's V/d is alpha_d/alpha_cp of its disk
     return Bed(x=p.x.copy(), r=p.r.copy(), V=V, width=width, height=top, phi_settled=phi,
                alpha_cp=alpha_cp, solid_fraction=sf, n_substeps=steps,
                kinetic_energy=p.kinetic_energy(), status=status, message=msg, depth=pp.depth,
