@@ -37,12 +37,16 @@ def _single(d_p, gravity=(0.0, 0.0), u=0.0, two_way=False, bc="periodic", depth=
 
 
 def _K_over_M(pp, p, st, slip):
-    """Drag rate K/M [1/s] the parcel sees at its (fixed) deposited alpha_g, at ``slip`` [m/s]."""
-    from cavitypde.pic.mapping import gas_fraction, interpolate
+    """Drag rate [1/s] of a lone parcel at ``slip`` [m/s]: the cell law beta_c at each kernel cell's
+    deposited alpha_g, shared by volume, sum_c S_c beta_c/(alpha_s,c rho_p) (coupling docstring)."""
+    from cavitypde.pic.mapping import gas_fraction, stencil
 
-    a, _, _ = gas_fraction(p.x, p.V, st.grid, pp.alpha_g_min)
-    aj = float(interpolate(a, p.x, st.grid)[0])
-    return blended_beta(aj, RHO, slip, pp.d_p, pp.mu_g) / ((1 - aj) * pp.rho_p)
+    a, a_s, _ = gas_fraction(p.x, p.V, st.grid, pp.alpha_g_min)
+    idx, w = stencil(p.x, st.grid)
+    keep = w[0] > 0
+    c = idx[0][keep]
+    beta = blended_beta(a.ravel()[c], RHO, slip, pp.d_p, pp.mu_g)
+    return float(np.sum(w[0][keep] * beta / (a_s.ravel()[c] * pp.rho_p)))
 
 
 def test_parcel_relaxes_along_the_drag_ode():
@@ -107,18 +111,19 @@ def test_stiff_drag_is_stable():
 def test_drag_exchange_kernel_two_body_solution():
     """One parcel, one cell: the slip decays at lambda = K/M + K/m_g and momentum is exchanged
     exactly (the same numbers on both sides)."""
-    K, M, m = np.array([3.0]), np.array([2.0]), np.array([0.5])
+    K, M, m = 3.0, 2.0, np.array([0.5])
     idx = np.zeros((1, 9), dtype=np.intp)
-    wt = np.zeros((1, 9))
-    wt[0, 4] = 1.0
+    k = np.zeros((1, 9))
+    k[0, 4] = K
+    rate = np.full((1, 9), K / M)
     u = np.array([[1.0], [0.0]])
     v = np.array([[0.0, 0.0]])
     dt = 0.7
-    J = drag_exchange(K, M, idx, wt, u, v, m, K * 1.0, dt).sum(axis=1)
-    lam = 3.0 / 2.0 + 3.0 / 0.5
-    mu = 1.0 / (1 / 2.0 + 1 / 0.5)
+    J = drag_exchange(k, rate, idx, u, v, m, np.array([K]), dt).sum(axis=1)
+    lam = K / M + K / 0.5
+    mu = 1.0 / (1 / M + 1 / 0.5)
     assert J[0, 0] == pytest.approx(mu * (1 - math.exp(-lam * dt)), rel=1e-14)
-    v_new, u_new = J[0, 0] / M[0], 1.0 - J[0, 0] / m[0]
+    v_new, u_new = J[0, 0] / M, 1.0 - J[0, 0] / m[0]
     assert u_new - v_new == pytest.approx(math.exp(-lam * dt), rel=1e-13)
 
 

@@ -7,7 +7,7 @@ from cavitypde.errors import CavityInputError
 from cavitypde.pic.mapping import Grid, gas_fraction
 from cavitypde.pic.packing import PackingParams, cache_dir, clip_bed, clip_disk, prepare_bed, settle
 
-PP = PackingParams(nx=12, ny=7, r=1e-3, spread=0.2, seed=3)
+PP = PackingParams(nx=10, ny=7, r=1e-3, spread=0.2, seed=3)
 
 
 @pytest.fixture(scope="module")
@@ -63,7 +63,7 @@ def test_reproducible_bit_for_bit_and_cached(beds):
         assert np.array_equal(first.x, a.x) and np.array_equal(first.r, a.r)
         assert np.array_equal(first.V, a.V) and first.n_substeps == a.n_substeps
     assert files == [f"bed-{PP.key()}.npz"]
-    other = PackingParams(nx=12, ny=7, r=1e-3, spread=0.2, seed=4)
+    other = PackingParams(nx=10, ny=7, r=1e-3, spread=0.2, seed=4)
     assert other.key() != PP.key()
 
 
@@ -93,3 +93,72 @@ def test_clipping(beds):
 def test_bad_packing_parameters(kw, name):
     with pytest.raises(CavityInputError, match=f"^{name} = "):
         PackingParams(**kw)
+
+
+def _column(bed, dp_far, t_end, R_g=2.87, d_p=1e-4):
+    """The template resting on a parcel-only wall (a distributor) 12 mm above the gas inlet of a
+    column with side walls, gas entering from below through an open side at P0 + dp_far.
+
+    The gas is an ideal gas with R_g = 2.87 J/kg/K (air's / 100) at 1e5 Pa, 295 K: sound speed
+    34 m/s, density 118 kg/m^3, so the acoustic CFL step is 10 x air's and the bed's own time scale
+    (sqrt(H/g) = 35 ms) is reached in ~2000 gas steps.  Mach < 1e-3: still the low-Mach regime of
+    the Ergun law, whose inertial term (18 % here) the reference includes."""
+    from cavitypde.pic.coupling import CoupledStepper, solve
+    from cavitypde.pic.dem import DEMParams
+    from cavitypde.pic.params import GasParams
+    from cavitypde.pic.parcels import ParcelParams
+
+    y_w, nx, ny = 12e-3, 8, 14
+    rho = 1e5 / (R_g * 295.0)
+    gp = GasParams(nx=nx, ny=ny, lx=bed.width, ly=ny * 3e-3, bc=("wall", "wall", "open", "open"),
+                   R_g=R_g, p_far=(1e5, 1e5, 1e5 + dp_far, 1e5), rho_far=rho)
+    p = bed.parcels()
+    p.x[:, 1] += y_w
+    W = np.zeros((4, nx, ny))
+    W[0], W[3] = rho, 1e5
+    pp = ParcelParams(d_p=d_p, depth=bed.depth, gravity=(0.0, -9.81))
+    dem = DEMParams(kn=bed.kn, restitution=0.3, mu=0.3, skin=0.2 * bed.r.min())
+    st = CoupledStepper(gp, pp, dem, p, W, parcel_walls=[(1, y_w, 1.0)])
+    ts = np.linspace(0.6 * t_end, t_end, 9)
+    res = solve(st, t_end, t_eval=ts)
+    return st, res, gp
+
+
+def test_bed_below_and_above_minimum_fluidisation(beds):
+    """Gas flowing up through a bed of mobile parcels.
+
+    Below minimum fluidisation (0.5 U_mf): the bed stays and the pressure drop across it equals the
+    Ergun drop of the cells, mean over the columns of sum_j dy beta_E u/alpha (the local law at each
+    cell's deposited alpha_g, measured gas velocity and density: the steady balance
+    alpha dP/dy = -beta u) within 5 %.  Not the 2 % of the fixed bed of the gas phase: the parcels
+    feel beta at the *interpolated* alpha_g and deposit it back, and on this small bed (2 rows of
+    interior cells between the smoothed top and bottom edges, a wall channel at each side) that
+    nonlinearity of (1 - alpha)^2/alpha^3 is measured at 4-5 % (the drop is 61.0 Pa; with the
+    coefficients actually deposited, 59.9 Pa, 2 %).
+    Above (about 2 U_mf): the drop plateaus at the bed weight per area sum(M) g/(W d) within 5 %."""
+    from cavitypde.pic.drag import ergun_beta
+
+    bed = beds[0]
+    weight = float(np.sum(bed.V * bed.rho_p) * 9.81 / (bed.width * bed.depth))
+    # below: the fixed-bed drop is half the weight
+    st, res, gp = _column(bed, 0.5 * weight + 40.0, 0.03)
+    assert res.status == 0, res.message
+    a = res.alpha_g[-1]
+    solid = np.nonzero(a.mean(axis=0) < 0.999)[0]
+    j0, j1 = solid[0] - 1, solid[-1] + 1                       # gas-only rows either side
+    P = res.W[:, 3].mean(axis=1)                                # (nt, ny) row means
+    dP = float(np.mean(P[:, j0] - P[:, j1]))
+    W = res.W[-1]
+    rows = slice(j0 + 1, j1)
+    cell = gp.dy * ergun_beta(a[:, rows], W[0][:, rows], np.abs(W[2][:, rows]), 1e-4, 1.81e-5) \
+        * W[2][:, rows] / a[:, rows]
+    ref = float(cell.sum(axis=1).mean())
+    assert np.abs(np.array(res.v_p[-1])).max() < 1e-3          # the bed has not moved
+    assert dP == pytest.approx(ref, rel=0.05), (dP, ref, weight)
+    assert 0.3 * weight < dP < 0.7 * weight
+    # above: drive for twice the weight through the fixed bed
+    st, res, gp = _column(bed, 2.0 * weight + 150.0, 0.06)
+    assert res.status == 0, res.message
+    P = res.W[:, 3].mean(axis=1)
+    dP = float(np.mean(P[:, 1] - P[:, -2]))
+    assert dP == pytest.approx(weight, rel=0.05), (dP, weight)

@@ -17,19 +17,21 @@ One coupled step of size dt (the gas CFL step, also bounded so that no parcel cr
 Drag exchange
 -------------
 A parcel j (volume V_j, mass M_j) and the gas of cell c share the weight S_jc of the kernel.  The
-drag per slip of parcel j is K_j = V_j beta_j/(1 - alpha_g), beta_j from :mod:`cavitypde.pic.drag`
-at the interpolated gas state and slip, so that sum_j S_jc K_j/V_cell = beta of the cell, the
-coefficient of f_d = -beta (u_g - u_p) in (2.2).  The pair (j, c) is a two-body problem: the parcel's
-share S_jc M_j, the gas share m_c S_jc K_j/K_c (m_c the gas mass of the cell, K_c = sum_j S_jc K_j),
-coupled by k = S_jc K_j.  Its slip w = u_c - v_j obeys
+drag coefficient is the cell's, beta_c from :mod:`cavitypde.pic.drag` at the cell's alpha_g, gas
+density and slip |u_c - u_p,c| (u_p,c the deposited solid velocity), the coefficient of
+f_d = -beta (u_g - u_p) in (2.2); it is shared among the parcels by their deposited volume: the pair
+(j, c) has the drag per slip k_jc = S_jc V_j beta_c/alpha_s,c, so that sum_j k_jc = beta_c V_cell
+exactly (the Eulerian drag of the cell, as in the fixed bed of the gas phase).  The pair is a two-body
+problem: the parcel's share S_jc M_j, the gas share m_c k_jc/K_c (m_c the gas mass of the cell,
+K_c = sum_j k_jc), coupled by k_jc.  Its slip w = u_c - v_j obeys
 
-    dw/dt = -lambda w + (a_g,c - a_p,j),     lambda = K_c/m_c + K_j/M_j,
+    dw/dt = -lambda w + (a_g,c - a_p,j),   lambda = K_c/m_c + beta_c/(alpha_s,c rho_p),
 
 (a_g, a_p the non-drag accelerations of gas and parcel, taken from the previous step: gas from its
 measured momentum change less the drag, parcel from gravity, the pressure and the mean contact force),
 solved exactly over dt; the momentum the parcel gains is
 
-    J_jc = S_jc K_j [w_eq dt + (w_0 - w_eq) (1 - exp(-lambda dt))/lambda],   w_eq = (a_g - a_p)/lambda,
+    J_jc = k_jc [w_eq dt + (w_0 - w_eq) (1 - exp(-lambda dt))/lambda],   w_eq = (a_g - a_p)/lambda,
 
 and the gas of cell c loses exactly the same J_jc (the same numbers, summed once per side: the
 exchange is exact to round-off).  Each pair relaxes towards its equilibrium slip without overshoot for
@@ -53,29 +55,29 @@ from cavitypde.errors import CavityInputError
 from cavitypde.pic import drag as drag_law
 from cavitypde.pic.dem import DEM
 from cavitypde.pic.gas import GasStepper, conserved
-from cavitypde.pic.mapping import Grid, deposit, gas_fraction, interpolate, pressure_gradient, stencil
+from cavitypde.pic.mapping import Grid, deposit, gas_fraction, interpolate, pressure_gradient, stencil  # noqa: F401
 from cavitypde.result import SolverResult
 
 __all__ = ["drag_exchange", "CoupledStepper", "PicResult", "solve"]
 
 
-def drag_exchange(K, M, idx, wt, u_cells, v, m_cells, K_cells, dt, a_rel=None, two_way=True):
-    """Momentum [N s] each parcel gains from the gas over ``dt`` (see the module docstring).
+def drag_exchange(k, rate_p, idx, u_cells, v, m_cells, K_cells, dt, a_rel=None, two_way=True):
+    """Momentum [N s] each parcel-cell pair moves from the gas to the parcel over ``dt``.
 
     Parameters
     ----------
-    K : ndarray (N,)
-        Drag per slip of each parcel [kg/s].
-    M : ndarray (N,)
-        Parcel masses [kg].
-    idx, wt : ndarray (N, 9)
-        Kernel stencil (:func:`cavitypde.pic.mapping.stencil`).
+    k : ndarray (N, 9)
+        Drag per slip of each pair [kg/s] (zero outside the kernel).
+    rate_p : ndarray (N, 9)
+        k over the parcel's share of the pair, k/(S M) [1/s].
+    idx : ndarray (N, 9)
+        Flat cell indices of the pairs (:func:`cavitypde.pic.mapping.stencil`).
     u_cells : ndarray (2, ncells)
-        Gas velocity of each cell [m/s] (flattened cells).
+        Gas velocity of each cell [m/s].
     v : ndarray (N, 2)
         Parcel velocities [m/s].
     m_cells, K_cells : ndarray (ncells,)
-        Gas mass [kg] and deposited drag per slip [kg/s] of each cell.
+        Gas mass [kg] and total drag per slip sum of k [kg/s] of each cell.
     dt : float
         Step [s].
     a_rel : ndarray (N, 9, 2), optional
@@ -89,16 +91,17 @@ def drag_exchange(K, M, idx, wt, u_cells, v, m_cells, K_cells, dt, a_rel=None, t
         Pair impulses on the parcels; the gas of cell ``idx[j, k]`` receives ``-Jp[j, k]``.
     """
     w0 = np.moveaxis(u_cells[:, idx], 0, -1) - v[:, None, :]          # (N, 9, 2)
-    lam = (K / M)[:, None]
+    lam = rate_p
     if two_way:
         lam = lam + K_cells[idx] / m_cells[idx]
     x = lam * dt
     # (1 - exp(-x))/x, = 1 at x = 0
-    phi = np.where(x > 1e-12, -np.expm1(-x) / np.where(x > 1e-12, x, 1.0), 1.0 - 0.5 * x)
-    coef = (wt * K[:, None] * dt)[:, :, None]
+    safe = np.where(x > 1e-12, x, 1.0)
+    phi = np.where(x > 1e-12, -np.expm1(-x) / safe, 1.0 - 0.5 * x)
+    coef = (k * dt)[:, :, None]
     if a_rel is None:
         return coef * (w0 * phi[:, :, None])
-    w_eq = a_rel / lam[:, :, None]
+    w_eq = a_rel / np.where(lam > 0, lam, np.inf)[:, :, None]
     return coef * (w_eq + (w0 - w_eq) * phi[:, :, None])
 
 
@@ -215,6 +218,7 @@ class CoupledStepper:
         p, g = self.p, self.grid
         st = stencil(p.x, g)
         alpha, a_s, n = gas_fraction(p.x, p.V, g, self.pp.alpha_g_min, st)
+        self._a_s = a_s
         self.n_alpha_clip += n
         vol = deposit(p.x, p.V, g, st)
         mom = deposit(p.x, p.V[:, None] * p.v, g, st)
@@ -259,25 +263,29 @@ class CoupledStepper:
         f_d = q_d = None
         J = np.zeros((n, 2))
         if n:
-            a_j = interpolate(alpha, p.x, g, self._st)
-            rho_j = interpolate(W[0], p.x, g, self._st)
-            ug_j = interpolate(W[1:3], p.x, g, self._st)
-            slip = np.hypot(ug_j[:, 0] - p.v[:, 0], ug_j[:, 1] - p.v[:, 1])
-            beta = drag_law.blended_beta(a_j, rho_j, slip, pp.d_p, pp.mu_g)
-            K = p.V * beta / np.maximum(1.0 - a_j, 1e-12)
-            K_c = np.bincount(idx.ravel(), (wt * K[:, None]).ravel(), nc)
+            # the cell drag law at the cell's alpha_g, density and slip against the mean solid
+            # velocity u_p, shared among the parcels by their deposited volume
+            slip = np.hypot(W[1] - up[0], W[2] - up[1])
+            beta = drag_law.blended_beta(alpha, W[0], slip, pp.d_p, pp.mu_g)
+            a_s = self._a_s
+            per = np.where(a_s > 0, beta / np.where(a_s > 0, a_s, 1.0), 0.0).ravel()   # [kg m^-3 s^-1]
+            k = wt * p.V[:, None] * per[idx]                    # pair drag per slip [kg/s]
+            fl = idx.ravel()
+            K_c = np.bincount(fl, k.ravel(), nc)
+            rate_p = per[idx] / pp.rho_p                        # k/(S M) [1/s]
             m_c = (self.U[0] * Vc).ravel()
+            if self.fixed:
+                rate_p = np.zeros_like(rate_p)
             a_p = self.parcel_accel() if not self.fixed else np.zeros((n, 2))
             a_rel = np.moveaxis(self.a_gas[:, idx], 0, -1) - a_p[:, None, :]
             two_way = pp.two_way
-            Jp = drag_exchange(K, np.full(n, np.inf) if self.fixed else p.M, idx, wt,
-                               W[1:3].reshape(2, -1), p.v, m_c, K_c, dt, a_rel, two_way)
+            Jp = drag_exchange(k, rate_p, idx, W[1:3].reshape(2, -1), p.v, m_c, K_c, dt, a_rel,
+                               two_way)
             J = Jp.sum(axis=1)
             if two_way:
-                fl = idx.ravel()
                 f_d = np.empty((2, gp.nx, gp.ny))
-                for k in (0, 1):
-                    f_d[k] = -np.bincount(fl, Jp[:, :, k].ravel(), nc).reshape(gp.nx, gp.ny)
+                for c in (0, 1):
+                    f_d[c] = -np.bincount(fl, Jp[:, :, c].ravel(), nc).reshape(gp.nx, gp.ny)
                 f_d /= Vc * dt
                 vbar = p.v if self.fixed else p.v + 0.5 * J / p.M[:, None]
                 work = np.einsum("pkd,pd->pk", Jp, vbar)

@@ -158,6 +158,9 @@ class Bed(SolverResult):
         Final kinetic energy [J]; the rest criterion is ``ke_tol sum(M g r)``.
     status, message
         0 settled; -1 budget exhausted (message says when).
+    kn : float
+        Contact stiffness of the settling [N/m] (a run that starts from the template with this
+        stiffness starts at rest).
     """
 
     x: np.ndarray
@@ -174,6 +177,7 @@ class Bed(SolverResult):
     message: str = ""
     depth: float = 0.01
     rho_p: float = 2500.0
+    kn: float = 0.0
 
     def parcels(self) -> Parcels:
         """The template as parcels at rest."""
@@ -194,12 +198,10 @@ def _window_fraction(x, r, width, top, rmax, samples=300):
     sx = lo_x + (np.arange(samples) + 0.5) * (hi_x - lo_x) / samples
     sy = lo_y + (np.arange(samples) + 0.5) * (hi_y - lo_y) / samples
     pts = np.column_stack([np.repeat(sx, samples), np.tile(sy, samples)])
-    tree = cKDTree(x)
+    tree = cKDTree(pts)
     covered = np.zeros(len(pts), bool)
-    for k, near in enumerate(tree.query_ball_point(pts, rmax)):
-        if near:
-            d = np.hypot(*(x[near] - pts[k]).T)
-            covered[k] = bool(np.any(d <= r[near]))
+    for k in range(len(x)):
+        covered[tree.query_ball_point(x[k], r[k])] = True
     return float(covered.mean())
 
 
@@ -248,7 +250,7 @@ def settle(pp: PackingParams) -> Bed:
     return Bed(x=p.x.copy(), r=p.r.copy(), V=V, width=width, height=top, phi_settled=phi,
                alpha_cp=alpha_cp, solid_fraction=sf, n_substeps=steps,
                kinetic_energy=p.kinetic_energy(), status=status, message=msg, depth=pp.depth,
-               rho_p=pp.rho_p)
+               rho_p=pp.rho_p, kn=dp.kn)
 
 
 def cache_dir() -> Path:
@@ -261,7 +263,7 @@ def cache_dir() -> Path:
 
 
 _FIELDS = ("x", "r", "V", "width", "height", "phi_settled", "alpha_cp", "solid_fraction",
-           "n_substeps", "kinetic_energy", "status", "depth", "rho_p")
+           "n_substeps", "kinetic_energy", "status", "depth", "rho_p", "kn")
 
 
 def prepare_bed(pp: PackingParams, cache: bool = True) -> Bed:
