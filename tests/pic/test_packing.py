@@ -133,8 +133,9 @@ def test_bed_below_and_above_minimum_fluidisation(beds):
     alpha dP/dy = -beta u) within 5 %.  Not the 2 % of the fixed bed of the gas phase: the parcels
     feel beta at the *interpolated* alpha_g and deposit it back, and on this small bed (2 rows of
     interior cells between the smoothed top and bottom edges, a wall channel at each side) that
-    nonlinearity of (1 - alpha)^2/alpha^3 is measured at 4-5 % (the drop is 61.0 Pa; with the
-    coefficients actually deposited, 59.9 Pa, 2 %).
+    nonlinearity of (1 - alpha)^2/alpha^3 was measured at 4-5 % when the parcels took beta at their
+    interpolated alpha_g; with the cell law shared by volume (the coupling's design) it is the gas
+    phase's own discretisation error).
     Above (about 2 U_mf): the drop plateaus at the bed weight per area sum(M) g/(W d) within 5 %."""
     from cavitypde.pic.drag import ergun_beta
 
@@ -157,7 +158,7 @@ def test_bed_below_and_above_minimum_fluidisation(beds):
     assert dP == pytest.approx(ref, rel=0.05), (dP, ref, weight)
     assert 0.3 * weight < dP < 0.7 * weight
     # above: drive for twice the weight through the fixed bed
-    st, res, gp = _column(bed, 2.0 * weight + 150.0, 0.06)
+    st, res, gp = _column(bed, 2.0 * weight + 150.0, 0.02)   # measured 1.008 ... 0.996 of it
     assert res.status == 0, res.message
     P = res.W[:, 3].mean(axis=1)
     dP = float(np.mean(P[:, 1] - P[:, -2]))
