@@ -130,12 +130,9 @@ def test_bed_below_and_above_minimum_fluidisation(beds):
     Below minimum fluidisation (0.5 U_mf): the bed stays and the pressure drop across it equals the
     Ergun drop of the cells, mean over the columns of sum_j dy beta_E u/alpha (the local law at each
     cell's deposited alpha_g, measured gas velocity and density: the steady balance
-    alpha dP/dy = -beta u) within 5 %.  Not the 2 % of the fixed bed of the gas phase: the parcels
-    feel beta at the *interpolated* alpha_g and deposit it back, and on this small bed (2 rows of
-    interior cells between the smoothed top and bottom edges, a wall channel at each side) that
-    nonlinearity of (1 - alpha)^2/alpha^3 was measured at 4-5 % when the parcels took beta at their
-    interpolated alpha_g; with the cell law shared by volume (the coupling's design) it is the gas
-    phase's own discretisation error).
+    alpha dP/dy = -beta u) within 2 %, the discretisation error accepted for the fixed bed of the
+    gas phase (``verify packed-bed``).  Measured: 62.67 Pa (mean over 18-30 ms, +-1 Pa of residual
+    oscillation) against 61.62 Pa, +1.7 %; the Di Felice part of the blend adds 0.5 %.
     Above (about 2 U_mf): the drop plateaus at the bed weight per area sum(M) g/(W d) within 5 %."""
     from cavitypde.pic.drag import ergun_beta
 
@@ -155,7 +152,7 @@ def test_bed_below_and_above_minimum_fluidisation(beds):
         * W[2][:, rows] / a[:, rows]
     ref = float(cell.sum(axis=1).mean())
     assert np.abs(np.array(res.v_p[-1])).max() < 1e-3          # the bed has not moved
-    assert dP == pytest.approx(ref, rel=0.05), (dP, ref, weight)
+    assert dP == pytest.approx(ref, rel=0.02), (dP, ref, weight)
     assert 0.3 * weight < dP < 0.7 * weight
     # above: drive for twice the weight through the fixed bed
     st, res, gp = _column(bed, 2.0 * weight + 150.0, 0.02)   # measured 1.008 ... 0.996 of it
