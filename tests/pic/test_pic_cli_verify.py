@@ -51,6 +51,12 @@ def test_failing_check_exits_nonzero(tmp_path):
     ["verify", "all", "--cfl", "-0.1"],
     ["verify", "sod-x", "--cells", "4"],
     ["verify", "all", "--cells", "10"],
+    ["verify", "sod-x", "--cfl", "1e-300"],
+    ["verify", "all", "--cfl", "0.01"],
+    ["verify", "sod-x", "--cells", "100000"],
+    ["verify", "blast2d", "--cells", "100000"],
+    ["verify", "all", "--cells", "100000"],
+    ["verify", "dem-collision", "--cells", "5"],
 ])
 def test_bad_input_one_line_exit_2(argv, capsys, tmp_path):
     assert main(argv + ["--out", str(tmp_path / "o")]) == 2
@@ -68,3 +74,38 @@ def test_non_integer_cells_is_one_line_usage_error(capsys):
     cap = capsys.readouterr()
     err = cap.err.strip()
     assert cap.out == "" and "\n" not in err and "--cells" in err and "'abc'" in err
+
+
+def test_2d_problem_writes_vtu_with_units(tmp_path):
+    import meshio
+
+    out = tmp_path / "q"
+    assert main(["verify", "conservation", "--cells", "6", "--out", str(out)]) == 0
+    mesh = meshio.read(out / "field.vtu")
+    names = set(mesh.cell_data)
+    assert {"rho_kg_m3", "P_Pa", "u_m_s", "T_K", "alpha_g"} <= names
+    assert len(mesh.cell_data["P_Pa"][0]) == 36
+    assert "field" not in json.loads((out / "result.json").read_text())
+
+
+def test_failed_check_says_why(tmp_path, capsys):
+    from cavitypde.verify.common import record
+
+    def low_order(cells=None):
+        return record("low-order", 0.40, 0.75, "observed order", {"x": [0.0, 1.0], "y": [1.0, 2.0]},
+                      [("x", [("y", "-", "y")], "y")], kind="order")
+
+    verify.register("low-order-test", low_order)
+    try:
+        assert main(["verify", "low-order-test", "--out", str(tmp_path / "lo")]) == 1
+        out = capsys.readouterr().out
+        assert "FAILED: order 0.4 < 0.75" in out and "order" in out.splitlines()[1]
+    finally:
+        verify.PROBLEMS.pop("low-order-test")
+
+
+def test_particle_problems_pass():
+    r = verify.run("dem-collision")
+    assert r["passed"] and r["error"] < 0.01 and r["elastic_energy_error"] < 1e-6
+    r = verify.run("coupled-momentum", 4)
+    assert r["passed"] and r["error"] < 1e-13 and r["parcel_mass_exact"]

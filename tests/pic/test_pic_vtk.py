@@ -26,11 +26,11 @@ def test_roundtrip_through_meshio(tmp_path):
         cd = {n: v[0] for n, v in mesh.cell_data.items()}
         # x-fastest cell numbering: reshape (ny, nx) and transpose back to [i, j]
         back = lambda a: np.asarray(a).reshape(4, 6).T
-        np.testing.assert_array_equal(back(cd["rho"]), res.rho[k])
-        np.testing.assert_array_equal(back(cd["P"]), res.p[k])
-        np.testing.assert_array_equal(back(cd["u"][:, 0]), res.u[k])
-        np.testing.assert_array_equal(back(cd["u"][:, 1]), res.v[k])
-        np.testing.assert_allclose(back(cd["T"]), res.T[k], rtol=1e-15)
+        np.testing.assert_array_equal(back(cd["rho_kg_m3"]), res.rho[k])
+        np.testing.assert_array_equal(back(cd["P_Pa"]), res.p[k])
+        np.testing.assert_array_equal(back(cd["u_m_s"][:, 0]), res.u[k])
+        np.testing.assert_array_equal(back(cd["u_m_s"][:, 1]), res.v[k])
+        np.testing.assert_allclose(back(cd["T_K"]), res.T[k], rtol=1e-15)
         np.testing.assert_array_equal(back(cd["alpha_g"]), res.alpha_g)
         assert mesh.points.shape == (35, 3)
         assert mesh.points[:, 0].min() == 0.1
@@ -49,4 +49,4 @@ def test_pvd_opens_in_pyvista(tmp_path):
     reader.set_active_time_value(res.t[-1])
     mesh = reader.read()[0]
     assert mesh.n_cells == 24
-    assert np.allclose(np.sort(mesh.cell_data["P"]), np.sort(res.p[-1].ravel()))
+    assert np.allclose(np.sort(mesh.cell_data["P_Pa"]), np.sort(res.p[-1].ravel()))

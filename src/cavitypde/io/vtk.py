@@ -7,7 +7,8 @@ collection file ``<prefix>.pvd`` listing them with their times::
     out/gas_0000.vtu  (t = 0)
     out/gas_0001.vtu  ...
 
-Cell data: ``rho`` [kg/m^3], ``u`` (3 components, z = 0) [m/s], ``P`` [Pa], ``T`` [K], ``alpha_g`` [-].
+Cell data, the unit in each name: ``rho_kg_m3`` [kg/m^3], ``u_m_s`` (3 components, z = 0) [m/s],
+``P_Pa`` [Pa], ``T_K`` [K], ``alpha_g`` [-].
 Cells are numbered x-fastest: cell (i, j) is number j nx + i; points are the grid nodes at z = 0.
 """
 
@@ -41,8 +42,19 @@ def gas_cell_data(W, alpha_g, R_g):
     """Cell-data dict of one primitive state W (4, nx, ny)."""
     rho, u, v, p = W
     vel = np.column_stack([_cell(u), _cell(v), np.zeros(u.size)])
-    return {"rho": _cell(rho), "u": vel, "P": _cell(p), "T": _cell(p / (rho * R_g)),
+    return {"rho_kg_m3": _cell(rho), "u_m_s": vel, "P_Pa": _cell(p), "T_K": _cell(p / (rho * R_g)),
             "alpha_g": _cell(alpha_g)}
+
+
+def write_gas_field(path, x_edges, y_edges, W, alpha_g, R_g):
+    """Write one primitive state W (4, nx, ny) as a single ``.vtu`` file at ``path``."""
+    import meshio
+
+    points, quads = grid_mesh(x_edges, y_edges)
+    data = gas_cell_data(W, np.asarray(alpha_g, float), R_g)
+    mesh = meshio.Mesh(points, [("quad", quads)], cell_data={n: [v] for n, v in data.items()})
+    meshio.write(path, mesh, binary=True)
+    return Path(path)
 
 
 def write_gas_series(folder, x_edges, y_edges, times, states, alpha_g, R_g, prefix="gas"):

@@ -23,23 +23,46 @@ PROBLEMS = {
     "conservation": "cavitypde.verify.conservation:run",
     "injection": "cavitypde.verify.injection:run",
     "packed-bed": "cavitypde.verify.packed_bed:run",
+    "dem-collision": "cavitypde.verify.particles:run_collision",
+    "drag-settling": "cavitypde.verify.particles:run_settling",
+    "coupled-momentum": "cavitypde.verify.particles:run_momentum",
 }
 
 
 #: smallest ``--cells`` each problem accepts (checked before any problem runs)
 MIN_CELLS = {"sod-x": 8, "sod-y": 8, "smooth": 16, "blast2d": 20, "quiescent-bed": 4,
-             "conservation": 4, "injection": 3, "packed-bed": 20}
+             "conservation": 4, "injection": 3, "packed-bed": 20, "dem-collision": 20,
+             "drag-settling": 2, "coupled-momentum": 4}
+#: largest ``--cells`` (bounded work: each is a run of minutes at most on a 2-core machine; a
+#: refinement study runs up to 2x its ``--cells``)
+MAX_CELLS = {"sod-x": 4000, "sod-y": 4000, "smooth": 256, "blast2d": 300, "quiescent-bed": 256,
+             "conservation": 256, "injection": 256, "packed-bed": 2000, "dem-collision": 2000,
+             "drag-settling": 64, "coupled-momentum": 64}
+#: smallest ``--cfl`` accepted: the step count grows as 1/cfl
+CFL_MIN = 0.05
 
 
 def check_cells(name, cells):
-    """CavityInputError unless ``cells`` is None or a positive integer >= the problem's minimum."""
+    """CavityInputError unless ``cells`` is None or an integer in the problem's range."""
     if cells is None:
         return
     if not isinstance(cells, int) or isinstance(cells, bool) or cells <= 0:
         raise CavityInputError(f"--cells = {cells!r} is out of range: accepted a positive integer")
     lo = MIN_CELLS.get(name, 1)
+    hi = MAX_CELLS.get(name)
     if cells < lo:
         raise CavityInputError(f"--cells = {cells} is out of range: accepted >= {lo} for {name}")
+    if hi is not None and cells > hi:
+        raise CavityInputError(f"--cells = {cells} is out of range: accepted <= {hi} for {name} "
+                               "(bounded work)")
+
+
+def check_cfl(cfl):
+    """CavityInputError unless ``cfl`` is None or in [CFL_MIN, 1]."""
+    if cfl is None:
+        return
+    if isinstance(cfl, bool) or not isinstance(cfl, (int, float)) or not CFL_MIN <= cfl <= 1.0:
+        raise CavityInputError(f"--cfl = {cfl!r} is out of range: accepted {CFL_MIN} <= cfl <= 1")
 
 
 def register(name, func):
@@ -63,6 +86,7 @@ def run(name, cells=None, cfl=None):
     """Run problem ``name`` at ``cells`` (None: its default size) and Courant number ``cfl`` (None:
     the problem's own); returns its result dict."""
     check_cells(name, cells)
+    check_cfl(cfl)
     if cfl is not None:
         return get(name)(cells=cells, cfl=cfl)
     return get(name)(cells=cells)
@@ -70,11 +94,12 @@ def run(name, cells=None, cfl=None):
 
 def summary(res):
     """The JSON-able part of a result (without the profile and the plot recipe)."""
-    return {k: v for k, v in res.items() if k not in ("profile", "plot")}
+    return {k: v for k, v in res.items() if k not in ("profile", "plot", "field")}
 
 
 def write_outputs(res, folder):
-    """Write ``result.json``, ``profile.csv`` and ``figure.png`` of a result into ``folder``."""
+    """Write ``result.json``, ``profile.csv`` and ``figure.png`` of a result into ``folder``, and
+    ``field.vtu`` (final gas state, field names with units) for a 2-D problem."""
     from cavitypde.io.output import write_csv, write_json
     from cavitypde.verify.common import plot_result
 
@@ -83,3 +108,8 @@ def write_outputs(res, folder):
     write_json(folder / "result.json", summary(res))
     write_csv(folder / "profile.csv", res["profile"])
     plot_result(res, folder / "figure.png")
+    f = res.get("field")
+    if f is not None:
+        from cavitypde.io.vtk import write_gas_field
+
+        write_gas_field(folder / "field.vtu", f["x_edges"], f["y_edges"], f["W"], f["alpha_g"], f["R_g"])

@@ -31,7 +31,7 @@ import numpy as np
 from cavitypde.errors import CavityInputError, SolverFailure
 from cavitypde.pic.gas import solve
 from cavitypde.pic.params import GasParams
-from cavitypde.verify.common import budget, record
+from cavitypde.verify.common import budget, gas_field, record
 
 INNER = (1.0, 0.0, 1.0)
 OUTER = (0.125, 0.0, 0.1)
@@ -132,4 +132,5 @@ def run(cells=None, cfl=None):
                   errors={"x_axis": ex, "y_axis": ey, "diagonal": ed, "axis_vs_diagonal": ead},
                   errors_half={"x_axis": cx, "y_axis": cy, "diagonal": cd, "axis_vs_diagonal": cad},
                   tolerance_half=tolerance(n // 2), cells=[n // 2, n], n_steps=res.n_steps,
-                  floor_hits=floors, status=status, params=res.params.to_dict())
+                  floor_hits=floors, status=status, params=res.params.to_dict(),
+                  field=gas_field(res.params, res.W[-1], 1.0))

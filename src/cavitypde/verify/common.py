@@ -10,7 +10,12 @@ A verification problem is a function ``run(cells=None, cfl=None) -> dict`` retur
 ``profile``     dict of equal-length columns written to ``profile.csv``;
 ``plot``        list of (x column, [(column, style, label), ...], y label) panels for the figure;
 
+``kind``        ``"error"`` (passes when error <= tolerance) or ``"order"`` (error is an observed
+                order; passes when order >= tolerance);
+``reason``      one line, why the check failed ("order 0.40 < 0.75"), empty when it passed;
+
 and any further JSON-able details (orders, errors per resolution, step counts, floor counters).
+A 2-D problem adds ``field``: its final gas state (:func:`gas_field`), written as ``field.vtu``.
 """
 
 from __future__ import annotations
@@ -47,13 +52,37 @@ def budget(params, W0, t_end, alpha_g=None, alpha_faces=None, factor=BUDGET_FACT
     return dataclasses.replace(params, max_steps=int(factor * n))
 
 
-def record(name, error, tolerance, metric, profile, plot, passed=None, **details):
-    """Assemble a result dict (``passed`` defaults to ``error <= tolerance``)."""
-    ok = bool(error <= tolerance) if passed is None else bool(passed)
+def record(name, error, tolerance, metric, profile, plot, passed=None, kind="error", reason=None,
+           **details):
+    """Assemble a result dict (``passed`` defaults to the check of ``kind`` on error and tolerance).
+
+    ``reason`` (why it failed) defaults to "error E > tolerance T" (or "order E < T"), and to
+    "a further check failed (see the details)" when the main number passes but ``passed`` is False.
+    """
+    main_ok = bool(error >= tolerance) if kind == "order" else bool(error <= tolerance)
+    ok = main_ok if passed is None else bool(passed)
+    if ok:
+        reason = ""
+    elif reason is None:
+        if not main_ok:
+            reason = (f"order {error:.3g} < {tolerance:.3g}" if kind == "order"
+                      else f"error {error:.3g} > tolerance {tolerance:.3g}")
+        else:
+            reason = "a further check failed (see the details in result.json)"
     out = {"name": name, "error": float(error), "tolerance": float(tolerance), "passed": ok,
-           "metric": metric, "profile": profile, "plot": plot}
+           "metric": metric, "kind": kind, "reason": reason, "profile": profile, "plot": plot}
     out.update(details)
     return out
+
+
+def gas_field(params, W, alpha_g):
+    """The ``field`` entry of a 2-D result: grid nodes [m], final primitive state W (4, nx, ny) and
+    alpha_g (nx, ny), and R_g [J/kg/K] (written by :func:`cavitypde.verify.write_outputs`)."""
+    return {"x_edges": params.x0 + np.arange(params.nx + 1) * params.dx,
+            "y_edges": params.y0 + np.arange(params.ny + 1) * params.dy,
+            "W": np.asarray(W, float), "alpha_g": np.broadcast_to(np.asarray(alpha_g, float),
+                                                                  (params.nx, params.ny)),
+            "R_g": params.R_g}
 
 
 def plot_result(res, path):

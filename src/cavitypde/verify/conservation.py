@@ -17,7 +17,7 @@ import numpy as np
 from cavitypde.errors import CavityInputError
 from cavitypde.pic.gas import GasStepper, conserved, solve
 from cavitypde.pic.params import GasParams
-from cavitypde.verify.common import budget, record
+from cavitypde.verify.common import budget, gas_field, record
 
 TOL = 1e-12
 SEED = 4
@@ -54,4 +54,4 @@ def run(cells=None, cfl=None):
                   passed=err < TOL and floors == 0 and res.status == 0, n_steps=res.n_steps,
                   status=res.status, mass_rel_err=float(em.max()),
                   energy_rel_err=float(ee.max()), floor_hits=floors, seed=SEED,
-                  params=res.params.to_dict())
+                  params=res.params.to_dict(), field=gas_field(pr, res.W[-1], alpha))

@@ -20,7 +20,7 @@ import numpy as np
 from cavitypde.errors import CavityInputError
 from cavitypde.pic.gas import GasStepper, conserved, solve
 from cavitypde.pic.params import GasParams
-from cavitypde.verify.common import budget, record
+from cavitypde.verify.common import budget, gas_field, record
 
 TOL = 1e-12
 Q_E = 5.6e4
@@ -63,4 +63,5 @@ def run(cells=None, cfl=None):
                   plot, passed=err < TOL and floors == 0 and res.status == 0, n_steps=res.n_steps,
                   status=res.status, h_I=h_I,
                   mass_rel_err=float(em.max()), energy_rel_err=float(ee.max()), floor_hits=floors,
-                  p_max_Pa=float(res.p[-1].max()), params=res.params.to_dict())
+                  p_max_Pa=float(res.p[-1].max()), params=res.params.to_dict(),
+                  field=gas_field(pr, res.W[-1], alpha))

@@ -16,7 +16,7 @@ import numpy as np
 from cavitypde.errors import CavityInputError
 from cavitypde.pic.gas import GasStepper, conserved, solve_steps
 from cavitypde.pic.params import GasParams
-from cavitypde.verify.common import record
+from cavitypde.verify.common import gas_field, record
 
 N_STEPS = 1000
 TOL = 1e-10
@@ -50,4 +50,4 @@ def run(cells=None, cfl=None, n_steps=N_STEPS):
     return record("quiescent-bed", umax, TOL, f"max |u| [m/s] after {n_steps} steps", prof, plot,
                   passed=umax < TOL and st.n_floor_p + st.n_floor_rho == 0, n_steps=n_steps, dt_s=dt,
                   max_dp_Pa=dp, floor_hits=st.n_floor_p + st.n_floor_rho,
-                  params=pr.to_dict())
+                  params=pr.to_dict(), field=gas_field(pr, Wf, alpha))

@@ -28,7 +28,7 @@ import numpy as np
 from cavitypde.errors import CavityInputError
 from cavitypde.pic.gas import solve
 from cavitypde.pic.params import GasParams
-from cavitypde.verify.common import budget, observed_order, record
+from cavitypde.verify.common import budget, gas_field, observed_order, record
 
 ORDER_MIN = 1.8
 ORDER_MIN_MINMOD = 1.5
@@ -89,8 +89,14 @@ def run(cells=None, cfl=None):
     plot = [("x", [("rho", "o", "rho (y = y_c)"), ("rho_exact", "-", "exact")], "density")]
     pair_order = observed_order(ns[-2:], errs[-2:])
     ok = order >= ORDER_MIN and pair_order >= ORDER_MIN and order2 >= ORDER_MIN_MINMOD and status == 0
+    why = "; ".join(t for c, t in ((order >= ORDER_MIN, f"order {order:.3g} < {ORDER_MIN}"),
+                                   (pair_order >= ORDER_MIN, f"finest-pair order {pair_order:.3g} < {ORDER_MIN}"),
+                                   (order2 >= ORDER_MIN_MINMOD,
+                                    f"minmod/RK2 order {order2:.3g} < {ORDER_MIN_MINMOD}"),
+                                   (status == 0, f"solver status {status}")) if not c)
     return record("smooth", order, ORDER_MIN, "observed order of the L1 density error (error = order)",
-                  prof, plot, passed=ok, cells=ns, l1_errors=errs, order=order,
+                  prof, plot, passed=ok, kind="order", reason=why or None,
+                  field=gas_field(res.params, res.W[-1], 1.0), cells=ns, l1_errors=errs, order=order,
                   finest_pair_order=pair_order, order_min=ORDER_MIN, cells_minmod_rk2=ns2,
                   l1_errors_minmod_rk2=errs2, order_minmod_rk2=order2,
                   order_min_minmod_rk2=ORDER_MIN_MINMOD, status=status,

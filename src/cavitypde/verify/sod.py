@@ -104,8 +104,15 @@ def _run(axis, cells, cfl=None):
             ("x_m", [("p", "o", "p"), ("p_exact", "-", "exact")], "pressure")]
     ok = (e <= tol and order >= ORDER_MIN and eu <= tol_u and ep <= tol_p and order_u >= ORDER_MIN
           and order_p >= ORDER_MIN and floors == 0 and status == 0)
+    why = "; ".join(t for c, t in (
+        (e <= tol, f"error {e:.3g} > tolerance {tol:.3g}"),
+        (order >= ORDER_MIN, f"order {order:.3g} < {ORDER_MIN}"),
+        (eu <= tol_u, f"u error {eu:.3g} > {tol_u:.3g}"), (ep <= tol_p, f"p error {ep:.3g} > {tol_p:.3g}"),
+        (order_u >= ORDER_MIN, f"u order {order_u:.3g} < {ORDER_MIN}"),
+        (order_p >= ORDER_MIN, f"p order {order_p:.3g} < {ORDER_MIN}"),
+        (floors == 0, f"{floors} floor hits"), (status == 0, f"solver status {status}")) if not c)
     return record(name, e, tol, f"L1 density error at {n} cells (sum |rho - rho_exact| dx)", prof,
-                  plot, passed=ok, cells=ns, l1_errors=errs, order=order, order_min=ORDER_MIN,
+                  plot, passed=ok, reason=why or None, cells=ns, l1_errors=errs, order=order, order_min=ORDER_MIN,
                   l1_errors_u=errs_u, l1_errors_p=errs_p, order_u=order_u, order_p=order_p,
                   tolerance_u=tol_u, tolerance_p=tol_p, n_steps=steps, floor_hits=floors,
                   status=status, params=params)
