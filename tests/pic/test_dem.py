@@ -264,3 +264,55 @@ def test_dem_run_conserves_momentum_periodic():
     assert d.n_substeps > 20 and d.nlist.n_builds >= 2
     np.testing.assert_allclose(p.momentum(), m0, rtol=0, atol=1e-13 * np.abs(p.M).sum())
     assert np.all((p.x >= 0) & (p.x < box))
+
+
+@pytest.mark.parametrize("periodic", [False, True])
+def test_loop_kernels_equal_the_numpy_oracle(periodic):
+    """The loop kernel (numba-compiled when numba is installed, and always as plain Python) gives the
+    numpy kernel's forces, torques and tangential springs to 1e-12, with friction, sliding contacts,
+    tangential history and displacements, across periodic edges."""
+    from cavitypde.pic import _compiled
+
+    box = np.array([0.5, 0.4])
+    p = _random_parcels(300, 11, box)
+    bx = tuple(box) if periodic else None
+    pairs = NeighbourList(skin=0.01, box=bx).build(p.x, p.r)
+    rng = np.random.default_rng(12)
+    eta = rng.uniform(0.1, 0.5, len(pairs))
+    xi = rng.normal(0, 1e-3, len(pairs))
+    disp = (rng.normal(0, 1e-4, (p.n, 2)), rng.normal(0, 1e-2, p.n))
+    kw = dict(kt=20.0, eta_t=eta / 3, xi=xi, dt=1e-3, box=bx, disp=disp)
+    F0, T0, x0 = contact_forces(p.x, p.v, p.w, p.r, pairs, 60.0, eta, 0.2, **kw)
+    assert np.count_nonzero(x0) > 20 and np.count_nonzero(np.abs(T0) > 0) > 20
+    runs = [False] + ([True] if _compiled.AVAILABLE else [])
+    for compiled in runs:
+        F1, T1, x1 = _compiled.contact_forces_loop(p.x, p.v, p.w, p.r, pairs, 60.0, eta, 0.2,
+                                                   compiled=compiled, **kw)
+        scale = np.abs(F0).max()
+        np.testing.assert_allclose(F1, F0, rtol=0, atol=1e-12 * scale)
+        np.testing.assert_allclose(T1, T0, rtol=0, atol=1e-12 * np.abs(T0).max())
+        np.testing.assert_allclose(x1, x0, rtol=0, atol=1e-12 * np.abs(x0).max())
+
+
+def test_dem_runs_the_same_without_numba(monkeypatch):
+    """Forcing the numpy kernel (numba absent or CAVITYPDE_NO_NUMBA=1) gives the same DEM run."""
+    from cavitypde.pic import _compiled
+
+    def run():
+        box = np.array([0.5, 0.4])
+        p = _random_parcels(150, 5, box)
+        d = DEM(DEMParams(kn=50.0, restitution=0.7, mu=0.4, skin=0.005), p, box=tuple(box))
+        d.run(0.2)
+        return p
+
+    monkeypatch.setattr(_compiled, "AVAILABLE", False)
+    assert not _compiled.use_compiled()
+    a = run()
+    monkeypatch.setattr(_compiled, "AVAILABLE", _compiled.compiled_pair_kernel is not None)
+    monkeypatch.setenv("CAVITYPDE_NO_NUMBA", "1")
+    assert not _compiled.use_compiled()
+    b = run()
+    monkeypatch.delenv("CAVITYPDE_NO_NUMBA")
+    c = run()
+    np.testing.assert_array_equal(a.x, b.x)
+    np.testing.assert_allclose(c.x, a.x, rtol=0, atol=1e-12)

@@ -468,8 +468,11 @@ class DEM:
             self._eta = self._pair_damping(pairs) if len(pairs) else np.zeros(0)
         eta = self._eta
         sq = math.sqrt(prm.kt_ratio / 3.0)     # eta_t/eta_n for the damping ratio of the normal dashpot
-        F, T, self.xi = contact_forces(p.x, v, w, p.r, pairs, prm.kn, eta, prm.mu, kt=prm.kt,
-                                       eta_t=eta * sq, xi=self.xi, dt=dt, box=self.box, disp=disp)
+        from cavitypde.pic import _compiled
+
+        kern = _compiled.contact_forces_loop if _compiled.use_compiled() and len(pairs) else contact_forces
+        F, T, self.xi = kern(p.x, v, w, p.r, pairs, prm.kn, eta, prm.mu, kt=prm.kt,
+                             eta_t=eta * sq, xi=self.xi, dt=dt, box=self.box, disp=disp)
         if self.walls:
             if self._eta_w is None or len(self._eta_w) != p.n:
                 self._eta_w = damping_from_restitution(prm.kn, p.M, prm.restitution)

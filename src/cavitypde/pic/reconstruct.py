@@ -71,14 +71,3 @@ def muscl_faces(Wp, axis, limiter):
     WL = Wp[sl(1, n4 - 2)] + s[sl(0, n4 - 3)]
     WR = Wp[sl(2, n4 - 1)] - s[sl(1, n4 - 2)]
     return WL, WR
-
-
-def first_order_faces(Wp, axis):
-    """Piecewise-constant face states (same shapes as :func:`muscl_faces`)."""
-    a = 1 + axis
-    n4 = Wp.shape[a]
-    idx = [slice(None)] * Wp.ndim
-    idx[a] = slice(1, n4 - 2)
-    WL = Wp[tuple(idx)]
-    idx[a] = slice(2, n4 - 1)
-    return WL, Wp[tuple(idx)]

@@ -31,11 +31,6 @@ from __future__ import annotations
 import numpy as np
 
 
-def sound_speed(rho, p, gamma):
-    """Ideal-gas sound speed ``c = sqrt(gamma p / rho)`` [m/s] (any shape)."""
-    return np.sqrt(gamma * p / rho)
-
-
 def euler_flux(W, gamma, axis):
     """Exact Euler flux along ``axis`` (0 = x, 1 = y) of primitive states ``W`` (4, ...)."""
     rho, p = W[0], W[3]
