@@ -169,9 +169,17 @@ def main(argv=None):
         growth = f"Cost per sub-step grows as N^{k:.2f} over N = {ns[0]:,}..{ns[-1]:,}."
         print(growth)
     if a.write:
+        import os
+
+        from cavitypde.pic import _compiled
+
         model, cores = machine()
-        body = (f"## pic parcels\n\nMachine: {model}, {cores} cores (shared with other jobs), "
-                f"{datetime.date.today().isoformat()}; numpy only, `python benchmarks/pic_parcels.py "
+        load = os.getloadavg()[0]
+        kern = ("numba kernels for the contacts and the exchange" if _compiled.use_compiled()
+                else "numpy only")
+        body = (f"## pic parcels\n\nMachine: {model}, {cores} cores (shared with other jobs, load "
+                f"average {load:.1f} during the run), {datetime.date.today().isoformat()}; {kern}, "
+                f"`python benchmarks/pic_parcels.py "
                 f"--sizes {' '.join(map(str, a.sizes))} --steps {a.steps}`.\n\n{tab}\n\n{growth}\n")
         path = Path(__file__).with_name("RESULTS.md")
         text = path.read_text() if path.exists() else ""

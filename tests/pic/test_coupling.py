@@ -217,3 +217,26 @@ def test_bad_parameters_are_one_line_errors():
         with pytest.raises(CavityInputError, match=f"^{name} = ") as exc:
             ParcelParams(**kw)
         assert "\n" not in str(exc.value)
+
+
+def test_exchange_loop_kernel_equals_the_numpy_oracle():
+    """The loop form of the exchange (numba-compiled when installed, and plain Python) equals the
+    numpy kernel to 1e-12, one-way and two-way, with non-drag accelerations."""
+    from cavitypde.pic import _compiled
+
+    rng = np.random.default_rng(21)
+    N, nc = 50, 30
+    idx = rng.integers(0, nc, (N, 9))
+    k = rng.uniform(0, 2.0, (N, 9))
+    k[:, 0] = 0.0
+    rate = rng.uniform(0, 50.0, (N, 9))
+    u = rng.normal(0, 1, (2, nc))
+    v = rng.normal(0, 1, (N, 2))
+    m = rng.uniform(0.1, 1.0, nc)
+    K = np.bincount(idx.ravel(), k.ravel(), nc)
+    a = rng.normal(0, 5, (N, 9, 2))
+    for two_way in (False, True):
+        ref = drag_exchange(k, rate, idx, u, v, m, K, 0.03, a, two_way)
+        for compiled in [False] + ([True] if _compiled.AVAILABLE else []):
+            J = _compiled.drag_exchange_loop(k, rate, idx, u, v, m, K, 0.03, a, two_way, compiled=compiled)
+            np.testing.assert_allclose(J, ref, rtol=0, atol=1e-12 * np.abs(ref).max())

@@ -68,6 +68,7 @@ def test_callback_progress_checkpoint():
     assert "decay:" in buf.getvalue() and "\r" not in buf.getvalue()
 
 
+@pytest.mark.filterwarnings("ignore:invalid value encountered:RuntimeWarning")
 def test_gas_non_finite_state_is_a_failed_result():
     """A gas state that turns non-finite ends with status -1 and keeps the last good state."""
     pr = GasParams(nx=4, ny=4, lx=1.0, ly=1.0, bc="wall", p_far=1.0, rho_far=1.0)

@@ -1,8 +1,10 @@
-"""Compiled (numba) form of the parcel-parcel contact kernel, with the numpy kernel as its oracle.
+"""Compiled (numba) forms of the two hot kernels, with the numpy kernels as their oracles.
 
-:func:`pair_kernel` is written as plain Python loops over the candidate pairs, the same arithmetic
-as :func:`cavitypde.pic.dem.contact_forces` (the numpy formulation, which stays the reference:
-``tests/pic/test_dem.py`` checks the two agree to 1e-12).  When numba is importable it is compiled
+:func:`pair_kernel` (parcel-parcel contacts) and :func:`exchange_kernel` (the drag exchange of each
+parcel-cell pair) are written as plain Python loops, the same arithmetic as
+:func:`cavitypde.pic.dem.contact_forces` and :func:`cavitypde.pic.coupling.drag_exchange` (the numpy
+formulations, which stay the reference: ``tests/pic/test_dem.py`` and ``test_coupling.py`` check that
+they agree to 1e-12).  When numba is importable it is compiled
 with ``@njit(cache=True)``; otherwise :data:`AVAILABLE` is False and the numpy kernel is used (the
 plain-Python loop would be far slower).  ``CAVITYPDE_NO_NUMBA=1`` forces the numpy kernel.
 numba is an optional dependency (``pip install cavitypde[fast]``).
@@ -73,8 +75,49 @@ def pair_kernel(x, v, w, r, pairs, kn, eta, mu, kt, eta_t, xi, dt, box_x, box_y,
         T[j] -= r[j] * Ft
 
 
+def exchange_kernel(k, rate_p, idx, ux, uy, v, m_cells, K_cells, dt, arx, ary, two_way, J):
+    """Pair impulses J (N, 9, 2) of :func:`cavitypde.pic.coupling.drag_exchange`, by loops."""
+    for p in range(k.shape[0]):
+        for s in range(k.shape[1]):
+            c = idx[p, s]
+            lam = rate_p[p, s]
+            if two_way:
+                lam += K_cells[c] / m_cells[c]
+            x = lam * dt
+            if x > 1e-12:
+                phi = -math.expm1(-x) / x
+            else:
+                phi = 1.0 - 0.5 * x
+            coef = k[p, s] * dt
+            w0x = ux[c] - v[p, 0]
+            w0y = uy[c] - v[p, 1]
+            if lam > 0:
+                ex = arx[p, s] / lam
+                ey = ary[p, s] / lam
+            else:
+                ex = 0.0
+                ey = 0.0
+            J[p, s, 0] = coef * (ex + (w0x - ex) * phi)
+            J[p, s, 1] = coef * (ey + (w0y - ey) * phi)
+
+
 AVAILABLE = _numba is not None
 compiled_pair_kernel = _numba.njit(cache=True)(pair_kernel) if AVAILABLE else None
+compiled_exchange_kernel = _numba.njit(cache=True)(exchange_kernel) if AVAILABLE else None
+
+
+def drag_exchange_loop(k, rate_p, idx, u_cells, v, m_cells, K_cells, dt, a_rel=None, two_way=True,
+                       compiled=True):
+    """Same interface and results as :func:`cavitypde.pic.coupling.drag_exchange`."""
+    N, S = k.shape
+    J = np.empty((N, S, 2))
+    ar = np.zeros((N, S, 2)) if a_rel is None else np.asarray(a_rel, float)
+    kern = compiled_exchange_kernel if (compiled and AVAILABLE) else exchange_kernel
+    kern(np.ascontiguousarray(k), np.ascontiguousarray(rate_p), np.ascontiguousarray(idx, np.intp),
+         np.ascontiguousarray(u_cells[0]), np.ascontiguousarray(u_cells[1]), np.ascontiguousarray(v),
+         np.ascontiguousarray(m_cells, float), np.ascontiguousarray(K_cells, float), float(dt),
+         np.ascontiguousarray(ar[:, :, 0]), np.ascontiguousarray(ar[:, :, 1]), bool(two_way), J)
+    return J
 
 
 def use_compiled() -> bool:

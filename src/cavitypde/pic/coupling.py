@@ -279,8 +279,10 @@ class CoupledStepper:
             a_p = self.parcel_accel() if not self.fixed else np.zeros((n, 2))
             a_rel = np.moveaxis(self.a_gas[:, idx], 0, -1) - a_p[:, None, :]
             two_way = pp.two_way
-            Jp = drag_exchange(k, rate_p, idx, W[1:3].reshape(2, -1), p.v, m_c, K_c, dt, a_rel,
-                               two_way)
+            from cavitypde.pic import _compiled
+
+            kern = _compiled.drag_exchange_loop if _compiled.use_compiled() else drag_exchange
+            Jp = kern(k, rate_p, idx, W[1:3].reshape(2, -1), p.v, m_c, K_c, dt, a_rel, two_way)
             J = Jp.sum(axis=1)
             if two_way:
                 f_d = np.empty((2, gp.nx, gp.ny))

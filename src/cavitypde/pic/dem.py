@@ -551,8 +551,9 @@ class DEM:
                 n = d1[ev] / l1[ev, None]
                 dJ = self._event_impulse(del0[ev], del1[ev], n, v_old[j] - v_old[i],
                                          v_pred[j] - v_pred[i], eta, h)
-                np.add.at(p.v, j, dJ[:, None] * n / p.M[j, None])
-                np.add.at(p.v, i, -dJ[:, None] * n / p.M[i, None])
+                N = p.n
+                for a in (0, 1):
+                    p.v[:, a] += (np.bincount(j, dJ * n[:, a], N) - np.bincount(i, dJ * n[:, a], N)) / p.M
         for axis, pos, sign in self.walls:
             del0 = p.r - sign * (x_old[:, axis] - pos)
             del1 = p.r - sign * (x_new[:, axis] - pos)
