@@ -196,3 +196,15 @@ def test_hllc_matches_independent_toro_implementation(axis):
     ss = (WR[3] - WL[3] + aL * WL[1 + axis] - aR * WR[1 + axis]) / (aL - aR)
     assert (sl > 0).sum() > 10 and (sr < 0).sum() > 10
     assert ((sl < 0) & (sr > 0) & (ss > 0)).sum() > 50 and ((sl < 0) & (sr > 0) & (ss < 0)).sum() > 50
+
+
+def test_star_state_reports_non_convergence():
+    """Newton stopped before convergence raises instead of returning an unconverged iterate (with
+    maxiter = 1 the first iterate of Sod's problem is far from p* = 0.30313)."""
+    from cavitypde.errors import SolverFailure
+    from cavitypde.pic.exact_riemann import star_state
+
+    with pytest.raises(SolverFailure, match="not converged in 1 iterations"):
+        star_state((1.0, 0.0, 1.0), (0.125, 0.0, 0.1), 1.4, maxiter=1)
+    p, u = star_state((1.0, 0.0, 1.0), (0.125, 0.0, 0.1), 1.4)
+    assert p == pytest.approx(0.30313, abs=1e-5) and u == pytest.approx(0.92745, abs=1e-5)
