@@ -50,3 +50,20 @@ def test_pvd_opens_in_pyvista(tmp_path):
     mesh = reader.read()[0]
     assert mesh.n_cells == 24
     assert np.allclose(np.sort(mesh.cell_data["P_Pa"]), np.sort(res.p[-1].ravel()))
+
+
+def test_parcel_point_cloud_roundtrip(tmp_path):
+    import meshio
+
+    from cavitypde.io.vtk import write_parcels
+    from cavitypde.pic.parcels import Parcels
+
+    p = Parcels.from_radii([[0.01, 0.02], [0.03, 0.04], [0.05, 0.01]], [1e-3, 2e-3, 1.5e-3], 0.01,
+                           v=[[1.0, 0.0], [0.0, -2.0], [0.5, 0.5]])
+    path = write_parcels(tmp_path / "parcels.vtu", p.x, p.v, p.r, p.V, p.w)
+    m = meshio.read(path)
+    np.testing.assert_array_equal(m.points[:, :2], p.x)
+    np.testing.assert_array_equal(m.point_data["v_m_s"][:, :2], p.v)
+    np.testing.assert_array_equal(m.point_data["r_m"], p.r)
+    np.testing.assert_array_equal(m.point_data["V_m3"], p.V)
+    assert len(m.cells_dict["vertex"]) == 3

@@ -113,3 +113,27 @@ def read_gas_series(pvd):
     for ds in root.iter("DataSet"):
         out.append((float(ds.get("timestep")), meshio.read(pvd.parent / ds.get("file"))))
     return out
+
+
+def write_parcels(path, x, v=None, r=None, V=None, w=None):
+    """Write parcels as a ``.vtu`` point cloud (one vertex cell per parcel, z = 0) at ``path``.
+
+    Point data, the unit in each name: ``v_m_s`` (3 components) [m/s], ``r_m`` collision radius [m],
+    ``V_m3`` volume [m^3], ``omega_rad_s`` angular velocity [rad/s] (each when given).  In ParaView,
+    a "Glyph" filter with sphere glyphs scaled by ``r_m`` draws the disks.
+    """
+    import meshio
+
+    x = np.asarray(x, float).reshape(-1, 2)
+    n = len(x)
+    points = np.column_stack([x, np.zeros(n)])
+    data = {}
+    if v is not None:
+        v = np.asarray(v, float).reshape(-1, 2)
+        data["v_m_s"] = np.column_stack([v, np.zeros(n)])
+    for name, arr in (("r_m", r), ("V_m3", V), ("omega_rad_s", w)):
+        if arr is not None:
+            data[name] = np.asarray(arr, float).reshape(n)
+    cells = [("vertex", np.arange(n).reshape(-1, 1))]
+    meshio.write(path, meshio.Mesh(points, cells, point_data=data), binary=True)
+    return Path(path)
