@@ -160,3 +160,4 @@ def test_bed_below_and_above_minimum_fluidisation(beds):
     P = res.W[:, 3].mean(axis=1)
     dP = float(np.mean(P[:, 1] - P[:, -2]))
     assert dP == pytest.approx(weight, rel=0.05), (dP, weight)
+

@@ -45,7 +45,7 @@ from cavitypde.result import SolverResult
 __all__ = ["PackingParams", "Bed", "settle", "prepare_bed", "clip_disk", "clip_bed", "cache_dir"]
 
 #: version of the settling algorithm, part of the cache key
-ALGORITHM = 1
+ALGORITHM = 2
 
 
 def _bad(name, v, accepted):
@@ -159,8 +159,9 @@ class Bed(SolverResult):
     status, message
         0 settled; -1 budget exhausted (message says when).
     kn : float
-        Contact stiffness of the settling [N/m] (a run that starts from the template with this
-        stiffness starts at rest).
+        Contact stiffness of the settling scaled by the mass ratio of the rescaling,
+        k_settle alpha_d/alpha_cp [N/m]: with it the rescaled (lighter) parcels keep the settled
+        overlaps as their static equilibrium, so a run that starts from the template starts at rest.
     """
 
     x: np.ndarray
@@ -250,7 +251,7 @@ def settle(pp: PackingParams) -> Bed:
     return Bed(x=p.x.copy(), r=p.r.copy(), V=V, width=width, height=top, phi_settled=phi,
                alpha_cp=alpha_cp, solid_fraction=sf, n_substeps=steps,
                kinetic_energy=p.kinetic_energy(), status=status, message=msg, depth=pp.depth,
-               rho_p=pp.rho_p, kn=dp.kn)
+               rho_p=pp.rho_p, kn=dp.kn * pp.alpha_d / alpha_cp)
 
 
 def cache_dir() -> Path:
