@@ -104,9 +104,10 @@ def test_bounces_on_a_wall_mfix_dem01():
     """MFiX DEM01: a parcel dropped from h0 on a wall rebounds to h_k = (h0 - r) e^(2k) + r.
 
     The contact lasts t_c = 1e-3 s; gravity acting during it shifts each apex by less than g t_c/v
-    (v the impact speed, >= 0.8 m/s here: 1.2 %; measured 0.3 % at the third bounce), and the
+    (v the impact speed, >= 0.8 m/s here: 1.2 %), and the
     restitution error at t_c/40 is 0.03 % (e = 0.9), 0.06 % per bounce in height: tolerance 1 %
-    of the rebound height (at t_c/20 the restitution error, 0.12 %, makes it 0.26 % per bounce)."""
+    of the rebound height (measured -0.15, -0.31, -0.48 %; at t_c/20 the restitution error, 0.12 %,
+    makes it 0.26 % per bounce)."""
     e, h0, g = 0.9, 0.05, 9.81
     p = Parcels.from_radii([[0.0, h0]], R, 1.0)
     M = p.M[0]
