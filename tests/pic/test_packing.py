@@ -161,3 +161,33 @@ def test_bed_below_and_above_minimum_fluidisation(beds):
     dP = float(np.mean(P[:, 1] - P[:, -2]))
     assert dP == pytest.approx(weight, rel=0.05), (dP, weight)
 
+
+
+def test_settled_bed_with_gas_at_rest_stays_at_rest(beds):
+    """The template under gravity on its floor (with its contact histories), air at rest: contacts,
+    drag, pressure force and nozzling add no motion.  The parcels start at rest in the settled
+    overlaps; after 100 coupled steps they move slower than the speed scale of the rest criterion,
+    sqrt(2 ke_tol g r), and so does the gas (the drag locks it to the parcels' residual motion: its
+    relaxation time alpha rho_g/beta is ~1e-6 s), and no parcel has moved 1e-3 r.
+    (Without the tangential histories friction is lost at the restart and the bed slumps at mm/s.)"""
+    from cavitypde.pic.coupling import CoupledStepper, solve
+    from cavitypde.pic.dem import DEMParams
+    from cavitypde.pic.params import GasParams
+    from cavitypde.pic.parcels import ParcelParams
+
+    bed = beds[0]
+    nx, ny = 8, 8
+    gp = GasParams(nx=nx, ny=ny, lx=bed.width, ly=ny * 3e-3, bc=("wall", "wall", "wall", "open"))
+    p = bed.parcels()
+    W = np.zeros((4, nx, ny))
+    W[0], W[3] = 1.18, 1e5
+    st = CoupledStepper(gp, ParcelParams(d_p=1e-4, depth=bed.depth, gravity=(0.0, -9.81)),
+                        DEMParams(kn=bed.kn, restitution=0.1, mu=0.3, skin=0.2 * bed.r.min()), p, W)
+    st.restore_contacts(bed)
+    v_scale = float(np.sqrt(2 * PP.ke_tol * 9.81 * bed.r.mean()))
+    res = solve(st, 100 * st.max_dt(), t_eval=[0.0])
+    assert res.status == 0 and st.dem.n_substeps >= 100
+    assert np.abs(res.v_p[0]).max() == 0.0
+    assert np.abs(p.v).max() < v_scale, (np.abs(p.v).max(), v_scale)
+    assert np.abs(res.W[-1, 1:3]).max() < v_scale
+    assert np.abs(p.x - bed.x).max() < 1e-3 * bed.r.min()

@@ -229,6 +229,13 @@ class CoupledStepper:
     def _gas_alpha(self, alpha):
         return alpha if self.pp.two_way else np.ones_like(alpha)
 
+    def restore_contacts(self, bed):
+        """Take the contact histories of a :class:`cavitypde.pic.packing.Bed` template whose parcels
+        these are (same order): friction holds the packing from the first step."""
+        bed.restore_contacts(self.dem)
+        n = self.p.n
+        self.F_contact = self.dem.forces(0.0, (np.zeros((n, 2)), np.zeros(n)))[0]
+
     def parcel_accel(self):
         """Non-drag acceleration of each parcel from the previous step [m/s^2], (N, 2)."""
         M = self.p.M[:, None]

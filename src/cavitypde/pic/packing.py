@@ -45,7 +45,7 @@ from cavitypde.result import SolverResult
 __all__ = ["PackingParams", "Bed", "settle", "prepare_bed", "clip_disk", "clip_bed", "cache_dir"]
 
 #: version of the settling algorithm, part of the cache key
-ALGORITHM = 2
+ALGORITHM = 3
 
 
 def _bad(name, v, accepted):
@@ -158,6 +158,10 @@ class Bed(SolverResult):
         Final kinetic energy [J]; the rest criterion is ``ke_tol sum(M g r)``.
     status, message
         0 settled; -1 budget exhausted (message says when).
+    pairs, xi, xi_wall : ndarray
+        Contact histories at the end of the settling: candidate pairs (P, 2), their tangential
+        springs (P,) [m], and the springs against the box walls (N, 3) [m] (see
+        :meth:`restore_contacts`).
     kn : float
         Contact stiffness of the settling scaled by the mass ratio of the rescaling,
         k_settle alpha_d/alpha_cp [N/m]: with it the rescaled (lighter) parcels keep the settled
@@ -179,6 +183,29 @@ class Bed(SolverResult):
     depth: float = 0.01
     rho_p: float = 2500.0
     kn: float = 0.0
+    pairs: np.ndarray = None
+    xi: np.ndarray = None
+    xi_wall: np.ndarray = None
+
+    #: the settling box's walls, (axis, position, inward sign) per column of ``xi_wall``
+    def walls(self):
+        return [(0, 0.0, 1.0), (0, float(self.width), -1.0), (1, 0.0, 1.0)]
+
+    def restore_contacts(self, dem):
+        """Give a :class:`cavitypde.pic.dem.DEM` built on :meth:`parcels` the template's contact
+        histories (candidate pairs, tangential springs of pairs and of the walls the DEM shares with
+        the settling box), so that friction holds the packing from the first step."""
+        if self.pairs is None:
+            return
+        dem.nlist.pairs = np.asarray(self.pairs, dtype=np.intp).reshape(-1, 2)
+        dem.nlist.x_ref = dem.p.x.copy()
+        dem.xi = np.asarray(self.xi, float).copy()
+        dem._eta = dem._pair_damping(dem.nlist.pairs) if len(dem.nlist.pairs) else np.zeros(0)
+        for k, w in enumerate(dem.walls):
+            for m, wb in enumerate(self.walls()):
+                if w[0] == wb[0] and w[2] == wb[2] and abs(w[1] - wb[1]) <= 1e-12 * max(1.0, abs(wb[1])):
+                    dem.xi_wall[:, k] = self.xi_wall[:, m]
+        dem._fresh = False
 
     def parcels(self) -> Parcels:
         """The template as parcels at rest."""
@@ -251,7 +278,8 @@ def settle(pp: PackingParams) -> Bed:
     return Bed(x=p.x.copy(), r=p.r.copy(), V=V, width=width, height=top, phi_settled=phi,
                alpha_cp=alpha_cp, solid_fraction=sf, n_substeps=steps,
                kinetic_energy=p.kinetic_energy(), status=status, message=msg, depth=pp.depth,
-               rho_p=pp.rho_p, kn=dp.kn * pp.alpha_d / alpha_cp)
+               rho_p=pp.rho_p, kn=dp.kn * pp.alpha_d / alpha_cp, pairs=dem.nlist.pairs.copy(),
+               xi=np.asarray(dem.xi, float).copy(), xi_wall=dem.xi_wall.copy())
 
 
 def cache_dir() -> Path:
@@ -264,7 +292,7 @@ def cache_dir() -> Path:
 
 
 _FIELDS = ("x", "r", "V", "width", "height", "phi_settled", "alpha_cp", "solid_fraction",
-           "n_substeps", "kinetic_energy", "status", "depth", "rho_p", "kn")
+           "n_substeps", "kinetic_energy", "status", "depth", "rho_p", "kn", "pairs", "xi", "xi_wall")
 
 
 def prepare_bed(pp: PackingParams, cache: bool = True) -> Bed:
