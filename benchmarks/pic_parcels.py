@@ -91,8 +91,12 @@ def run_size(n, steps):
     T.wrap(st.dem.nlist, "update", "contact search")
     import cavitypde.pic.dem as dm
 
+    from cavitypde.pic import _compiled
+
     T.wrap(dm, "contact_forces", "contact forces")
+    T.wrap(_compiled, "contact_forces_loop", "contact forces")
     T.wrap(dm, "wall_forces", "contact forces")
+    T.wrap(_compiled, "drag_exchange_loop", "coupling: pair exchange")
     for _ in range(2):
         st.step(dt)
     T.t.clear()
