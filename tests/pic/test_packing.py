@@ -85,6 +85,17 @@ def test_clipping(beds):
     bed = clip_bed(p, 0.01)
     assert 0 < bed.n < p.n and np.all(bed.x[:, 1] + bed.r <= 0.01)
     assert disk.removed_mass == 0.0
+    # contact histories follow the clipping: the kept pairs, renumbered
+    from cavitypde.pic.dem import DEM, DEMParams
+    from cavitypde.pic.packing import bed_mask
+
+    keep = bed_mask(p.x, p.r, 0.01)
+    d = DEM(DEMParams(kn=beds[0].kn), bed, walls=beds[0].walls())
+    beds[0].restore_contacts(d, keep)
+    old = np.flatnonzero(keep)
+    kept = {tuple(q) for q in np.asarray(beds[0].pairs) if keep[q[0]] and keep[q[1]]}
+    assert {(old[i], old[j]) for i, j in d.nlist.pairs} == kept and len(kept) > 0
+    np.testing.assert_array_equal(d.xi_wall, beds[0].xi_wall[keep])
 
 
 @pytest.mark.parametrize("kw, name", [({"nx": 0}, "nx"), ({"spread": 0.7}, "spread"),

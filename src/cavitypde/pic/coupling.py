@@ -229,10 +229,12 @@ class CoupledStepper:
     def _gas_alpha(self, alpha):
         return alpha if self.pp.two_way else np.ones_like(alpha)
 
-    def restore_contacts(self, bed):
+    def restore_contacts(self, bed, keep=None):
         """Take the contact histories of a :class:`cavitypde.pic.packing.Bed` template whose parcels
-        these are (same order): friction holds the packing from the first step."""
-        bed.restore_contacts(self.dem)
+        these are (same order; ``keep`` the clipping mask, see
+        :meth:`cavitypde.pic.packing.Bed.restore_contacts`): friction holds the packing from the
+        first step."""
+        bed.restore_contacts(self.dem, keep)
         n = self.p.n
         self.F_contact = self.dem.forces(0.0, (np.zeros((n, 2)), np.zeros(n)))[0]
 

@@ -42,7 +42,8 @@ from cavitypde.pic.dem import DEM, DEMParams
 from cavitypde.pic.parcels import ALPHA_CP, ALPHA_D, Parcels, parcel_volume
 from cavitypde.result import SolverResult
 
-__all__ = ["PackingParams", "Bed", "settle", "prepare_bed", "clip_disk", "clip_bed", "cache_dir"]
+__all__ = ["PackingParams", "Bed", "settle", "prepare_bed", "clip_disk", "clip_bed", "disk_mask",
+           "bed_mask", "cache_dir"]
 
 #: version of the settling algorithm, part of the cache key
 ALGORITHM = 3
@@ -191,20 +192,35 @@ class Bed(SolverResult):
     def walls(self):
         return [(0, 0.0, 1.0), (0, float(self.width), -1.0), (1, 0.0, 1.0)]
 
-    def restore_contacts(self, dem):
+    def restore_contacts(self, dem, keep=None):
         """Give a :class:`cavitypde.pic.dem.DEM` built on :meth:`parcels` the template's contact
         histories (candidate pairs, tangential springs of pairs and of the walls the DEM shares with
-        the settling box), so that friction holds the packing from the first step."""
+        the settling box), so that friction holds the packing from the first step.
+
+        ``keep`` (bool (N,)) is the mask of the template parcels the DEM holds, in order (e.g.
+        :func:`disk_mask` or :func:`bed_mask` of a clipped bed); pairs with a dropped parcel go.
+        """
         if self.pairs is None:
             return
-        dem.nlist.pairs = np.asarray(self.pairs, dtype=np.intp).reshape(-1, 2)
+        pairs = np.asarray(self.pairs, dtype=np.intp).reshape(-1, 2)
+        xi = np.asarray(self.xi, float)
+        xi_w = np.asarray(self.xi_wall, float)
+        if keep is not None:
+            keep = np.asarray(keep, bool)
+            new = np.cumsum(keep) - 1
+            both = keep[pairs[:, 0]] & keep[pairs[:, 1]]
+            pairs, xi = new[pairs[both]], xi[both]
+            xi_w = xi_w[keep]
+        if len(xi_w) != dem.p.n:
+            raise ValueError("restore_contacts: the DEM does not hold the (kept) template parcels")
+        dem.nlist.pairs = pairs
         dem.nlist.x_ref = dem.p.x.copy()
-        dem.xi = np.asarray(self.xi, float).copy()
-        dem._eta = dem._pair_damping(dem.nlist.pairs) if len(dem.nlist.pairs) else np.zeros(0)
+        dem.xi = xi.copy()
+        dem._eta = dem._pair_damping(pairs) if len(pairs) else np.zeros(0)
         for k, w in enumerate(dem.walls):
             for m, wb in enumerate(self.walls()):
                 if w[0] == wb[0] and w[2] == wb[2] and abs(w[1] - wb[1]) <= 1e-12 * max(1.0, abs(wb[1])):
-                    dem.xi_wall[:, k] = self.xi_wall[:, m]
+                    dem.xi_wall[:, k] = xi_w[:, m]
         dem._fresh = False
 
     def parcels(self) -> Parcels:
@@ -316,19 +332,29 @@ def prepare_bed(pp: PackingParams, cache: bool = True) -> Bed:
     return bed
 
 
-def clip_disk(parcels: Parcels, centre, radius) -> Parcels:
-    """The parcels whose centres lie within ``radius`` [m] of ``centre`` (a symmetric-case disk)."""
+def disk_mask(x, centre, radius):
+    """True for the centres ``x`` (N, 2) within ``radius`` [m] of ``centre``."""
     c = np.asarray(centre, float)
-    keep = np.hypot(parcels.x[:, 0] - c[0], parcels.x[:, 1] - c[1]) <= radius
+    return np.hypot(x[:, 0] - c[0], x[:, 1] - c[1]) <= radius
+
+
+def bed_mask(x, r, height):
+    """True for the parcels whose tops lie below ``height`` [m]."""
+    return x[:, 1] + r <= height
+
+
+def _clipped(parcels, keep):
     out = parcels.copy()
     out.keep(keep)
     out.removed_mass, out.n_removed = 0.0, 0
     return out
 
 
+def clip_disk(parcels: Parcels, centre, radius) -> Parcels:
+    """The parcels whose centres lie within ``radius`` [m] of ``centre`` (a symmetric-case disk)."""
+    return _clipped(parcels, disk_mask(parcels.x, centre, radius))
+
+
 def clip_bed(parcels: Parcels, height) -> Parcels:
     """The parcels whose tops lie below ``height`` [m] (a buried-case bed of height H)."""
-    out = parcels.copy()
-    out.keep(parcels.x[:, 1] + parcels.r <= height)
-    out.removed_mass, out.n_removed = 0.0, 0
-    return out
+    return _clipped(parcels, bed_mask(parcels.x, parcels.r, height))
