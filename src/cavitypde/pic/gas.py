@@ -157,8 +157,9 @@ class GasResult(SolverResult):
 class GasStepper:
     """One grid, its boundaries and its coupling fields; advances a conserved state in time.
 
-    The coupled gas-parcel stepper (:mod:`cavitypde.pic.coupling`) drives this object directly: it updates the coupling with
-    :meth:`set_coupling` and calls :meth:`max_dt` and :meth:`step` once per gas step.
+    The coupled gas-parcel stepper (:mod:`cavitypde.pic.coupling`) drives this object directly: it
+    updates the coupling with :meth:`set_coupling` and calls :meth:`max_dt` and :meth:`step` once per
+    gas step.
 
     Parameters
     ----------
