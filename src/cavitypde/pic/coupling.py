@@ -55,7 +55,8 @@ from cavitypde.errors import CavityInputError
 from cavitypde.pic import drag as drag_law
 from cavitypde.pic.dem import DEM
 from cavitypde.pic.gas import GasStepper, conserved
-from cavitypde.pic.mapping import Grid, deposit, gas_fraction, interpolate, pressure_gradient, stencil  # noqa: F401
+from cavitypde.pic.mapping import (Grid, deposit, gas_fraction, interpolate,  # noqa: F401
+                                   pressure_gradient, stencil)
 from cavitypde.result import SolverResult
 
 __all__ = ["drag_exchange", "CoupledStepper", "PicResult", "solve"]
@@ -334,7 +335,8 @@ class CoupledStepper:
             self.F_contact = Fc / ns
             self.F_pressure = Fp
             if not (np.all(np.isfinite(p.x)) and np.all(np.isfinite(p.v))):
-                j = int(np.argwhere(~np.all(np.isfinite(p.v), axis=1) | ~np.all(np.isfinite(p.x), axis=1))[0, 0])
+                bad = ~np.all(np.isfinite(p.v), axis=1) | ~np.all(np.isfinite(p.x), axis=1)
+                j = int(np.argwhere(bad)[0, 0])
                 return f"parcel {j}"
             self._remove_outside()
         self.t += dt

@@ -90,7 +90,8 @@ def run(cells=None, cfl=None):
     pair_order = observed_order(ns[-2:], errs[-2:])
     ok = order >= ORDER_MIN and pair_order >= ORDER_MIN and order2 >= ORDER_MIN_MINMOD and status == 0
     why = "; ".join(t for c, t in ((order >= ORDER_MIN, f"order {order:.3g} < {ORDER_MIN}"),
-                                   (pair_order >= ORDER_MIN, f"finest-pair order {pair_order:.3g} < {ORDER_MIN}"),
+                                   (pair_order >= ORDER_MIN,
+                                    f"finest-pair order {pair_order:.3g} < {ORDER_MIN}"),
                                    (order2 >= ORDER_MIN_MINMOD,
                                     f"minmod/RK2 order {order2:.3g} < {ORDER_MIN_MINMOD}"),
                                    (status == 0, f"solver status {status}")) if not c)

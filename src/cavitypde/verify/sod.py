@@ -112,7 +112,8 @@ def _run(axis, cells, cfl=None):
         (order_p >= ORDER_MIN, f"p order {order_p:.3g} < {ORDER_MIN}"),
         (floors == 0, f"{floors} floor hits"), (status == 0, f"solver status {status}")) if not c)
     return record(name, e, tol, f"L1 density error at {n} cells (sum |rho - rho_exact| dx)", prof,
-                  plot, passed=ok, reason=why or None, cells=ns, l1_errors=errs, order=order, order_min=ORDER_MIN,
+                  plot, passed=ok, reason=why or None, cells=ns, l1_errors=errs, order=order,
+                  order_min=ORDER_MIN,
                   l1_errors_u=errs_u, l1_errors_p=errs_p, order_u=order_u, order_p=order_p,
                   tolerance_u=tol_u, tolerance_p=tol_p, n_steps=steps, floor_hits=floors,
                   status=status, params=params)
