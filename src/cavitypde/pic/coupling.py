@@ -8,7 +8,7 @@ One coupled step of size dt (the gas CFL step, also bounded so that no parcel cr
 2. **Drag exchange** (:func:`drag_exchange`) over dt, exact for each parcel-cell pair.
 3. **Gas step** (:class:`cavitypde.pic.gas.GasStepper`, SSP-RK) with the exchange as the constant
    sources f_d = -(deposited pair impulses)/(V_cell dt), q_d = f_d . u_p.
-4. **DEM sub-cycle** (:class:`cavitypde.pic.dem.DEM`): ceil(dt/dt_DEM) symplectic-Euler sub-steps with
+4. **DEM sub-cycle** (:class:`cavitypde.pic.dem.DEM`): ceil(dt/dt_DEM) velocity-Verlet sub-steps with
    the contact forces, the drag impulse of step 2 spread evenly (force J/dt), the pressure-gradient
    force -V grad P_step (P_step the stage-weighted pressure of the gas step, so that it is the exact
    counterpart of the gas's nozzling term) and gravity.
