@@ -1,0 +1,204 @@
+"""Bed preparation: settled solid fraction, bit-for-bit reproducibility, cache, clipping."""
+
+import numpy as np
+import pytest
+
+from cavitypde.errors import CavityInputError
+from cavitypde.pic.mapping import Grid, gas_fraction
+from cavitypde.pic.packing import PackingParams, cache_dir, clip_bed, clip_disk, prepare_bed, settle
+
+PP = PackingParams(nx=10, ny=7, r=1e-3, spread=0.2, seed=3)
+
+
+@pytest.fixture(scope="module")
+def beds(tmp_path_factory):
+    """A template written to a fresh cache, the same seed settled again without the cache, and the
+    cached copy read back."""
+    folder = tmp_path_factory.mktemp("cache")
+    mp = pytest.MonkeyPatch()
+    mp.setenv("CAVITYPDE_CACHE", str(folder))
+    try:
+        first = prepare_bed(PP)
+        again = settle(PP)
+        cached = prepare_bed(PP)
+        files = sorted(p.name for p in folder.iterdir())
+    finally:
+        mp.undo()
+    return first, again, cached, files
+
+
+def test_settles_to_rest(beds):
+    bed = beds[0]
+    assert bed.status == 0, bed.message
+    M = bed.V * bed.rho_p * bed.alpha_cp / 0.6          # the settling ran with the true disk masses
+    assert bed.kinetic_energy < PP.ke_tol * np.sum(M * PP.g * bed.r)
+    # 2-D random packing of frictional polydisperse disks: between loose (0.74) and close (0.85)
+    assert 0.72 < bed.phi_settled < 0.86
+
+
+def test_solid_fraction_after_rescaling(beds):
+    """0.60 +- 0.02, measured independently of the rescaling's own window: the kernel-deposited
+    solid fraction on a grid of 2 mm cells, averaged over the cells whose kernel support lies
+    inside the walls less r_max and whose centres lie between r_max + h/2 from the bottom and 3 r_max
+    below the top."""
+    bed = beds[0]
+    h = 2e-3
+    nx, ny = int(np.ceil(bed.width / h)), int(np.ceil(bed.height / h)) + 2
+    g = Grid(nx=nx, ny=ny, dx=bed.width / nx, dy=h, bc=("wall",) * 4, depth=bed.depth)
+    _, a_s, _ = gas_fraction(bed.x, bed.V, g, 0.01)
+    xc = (np.arange(nx) + 0.5) * g.dx
+    yc = (np.arange(ny) + 0.5) * g.dy
+    rmax = bed.r.max()
+    ix = (xc - 1.5 * g.dx > rmax) & (xc + 1.5 * g.dx < bed.width - rmax)
+    iy = (yc - 0.5 * g.dy > rmax) & (yc < bed.height - 3 * rmax)
+    assert ix.sum() >= 3 and iy.sum() >= 1
+    sf = a_s[np.ix_(ix, iy)].mean()
+    assert sf == pytest.approx(0.60, abs=0.02)
+    assert bed.solid_fraction == pytest.approx(0.60, abs=1e-12)   # the window of the rescaling
+
+
+def test_reproducible_bit_for_bit_and_cached(beds):
+    first, again, cached, files = beds
+    for a in (again, cached):
+        assert np.array_equal(first.x, a.x) and np.array_equal(first.r, a.r)
+        assert np.array_equal(first.V, a.V) and first.n_substeps == a.n_substeps
+    assert files == [f"bed-{PP.key()}.npz"]
+    other = PackingParams(nx=10, ny=7, r=1e-3, spread=0.2, seed=4)
+    assert other.key() != PP.key()
+
+
+def test_cache_folder_rules(monkeypatch, tmp_path):
+    monkeypatch.delenv("CAVITYPDE_CACHE", raising=False)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    assert cache_dir() == tmp_path / "cavitypde"
+    monkeypatch.delenv("XDG_CACHE_HOME")
+    assert cache_dir().parts[-2:] == (".cache", "cavitypde")
+    monkeypatch.setenv("CAVITYPDE_CACHE", str(tmp_path / "c"))
+    assert cache_dir() == tmp_path / "c"
+
+
+def test_clipping(beds):
+    p = beds[0].parcels()
+    c = (beds[0].width / 2, beds[0].height / 2)
+    disk = clip_disk(p, c, 5e-3)
+    assert 0 < disk.n < p.n and np.all(np.hypot(*(disk.x - c).T) <= 5e-3)
+    bed = clip_bed(p, 0.01)
+    assert 0 < bed.n < p.n and np.all(bed.x[:, 1] + bed.r <= 0.01)
+    assert disk.removed_mass == 0.0
+    # contact histories follow the clipping: the kept pairs, renumbered
+    from cavitypde.pic.dem import DEM, DEMParams
+    from cavitypde.pic.packing import bed_mask
+
+    keep = bed_mask(p.x, p.r, 0.01)
+    d = DEM(DEMParams(kn=beds[0].kn), bed, walls=beds[0].walls())
+    beds[0].restore_contacts(d, keep)
+    old = np.flatnonzero(keep)
+    kept = {tuple(q) for q in np.asarray(beds[0].pairs) if keep[q[0]] and keep[q[1]]}
+    assert {(old[i], old[j]) for i, j in d.nlist.pairs} == kept and len(kept) > 0
+    np.testing.assert_array_equal(d.xi_wall, beds[0].xi_wall[keep])
+
+
+@pytest.mark.parametrize("kw, name", [({"nx": 0}, "nx"), ({"spread": 0.7}, "spread"),
+                                      ({"r": -1.0}, "r"), ({"alpha_cp": 2.0}, "alpha_cp"),
+                                      ({"ny": 10**6}, "ny")])
+def test_bad_packing_parameters(kw, name):
+    with pytest.raises(CavityInputError, match=f"^{name} = "):
+        PackingParams(**kw)
+
+
+def _column(bed, dp_far, t_end, R_g=2.87, d_p=1e-4):
+    """The template resting on a parcel-only wall (a distributor) 12 mm above the gas inlet of a
+    column with side walls, gas entering from below through an open side at P0 + dp_far.
+
+    The gas is an ideal gas with R_g = 2.87 J/kg/K (air's / 100) at 1e5 Pa, 295 K: sound speed
+    34 m/s, density 118 kg/m^3, so the acoustic CFL step is 10 x air's and the bed's own time scale
+    (sqrt(H/g) = 35 ms) is reached in ~2000 gas steps.  Mach < 1e-3: still the low-Mach regime of
+    the Ergun law, whose inertial term (18 % here) the reference includes."""
+    from cavitypde.pic.coupling import CoupledStepper, solve
+    from cavitypde.pic.dem import DEMParams
+    from cavitypde.pic.params import GasParams
+    from cavitypde.pic.parcels import ParcelParams
+
+    y_w, nx, ny = 12e-3, 8, 14
+    rho = 1e5 / (R_g * 295.0)
+    gp = GasParams(nx=nx, ny=ny, lx=bed.width, ly=ny * 3e-3, bc=("wall", "wall", "open", "open"),
+                   R_g=R_g, p_far=(1e5, 1e5, 1e5 + dp_far, 1e5), rho_far=rho)
+    p = bed.parcels()
+    p.x[:, 1] += y_w
+    W = np.zeros((4, nx, ny))
+    W[0], W[3] = rho, 1e5
+    pp = ParcelParams(d_p=d_p, depth=bed.depth, gravity=(0.0, -9.81))
+    dem = DEMParams(kn=bed.kn, restitution=0.3, mu=0.3, skin=0.2 * bed.r.min())
+    st = CoupledStepper(gp, pp, dem, p, W, parcel_walls=[(1, y_w, 1.0)])
+    ts = np.linspace(0.6 * t_end, t_end, 9)
+    res = solve(st, t_end, t_eval=ts)
+    return st, res, gp
+
+
+def test_bed_below_and_above_minimum_fluidisation(beds):
+    """Gas flowing up through a bed of mobile parcels.
+
+    Below minimum fluidisation (0.5 U_mf): the bed stays and the pressure drop across it equals the
+    Ergun drop of the cells, mean over the columns of sum_j dy beta_E u/alpha (the local law at each
+    cell's deposited alpha_g, measured gas velocity and density: the steady balance
+    alpha dP/dy = -beta u) within 2 %, the discretisation error accepted for the fixed bed of the
+    gas phase (``verify packed-bed``).  Measured: 62.67 Pa (mean over 18-30 ms, +-1 Pa of residual
+    oscillation) against 61.62 Pa, +1.7 %; the Di Felice part of the blend adds 0.5 %.
+    Above (about 2 U_mf): the drop plateaus at the bed weight per area sum(M) g/(W d) within 5 %."""
+    from cavitypde.pic.drag import ergun_beta
+
+    bed = beds[0]
+    weight = float(np.sum(bed.V * bed.rho_p) * 9.81 / (bed.width * bed.depth))
+    # below: the fixed-bed drop is half the weight
+    st, res, gp = _column(bed, 0.5 * weight + 40.0, 0.03)
+    assert res.status == 0, res.message
+    a = res.alpha_g[-1]
+    solid = np.nonzero(a.mean(axis=0) < 0.999)[0]
+    j0, j1 = solid[0] - 1, solid[-1] + 1                       # gas-only rows either side
+    P = res.W[:, 3].mean(axis=1)                                # (nt, ny) row means
+    dP = float(np.mean(P[:, j0] - P[:, j1]))
+    W = res.W[-1]
+    rows = slice(j0 + 1, j1)
+    cell = gp.dy * ergun_beta(a[:, rows], W[0][:, rows], np.abs(W[2][:, rows]), 1e-4, 1.81e-5) \
+        * W[2][:, rows] / a[:, rows]
+    ref = float(cell.sum(axis=1).mean())
+    assert np.abs(np.array(res.v_p[-1])).max() < 1e-3          # the bed has not moved
+    assert dP == pytest.approx(ref, rel=0.02), (dP, ref, weight)
+    assert 0.3 * weight < dP < 0.7 * weight
+    # above: drive for twice the weight through the fixed bed
+    st, res, gp = _column(bed, 2.0 * weight + 150.0, 0.02)   # measured 1.008 ... 0.996 of it
+    assert res.status == 0, res.message
+    P = res.W[:, 3].mean(axis=1)
+    dP = float(np.mean(P[:, 1] - P[:, -2]))
+    assert dP == pytest.approx(weight, rel=0.05), (dP, weight)
+
+
+
+def test_settled_bed_with_gas_at_rest_stays_at_rest(beds):
+    """The template under gravity on its floor (with its contact histories), air at rest: contacts,
+    drag, pressure force and nozzling add no motion.  The parcels start at rest in the settled
+    overlaps; after 100 coupled steps they move slower than the speed scale of the rest criterion,
+    sqrt(2 ke_tol g r), and so does the gas (the drag locks it to the parcels' residual motion: its
+    relaxation time alpha rho_g/beta is ~1e-6 s), and no parcel has moved 1e-3 r.
+    (Without the tangential histories friction is lost at the restart and the bed slumps at mm/s.)"""
+    from cavitypde.pic.coupling import CoupledStepper, solve
+    from cavitypde.pic.dem import DEMParams
+    from cavitypde.pic.params import GasParams
+    from cavitypde.pic.parcels import ParcelParams
+
+    bed = beds[0]
+    nx, ny = 8, 8
+    gp = GasParams(nx=nx, ny=ny, lx=bed.width, ly=ny * 3e-3, bc=("wall", "wall", "wall", "open"))
+    p = bed.parcels()
+    W = np.zeros((4, nx, ny))
+    W[0], W[3] = 1.18, 1e5
+    st = CoupledStepper(gp, ParcelParams(d_p=1e-4, depth=bed.depth, gravity=(0.0, -9.81)),
+                        DEMParams(kn=bed.kn, restitution=0.1, mu=0.3, skin=0.2 * bed.r.min()), p, W)
+    st.restore_contacts(bed)
+    v_scale = float(np.sqrt(2 * PP.ke_tol * 9.81 * bed.r.mean()))
+    res = solve(st, 100 * st.max_dt(), t_eval=[0.0])
+    assert res.status == 0 and st.dem.n_substeps >= 100
+    assert np.abs(res.v_p[0]).max() == 0.0
+    assert np.abs(p.v).max() < v_scale, (np.abs(p.v).max(), v_scale)
+    assert np.abs(res.W[-1, 1:3]).max() < v_scale
+    assert np.abs(p.x - bed.x).max() < 1e-3 * bed.r.min()
