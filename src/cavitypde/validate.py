@@ -140,7 +140,7 @@ def leakoff_suite(grid=(9, 9, 4), ids=SYMMETRIC_IDS, every: int = 4, *, progress
 
 
 def verification_suite(names=None, *, progress: bool = False) -> dict:
-    """Run the gas solver's verification problems (default: all) at their default sizes.
+    """Run the verification problems of every solver (default: all) at their default sizes.
 
     Returns ``{name: result}`` (the dicts of :func:`cavitypde.verify.run`).
     """

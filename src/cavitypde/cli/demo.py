@@ -98,12 +98,12 @@ def leakoff_step(out: Path, quick: bool = False) -> dict:
 
 
 def verification_step(out: Path, quick: bool = False) -> dict:
-    """The gas solver's verification suite (exact solutions, orders, conservation) at default sizes."""
-    from cavitypde import verify
+    """The verification suite of every solver (exact solutions, orders, conservation) at default sizes."""
+    from cavitypde.plot.verify import write_outputs
 
     report = {}
     for name, res in validate.verification_suite(["conservation"] if quick else None, progress=not quick).items():
-        verify.write_outputs(res, out / "verify" / name)
+        write_outputs(res, out / "verify" / name)
         report[name] = {k: res.get(k) for k in ("passed", "metric", "error", "tolerance") if k in res}
     return report
 

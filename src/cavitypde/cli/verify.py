@@ -45,8 +45,8 @@ def _row(res, seconds):
 def run(name, args):
     from cavitypde.io.output import atomic_dir
     from cavitypde.progress import Progress
-    from cavitypde.verify import (PROBLEMS, check_cells, check_cfl, get, run as run_problem,
-                                  write_outputs)
+    from cavitypde.plot.verify import write_outputs
+    from cavitypde.verify import PROBLEMS, check_cells, check_cfl, get, run as run_problem
 
     if args.cells is not None and args.cells <= 0:
         raise CavityInputError(f"--cells = {args.cells} is out of range: accepted a positive integer")
@@ -54,7 +54,7 @@ def run(name, args):
     names = list(PROBLEMS) if args.problem == "all" else [args.problem]
     for n in names:
         get(n)                                   # unknown names and bad sizes fail before any output
-        check_cells(n, args.cells)
+        check_cells(n, args.cells, args.cfl)
     out = args.out or ("out/verify" if args.problem == "all" else f"out/verify/{args.problem}")
     results = []
     print(f"{'problem':<16} {'':<5} {'':<5} {'value':>11} {'':>3} {'bound':<11} {'time_s':>7}  metric")

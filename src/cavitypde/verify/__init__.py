@@ -2,14 +2,13 @@
 
 :data:`PROBLEMS` maps a problem name to its function; add a problem by adding an entry (or with
 :func:`register`).  The result dict is described in :mod:`cavitypde.verify.common`;
-:func:`write_outputs` turns it into ``result.json``, ``profile.csv`` and ``figure.png``.
+:func:`cavitypde.plot.verify.write_outputs` turns it into ``result.json``, ``profile.csv`` and ``figure.png``.
 """
 
 from __future__ import annotations
 
+import functools
 import importlib
-import os
-from pathlib import Path
 
 from cavitypde.errors import CavityInputError
 
@@ -29,6 +28,12 @@ PROBLEMS = {
 }
 
 
+# the closed-model (and porous) checks, at their own fixed sizes
+from cavitypde.verify import checks as _checks  # noqa: E402
+
+for _name in _checks.CHECKS:
+    PROBLEMS[_name] = functools.partial(_checks.run, _name)
+
 #: smallest ``--cells`` each problem accepts (checked before any problem runs)
 MIN_CELLS = {"sod-x": 8, "sod-y": 8, "smooth": 16, "blast2d": 20, "quiescent-bed": 4,
              "conservation": 4, "injection": 3, "packed-bed": 20, "dem-collision": 20,
@@ -42,8 +47,12 @@ MAX_CELLS = {"sod-x": 4000, "sod-y": 4000, "smooth": 256, "blast2d": 300, "quies
 CFL_MIN = 0.05
 
 
-def check_cells(name, cells):
-    """CavityInputError unless ``cells`` is None or an integer in the problem's range."""
+def check_cells(name, cells, cfl=None):
+    """CavityInputError unless ``cells`` is None or an integer in the problem's range (and, for the
+    fixed-size closed-model and porous checks, unless ``cells`` and ``cfl`` are both None)."""
+    if name in _checks.CHECKS and (cells is not None or cfl is not None):
+        raise CavityInputError(f"--cells/--cfl do not apply to {name}: accepted no --cells and no --cfl "
+                               "(the check has its own fixed resolutions)")
     if cells is None:
         return
     if not isinstance(cells, int) or isinstance(cells, bool) or cells <= 0:
@@ -85,7 +94,7 @@ def get(name):
 def run(name, cells=None, cfl=None):
     """Run problem ``name`` at ``cells`` (None: its default size) and Courant number ``cfl`` (None:
     the problem's own); returns its result dict."""
-    check_cells(name, cells)
+    check_cells(name, cells, cfl)
     check_cfl(cfl)
     if cfl is not None:
         return get(name)(cells=cells, cfl=cfl)
@@ -95,21 +104,3 @@ def run(name, cells=None, cfl=None):
 def summary(res):
     """The JSON-able part of a result (without the profile and the plot recipe)."""
     return {k: v for k, v in res.items() if k not in ("profile", "plot", "field")}
-
-
-def write_outputs(res, folder):
-    """Write ``result.json``, ``profile.csv`` and ``figure.png`` of a result into ``folder``, and
-    ``field.vtu`` (final gas state, field names with units) for a 2-D problem."""
-    from cavitypde.io.output import write_csv, write_json
-    from cavitypde.verify.common import plot_result
-
-    folder = Path(folder)
-    os.makedirs(folder, exist_ok=True)
-    write_json(folder / "result.json", summary(res))
-    write_csv(folder / "profile.csv", res["profile"])
-    plot_result(res, folder / "figure.png")
-    f = res.get("field")
-    if f is not None:
-        from cavitypde.io.vtk import write_gas_field
-
-        write_gas_field(folder / "field.vtu", f["x_edges"], f["y_edges"], f["W"], f["alpha_g"], f["R_g"])

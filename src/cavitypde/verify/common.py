@@ -77,33 +77,9 @@ def record(name, error, tolerance, metric, profile, plot, passed=None, kind="err
 
 def gas_field(params, W, alpha_g):
     """The ``field`` entry of a 2-D result: grid nodes [m], final primitive state W (4, nx, ny) and
-    alpha_g (nx, ny), and R_g [J/kg/K] (written by :func:`cavitypde.verify.write_outputs`)."""
+    alpha_g (nx, ny), and R_g [J/kg/K] (written by :func:`cavitypde.plot.verify.write_outputs`)."""
     return {"x_edges": params.x0 + np.arange(params.nx + 1) * params.dx,
             "y_edges": params.y0 + np.arange(params.ny + 1) * params.dy,
             "W": np.asarray(W, float), "alpha_g": np.broadcast_to(np.asarray(alpha_g, float),
                                                                   (params.nx, params.ny)),
             "R_g": params.R_g}
-
-
-def plot_result(res, path):
-    """Draw the panels of ``res['plot']`` from ``res['profile']`` into a PNG at ``path``."""
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    panels = res["plot"]
-    fig, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 3.4), squeeze=False)
-    prof = res["profile"]
-    for ax, (xcol, curves, ylabel) in zip(axes[0], panels):
-        for col, style, label in curves:
-            ax.plot(prof[xcol], prof[col], style, label=label, ms=3, lw=1.2)
-        ax.set_xlabel(xcol)
-        ax.set_ylabel(ylabel)
-        ax.legend(fontsize=7)
-    status = "PASS" if res["passed"] else "FAIL"
-    fig.suptitle(f"{res['name']}: error {res['error']:.3g} (tol {res['tolerance']:.3g}) {status}",
-                 fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
