@@ -163,9 +163,16 @@ def test_bad_input_fipy():
         radial.solve_steady(0.01, 0.05, 2e5, MED, "darcy", cells=1)
 
 
-def test_sweep_limit_raises_solver_failure():
+def test_sweep_limit_reports_failure():
+    """Too few sweeps: status -1, a message saying where, and the last iterate kept (no exception)."""
+    s = radial.solve_steady(*RING, MED, "ergun-local", cells=50, max_sweeps=2)
+    assert s.status == -1 and not s.success
+    assert "radial.solve_steady" in s.message and "2 sweeps" in s.message
+    assert s.P.size == 50 and np.all(np.isfinite(s.P)) and s.change > 1e-10
     with pytest.raises(SolverFailure):
-        radial.solve_steady(*RING, MED, "ergun-local", cells=50, max_sweeps=2)
+        s.raise_for_status()
+    ok = radial.solve_steady(*RING, MED, "ergun-local", cells=50)
+    assert ok.status == 0 and ok.success
 
 
 def test_explicit_solver_argument():
@@ -188,7 +195,7 @@ def test_gradient_route_is_wrong_on_cylindrical_mesh():
     bad, good = [], []
     for n in (25, 50, 100):
         ring = radial._Ring(R, Rm, Pc, med, "darcy", n, 1.0, None)
-        sweeps, change, _ = ring.picard(1e-11, 100)
+        sweeps, change, *_ = ring.picard(1e-11, 100)
         grad0 = ring.var.grad.value[0][0]
         bad.append(abs(-med.K / med.mu * grad0 / u_ex - 1))
         good.append(abs(ring.solution(sweeps, change).u_l / u_ex - 1))

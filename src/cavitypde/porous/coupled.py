@@ -17,7 +17,8 @@ grains, s in [0, S], S = R_m0^2 - R0^2 fixed.  Gas storage, mass and Ergun's law
 with k(G) the inverted Forchheimer law of :mod:`cavitypde.porous.radial` and the inertial density chosen
 by ``params.re_density`` (ambient -> ergun-ambient, local -> ergun-local), like ``leak = "resolved"``.
 
-Numerics.  FiPy ``Grid1D`` in s (faces at Chebyshev points of ln r of the initial ring, refined at
+Numerics.  The mesh-agnostic :class:`cavitypde.porous.problem.GasFlowProblem` on a FiPy ``Grid1D`` in s
+with the mapped-coordinate face arrays grad_scale = 2 r_f and coeff_scale = 4 r_f^2 (faces at Chebyshev points of ln r of the initial ring, refined at
 both faces), implicit Euler with Picard sweeps (equation built once, FaceVariable coefficient updated
 in place).  One coupled step t_n -> t_n + dt solves for the end-of-step cavity pressure P_c^{n+1} by a
 secant iteration on ``P_ode(P_c) - P_c``: the ring step with boundary value P_c gives m^{n+1}, the
@@ -37,8 +38,8 @@ import numpy as np
 
 from cavitypde.errors import SolverFailure
 from cavitypde.porous.exact import medium_from_params
-from cavitypde.porous.radial import (RingSolution, default_solver, face_pressure_and_gradient,
-                                     forchheimer_conductance, inertial_density, picard_iterate)
+from cavitypde.porous.problem import GasFlowProblem, import_fipy
+from cavitypde.porous.radial import RingSolution
 from cavitypde.porous.resolved import resolved_law
 
 
@@ -62,8 +63,7 @@ class MovingRing:
     """
 
     def __init__(self, S, R0, med, law, cells, P_init, solver=None):
-        import fipy
-
+        fipy = import_fipy()
         self.med, self.law, self.S = med, law, S
         lam = math.sqrt(R0 * R0 + S) / R0
         r = R0 * lam ** (0.5 * (1.0 - np.cos(np.pi * np.arange(cells + 1) / cells)))
@@ -73,31 +73,28 @@ class MovingRing:
         self.sc = 0.5 * (sf[:-1] + sf[1:])
         self.ds = np.diff(sf)
         self.mesh = fipy.Grid1D(dx=self.ds)
-        self.var = fipy.CellVariable(mesh=self.mesh, value=np.broadcast_to(np.asarray(P_init, float), (cells,)).copy(),
-                                     hasOld=True)
-        self.left = fipy.Variable(value=float(np.atleast_1d(P_init)[0]))
-        self.var.constrain(self.left, self.mesh.facesLeft)
-        self.var.constrain(med.P0, self.mesh.facesRight)
-        self.gamma = fipy.FaceVariable(mesh=self.mesh, value=1.0)
-        self.eq = fipy.TransientTerm(coeff=med.alpha_g / med.RgT) == fipy.DiffusionTerm(coeff=self.gamma)
-        self.solver = solver if solver is not None else default_solver()
-        self.R = R0
+        P0_c = float(np.atleast_1d(P_init)[0])
+        self.problem = GasFlowProblem(self.mesh, med, law, {"cavity": (self.mesh.facesLeft, P0_c),
+                                                            "outer": (self.mesh.facesRight, med.P0)},
+                                      P_init, transient=True, solver=solver)
+        self.var = self.problem.var
+        self.nx = np.asarray(self.mesh.faceNormals, float)[0]
+        self._set_radius(R0)
 
-    def _faces(self, P, R):
-        med = self.med
-        P_f, dPds = face_pressure_and_gradient(P, self.left.value, med.P0, self.sc, self.sf)
+    def _set_radius(self, R):
+        """Face radii r_f = sqrt(s_f + R^2) and the mapped-coordinate factors of the face law."""
+        self.R = R
         r_f = np.sqrt(self.sf + R * R)
-        G = -2.0 * r_f * dPds
-        rho_f = P_f / med.RgT
-        k = forchheimer_conductance(G, inertial_density(self.law, P_f, med), med.mu, med.K, med.c_F)
-        gam = 4.0 * r_f * r_f * rho_f * k
-        return P_f, dPds, r_f, rho_f, gam
+        self.r_f = r_f
+        self.problem.grad_scale = 2.0 * r_f
+        self.problem.coeff_scale = 4.0 * r_f * r_f
 
     def fluxes(self, R, gamma=None):
-        """Face fluxes per radian m_f = -(Gamma_s/2) dP/ds [kg m^-1 s^-1] at cavity radius R."""
-        P_f, dPds, r_f, rho_f, gam = self._faces(self.var.value, R)
-        g = gam if gamma is None else gamma
-        return -0.5 * g * dPds, P_f, r_f, rho_f
+        """Face fluxes per radian m_f = -(Gamma_s/2) dP/ds [kg m^-1 s^-1] at cavity radius R, face P, r, rho."""
+        self._set_radius(R)
+        P_f, grad, rho_f, gam = self.problem.face_state()
+        F = self.problem.face_flux(gam if gamma is None else gamma)
+        return 0.5 * F * self.nx, P_f, self.r_f, rho_f
 
     def mass(self) -> float:
         """Gas mass in the ring per unit depth 2 pi sum alpha_g rho ds/2 [kg/m]."""
@@ -107,40 +104,32 @@ class MovingRing:
         """One implicit-Euler step from the stored old state with cavity pressure P_c and radius R.
 
         Picard sweeps start from ``warm`` (e.g. the previous secant trial) or the old state.  Returns
-        ``(m_cavity, m_outer, sweeps)``; the ring keeps the new state until the next call.
+        ``(m_cavity, m_outer, sweeps)``; the ring keeps the new state until the next call.  Raises
+        :class:`SolverFailure` (caught by the coupled loop, which then reports status -1).
         """
-        self.left.setValue(P_c)
-        scale = max(P_c, self.med.P0)
-
-        def sweep(x):
-            self.var.setValue(x)
-            gam = self._faces(x, R)[4]
-            self.gamma.setValue(gam)
-            self.eq.solve(var=self.var, dt=dt, solver=self.solver)
-            return self.var.value.copy(), gam
-
-        x0 = (self.var.old.value if warm is None else warm).copy()
-        sweeps, change, gam = picard_iterate(x0, sweep, tol, max_sweeps, scale)
-        if sweeps < 0:
-            raise SolverFailure(f"transient ring: Picard did not converge in {max_sweeps} sweeps", where="coupled.step")
-        if np.any(self.var.value <= 0):
-            raise SolverFailure("transient ring: non-positive pressure", where="coupled.step")
-        self._gam = gam
-        m_f = self.fluxes(R, gam)[0]
-        return float(m_f[0]), float(m_f[-1]), sweeps
+        self.problem.set_value("cavity", P_c)
+        self._set_radius(R)
+        x0 = (self.var.old.value if warm is None else warm)
+        rep = self.problem.picard(tol, max_sweeps, dt=dt, x0=x0)
+        if not rep.success:
+            raise SolverFailure(f"transient ring: {rep.message}", where="coupled.step")
+        self._gam = rep.gamma
+        m_f = self.fluxes(R, rep.gamma)[0]
+        return float(m_f[0]), float(m_f[-1]), rep.sweeps
 
     def accept(self, R):
-        self.R = R
-        self.var.updateOld()
+        self._set_radius(R)
+        self.problem.update_old()
 
     def snapshot(self, t, R) -> RingSolution:
         """The ring at time t as a :class:`RingSolution` in r (for VTK)."""
         m_f, P_f, r_f, rho_f = self.fluxes(R, getattr(self, "_gam", None))
         r_c = np.sqrt(self.sc + R * R)
         m0 = float(m_f[0])
-        return RingSolution(law=self.law, R=R, R_m=float(r_f[-1]), P_c=float(self.left.value), medium=self.med,
+        P_c = float(self.problem.values["cavity"].value)
+        return RingSolution(law=self.law, R=R, R_m=float(r_f[-1]), P_c=P_c, medium=self.med,
                             r=r_c, P=self.var.value.copy(), r_faces=r_f, P_faces=P_f, u_faces=m_f / (r_f * rho_f),
-                            rho_faces=rho_f, flux=m_f, m=m0, u_l=m0 * self.med.RgT / (R * float(self.left.value)),
+                            rho_faces=rho_f, flux=m_f, m=m0, u_l=m0 * self.med.RgT / (R * P_c),
                             sweeps=0, change=0.0, imbalance=float("nan"), t=t)
 
 

@@ -45,12 +45,20 @@ from functools import lru_cache
 
 import numpy as np
 
-from cavitypde.errors import CavityInputError
+from cavitypde.constants import ERGUN_B, PAPER, forchheimer_coefficient, kozeny_carman
+from cavitypde.errors import CavityInputError, SolverFailure
+from cavitypde.porous.problem import LAWS, forchheimer_root
 
-#: Momentum laws of the resolved ring problem.
-LAWS = ("darcy", "ergun-local", "ergun-ambient")
-#: Ergun's inertial constant.
-ERGUN_B = 1.75
+__all__ = ["LAWS", "ERGUN_B", "Medium", "medium_from_params", "check_ring", "darcy_flux", "ergun_local_flux",
+           "ergun_ambient_reference", "ergun_ambient_fast", "steady_flux", "steady_velocity", "steady_profile",
+           "flux_to_velocity", "MAX_PRESSURE", "MAX_LENGTH", "MAX_D_P"]
+
+#: Largest cavity pressure accepted [Pa]: P^2 and the fluxes stay far from overflow.
+MAX_PRESSURE = 1e12
+#: Largest radius accepted [m].
+MAX_LENGTH = 1e4
+#: Largest grain diameter accepted [m] (K ~ d_p^2 stays finite; a grain is not a boulder).
+MAX_D_P = 1.0
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -72,29 +80,32 @@ class Medium:
     """
 
     d_p: float
-    alpha_g: float = 0.4
-    mu: float = 1.81e-5
-    P0: float = 1.0e5
-    rho_g0: float = 1.18
+    alpha_g: float = PAPER.alpha_g
+    mu: float = PAPER.mu_g
+    P0: float = PAPER.P0
+    rho_g0: float = PAPER.rho_g0
 
     def __post_init__(self) -> None:
         for name in ("d_p", "mu", "P0", "rho_g0"):
             v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+            if isinstance(v, bool) or not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise CavityInputError(f"{name} = {v!r} is out of range: accepted > 0 (finite)")
-        if not 0.0 < self.alpha_g < 1.0:
+        if not self.d_p <= MAX_D_P:
+            raise CavityInputError(f"d_p = {self.d_p!r} is out of range: accepted 0 < d_p <= {MAX_D_P:g} [m]")
+        if not self.P0 <= MAX_PRESSURE:
+            raise CavityInputError(f"P0 = {self.P0!r} is out of range: accepted 0 < P0 <= {MAX_PRESSURE:g} [Pa]")
+        if not (isinstance(self.alpha_g, (int, float)) and 0.0 < self.alpha_g < 1.0):
             raise CavityInputError(f"alpha_g = {self.alpha_g!r} is out of range: accepted 0 < alpha_g < 1")
 
     @property
     def K(self) -> float:
-        """Kozeny-Carman permeability [m^2]."""
-        a = self.alpha_g
-        return a**3 * self.d_p**2 / (150.0 * (1.0 - a) ** 2)
+        """Kozeny-Carman permeability [m^2] (:func:`cavitypde.constants.kozeny_carman`)."""
+        return kozeny_carman(self.d_p, self.alpha_g)
 
     @property
     def c_F(self) -> float:
-        """Forchheimer coefficient 1.75 (1 - alpha_g)/(alpha_g^3 d_p) [1/m]."""
-        return ERGUN_B * (1.0 - self.alpha_g) / (self.alpha_g**3 * self.d_p)
+        """Forchheimer coefficient 1.75 (1 - alpha_g)/(alpha_g^3 d_p) [1/m] (:mod:`cavitypde.constants`)."""
+        return forchheimer_coefficient(self.d_p, self.alpha_g)
 
     @property
     def RgT(self) -> float:
@@ -108,21 +119,21 @@ def medium_from_params(p) -> Medium:
 
 
 def check_ring(R, R_m, P, law: str | None = None) -> None:
-    """Raise :class:`CavityInputError` unless 0 < R < R_m, P > 0 (finite) and ``law`` is known."""
+    """Raise :class:`CavityInputError` unless 0 < R < R_m <= MAX_LENGTH, 0 < P <= MAX_PRESSURE, ``law`` known."""
     R_a, Rm_a, P_a = (np.asarray(x, dtype=float) for x in (R, R_m, P))
     if not (np.all(np.isfinite(R_a)) and np.all(R_a > 0)):
         raise CavityInputError(f"R = {R!r} is out of range: accepted 0 < R < R_m [m]")
-    if not (np.all(np.isfinite(Rm_a)) and np.all(Rm_a > R_a)):
-        raise CavityInputError(f"R_m = {R_m!r} is out of range: accepted R_m > R = {R!r} [m]")
-    if not (np.all(np.isfinite(P_a)) and np.all(P_a > 0)):
-        raise CavityInputError(f"P = {P!r} is out of range: accepted P > 0 [Pa]")
+    if not (np.all(np.isfinite(Rm_a)) and np.all(Rm_a > R_a) and np.all(Rm_a <= MAX_LENGTH)):
+        raise CavityInputError(f"R_m = {R_m!r} is out of range: accepted R = {R!r} < R_m <= {MAX_LENGTH:g} [m]")
+    if not (np.all(np.isfinite(P_a)) and np.all(P_a > 0) and np.all(P_a <= MAX_PRESSURE)):
+        raise CavityInputError(f"P = {P!r} is out of range: accepted 0 < P <= {MAX_PRESSURE:g} [Pa]")
     if law is not None and law not in LAWS:
         raise CavityInputError(f"law = {law!r} is unknown: accepted {' | '.join(LAWS)}")
 
 
 def _signed_quadratic(D, a, b):
-    """Root m of a m + b m|m| = D with the sign of D (a > 0, b >= 0), free of cancellation."""
-    return 2.0 * D / (a + np.sqrt(a * a + 4.0 * b * np.abs(D)))
+    """Root m of a m + b m|m| = D with the sign of D (a > 0, b >= 0): ``forchheimer_root(D/a, b/a)``."""
+    return forchheimer_root(D / a, b / a)
 
 
 def darcy_flux(R, R_m, P, med: Medium):
@@ -242,7 +253,17 @@ def ergun_ambient_fast(R, R_m, P, med: Medium, *, nodes: int = 32, tol: float = 
     -------
     ndarray
         m, same shape as the broadcast inputs (0 where P = P0).
+
+    Raises
+    ------
+    SolverFailure
+        If Newton's method has not converged (relative flux step <= ``tol``) in ``maxiter`` iterations: an
+        unconverged iterate is never returned (``maxiter = 1`` used to give a flux 61% off silently).
     """
+    if isinstance(maxiter, bool) or not isinstance(maxiter, (int, np.integer)) or maxiter < 1:
+        raise CavityInputError(f"maxiter = {maxiter!r} is out of range: accepted an integer >= 1")
+    if isinstance(nodes, bool) or not isinstance(nodes, (int, np.integer)) or not 4 <= nodes <= 512:
+        raise CavityInputError(f"nodes = {nodes!r} is out of range: accepted an integer 4..512")
     R, R_m, P = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (R, R_m, P)))
     shape = R.shape
     R, R_m, P = R.ravel(), R_m.ravel(), P.ravel()
@@ -263,6 +284,8 @@ def ergun_ambient_fast(R, R_m, P, med: Medium, *, nodes: int = 32, tol: float = 
     xi = Lam * (P[:, None] ** 2 - p * p) / (P[:, None] ** 2 - P0 * P0)
     mu = np.ones((R.size, 1))
     eye = np.eye(n1)[None]
+    converged = False
+    last = float("nan")
     for _ in range(maxiter):
         m = mu * m_s
         ex = np.exp(-xi)
@@ -281,8 +304,14 @@ def ergun_ambient_fast(R, R_m, P, med: Medium, *, nodes: int = 32, tol: float = 
         xi = xi - step[:, :n1]
         mu_new = mu - step[:, n1:]
         mu = np.where(mu_new > 0, mu_new, 0.5 * mu)  # keep the sign of the flux
-        if np.all(np.abs(step[:, n1]) <= tol * np.abs(mu[:, 0])):
+        rel = np.abs(step[:, n1]) / np.abs(mu[:, 0])
+        last = float(np.max(rel)) if rel.size else 0.0
+        if np.all(np.isfinite(rel)) and np.all(rel <= tol):
+            converged = True
             break
+    if not converged:
+        raise SolverFailure(f"ergun-ambient flux: Newton did not converge in {maxiter} iterations (last relative step "
+                            f"{last:.3g} > tol = {tol:g})", where="porous.exact.ergun_ambient_fast")
     out[act] = (mu * m_s)[:, 0]
     return out.reshape(shape)
 

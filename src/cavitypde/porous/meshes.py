@@ -1,0 +1,334 @@
+r"""gmsh meshes of the 2-D porous problems, built on demand and cached (the Python twin of ``meshes/*.geo``).
+
+Two geometries (all lengths in m; the plane is (x, y), y up, the free surface at y = 0):
+
+``bed``
+    the rectangle -W/2 <= x <= W/2, -H <= y <= 0 (walls left, right and bottom, free surface on top)
+    with a hole, the cavity: a circle of radius ``a`` centred at (0, -depth), or a closed outline given
+    as points.  Physical groups: ``cavity``, ``surface``, ``walls`` (curves), ``bed`` (surface).
+``ring``
+    the annulus R <= r <= R_m centred at the origin; physical groups ``cavity``, ``outer``, ``ring``.
+
+Mesh size is graded towards the cavity: ``h(d) = h0 (1 + g d / L)`` with ``d`` the distance to the cavity
+boundary, ``h0 = perimeter / resolution`` and ``L`` the cavity's equivalent radius (``g = grading``,
+default 0.5), capped at ``h_max = 40 h0``; refining ``resolution`` scales every size by the same
+factor, so a family of meshes refines uniformly (a convergence study sees one mesh family).  Triangles
+(Frontal-Delaunay).
+
+Cache.  A mesh is written once as ``<cache>/meshes/<kind>-<sha1 of geometry, resolution, builder
+version>.msh`` (gmsh 2.2 format, which FiPy's ``Gmsh2D`` reads) and re-read afterwards; the cache folder
+is ``$CAVITYPDE_CACHE``, else ``$XDG_CACHE_HOME/cavitypde``, else ``~/.cache/cavitypde``.  Meshes are
+never committed.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import tempfile
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from cavitypde.errors import CavityInputError
+
+#: Bumped when the builder changes, so that old cached meshes are not reused.
+BUILDER_VERSION = 1
+#: Largest cavity resolution accepted (segments on the cavity boundary); ~1e6 cells at the default grading.
+MAX_RESOLUTION = 4096
+MAX_OUTLINE_POINTS = 20000
+
+
+def cache_dir() -> Path:
+    """The user cache folder of cavitypde (see module docstring)."""
+    env = os.environ.get("CAVITYPDE_CACHE")
+    if env:
+        return Path(env)
+    xdg = os.environ.get("XDG_CACHE_HOME")
+    if xdg:
+        return Path(xdg) / "cavitypde"
+    return Path.home() / ".cache" / "cavitypde"
+
+
+def _finite_pos(name, v):
+    if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)) or not math.isfinite(v) or v <= 0:
+        raise CavityInputError(f"{name} = {v!r} is out of range: accepted > 0 (finite) [m]")
+
+
+def _check_resolution(resolution, grading):
+    if isinstance(resolution, bool) or not isinstance(resolution, (int, np.integer)) or not 8 <= resolution <= MAX_RESOLUTION:
+        raise CavityInputError(f"resolution = {resolution!r} is out of range: accepted an integer 8..{MAX_RESOLUTION}")
+    if not (isinstance(grading, (int, float)) and math.isfinite(grading) and 0.0 <= grading <= 4.0):
+        raise CavityInputError(f"grading = {grading!r} is out of range: accepted 0 <= grading <= 4")
+
+
+def _segments_intersect(P: np.ndarray) -> bool:
+    """True if the closed polygon P (n, 2) has two non-adjacent edges that cross (O(n^2), vectorised)."""
+    A = P
+    B = np.roll(P, -1, axis=0)
+    n = len(P)
+
+    def cross(o, a, b):
+        return (a[..., 0] - o[..., 0]) * (b[..., 1] - o[..., 1]) - (a[..., 1] - o[..., 1]) * (b[..., 0] - o[..., 0])
+
+    for i in range(n):
+        j = np.arange(i + 2, n)
+        if i == 0:
+            j = j[j != n - 1]
+        if j.size == 0:
+            continue
+        d1 = cross(A[i], B[i], A[j])
+        d2 = cross(A[i], B[i], B[j])
+        d3 = cross(A[j], B[j], A[i][None])
+        d4 = cross(A[j], B[j], B[i][None])
+        if np.any((d1 * d2 < 0) & (d3 * d4 < 0)):
+            return True
+    return False
+
+
+@dataclass(frozen=True)
+class BedGeometry:
+    """A bed W x H with a cavity (circle of radius ``radius`` or a closed ``outline``), centre at depth ``depth``.
+
+    Attributes
+    ----------
+    width, height : float
+        Bed width W and height H [m] (free surface y = 0, bottom y = -H, walls x = +-W/2).
+    depth : float
+        Depth of the cavity centre below the free surface [m] (centre at (0, -depth)).
+    radius : float or None
+        Circle radius [m].
+    outline : tuple of (x, y) or None
+        Closed outline relative to the centre [m], counter-clockwise or not, first point not repeated.
+    """
+
+    width: float
+    height: float
+    depth: float
+    radius: float | None = None
+    outline: tuple | None = field(default=None, repr=False)
+
+    def __post_init__(self):
+        for name in ("width", "height", "depth"):
+            _finite_pos(name, getattr(self, name))
+        if (self.radius is None) == (self.outline is None):
+            raise CavityInputError("cavity: accepted exactly one of a circle radius or an outline")
+        if self.radius is not None:
+            _finite_pos("radius", self.radius)
+        pts = self.points()
+        x, y = pts[:, 0], pts[:, 1] - self.depth
+        if np.max(y) >= 0.0:
+            raise CavityInputError(f"cavity crosses the free surface: its top is at y = {np.max(y):.4g} m, accepted < 0 "
+                                   f"(depth {self.depth:g} m)")
+        if np.min(y) <= -self.height:
+            raise CavityInputError(f"cavity crosses the bottom wall: its lowest point is at y = {np.min(y):.4g} m, "
+                                   f"accepted > -height = {-self.height:g} m")
+        if np.max(np.abs(x)) >= 0.5 * self.width:
+            raise CavityInputError(f"cavity crosses a side wall: |x| reaches {np.max(np.abs(x)):.4g} m, accepted < "
+                                   f"width/2 = {0.5 * self.width:g} m")
+
+    def points(self) -> np.ndarray:
+        """Outline points relative to the centre [m], shape (n, 2) (a 256-gon for a circle)."""
+        if self.radius is not None:
+            th = np.linspace(0.0, 2 * np.pi, 256, endpoint=False)
+            return self.radius * np.stack([np.cos(th), np.sin(th)], axis=1)
+        return np.asarray(self.outline, float)
+
+    def equivalent_radius(self) -> float:
+        """sqrt(area/pi) of the cavity [m]."""
+        if self.radius is not None:
+            return float(self.radius)
+        p = self.points()
+        area = 0.5 * abs(np.sum(p[:, 0] * np.roll(p[:, 1], -1) - np.roll(p[:, 0], -1) * p[:, 1]))
+        return math.sqrt(area / math.pi)
+
+    def perimeter(self) -> float:
+        if self.radius is not None:
+            return 2 * math.pi * self.radius
+        p = self.points()
+        return float(np.sum(np.hypot(*(np.roll(p, -1, axis=0) - p).T)))
+
+
+def outline_geometry(points, depth, width, height) -> BedGeometry:
+    """A :class:`BedGeometry` from outline points (n, 2) relative to the centre, validated (one-line errors)."""
+    P = np.asarray(points, dtype=float)
+    if P.ndim != 2 or P.shape[1] != 2 or not 8 <= P.shape[0] <= MAX_OUTLINE_POINTS:
+        raise CavityInputError(f"outline: accepted 8..{MAX_OUTLINE_POINTS} points (x, y) [m], got shape {P.shape}")
+    if not np.all(np.isfinite(P)):
+        raise CavityInputError("outline: accepted finite coordinates [m]")
+    if np.allclose(P[0], P[-1]):
+        P = P[:-1]
+    seg = np.hypot(*(np.roll(P, -1, axis=0) - P).T)
+    if np.min(seg) <= 1e-9 * np.max(seg):
+        raise CavityInputError("outline: two consecutive points coincide; accepted distinct points")
+    area = 0.5 * np.sum(P[:, 0] * np.roll(P[:, 1], -1) - np.roll(P[:, 0], -1) * P[:, 1])
+    if not abs(area) > 0:
+        raise CavityInputError("outline: encloses no area; accepted a closed outline")
+    if _segments_intersect(P):
+        raise CavityInputError("outline: the outline intersects itself; accepted a simple closed curve")
+    if area < 0:
+        P = P[::-1]
+    return BedGeometry(width=float(width), height=float(height), depth=float(depth),
+                       outline=tuple(map(tuple, P.tolist())))
+
+
+def polar_outline(theta, R) -> np.ndarray:
+    """Outline points (x, y) [m] relative to the centre from R(theta) of the per-direction model.
+
+    theta = 0 is the bottom of the cavity and theta = pi the direction of the free surface (the model's
+    convention): (x, y) = R (sin theta, -cos theta).
+    """
+    theta = np.asarray(theta, float)
+    R = np.asarray(R, float)
+    if theta.shape != R.shape or theta.ndim != 1:
+        raise CavityInputError("outline: theta and R must be 1-D arrays of the same length")
+    if not (np.all(np.isfinite(R)) and np.all(R > 0)):
+        raise CavityInputError(f"outline: R(theta) = {np.min(R):g} m somewhere; accepted R > 0 [m]")
+    order = np.argsort(np.mod(theta, 2 * np.pi))
+    th, RR = np.mod(theta, 2 * np.pi)[order], R[order]
+    return np.stack([RR * np.sin(th), -RR * np.cos(th)], axis=1)
+
+
+@dataclass(frozen=True)
+class RingGeometry:
+    """The annulus R <= r <= R_m [m] centred at the origin."""
+
+    R: float
+    R_m: float
+
+    def __post_init__(self):
+        _finite_pos("R", self.R)
+        _finite_pos("R_m", self.R_m)
+        if not self.R_m > self.R:
+            raise CavityInputError(f"R_m = {self.R_m!r} is out of range: accepted R_m > R = {self.R!r} [m]")
+
+
+def _key(kind: str, geom, resolution: int, grading: float) -> str:
+    blob = json.dumps({"kind": kind, "geom": asdict(geom), "resolution": int(resolution), "grading": float(grading),
+                       "version": BUILDER_VERSION}, sort_keys=True, default=float)
+    return hashlib.sha1(blob.encode()).hexdigest()[:16]
+
+
+def _gmsh_session():
+    import gmsh
+
+    if not gmsh.isInitialized():
+        try:
+            gmsh.initialize(readConfigFiles=False, interruptible=False)
+        except TypeError:  # pragma: no cover - gmsh < 4.11
+            gmsh.initialize(readConfigFiles=False)
+    gmsh.option.setNumber("General.Terminal", 0)
+    gmsh.option.setNumber("General.Verbosity", 1)
+    return gmsh
+
+
+def _size_field(gmsh, curves, h0, L, grading):
+    f = gmsh.model.mesh.field
+    d = f.add("Distance")
+    f.setNumbers(d, "CurvesList", curves)
+    f.setNumber(d, "Sampling", 400)
+    m = f.add("MathEval")
+    hmax = 40.0 * h0
+    f.setString(m, "F", f"Min({h0!r}*(1+{grading!r}*F{d}/{L!r}), {hmax!r})")
+    f.setAsBackgroundMesh(m)
+    gmsh.option.setNumber("Mesh.MeshSizeExtendFromBoundary", 0)
+    gmsh.option.setNumber("Mesh.MeshSizeFromPoints", 0)
+    gmsh.option.setNumber("Mesh.MeshSizeFromCurvature", 0)
+
+
+def _write(gmsh, path: Path):
+    gmsh.option.setNumber("Mesh.Algorithm", 6)
+    gmsh.option.setNumber("Mesh.MshFileVersion", 2.2)
+    gmsh.model.mesh.generate(2)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(suffix=".msh", dir=path.parent)
+    os.close(fd)
+    try:
+        gmsh.write(tmp)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def _cavity_curves(gmsh, geom: BedGeometry, cy: float, h0: float):
+    geo = gmsh.model.geo
+    if geom.radius is not None:
+        a = geom.radius
+        c = geo.addPoint(0.0, cy, 0.0)
+        pts = [geo.addPoint(a * math.cos(t), cy + a * math.sin(t), 0.0) for t in (0, 0.5 * math.pi, math.pi, 1.5 * math.pi)]
+        return [geo.addCircleArc(pts[i], c, pts[(i + 1) % 4]) for i in range(4)]
+    P = geom.points()
+    tags = [geo.addPoint(float(x), float(y) + cy, 0.0) for x, y in P]
+    return [geo.addSpline(tags + [tags[0]])]
+
+
+def bed_mesh_file(geom: BedGeometry, resolution: int = 64, grading: float = 0.5, *, cache: Path | None = None) -> Path:
+    """The cached ``.msh`` of a bed (built with the gmsh API on the first call)."""
+    _check_resolution(resolution, grading)
+    path = (cache or cache_dir()) / "meshes" / f"bed-{_key('bed', geom, resolution, grading)}.msh"
+    if path.exists():
+        return path
+    gmsh = _gmsh_session()
+    gmsh.model.add("bed")
+    try:
+        geo = gmsh.model.geo
+        W, H = geom.width, geom.height
+        h0 = geom.perimeter() / resolution
+        corners = [geo.addPoint(x, y, 0.0) for x, y in ((-W / 2, -H), (W / 2, -H), (W / 2, 0.0), (-W / 2, 0.0))]
+        bottom, right, top, left = (geo.addLine(corners[i], corners[(i + 1) % 4]) for i in range(4))
+        outer = geo.addCurveLoop([bottom, right, top, left])
+        cav = _cavity_curves(gmsh, geom, -geom.depth, h0)
+        hole = geo.addCurveLoop(cav)
+        surf = geo.addPlaneSurface([outer, hole])
+        geo.synchronize()
+        gmsh.model.addPhysicalGroup(1, cav, name="cavity")
+        gmsh.model.addPhysicalGroup(1, [top], name="surface")
+        gmsh.model.addPhysicalGroup(1, [bottom, right, left], name="walls")
+        gmsh.model.addPhysicalGroup(2, [surf], name="bed")
+        _size_field(gmsh, cav, h0, geom.equivalent_radius(), grading)
+        _write(gmsh, path)
+    finally:
+        gmsh.model.remove()
+    return path
+
+
+def ring_mesh_file(geom: RingGeometry, resolution: int = 64, grading: float = 0.5, *, cache: Path | None = None) -> Path:
+    """The cached ``.msh`` of an annulus (gmsh API)."""
+    _check_resolution(resolution, grading)
+    path = (cache or cache_dir()) / "meshes" / f"ring-{_key('ring', geom, resolution, grading)}.msh"
+    if path.exists():
+        return path
+    gmsh = _gmsh_session()
+    gmsh.model.add("ring")
+    try:
+        geo = gmsh.model.geo
+        c = geo.addPoint(0.0, 0.0, 0.0)
+
+        def circle(r):
+            pts = [geo.addPoint(r * math.cos(t), r * math.sin(t), 0.0) for t in (0, 0.5 * math.pi, math.pi, 1.5 * math.pi)]
+            return [geo.addCircleArc(pts[i], c, pts[(i + 1) % 4]) for i in range(4)]
+
+        inner, outer = circle(geom.R), circle(geom.R_m)
+        surf = geo.addPlaneSurface([geo.addCurveLoop(outer), geo.addCurveLoop(inner)])
+        geo.synchronize()
+        gmsh.model.addPhysicalGroup(1, inner, name="cavity")
+        gmsh.model.addPhysicalGroup(1, outer, name="outer")
+        gmsh.model.addPhysicalGroup(2, [surf], name="ring")
+        h0 = 2 * math.pi * geom.R / resolution
+        _size_field(gmsh, inner, h0, geom.R, grading)
+        _write(gmsh, path)
+    finally:
+        gmsh.model.remove()
+    return path
+
+
+def fipy_mesh(path: Path):
+    """A FiPy ``Gmsh2D`` mesh read from a ``.msh`` file (its ``physicalFaces`` name the boundary parts)."""
+    from cavitypde.porous.problem import import_fipy
+
+    fipy = import_fipy()
+    return fipy.Gmsh2D(str(path))

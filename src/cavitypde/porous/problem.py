@@ -1,0 +1,317 @@
+r"""One mesh-agnostic FiPy problem: isothermal compressible gas through a packed bed (Darcy/Forchheimer).
+
+Equations (superficial velocity u; ideal gas rho = P/(R_g T0); SPEC.md, paper eq. 3.10)::
+
+    alpha_g d(rho)/dt + div(rho u) = 0                                       gas storage + mass
+    -grad P = (mu/K) u + c_F rho_F |u| u,   c_F = 1.75 (1-alpha_g)/(alpha_g^3 d_p)   Ergun / Forchheimer
+
+``rho_F`` is the density in the inertial term: 0 (``darcy``), the local rho (``ergun-local``) or rho_g0
+(``ergun-ambient``).  Inverting the Forchheimer law face by face with the root of
+:func:`forchheimer_root` gives ``u = -k(|G|) grad P`` with ``G = -grad P`` and ::
+
+    k(|G|) = u/G = (K/mu) * 2/(1 + sqrt(1 + 4 b |S|)),  S = |G| K/mu,  b = c_F rho_F K/mu   [m^2 Pa^-1 s^-1]
+
+so the mass equation is the nonlinear diffusion equation ``(alpha_g/(R_g T0)) dP/dt = div(Gamma grad P)``
+with ``Gamma = w rho_f k(s |grad P|_f)`` on the faces.  ``w`` and ``s`` are optional face arrays for a
+mapped coordinate (the moving ring's s = r^2 - R^2 has s = 2 r, w = 4 r^2; default 1).
+
+Numerics.  The mesh is any FiPy mesh (``CylindricalGrid1D``, ``Grid1D``, ``Gmsh2D``...).  The equation is
+built once with an explicit ``FaceVariable`` coefficient; one Picard sweep evaluates the face law from
+FiPy's face operators -- ``P.arithmeticFaceValue`` (the Dirichlet value on a constrained face) and
+``P.faceGrad`` (two-point normal difference, which on a constrained face uses the half-cell to the face
+value; on unstructured meshes a tangential part from the averaged cell gradients, used only in |grad P|)
+-- sets the coefficient in place and solves the linear problem with the solver passed as ``solver=``
+(default SciPy LU).  The sweeps are Anderson-accelerated (:func:`picard_iterate`; the fixed point is
+Picard's) and stop when the *solution* change max|P_new - P_old|/scale < tol.  Transients: implicit
+Euler, Picard sweeps inside each step.
+
+Fluxes.  The conservative face mass flux is the one the discrete balance uses:
+``F_f = -Gamma_f (grad P . n)_f A_f`` with the two-point normal difference, positive along the face
+normal (outward on boundary faces) [kg s^-1 per unit depth in 2-D, per radian on cylindrical 1-D meshes,
+whose face areas are r_f].
+
+FiPy import.  FiPy parses ``sys.argv`` (``--petsc``, ``--trilinos``...) and reads ``FIPY_SOLVERS`` the
+first time it is imported; :func:`import_fipy` imports it with a neutral argv and environment so a user's
+command line or environment cannot select a solver suite, and every solve passes ``solver=`` explicitly.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from dataclasses import dataclass
+
+import numpy as np
+
+from cavitypde.errors import CavityInputError
+from cavitypde.result import SolverResult
+
+#: Momentum laws.
+LAWS = ("darcy", "ergun-local", "ergun-ambient")
+
+_FIPY = None
+
+
+def import_fipy():
+    """Import FiPy immune to ``sys.argv`` and ``FIPY_*`` environment variables (see module docstring)."""
+    global _FIPY
+    if _FIPY is not None:
+        return _FIPY
+    saved_argv = sys.argv
+    saved_env = {k: os.environ[k] for k in list(os.environ) if k.startswith("FIPY_")}
+    try:
+        sys.argv = sys.argv[:1] if sys.argv else ["cavitypde"]
+        for k in saved_env:
+            del os.environ[k]
+        os.environ["FIPY_SOLVERS"] = "scipy"
+        import fipy
+        import fipy.solvers.scipy  # noqa: F401  the suite our default_solver uses
+    finally:
+        sys.argv = saved_argv
+        os.environ.pop("FIPY_SOLVERS", None)
+        os.environ.update(saved_env)
+    _FIPY = fipy
+    return fipy
+
+
+def default_solver():
+    """SciPy sparse LU, the explicit default backend (never chosen from sys.argv or the environment).
+
+    FiPy's default linear tolerance (1e-5 of the initial residual) would stop the Picard loop early
+    with a zero change; the LU solve is asked for a residual of 1e-14 of the right-hand side.
+    """
+    import_fipy()
+    from fipy.solvers.scipy import LinearLUSolver
+
+    return LinearLUSolver(tolerance=1e-14, criterion="RHS", iterations=10)
+
+
+def iterative_solver(tolerance: float = 1e-12, iterations: int = 2000):
+    """Preconditioned iterative alternative to :func:`default_solver`: SciPy PCG with ILU (symmetric problem)."""
+    import_fipy()
+    from fipy.solvers.scipy import LinearPCGSolver
+
+    try:
+        from fipy.solvers.scipy.preconditioners import ILUPreconditioner
+
+        pre = ILUPreconditioner()
+    except ImportError:  # pragma: no cover - older FiPy
+        pre = None
+    return LinearPCGSolver(tolerance=tolerance, criterion="RHS", iterations=iterations, precon=pre)
+
+
+# ----------------------------------------------------------------------------- pure kernels
+def forchheimer_root(S, b):
+    """Root x of x + b x|x| = S with the sign of S (b >= 0), free of cancellation: 2S/(1 + sqrt(1 + 4b|S|)).
+
+    # replaced by model.kernels.forchheimer_root on merge
+    """
+    S = np.asarray(S, dtype=float)
+    return 2.0 * S / (1.0 + np.sqrt(1.0 + 4.0 * b * np.abs(S)))
+
+
+def forchheimer_conductance(G, rho_F, mu, K, c_F):
+    """k = u/G [m^2 Pa^-1 s^-1] of the Forchheimer law G = (mu/K) u + c_F rho_F u|u| (G = -dP/dn [Pa/m]).
+
+    From :func:`forchheimer_root` with S = G K/mu, b = c_F rho_F K/mu (k -> K/mu as G -> 0).
+    """
+    G = np.abs(np.asarray(G, dtype=float))
+    a = K / mu
+    b = c_F * np.asarray(rho_F, dtype=float) * a
+    S = G * a
+    with np.errstate(invalid="ignore", divide="ignore"):
+        k = np.where(S > 0, a * forchheimer_root(S, b) / np.where(S > 0, S, 1.0), a)
+    return k
+
+
+def inertial_density(law: str, P_f, med):
+    """rho_F [kg/m^3] at faces for ``law`` (0, local rho = P/(R_g T0), or rho_g0)."""
+    if law == "darcy":
+        return 0.0
+    if law == "ergun-local":
+        return np.asarray(P_f) / med.RgT
+    if law == "ergun-ambient":
+        return med.rho_g0
+    raise CavityInputError(f"law = {law!r} is unknown: accepted {' | '.join(LAWS)}")
+
+
+def picard_iterate(x, sweep, tol, max_sweeps, scale, depth=3, setter=None):
+    """Fixed-point iteration x <- g(x) with Anderson mixing (type II, ``depth`` previous residuals).
+
+    ``sweep(x)`` returns ``(g(x), aux)``.  The loop stops when max|g(x) - x|/scale < tol (a criterion on
+    the solution change, not a sweep count), leaving g(x) as the solution.  Anderson mixing keeps the
+    fixed point and cuts the number of sweeps about twofold; an accelerated iterate that is not
+    positive falls back to the plain update.  Returns ``(sweeps, change, aux)``: sweeps negative when
+    ``max_sweeps`` was reached, 0 with change = nan when a sweep gave a non-finite pressure.
+    """
+    X, F = [], []
+    change, aux = float("inf"), None
+    for k in range(1, max_sweeps + 1):
+        gx, aux = sweep(x)
+        if not np.all(np.isfinite(gx)):
+            if setter is not None:
+                setter(x)
+            return 0, float("nan"), aux
+        f = gx - x
+        change = float(np.max(np.abs(f))) / scale
+        if change < tol:
+            return k, change, aux
+        X.append(gx)
+        F.append(f)
+        if len(F) > depth + 1:
+            X.pop(0)
+            F.pop(0)
+        x = gx
+        if depth and len(F) > 1:
+            dF = np.array([F[i + 1] - F[i] for i in range(len(F) - 1)]).T
+            dX = np.array([X[i + 1] - X[i] for i in range(len(X) - 1)]).T
+            coef, *_ = np.linalg.lstsq(dF / scale, f / scale, rcond=None)
+            xa = gx - dX @ coef
+            if np.all(xa > 0):
+                x = xa
+    if setter is not None:
+        setter(x)
+    return -max_sweeps, change, aux
+
+
+@dataclass
+class PicardReport(SolverResult):
+    """Outcome of one Picard solve (steady, or one implicit step).
+
+    Attributes
+    ----------
+    status : int
+        0 converged, -1 failed (sweep limit or a non-finite pressure).
+    message : str
+        One line.
+    sweeps : int
+        Sweeps used.
+    change : float
+        Last relative solution change max|P_new - P_old|/scale [-].
+    gamma : ndarray
+        Face coefficient Gamma of the last linear solve [kg m^-1 Pa^-1 s^-1 ... per mesh metric].
+    """
+
+    status: int
+    message: str
+    sweeps: int
+    change: float
+    gamma: np.ndarray | None = None
+
+
+class GasFlowProblem:
+    """The compressible Darcy/Forchheimer problem on one FiPy mesh, built once.
+
+    Parameters
+    ----------
+    mesh : fipy mesh
+        Any FiPy mesh.
+    med : Medium
+        Gas and packing constants (``mu``, ``K``, ``c_F``, ``P0``, ``rho_g0``, ``RgT``, ``alpha_g``).
+    law : {'darcy', 'ergun-local', 'ergun-ambient'}
+        Momentum law.
+    dirichlet : dict name -> (face mask, value [Pa])
+        Constrained boundary parts; other boundary faces carry no flux.  Values can be changed with
+        :meth:`set_value`.  A face mask is a boolean array over ``mesh.faces`` or a FiPy face selection.
+    P_init : float or ndarray
+        Initial pressure in the cells [Pa].
+    transient : bool
+        Build the storage term (alpha_g/(R_g T0)) dP/dt.
+    solver : fipy solver, optional
+        Linear solver instance (default :func:`default_solver`).
+    grad_scale, coeff_scale : ndarray over faces, optional
+        ``s`` and ``w`` of a mapped coordinate (module docstring).
+    """
+
+    def __init__(self, mesh, med, law: str, dirichlet: dict, P_init, *, transient: bool = False, solver=None,
+                 grad_scale=None, coeff_scale=None):
+        fipy = import_fipy()
+        if law not in LAWS:
+            raise CavityInputError(f"law = {law!r} is unknown: accepted {' | '.join(LAWS)}")
+        self.mesh, self.med, self.law = mesh, med, law
+        n = mesh.numberOfCells
+        self.var = fipy.CellVariable(mesh=mesh, value=np.broadcast_to(np.asarray(P_init, float), (n,)).copy(),
+                                     hasOld=transient)
+        self.values, self.masks = {}, {}
+        for name, (mask, value) in dirichlet.items():
+            v = fipy.Variable(value=float(value))
+            self.var.constrain(v, mask)
+            self.values[name] = v
+            self.masks[name] = np.asarray(mask, dtype=bool)
+        self.gamma = fipy.FaceVariable(mesh=mesh, value=1.0)
+        diff = fipy.DiffusionTerm(coeff=self.gamma)
+        self.eq = (fipy.TransientTerm(coeff=med.alpha_g / med.RgT) == diff) if transient else (diff == 0.0)
+        self.solver = solver if solver is not None else default_solver()
+        self.grad_scale = 1.0 if grad_scale is None else np.asarray(grad_scale, float)
+        self.coeff_scale = 1.0 if coeff_scale is None else np.asarray(coeff_scale, float)
+        self.areas = np.asarray(mesh.scaledFaceAreas, float)  # r_f on cylindrical meshes
+        self.normals = np.asarray(mesh.faceNormals, float)
+        self.last_gamma = None
+
+    # -- state ----------------------------------------------------------------------------------
+    def set_value(self, name: str, value: float) -> None:
+        """Change the Dirichlet value of boundary part ``name`` [Pa]."""
+        self.values[name].setValue(float(value))
+
+    def scale(self) -> float:
+        """Pressure scale of the convergence criterion: the largest boundary value [Pa]."""
+        return max(float(v.value) for v in self.values.values())
+
+    def face_state(self, P=None):
+        """Face pressure [Pa], face gradient (vector, [Pa/m]), density [kg/m^3] and Gamma from FiPy's face operators."""
+        if P is not None:
+            self.var.setValue(P)
+        med = self.med
+        P_f = np.asarray(self.var.arithmeticFaceValue.value, float)
+        grad = np.asarray(self.var.faceGrad.value, float)
+        G = self.grad_scale * np.sqrt(np.sum(grad * grad, axis=0))
+        rho_f = P_f / med.RgT
+        k = forchheimer_conductance(G, inertial_density(self.law, P_f, med), med.mu, med.K, med.c_F)
+        return P_f, grad, rho_f, self.coeff_scale * rho_f * k
+
+    def normal_gradient(self) -> np.ndarray:
+        """(grad P . n)_f [Pa/m]: the two-point normal difference the diffusion term uses."""
+        grad = np.asarray(self.var.faceGrad.value, float)
+        return np.sum(grad * self.normals, axis=0)
+
+    def face_flux(self, gamma=None) -> np.ndarray:
+        """Conservative face mass flux F_f = -Gamma_f (grad P . n)_f A_f along the face normal (module docstring)."""
+        g = self.last_gamma if gamma is None else gamma
+        if g is None:
+            g = self.face_state()[3]
+        return -g * self.normal_gradient() * self.areas
+
+    def boundary_flux(self, name: str, gamma=None) -> float:
+        """Total outward mass flux through boundary part ``name`` (sum of F_f over its faces)."""
+        F = self.face_flux(gamma)
+        return float(np.sum(F[self.masks[name]]))
+
+    # -- solves ---------------------------------------------------------------------------------
+    def picard(self, tol: float, max_sweeps: int, dt: float | None = None, depth: int = 3, x0=None) -> PicardReport:
+        """Picard sweeps (coefficient from the iterate, then one linear solve) to a solution change < tol."""
+        def sweep(x):
+            self.var.setValue(x)
+            g = self.face_state()[3]
+            self.gamma.setValue(g)
+            if dt is None:
+                self.eq.solve(var=self.var, solver=self.solver)
+            else:
+                self.eq.solve(var=self.var, dt=dt, solver=self.solver)
+            return np.asarray(self.var.value, float).copy(), g
+
+        start = np.asarray(self.var.value if x0 is None else x0, float).copy()
+        sweeps, change, g = picard_iterate(start, sweep, tol, max_sweeps, self.scale(), depth,
+                                           setter=self.var.setValue)
+        self.last_gamma = g
+        if sweeps == 0:
+            return PicardReport(-1, f"{self.law}: non-finite pressure in a Picard sweep", 0, change, g)
+        if sweeps < 0:
+            return PicardReport(-1, f"{self.law}: Picard sweeps did not reach tol = {tol:g} in {max_sweeps} sweeps "
+                                    f"(change {change:.3g})", -sweeps, change, g)
+        if np.any(np.asarray(self.var.value) <= 0):
+            return PicardReport(-1, f"{self.law}: non-positive pressure after {sweeps} sweeps", sweeps, change, g)
+        return PicardReport(0, f"{self.law}: converged in {sweeps} sweeps (change {change:.3g})", sweeps, change, g)
+
+    def update_old(self) -> None:
+        """Accept the current state as the old one of the next implicit step."""
+        self.var.updateOld()
