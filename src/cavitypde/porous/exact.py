@@ -351,3 +351,44 @@ def steady_profile(r, R, R_m, P, med: Medium, law: str):
     sol = solve_ivp(_ambient_rhs(m, A, B), (R_m, R), [med.P0], method="DOP853",
                     rtol=1e-12, atol=1e-14 * med.P0, dense_output=True)
     return sol.sol(r)[0]
+
+
+# ----------------------------------------------------------------------------- buried circle (2-D, Darcy)
+def bipolar_darcy(a, h, P_c, med: Medium):
+    r"""Exact steady Darcy flow around a circular cavity (radius a, centre at depth h > a) under a free surface.
+
+    Isothermal Darcy gas: the mass flux is -(K/(2 mu R_g T0)) grad(P^2), so Phi = P^2 - P0^2 is harmonic,
+    Phi = Phi_c on the circle and 0 on the surface y = 0 (half-plane, no other boundary).  In bipolar
+    coordinates with foci (0, -+c), c = sqrt(h^2 - a^2) (the cavity centre is (0, -h))::
+
+        Phi(x, y) = Phi_c ln(rho_2/rho_1) / arccosh(h/a),   rho_1,2 = |(x, y) - (0, -+c)|
+        m_dot     = pi K (P_c^2 - P0^2) / (mu R_g T0 arccosh(h/a))          [kg m^-1 s^-1] per unit depth
+        j(x, y)   = (K/(2 mu R_g T0)) Phi_c/arccosh(h/a) * 2c/(rho_1 rho_2)  local flux on the circle [kg m^-2 s^-1]
+
+    Returns a dict with ``m_dot`` [kg m^-1 s^-1] and the callables ``pressure(x, y)`` [Pa] and
+    ``local_flux(x, y)`` [kg m^-2 s^-1] (the latter valid on the cavity circle).
+    """
+    for name, v in (("a", a), ("h", h)):
+        if not (math.isfinite(v) and 0 < v <= MAX_LENGTH):
+            raise CavityInputError(f"{name} = {v!r} is out of range: accepted 0 < {name} <= {MAX_LENGTH:g} [m]")
+    if not h > a:
+        raise CavityInputError(f"h = {h!r} is out of range: accepted h > a = {a!r} (the circle must lie below the surface)")
+    check_ring(1.0, 2.0, P_c)
+    c = math.sqrt(h * h - a * a)
+    L = math.acosh(h / a)
+    Phi_c = P_c * P_c - med.P0 * med.P0
+    coef = med.K / (2.0 * med.mu * med.RgT)
+
+    def _rho(x, y):
+        x, y = np.asarray(x, float), np.asarray(y, float)
+        return np.hypot(x, y + c), np.hypot(x, y - c)
+
+    def pressure(x, y):
+        r1, r2 = _rho(x, y)
+        return np.sqrt(med.P0**2 + Phi_c * np.log(r2 / r1) / L)
+
+    def local_flux(x, y):
+        r1, r2 = _rho(x, y)
+        return coef * Phi_c / L * 2.0 * c / (r1 * r2)
+
+    return {"m_dot": math.pi * med.K * Phi_c / (med.mu * med.RgT * L), "pressure": pressure, "local_flux": local_flux}

@@ -36,7 +36,9 @@ import numpy as np
 from cavitypde.errors import CavityInputError
 
 #: Bumped when the builder changes, so that old cached meshes are not reused.
-BUILDER_VERSION = 1
+BUILDER_VERSION = 3
+#: Quadrilateral layers along Dirichlet boundaries.
+BL_LAYERS = 4
 #: Largest cavity resolution accepted (segments on the cavity boundary); ~1e6 cells at the default grading.
 MAX_RESOLUTION = 4096
 MAX_OUTLINE_POINTS = 20000
@@ -239,6 +241,20 @@ def _size_field(gmsh, curves, h0, L, grading):
     gmsh.option.setNumber("Mesh.MeshSizeFromCurvature", 0)
 
 
+def _boundary_layer(gmsh, curves, h0, layers=BL_LAYERS):
+    """Quadrilateral layers normal to ``curves`` (first cell h0/2, ratio 1.2): at a Dirichlet boundary
+    the line between a cell centre and its face centre is then normal to the face, as the two-point
+    flux assumes (a skewed triangle there biases the boundary flux at O(1))."""
+    f = gmsh.model.mesh.field
+    b = f.add("BoundaryLayer")
+    f.setNumbers(b, "CurvesList", curves)
+    f.setNumber(b, "Size", 0.5 * h0)
+    f.setNumber(b, "Ratio", 1.2)
+    f.setNumber(b, "Thickness", 0.5 * h0 * sum(1.2**k for k in range(layers)))
+    f.setNumber(b, "Quads", 1)
+    f.setAsBoundaryLayer(b)
+
+
 def _write(gmsh, path: Path):
     gmsh.option.setNumber("Mesh.Algorithm", 6)
     gmsh.option.setNumber("Mesh.MshFileVersion", 2.2)
@@ -297,38 +313,160 @@ def bed_mesh_file(geom: BedGeometry, resolution: int = 64, grading: float = 0.5,
 
 
 def ring_mesh_file(geom: RingGeometry, resolution: int = 64, grading: float = 0.5, *, cache: Path | None = None) -> Path:
-    """The cached ``.msh`` of an annulus (gmsh API)."""
+    """The cached ``.msh`` of an annulus: a structured polar grid of quadrilaterals (gmsh transfinite).
+
+    ``resolution`` cells around the circumference and n_r = ceil(ln(R_m/R) resolution/(2 pi)) cells
+    across, uniform in ln r (cells about square).  The grid is orthogonal: the line between two
+    neighbouring cell centres is normal to their face, so the two-point flux is consistent and the
+    scheme is second order, as on the radial mesh.  (``grading`` is accepted for a uniform interface
+    and enters only the cache key.)
+    """
     _check_resolution(resolution, grading)
+    if resolution % 4:
+        raise CavityInputError(f"resolution = {resolution} for a ring: accepted a multiple of 4")
     path = (cache or cache_dir()) / "meshes" / f"ring-{_key('ring', geom, resolution, grading)}.msh"
     if path.exists():
         return path
+    n_r = max(2, math.ceil(math.log(geom.R_m / geom.R) * resolution / (2 * math.pi)))
     gmsh = _gmsh_session()
     gmsh.model.add("ring")
     try:
         geo = gmsh.model.geo
         c = geo.addPoint(0.0, 0.0, 0.0)
-
-        def circle(r):
-            pts = [geo.addPoint(r * math.cos(t), r * math.sin(t), 0.0) for t in (0, 0.5 * math.pi, math.pi, 1.5 * math.pi)]
-            return [geo.addCircleArc(pts[i], c, pts[(i + 1) % 4]) for i in range(4)]
-
-        inner, outer = circle(geom.R), circle(geom.R_m)
-        surf = geo.addPlaneSurface([geo.addCurveLoop(outer), geo.addCurveLoop(inner)])
+        ang = (0, 0.5 * math.pi, math.pi, 1.5 * math.pi)
+        pi_ = [geo.addPoint(geom.R * math.cos(t), geom.R * math.sin(t), 0.0) for t in ang]
+        po = [geo.addPoint(geom.R_m * math.cos(t), geom.R_m * math.sin(t), 0.0) for t in ang]
+        inner = [geo.addCircleArc(pi_[i], c, pi_[(i + 1) % 4]) for i in range(4)]
+        outer = [geo.addCircleArc(po[i], c, po[(i + 1) % 4]) for i in range(4)]
+        rad = [geo.addLine(pi_[i], po[i]) for i in range(4)]
+        q = (geom.R_m / geom.R) ** (1.0 / n_r)
+        surfs = []
+        for i in range(4):
+            loop = geo.addCurveLoop([inner[i], rad[(i + 1) % 4], -outer[i], -rad[i]])
+            surfs.append(geo.addPlaneSurface([loop]))
         geo.synchronize()
+        for cv in inner + outer:
+            gmsh.model.mesh.setTransfiniteCurve(cv, resolution // 4 + 1)
+        for cv in rad:
+            gmsh.model.mesh.setTransfiniteCurve(cv, n_r + 1, "Progression", q)
+        for sf in surfs:
+            gmsh.model.mesh.setTransfiniteSurface(sf)
+            gmsh.model.mesh.setRecombine(2, sf)
         gmsh.model.addPhysicalGroup(1, inner, name="cavity")
         gmsh.model.addPhysicalGroup(1, outer, name="outer")
-        gmsh.model.addPhysicalGroup(2, [surf], name="ring")
-        h0 = 2 * math.pi * geom.R / resolution
-        _size_field(gmsh, inner, h0, geom.R, grading)
+        gmsh.model.addPhysicalGroup(2, surfs, name="ring")
         _write(gmsh, path)
     finally:
         gmsh.model.remove()
     return path
 
 
-def fipy_mesh(path: Path):
-    """A FiPy ``Gmsh2D`` mesh read from a ``.msh`` file (its ``physicalFaces`` name the boundary parts)."""
+@dataclass
+class MeshData:
+    """A triangle mesh read from a cached ``.msh`` file, as FiPy needs it.
+
+    Attributes
+    ----------
+    mesh : fipy.meshes.mesh2D.Mesh2D
+        The FiPy mesh (cells = triangles).
+    groups : dict name -> ndarray of bool over the FiPy faces
+        Boundary parts (``cavity``, ``surface``, ``walls`` or ``outer``).
+    points : ndarray (nV, 2)
+        Vertex coordinates [m].
+    triangles : ndarray (nC, 3 or 4)
+        Vertex ids of each cell (FiPy cell i; -1 pads the triangles of a mixed triangle/quad mesh).
+    edges : ndarray (nF, 2)
+        Vertex ids of each FiPy face.
+    path : Path
+        The ``.msh`` file.
+    """
+
+    mesh: object
+    groups: dict
+    points: np.ndarray
+    triangles: np.ndarray
+    edges: np.ndarray
+    path: Path
+
+    @property
+    def n_cells(self) -> int:
+        return int(self.triangles.shape[0])
+
+    def cell_blocks(self):
+        """meshio cell blocks [("triangle", ids), ("quad", ids)] and the FiPy cell order of each block."""
+        nv = np.sum(self.triangles >= 0, axis=1)
+        blocks, order = [], []
+        for n, name in ((3, "triangle"), (4, "quad")):
+            sel = np.flatnonzero(nv == n)
+            if sel.size:
+                blocks.append((name, self.triangles[sel, :n]))
+                order.append(sel)
+        return blocks, order
+
+
+def read_mesh(path: Path) -> MeshData:
+    """Read a ``.msh`` written by this module (meshio) and build the FiPy ``Mesh2D`` from its arrays.
+
+    FiPy's ``Gmsh2D`` reader needs a ``gmsh`` executable on the PATH; building the mesh from the arrays
+    does not, and the physical groups are mapped to face masks here.
+    """
+    import meshio
+
     from cavitypde.porous.problem import import_fipy
 
-    fipy = import_fipy()
-    return fipy.Gmsh2D(str(path))
+    import_fipy()
+    from fipy.meshes.mesh2D import Mesh2D
+
+    m = meshio.read(str(path))
+    pts = np.asarray(m.points[:, :2], float)
+    phys = m.cell_data_dict["gmsh:physical"]
+    names = {int(v[0]): k for k, v in m.field_data.items() if int(v[1]) == 1}
+    polys = [np.asarray(c.data, np.int64) for c in m.cells if c.type in ("triangle", "quad")]
+    if not polys:
+        raise CavityInputError(f"mesh {path}: no triangles or quadrilaterals; rebuild it (delete the cached file)")
+    nmax = max(p.shape[1] for p in polys)
+    cells = np.full((sum(p.shape[0] for p in polys), nmax), -1, np.int64)
+    nv = np.empty(cells.shape[0], np.int64)
+    i0 = 0
+    for p in polys:
+        cells[i0:i0 + p.shape[0], :p.shape[1]] = p
+        nv[i0:i0 + p.shape[0]] = p.shape[1]
+        i0 += p.shape[0]
+    # orient every cell counter-clockwise (shoelace sign)
+    area2 = np.zeros(cells.shape[0])
+    for k in range(nmax):
+        a_ = cells[:, k]
+        b_ = np.where(k + 1 < nv, cells[:, (k + 1) % nmax], cells[:, 0])
+        use = k < nv
+        area2 += np.where(use, pts[a_, 0] * pts[b_, 1] - pts[b_, 0] * pts[a_, 1], 0.0)
+    for n in np.unique(nv):
+        sel = (area2 < 0) & (nv == n)
+        cells[sel, :n] = cells[sel, :n][:, ::-1]
+    # unique edges
+    ek, owner, slot = [], [], []
+    for k in range(nmax):
+        use = k < nv
+        a_ = cells[use, k]
+        b_ = np.where(k + 1 < nv[use], cells[use, (k + 1) % nmax], cells[use, 0])
+        ek.append(np.stack([a_, b_], axis=1))
+        owner.append(np.flatnonzero(use))
+        slot.append(np.full(use.sum(), k))
+    all_e = np.concatenate(ek)
+    edges, inv = np.unique(np.sort(all_e, axis=1), axis=0, return_inverse=True)
+    inv = inv.ravel()
+    cf = np.full((nmax, cells.shape[0]), -1, np.int64)
+    cf[np.concatenate(slot), np.concatenate(owner)] = inv
+    cell_faces = np.ma.masked_less(cf, 0) if np.any(cf < 0) else cf
+    mesh = Mesh2D(vertexCoords=pts.T.copy(), faceVertexIDs=edges.T.copy(), cellFaceIDs=cell_faces)
+    tri = cells
+    # boundary groups: line elements of each physical curve group -> face ids
+    lookup = {tuple(e): i for i, e in enumerate(edges.tolist())}
+    groups = {}
+    lines = [(cb.data, phys[cb.type]) for cb in m.cells if cb.type == "line"] if "line" in phys else []
+    for data, tags in lines:
+        for tag in np.unique(tags):
+            name = names.get(int(tag), str(int(tag)))
+            mask = groups.setdefault(name, np.zeros(edges.shape[0], dtype=bool))
+            for e in np.sort(data[tags == tag], axis=1).tolist():
+                mask[lookup[tuple(e)]] = True
+    return MeshData(mesh=mesh, groups=groups, points=pts, triangles=tri, edges=edges, path=Path(path))

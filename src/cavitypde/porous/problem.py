@@ -26,8 +26,9 @@ Picard's) and stop when the *solution* change max|P_new - P_old|/scale < tol.  T
 Euler, Picard sweeps inside each step.
 
 Fluxes.  The conservative face mass flux is the one the discrete balance uses:
-``F_f = -Gamma_f (grad P . n)_f A_f`` with the two-point normal difference, positive along the face
-normal (outward on boundary faces) [kg s^-1 per unit depth in 2-D, per radian on cylindrical 1-D meshes,
+``F_f = -(Gamma_f (grad P . n)_f + c_f) A_f`` with the two-point normal difference and, on skewed 2-D
+meshes, the deferred non-orthogonal correction c_f (:meth:`GasFlowProblem._setup_correction`), positive
+along the face normal (outward on boundary faces) [kg s^-1 per unit depth in 2-D, per radian on cylindrical 1-D meshes,
 whose face areas are r_f].
 
 FiPy import.  FiPy parses ``sys.argv`` (``--petsc``, ``--trilinos``...) and reads ``FIPY_SOLVERS`` the
@@ -211,8 +212,8 @@ class GasFlowProblem:
     law : {'darcy', 'ergun-local', 'ergun-ambient'}
         Momentum law.
     dirichlet : dict name -> (face mask, value [Pa])
-        Constrained boundary parts; other boundary faces carry no flux.  Values can be changed with
-        :meth:`set_value`.  A face mask is a boolean array over ``mesh.faces`` or a FiPy face selection.
+        Constrained boundary parts; other boundary faces carry no flux.  A value is a float (changeable
+        with :meth:`set_value`) or an array over all faces.  A face mask is a boolean array over ``mesh.faces`` or a FiPy face selection.
     P_init : float or ndarray
         Initial pressure in the cells [Pa].
     transient : bool
@@ -234,19 +235,77 @@ class GasFlowProblem:
                                      hasOld=transient)
         self.values, self.masks = {}, {}
         for name, (mask, value) in dirichlet.items():
-            v = fipy.Variable(value=float(value))
+            if np.ndim(value) == 0:
+                v = fipy.Variable(value=float(value))
+            else:  # a value per face (e.g. an exact far field)
+                v = fipy.FaceVariable(mesh=mesh, value=np.asarray(value, float))
             self.var.constrain(v, mask)
             self.values[name] = v
             self.masks[name] = np.asarray(mask, dtype=bool)
+        self.areas = np.asarray(mesh.scaledFaceAreas, float)  # r_f on cylindrical meshes
+        self.normals = np.asarray(mesh.faceNormals, float)
         self.gamma = fipy.FaceVariable(mesh=mesh, value=1.0)
+        self._setup_correction(fipy)
         diff = fipy.DiffusionTerm(coeff=self.gamma)
+        if self.corrected:
+            diff = diff + self.correction.divergence
         self.eq = (fipy.TransientTerm(coeff=med.alpha_g / med.RgT) == diff) if transient else (diff == 0.0)
         self.solver = solver if solver is not None else default_solver()
         self.grad_scale = 1.0 if grad_scale is None else np.asarray(grad_scale, float)
         self.coeff_scale = 1.0 if coeff_scale is None else np.asarray(coeff_scale, float)
-        self.areas = np.asarray(mesh.scaledFaceAreas, float)  # r_f on cylindrical meshes
-        self.normals = np.asarray(mesh.faceNormals, float)
         self.last_gamma = None
+
+    def _setup_correction(self, fipy):
+        """Geometry of the non-orthogonal correction (2-D meshes whose centre-to-centre lines are skewed).
+
+        FiPy's diffusion term takes the flux through a face as Gamma A (P_B - P_A)/|d| with d the vector
+        between the cell centres (or from the centre to a boundary face), which is the normal flux only
+        if d is normal to the face.  On triangles it is not, and the two-point flux is inconsistent (an
+        O(1) error that does not vanish under refinement).  The deferred correction adds, explicitly
+        from the current iterate, ``c_f = Gamma_f (grad P)_f . (n - d/|d|)`` with the face gradient
+        interpolated from least-squares cell gradients, as the divergence of the face vector field
+        ``c_f n`` -- so the flux is exact for linear P; Picard sweeps converge to the corrected scheme.
+        """
+        mesh = self.mesh
+        self.corrected = False
+        if mesh.dim < 2:
+            return
+        ids = np.ma.filled(mesh.faceCellIDs, -1)
+        A, B = ids[0], ids[1]
+        interior = B >= 0
+        Bx = np.where(interior, B, A)
+        xc = np.asarray(mesh.cellCenters, float)
+        xf = np.asarray(mesh.faceCenters, float)
+        d = np.where(interior[None], xc[:, Bx] - xc[:, A], xf - xc[:, A])
+        dA = np.sqrt(np.sum((xf - xc[:, A]) ** 2, axis=0))
+        dB = np.sqrt(np.sum((xf - xc[:, Bx]) ** 2, axis=0))
+        self._skew = self.normals - d / np.sqrt(np.sum(d * d, axis=0))
+        if float(np.max(np.abs(self._skew))) < 1e-6:  # orthogonal up to the rounding of the mesh file
+            return
+        self.corrected = True
+        self._A, self._B = A, Bx
+        self._wA = np.where(interior, dB / (dA + dB), 1.0)
+        constrained = np.zeros(A.size, dtype=bool)
+        for m in self.masks.values():
+            constrained |= m
+        self._active = interior  # no-flux faces get no correction
+        # constrained faces: the normal distance d.n replaces |d| (the boundary value is constant along
+        # the face's neighbours, so the tangential part of grad P vanishes there to O(h))
+        dn = np.abs(np.sum(d * self.normals, axis=0))
+        dd = np.sqrt(np.sum(d * d, axis=0))
+        self._bfac = np.where(constrained & ~interior, 1.0 / np.maximum(dn, 1e-3 * dd) - 1.0 / dd, 0.0)
+        self.correction = fipy.FaceVariable(mesh=mesh, rank=1, value=0.0)
+
+    def _correction_coefficient(self, gamma) -> np.ndarray:
+        """c_f = Gamma_f (grad P)_f . (n - d/|d|) per face (0 without correction)."""
+        if not self.corrected:
+            return 0.0
+        g = np.asarray(self.var.leastSquaresGrad.value, float)
+        gf = self._wA * g[:, self._A] + (1.0 - self._wA) * g[:, self._B]
+        P = np.asarray(self.var.value, float)
+        Pf = np.asarray(self.var.arithmeticFaceValue.value, float)
+        c_int = np.where(self._active, gamma * np.sum(gf * self._skew, axis=0), 0.0)
+        return c_int + gamma * (Pf - P[self._A]) * self._bfac
 
     # -- state ----------------------------------------------------------------------------------
     def set_value(self, name: str, value: float) -> None:
@@ -255,7 +314,8 @@ class GasFlowProblem:
 
     def scale(self) -> float:
         """Pressure scale of the convergence criterion: the largest boundary value [Pa]."""
-        return max(float(v.value) for v in self.values.values())
+        return max(float(np.max(np.asarray(v.value)[self.masks[k]] if np.ndim(v.value) else v.value))
+                   for k, v in self.values.items())
 
     def face_state(self, P=None):
         """Face pressure [Pa], face gradient (vector, [Pa/m]), density [kg/m^3] and Gamma from FiPy's face operators."""
@@ -279,7 +339,7 @@ class GasFlowProblem:
         g = self.last_gamma if gamma is None else gamma
         if g is None:
             g = self.face_state()[3]
-        return -g * self.normal_gradient() * self.areas
+        return -(g * self.normal_gradient() + self._correction_coefficient(g)) * self.areas
 
     def boundary_flux(self, name: str, gamma=None) -> float:
         """Total outward mass flux through boundary part ``name`` (sum of F_f over its faces)."""
@@ -293,6 +353,8 @@ class GasFlowProblem:
             self.var.setValue(x)
             g = self.face_state()[3]
             self.gamma.setValue(g)
+            if self.corrected:
+                self.correction.setValue(self._correction_coefficient(g) * self.normals)
             if dt is None:
                 self.eq.solve(var=self.var, solver=self.solver)
             else:
