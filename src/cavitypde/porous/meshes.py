@@ -37,8 +37,6 @@ from cavitypde.errors import CavityInputError
 
 #: Bumped when the builder changes, so that old cached meshes are not reused.
 BUILDER_VERSION = 3
-#: Quadrilateral layers along Dirichlet boundaries.
-BL_LAYERS = 4
 #: Largest cavity resolution accepted (segments on the cavity boundary); ~1e6 cells at the default grading.
 MAX_RESOLUTION = 4096
 MAX_OUTLINE_POINTS = 20000
@@ -239,20 +237,6 @@ def _size_field(gmsh, curves, h0, L, grading):
     gmsh.option.setNumber("Mesh.MeshSizeExtendFromBoundary", 0)
     gmsh.option.setNumber("Mesh.MeshSizeFromPoints", 0)
     gmsh.option.setNumber("Mesh.MeshSizeFromCurvature", 0)
-
-
-def _boundary_layer(gmsh, curves, h0, layers=BL_LAYERS):
-    """Quadrilateral layers normal to ``curves`` (first cell h0/2, ratio 1.2): at a Dirichlet boundary
-    the line between a cell centre and its face centre is then normal to the face, as the two-point
-    flux assumes (a skewed triangle there biases the boundary flux at O(1))."""
-    f = gmsh.model.mesh.field
-    b = f.add("BoundaryLayer")
-    f.setNumbers(b, "CurvesList", curves)
-    f.setNumber(b, "Size", 0.5 * h0)
-    f.setNumber(b, "Ratio", 1.2)
-    f.setNumber(b, "Thickness", 0.5 * h0 * sum(1.2**k for k in range(layers)))
-    f.setNumber(b, "Quads", 1)
-    f.setAsBoundaryLayer(b)
 
 
 def _write(gmsh, path: Path):
