@@ -108,3 +108,61 @@ def read_pvd(path: str | os.PathLike) -> list[tuple[float, Path]]:
     path = Path(path)
     root = ET.parse(path).getroot()
     return [(float(d.get("timestep")), path.parent / d.get("file")) for d in root.iter("DataSet")]
+
+
+# ----------------------------------------------------------------------------- 2-D bed (gmsh mesh)
+#: Cell fields of a bed ``.vtu`` (name -> unit).
+BED_FIELDS = {"P_Pa": "Pa", "speed_m_s": "m/s", "velocity_m_s": "m/s", "rho_kg_m3": "kg/m^3", "Re_star": "-"}
+
+
+def bed_meshio(sol):
+    """A :class:`meshio.Mesh` of a :class:`cavitypde.porous.bed2d.BedSolution` (triangles and quads).
+
+    Cell data (names carry the unit): ``P_Pa``, ``speed_m_s`` (|u|), ``velocity_m_s`` (3 components),
+    ``rho_kg_m3``, ``Re_star`` (local density).
+    """
+    import meshio
+
+    md = sol.mesh
+    blocks, order = md.cell_blocks()
+    f = sol.cell_fields()
+    src = {"P_Pa": f["P"], "speed_m_s": f["speed"], "velocity_m_s": f["velocity"], "rho_kg_m3": f["rho"],
+           "Re_star": f["Re_star"]}
+    cell_data = {k: [np.asarray(v)[o] for o in order] for k, v in src.items()}
+    pts = np.column_stack([md.points, np.zeros(md.points.shape[0])])
+    field_data = {"P_cavity_Pa": np.array([sol.P_c]), "mdot_cavity_kg_m_s": np.array([sol.mdot_cavity]),
+                  "mdot_surface_kg_m_s": np.array([sol.mdot_surface]), "K_m2": np.array([sol.medium.K]),
+                  "t_s": np.array([sol.t if np.isfinite(sol.t) else 0.0])}
+    return meshio.Mesh(pts, blocks, cell_data=cell_data, field_data=field_data)
+
+
+def outline_meshio(sol):
+    """The cavity outline as a VTK line set: one line cell per cavity face, cell data ``u_leak_m_s``
+    (leak-off velocity [m/s]) and ``theta_rad`` (direction, 0 at the bottom)."""
+    import meshio
+
+    md = sol.mesh
+    cav = np.flatnonzero(md.groups["cavity"])
+    xf, yf = (np.asarray(c, float) for c in md.mesh.faceCenters)
+    th = np.mod(np.arctan2(xf[cav], -(yf[cav] + sol.geometry.depth)), 2 * np.pi)
+    order = np.argsort(th)
+    lines = md.edges[cav[order]]
+    pts = np.column_stack([md.points, np.zeros(md.points.shape[0])])
+    used = np.unique(lines)
+    remap = -np.ones(pts.shape[0], np.int64)
+    remap[used] = np.arange(used.size)
+    return meshio.Mesh(pts[used], [("line", remap[lines])],
+                       cell_data={"u_leak_m_s": [np.asarray(sol.u_l, float)], "theta_rad": [np.asarray(sol.theta)]})
+
+
+def write_bed_vtu(folder: str | os.PathLike, sol, stem: str = "bed") -> tuple[Path, Path]:
+    """Write ``stem.vtu`` (the gas field, with field data) and ``stem_outline.vtu`` (the cavity outline as
+    a line set) into ``folder``; returns both paths."""
+    folder = Path(folder)
+    field = folder / f"{stem}.vtu"
+    mesh = bed_meshio(sol)
+    mesh.write(field, file_format="vtu")
+    _add_field_data(field, mesh.field_data)
+    line = folder / f"{stem}_outline.vtu"
+    outline_meshio(sol).write(line, file_format="vtu")
+    return field, line
