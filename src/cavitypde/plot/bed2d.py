@@ -8,6 +8,17 @@ from pathlib import Path
 import numpy as np
 
 
+def _quiet_vtk():
+    """Silence VTK's "bad X server connection" warning of off-screen renders."""
+    try:
+        from vtkmodules.vtkCommonCore import vtkLogger, vtkObject
+
+        vtkLogger.SetStderrVerbosity(vtkLogger.VERBOSITY_ERROR)
+        vtkObject.GlobalWarningDisplayOff()
+    except ImportError:  # pragma: no cover
+        pass
+
+
 def render_field(vtu: str | Path, outline: str | Path, out: str | Path, field: str = "P_Pa", *, arrows: bool = True,
                  window_size=(1000, 700), zoom_to_cavity: float | None = 6.0) -> Path:
     """Render ``field`` of a bed ``.vtu`` with velocity arrows and the outline line set to a PNG (off-screen).
@@ -16,6 +27,7 @@ def render_field(vtu: str | Path, outline: str | Path, out: str | Path, field: s
     """
     import pyvista as pv
 
+    _quiet_vtk()
     pv.OFF_SCREEN = True
     mesh = pv.read(str(vtu))
     line = pv.read(str(outline))
@@ -30,23 +42,26 @@ def render_field(vtu: str | Path, outline: str | Path, out: str | Path, field: s
         c0 = np.array([(b[0] + b[1]) / 2, (b[2] + b[3]) / 2, 0.0])
         pts = cen.points
         sel = np.flatnonzero(np.max(np.abs(pts - c0)[:, :2], axis=1) < 3 * ext)
-        if sel.size > 400:
-            sel = sel[np.linspace(0, sel.size - 1, 400).astype(int)]
+        if sel.size > 250:
+            sel = sel[np.linspace(0, sel.size - 1, 250).astype(int)]
         sub = pv.PolyData(pts[sel])
         v = np.asarray(mesh.cell_data["velocity_m_s"])[sel]
         sp = np.linalg.norm(v, axis=1)
         sub["v"] = v / max(float(sp.max()), 1e-300)
-        pl.add_mesh(sub.glyph(orient="v", scale=False, factor=0.08 * ext), color="white")
+        pl.add_mesh(sub.glyph(orient="v", scale=False, factor=0.12 * ext), color="white")
     pl.add_mesh(line, color="red", line_width=3)
     pl.view_xy()
     if zoom_to_cavity:
         b = line.bounds
         ext = max(b[1] - b[0], b[3] - b[2])
-        cx, cy = (b[0] + b[1]) / 2, (b[2] + b[3]) / 2
-        pl.camera.focal_point = (cx, cy + 0.5 * ext, 0.0)
-        pl.camera.position = (cx, cy + 0.5 * ext, 10.0)
+        cx = (b[0] + b[1]) / 2
+        top, bottom = 0.0, b[2] - 0.25 * zoom_to_cavity * ext  # from the free surface down
+        yc = 0.5 * (top + bottom)
+        pl.camera.focal_point = (cx, yc, 0.0)
+        pl.camera.position = (cx, yc, 10.0)
+        pl.camera.up = (0.0, 1.0, 0.0)
         pl.camera.parallel_projection = True
-        pl.camera.parallel_scale = 0.5 * zoom_to_cavity * ext
+        pl.camera.parallel_scale = 0.55 * (top - bottom)
     out = Path(out)
     pl.screenshot(str(out))
     pl.close()
