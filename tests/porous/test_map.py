@@ -66,15 +66,17 @@ def test_region_statement_hand_built():
     assert s["fraction_within_5pct"] == 1.0 and s["Re_star_below_which_within_5pct"] == float("inf")
 
 
-def test_progress_bar_writes_to_stream():
+def test_progress_reports_points_done():
+    """compute_map reports the points done to a cavitypde.progress.Progress (plain lines off a terminal)."""
     import io
 
+    from cavitypde.progress import Progress
+
     buf = io.StringIO()
-    bar = leakmap.Progress(4, "x", stream=buf)
-    for _ in range(4):
-        bar.update()
-    bar.close()
-    assert "4/4" in buf.getvalue() and "[" + "#" * 30 + "]" in buf.getvalue()
+    with Progress(8, "leakoff-map", "point", stream=buf, min_interval=0.0) as bar:
+        leakmap.compute_map(2, 2, 2, method="exact", workers=1, progress=bar, chunk=2)
+    lines = buf.getvalue().splitlines()
+    assert len(lines) == 4 and lines[-1].startswith("leakoff-map: 100% 8/8 point") and "\r" not in buf.getvalue()
 
 
 def test_map_bad_input():

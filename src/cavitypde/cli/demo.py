@@ -22,13 +22,14 @@ def _buried_step(out: Path) -> dict:
 def _leakoff_step(out: Path) -> dict:
     """How good is eq. 3.14? The approximation map (exact resolved solutions) and the S1-S7 audit."""
     from cavitypde.io.output import write_csv
+    from cavitypde.plot.leakmap import map_figures
     from cavitypde.porous import leakmap
 
     d = out / "leakoff"
     d.mkdir()
     cols = leakmap.compute_map(9, 9, 4, method="exact", workers=1, progress=False)
     write_csv(d / "map.csv", cols)
-    leakmap.map_figures(cols, d)
+    map_figures(cols, d)
     report = {"map": {k: leakmap.region_statement(cols, k) for k in ("ratio_314_ambient", "ratio_314_local")}}
     for cid in [f"S{i}" for i in range(1, 8)]:
         p = load_case(cid).params

@@ -156,8 +156,13 @@ def _ode_step(p, y, t, dt, Q, m, k):
     return sol.y[:, -1], sol.nfev
 
 
+#: Ring snapshots kept by default (geometric in t) for the ParaView series of ``run --set leak=transient``.
+N_SNAPSHOTS = 20
+
+
 def solve_transient(params, *, cells: int = 48, change: float = 0.02, dt0_star: float = 1e-6,
-                    n_snapshots: int = 0, secant_tol: float = 1e-7, max_steps: int = 200_000):
+                    n_snapshots: int = N_SNAPSHOTS, secant_tol: float = 1e-7, max_steps: int = 200_000,
+                    progress=None):
     """Integrate the symmetric closed model with the transient FiPy ring (``leak = "transient"``).
 
     Parameters
@@ -171,10 +176,13 @@ def solve_transient(params, *, cells: int = 48, change: float = 0.02, dt0_star: 
     dt0_star : float
         First step in units of t_c.
     n_snapshots : int
-        Ring fields kept at this many times (geometric in t) in ``extra["ring_snapshots"]``
-        (write them with :func:`cavitypde.io.vtk_porous.write_ring_series`).
+        Ring fields kept at this many times (geometric in t, default 20) in ``extra["ring_snapshots"]``
+        (a list of :class:`~cavitypde.porous.radial.RingSolution` with their time ``t`` [s]; write them
+        with :func:`cavitypde.io.vtk_porous.write_ring_series`).
     secant_tol : float
         Relative tolerance on the end-of-step cavity pressure.
+    progress : cavitypde.progress.Progress, optional
+        Updated with the simulated time [s] after every accepted step.
 
     Returns
     -------
@@ -236,6 +244,8 @@ def solve_transient(params, *, cells: int = 48, change: float = 0.02, dt0_star: 
         while snap_times and t >= snap_times[0] * (1 - 1e-12):
             snap_times.pop(0)
             snaps.append(ring.snapshot(t, y[0]))
+        if progress is not None:
+            progress.update(t)
         dt *= min(2.0, max(0.3, change / max(rel, 1e-12)))
     H = {k_: np.array(v) for k_, v in hist.items()}
     t_out = output_times(H["t"][-1] if status else t_end, p.n_out, extra=(t_inj,))
@@ -254,7 +264,8 @@ def solve_transient(params, *, cells: int = 48, change: float = 0.02, dt0_star: 
                        extra={"steps": H, "n_steps": int(H["t"].size - 1), "sweeps": total_sweeps, "cells": cells,
                               "law": law, "ring_snapshots": snaps,
                               "csv": {"transient_steps.csv": {
-                                  "t_s": H["t"], "R_m": H["R"], "P_Pa": H["P"], "m_cavity_kg_m_s": H["m"],
+                                  "t_s": H["t"], "R_cavity_m": H["R"], "P_cavity_Pa": H["P"],
+                                  "m_cavity_kg_m_s": H["m"],
                                   "m_outer_kg_m_s": H["m_outer"], "ring_gas_kg_m": H["ring_mass"]}}})
     res.t_cr_measured = _critical_time(H["t"], H["P"], p.P0, t_end)
     return res
