@@ -399,6 +399,9 @@ def run_leakoff2d(args) -> int:
                                        width=args.width, height=args.height, solver=default_solver())
         rep["case"] = case.id
     else:
+        if (args.circle is None) == (args.outline is None):
+            raise CavityInputError("leakoff2d: accepted CASE --time TSTAR, or exactly one of --circle RADIUS,DEPTH | "
+                                   "--outline FILE")
         if args.P is None or args.d_p is None:
             raise CavityInputError("leakoff2d --circle/--outline needs --P PA and --d-p M")
         from cavitypde.porous.exact import MAX_PRESSURE, Medium
