@@ -109,12 +109,42 @@ def cases_table():
     return rows
 
 
+def bed2d_table(resolutions=(44, 88, 176), laws=("darcy", "ergun-local")):
+    """2-D steady bed solve (circle a = 10 mm at depth 20 mm, default bed 0.8 x 0.4 m, P = 5 P0, d_p = 400 um):
+    SciPy LU against PCG with an ILU preconditioner; mesh build (cached afterwards) timed apart."""
+    from cavitypde.porous import bed2d, meshes
+    from cavitypde.porous import exact as ex
+    from cavitypde.porous.problem import default_solver, iterative_solver
+
+    med = ex.Medium(d_p=4e-4)
+    g = bed2d.circle_geometry(0.01, 0.02)
+    rows = []
+    for n in resolutions:
+        t0 = time.perf_counter()
+        path = meshes.bed_mesh_file(g, n)
+        t_build = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        md = meshes.read_mesh(path)
+        t_read = time.perf_counter() - t0
+        for law in laws:
+            for name, mk in (("LU", default_solver), ("PCG+ILU", iterative_solver)):
+                t, s = best(lambda: bed2d.solve_steady(g, 5e5, med, law, mesh=md, solver=mk()), n=2)
+                rows.append((n, md.n_cells, law, name, t, s.sweeps, s.mdot_cavity, t_build, t_read))
+                print(rows[-1], flush=True)
+    return rows
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--cases", action="store_true")
+    ap.add_argument("--bed2d-only", action="store_true", help="only the 2-D bed table")
     a = ap.parse_args()
     import fipy
     import numpy
+
+    if a.bed2d_only:
+        _print_bed2d()
+        return
 
     cpu = platform.processor() or platform.machine()
     print(f"## porous\n\n`benchmarks/porous.py` on {cpu}, {os.cpu_count()} cores, "
@@ -136,12 +166,22 @@ def main():
     t2, t1, npts = map_time()
     print(f"`leakoff-map` default resolution ({npts} points, 2 FiPy solves each): {t2:.1f} s with 2 workers, "
           f"{t1:.1f} s with 1.")
+    _print_bed2d()
     if a.cases:
         print("\n| case | R*(1) eq. 3.14 | R*(1) resolved | R*(1) transient | peak P* 3.14 | peak P* resolved | "
               "peak P* transient | transient run [s] | steps |\n|---|---|---|---|---|---|---|---|---|")
         for r in cases_table():
             print(f"| {r[0]} | {r[1]:.4f} | {r[2]:.4f} | {r[3]:.4f} | {r[4]:.3f} | {r[5]:.3f} | {r[6]:.3f} | "
                   f"{r[7]:.0f} | {r[8]} |")
+
+
+def _print_bed2d():
+    print("\n2-D bed, steady (circle 10 mm at depth 20 mm, bed 0.8 x 0.4 m, P = 5 P0, d_p = 400 um; Picard to "
+          "1e-10; best of 2; mesh built once by gmsh and cached):\n")
+    print("| resolution | cells | law | linear solver | solve [s] | sweeps | mdot_cavity [kg/m/s] | gmsh build [s] | "
+          "read [s] |\n|---|---|---|---|---|---|---|---|---|")
+    for r in bed2d_table():
+        print(f"| {r[0]} | {r[1]} | {r[2]} | {r[3]} | {r[4]:.2f} | {r[5]} | {r[6]:.6g} | {r[7]:.2f} | {r[8]:.2f} |")
 
 
 if __name__ == "__main__":

@@ -162,3 +162,27 @@ def test_bad_outline():
         meshes.bed_mesh_file(bed2d.circle_geometry(A, H), 10**6)
     with pytest.raises(CavityInputError, match="cells"):
         bed2d.mesh_for(bed2d.circle_geometry(A, H), 4000)
+
+
+@pytest.mark.parametrize("name, groups", [("bed_circle.geo", {"cavity", "surface", "walls", "bed"}),
+                                          ("ring.geo", {"cavity", "outer", "ring"})])
+def test_geo_sources_build(name, groups, tmp_path):
+    """The .geo twins in meshes/ mesh with gmsh and carry the physical groups the solver expects."""
+    from pathlib import Path
+
+    import meshio
+
+    geo = Path(__file__).resolve().parents[2] / "meshes" / name
+    gm = meshes._gmsh_session()
+    try:
+        gm.open(str(geo))
+        if name == "bed_circle.geo":
+            gm.option.setNumber("Mesh.MeshSizeMax", 0.05)
+        gm.model.mesh.generate(2)
+        out = tmp_path / (geo.stem + ".msh")
+        gm.write(str(out))
+    finally:
+        gm.clear()
+    m = meshio.read(out)
+    assert set(m.field_data) == groups
+    assert sum(len(c.data) for c in m.cells if c.type in ("triangle", "quad")) > 100
