@@ -109,9 +109,11 @@ def cases_table():
     return rows
 
 
-def bed2d_table(resolutions=(44, 88, 176), laws=("darcy", "ergun-local")):
+def bed2d_table(resolutions=(44, 88, 176), laws=("darcy", "ergun-local"), iterative=False):
     """2-D steady bed solve (circle a = 10 mm at depth 20 mm, default bed 0.8 x 0.4 m, P = 5 P0, d_p = 400 um):
-    SciPy LU against PCG with an ILU preconditioner; mesh build (cached afterwards) timed apart."""
+    SciPy LU (and, with ``iterative``, PCG with FiPy's ILU preconditioner: at 2e4 cells it had not finished
+    one Ergun solve in 10 min on 2026-12-15, so it is off by default); mesh build (cached afterwards) timed
+    apart."""
     from cavitypde.porous import bed2d, meshes
     from cavitypde.porous import exact as ex
     from cavitypde.porous.problem import default_solver, iterative_solver
@@ -127,8 +129,8 @@ def bed2d_table(resolutions=(44, 88, 176), laws=("darcy", "ergun-local")):
         md = meshes.read_mesh(path)
         t_read = time.perf_counter() - t0
         for law in laws:
-            for name, mk in (("LU", default_solver), ("PCG+ILU", iterative_solver)):
-                t, s = best(lambda: bed2d.solve_steady(g, 5e5, med, law, mesh=md, solver=mk()), n=2)
+            for name, mk in (("LU", default_solver), ("PCG+ILU", iterative_solver))[:2 if iterative else 1]:
+                t, s = best(lambda: bed2d.solve_steady(g, 5e5, med, law, mesh=md, solver=mk()), n=1)
                 rows.append((n, md.n_cells, law, name, t, s.sweeps, s.mdot_cavity, t_build, t_read))
                 print(rows[-1], flush=True)
     return rows
@@ -177,7 +179,7 @@ def main():
 
 def _print_bed2d():
     print("\n2-D bed, steady (circle 10 mm at depth 20 mm, bed 0.8 x 0.4 m, P = 5 P0, d_p = 400 um; Picard to "
-          "1e-10; best of 2; mesh built once by gmsh and cached):\n")
+          "1e-10; one run; mesh built once by gmsh and cached):\n")
     print("| resolution | cells | law | linear solver | solve [s] | sweeps | mdot_cavity [kg/m/s] | gmsh build [s] | "
           "read [s] |\n|---|---|---|---|---|---|---|---|---|")
     for r in bed2d_table():
