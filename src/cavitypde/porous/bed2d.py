@@ -142,7 +142,8 @@ class BedSolution(SolverResult):
 
     def leakoff_profile(self, theta) -> np.ndarray:
         """u_l(theta) [m/s] at directions ``theta`` [rad]: the face values, averaged over each direction's
-        bin (length-weighted mean of the faces whose direction is nearest), so the integral is kept."""
+        bin (length-weighted mean of the faces whose direction is nearest), so the integral is kept; a
+        direction without a face of its own (more directions than faces) is interpolated."""
         theta = np.mod(np.asarray(theta, float), 2 * np.pi)
         d = np.abs(np.angle(np.exp(1j * (self.theta[:, None] - theta[None, :]))))  # (faces, directions)
         which = np.argmin(d, axis=1)
@@ -151,6 +152,8 @@ class BedSolution(SolverResult):
         out = np.full(theta.size, np.nan)
         ok = den > 0
         out[ok] = num[ok] / den[ok]
+        if not np.all(ok):  # more directions than faces: periodic linear interpolation of the face values
+            out[~ok] = np.interp(theta[~ok], self.theta, self.u_l, period=2 * np.pi)
         return out
 
 

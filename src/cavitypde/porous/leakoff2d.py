@@ -170,3 +170,43 @@ def read_outline(path) -> np.ndarray:
     if "t_s" in col and np.unique(data[:, col["t_s"]]).size > 1:
         raise CavityInputError(f"--outline {str(path)!r} holds several times; accepted the rows of one time")
     return meshes.polar_outline(data[:, th], data[:, R])
+
+
+def audit(params, t_stars, law: str = "ergun-ambient", *, resolution: int = 32, solver=None, progress=None) -> dict:
+    """The per-direction leak-off (eq. 3.17 on R(theta) .. R_m(theta)) against the 2-D field along a buried
+    case's trajectory, at the model times ``t_stars`` (each must precede the break-through of the outline
+    at the free surface).  ``law`` defaults to ergun-ambient, the momentum law eq. 3.17 is built with.
+
+    Returns columns (one row per time): ``t_star``, ``P_cavity_Pa``, ``mdot_2d_kg_m_s``,
+    ``mdot_model_kg_m_s`` (the model's own per-direction u_l), ``ratio_mdot_model_to_2d``,
+    ``ratio_mdot_eq314_equiv_to_2d``, ``max_dir_error`` (max over directions of |u_model/u_2d - 1|),
+    ``theta_max_error_rad``, ``top_ratio`` and ``bottom_ratio`` (u_model/u_2d at theta = pi and 0).
+    """
+    from cavitypde.porous.exact import medium_from_params
+
+    rows = []
+    theta_all, Rd_all = None, None
+    for k, ts in enumerate(t_stars):
+        theta, R_dir, R_m_dir, u_dir, P, res = case_state(params, float(ts))
+        med = medium_from_params(params)
+        W0, H0 = bed2d.default_bed(params.D_b, float(np.max(R_dir)))
+        geom = meshes.outline_geometry(meshes.polar_outline(theta, R_dir), params.D_b, W0, H0)
+        sol = bed2d.solve_steady(geom, P, med, law, resolution=resolution, solver=solver)
+        sol.raise_for_status("leakoff2d.audit")
+        c = compare(sol, theta, R_dir, R_m_dir, med, params.re_density)
+        u2d = c["table"]["u_leak_2d_m_s"]
+        w = 2 * math.pi / theta.size
+        rho_c = P / med.RgT
+        m_model = float(rho_c * w * np.sum(u_dir * R_dir))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            r = u_dir / u2d
+        i = int(np.nanargmax(np.abs(r - 1)))
+        top = int(np.argmin(np.abs(theta - math.pi)))
+        rows.append({"t_star": float(ts), "P_cavity_Pa": P, "mdot_2d_kg_m_s": sol.mdot_cavity,
+                     "mdot_model_kg_m_s": m_model, "ratio_mdot_model_to_2d": m_model / sol.mdot_cavity,
+                     "ratio_mdot_eq314_equiv_to_2d": c["ratio_mdot_eq314_equiv_to_2d"],
+                     "max_dir_error": float(np.abs(r[i] - 1)), "theta_max_error_rad": float(theta[i]),
+                     "top_ratio": float(r[top]), "bottom_ratio": float(r[0]), "n_cells": sol.n_cells})
+        if progress is not None:
+            progress.update(k + 1)
+    return {key: np.array([row[key] for row in rows]) for key in rows[0]} if rows else {}
