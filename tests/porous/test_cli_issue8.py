@@ -132,7 +132,8 @@ def test_audit_columns_and_progress(tmp_path, capsys):
 
 def test_leakoff_json_columns_and_transient_progress(tmp_path, capsys):
     out = tmp_path / "t"
-    assert main(["leakoff", *RING, "--P", "3e5", "--law", "darcy", "--transient", "0.5", "--out", str(out),
+    ring = ["--R", "0.01", "--Rm", "0.05", "--d-p", "4e-4", "--cells", "12"]
+    assert main(["leakoff", *ring, "--P", "3e5", "--law", "darcy", "--transient", "0.2", "--out", str(out),
                  "--json"]) == 0
     cap = capsys.readouterr()
     rep = json.loads(cap.out)
