@@ -186,3 +186,17 @@ def test_geo_sources_build(name, groups, tmp_path):
     m = meshio.read(out)
     assert set(m.field_data) == groups
     assert sum(len(c.data) for c in m.cells if c.type in ("triangle", "quad")) > 100
+
+
+def test_damaged_cache_file_is_rebuilt_and_unwritable_cache_is_one_line(tmp_path, monkeypatch):
+    g = bed2d.circle_geometry(A, H)
+    p = meshes.bed_mesh_file(g, 12)
+    n = meshes.read_mesh(p).n_cells
+    p.write_text("$MeshFormat\ngarbage\n")
+    assert bed2d.mesh_for(g, 12).n_cells == n  # rebuilt, same mesh
+    ro = tmp_path / "ro"
+    ro.write_text("a file, not a folder")
+    monkeypatch.setenv("CAVITYPDE_CACHE", str(ro))
+    with pytest.raises(CavityInputError, match="CAVITYPDE_CACHE") as e:
+        meshes.bed_mesh_file(g, 12)
+    assert "\n" not in str(e.value)

@@ -215,7 +215,14 @@ def mesh_for(geom, resolution: int = 64, grading: float = 0.5):
     if n > MAX_CELLS:
         raise CavityInputError(f"resolution = {resolution}: about {n:.3g} cells, accepted <= {MAX_CELLS:g} cells "
                                "(lower --resolution)")
-    return _meshes.read_mesh(_meshes.bed_mesh_file(geom, resolution, grading))
+    path = _meshes.bed_mesh_file(geom, resolution, grading)
+    try:
+        return _meshes.read_mesh(path)
+    except CavityInputError:
+        raise
+    except Exception:  # a damaged cache file (e.g. a run killed while another process read it): rebuild once
+        path.unlink(missing_ok=True)
+        return _meshes.read_mesh(_meshes.bed_mesh_file(geom, resolution, grading))
 
 
 def solve_steady(geom, P_c: float, med: Medium, law: str = "ergun-local", *, resolution: int = 64,

@@ -243,8 +243,12 @@ def _write(gmsh, path: Path):
     gmsh.option.setNumber("Mesh.Algorithm", 6)
     gmsh.option.setNumber("Mesh.MshFileVersion", 2.2)
     gmsh.model.mesh.generate(2)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(suffix=".msh", dir=path.parent)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(suffix=".msh", dir=path.parent)
+    except OSError as exc:
+        raise CavityInputError(f"mesh cache {path.parent} is not writable ({exc.strerror}); set CAVITYPDE_CACHE "
+                               "to a writable folder") from None
     os.close(fd)
     try:
         gmsh.write(tmp)
