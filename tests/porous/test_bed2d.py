@@ -200,3 +200,23 @@ def test_damaged_cache_file_is_rebuilt_and_unwritable_cache_is_one_line(tmp_path
     with pytest.raises(CavityInputError, match="CAVITYPDE_CACHE") as e:
         meshes.bed_mesh_file(g, 12)
     assert "\n" not in str(e.value)
+
+
+def test_transient_filling_storage_and_steady_limit():
+    """Bed filling from P0 with the cavity held at P_c (implicit Euler): the gas stored in the bed equals the
+    time integral of (cavity flux - surface flux) to the Picard tolerance, and the fluxes tend to the steady
+    solution on the same mesh."""
+    med = ex.Medium(d_p=1e-4)
+    g = bed2d.circle_geometry(A, H, 0.2, 0.1)
+    md = bed2d.mesh_for(g, 16)
+    steady = bed2d.solve_steady(g, PC, med, "darcy", mesh=md, tol=1e-10)
+    tau = med.alpha_g * med.mu * (0.1) ** 2 / (med.K * PC)  # diffusive time over the bed depth
+    hist, fin = bed2d.solve_transient(g, PC, med, "darcy", t_end=6 * tau, dt0=1e-4 * tau, growth=1.3,
+                                      dt_max=tau / 8, mesh=md, tol=1e-11)
+    assert fin.success and hist["t_s"][-1] == pytest.approx(6 * tau)
+    through = np.sum(np.diff(hist["t_s"]) * (hist["mdot_cavity_kg_m_s"][1:] - hist["mdot_surface_kg_m_s"][1:]))
+    assert abs(hist["bed_gas_kg_m"][-1] / through - 1) < 1e-8
+    assert hist["mdot_cavity_kg_m_s"][1] > 2 * hist["mdot_surface_kg_m_s"][1]  # filling: far from steady
+    # measured 1.7e-3 at 3 tau (still relaxing), 1e-3 asserted at 6 tau
+    assert abs(hist["mdot_surface_kg_m_s"][-1] / steady.mdot_cavity - 1) < 1e-3
+    assert abs(hist["mdot_cavity_kg_m_s"][-1] / steady.mdot_cavity - 1) < 1e-3
