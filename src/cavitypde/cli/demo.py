@@ -83,10 +83,7 @@ def buried_step(out: Path, quick: bool = False) -> dict:
 
 def leakoff_step(out: Path, quick: bool = False) -> dict:
     """How good is eq. 3.14? The approximation map (exact resolved solutions) and the S1-S7 audit."""
-    try:
-        from cavitypde.plot.leakmap import map_figures
-    except ImportError:  # the map figures still in porous.leakmap (before they moved to plot/)
-        from cavitypde.porous.leakmap import map_figures
+    from cavitypde.plot.leakmap import map_figures
 
     d = out / "leakoff"
     d.mkdir()
