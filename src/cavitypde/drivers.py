@@ -62,7 +62,7 @@ def solve_case(params, model: str | None = None, *, progress=None):
         if params.leak == "transient":
             from cavitypde.porous.coupled import solve_transient
 
-            return solve_transient(params)
+            return solve_transient(params, progress=progress)
         from cavitypde.porous.resolved import resolved_leakoff
 
         def leak(R, R_m, P):

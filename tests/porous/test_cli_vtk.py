@@ -56,7 +56,7 @@ def test_leakoff_out_writes_vtk(tmp_path, capsys):
     assert rc == 0
     assert "u_resolved_m_s" in capsys.readouterr().out
     m = meshio.read(out / "ring.vtu")
-    assert set(m.cell_data) >= {"P", "u", "rho", "Re_star"}
+    assert set(m.cell_data) >= {"P_Pa", "u_r_m_s", "velocity_m_s", "rho_kg_m3", "Re_star"}
     assert json.loads((out / "leakoff.json").read_text())["inputs"]["law"] == "darcy"
 
 
@@ -84,17 +84,17 @@ def test_ring_vtu_round_trip(tmp_path):
     f = vtk_porous.write_ring_vtu(tmp_path / "r.vtu", s, n_theta=16)
     m = meshio.read(f)
     assert m.cells[0].type == "quad" and len(m.cells[0].data) == 30 * 16
-    P = m.cell_data["P"][0].reshape(30, 16)
+    P = m.cell_data["P_Pa"][0].reshape(30, 16)
     np.testing.assert_allclose(P, np.repeat(s.P[:, None], 16, axis=1))
     np.testing.assert_allclose(m.field_data["u_l_m_s"], [s.u_l])
     r = np.hypot(m.points[:, 0], m.points[:, 1])
     assert r.min() == pytest.approx(0.01) and r.max() == pytest.approx(0.05)
     # the revolved velocity is radial and its cell flux r rho u matches the face fluxes
-    u = m.cell_data["u"][0].reshape(30, 16)[:, 0]
+    u = m.cell_data["u_r_m_s"][0].reshape(30, 16)[:, 0]
     np.testing.assert_allclose(s.r * s.P / MED.RgT * u, s.m, rtol=1e-6)
     # rho and Re* as documented in vtk_porous: rho = P/(R_g T0), Re* with the local density,
     # Re* = rho |u| d_p / (mu (1 - alpha_g)) -- written out here from the paper's definition
-    rho = m.cell_data["rho"][0].reshape(30, 16)[:, 0]
+    rho = m.cell_data["rho_kg_m3"][0].reshape(30, 16)[:, 0]
     Pf = P[:, 0]
     np.testing.assert_allclose(rho, Pf / MED.RgT, rtol=1e-14)
     Re = m.cell_data["Re_star"][0].reshape(30, 16)[:, 0]
@@ -122,15 +122,15 @@ def test_series_pvd_and_render(tmp_path, capsys):
             assert run.m_cavity[k] > 1.5 * run.m_outer[k]
         # cell u from the mean of its two face fluxes, the interior ones written out here for Darcy from
         # the file's cell pressures (uniform mesh: face P = mean, dP/dr = difference / spacing)
-        P = m.cell_data["P"][0].reshape(20, 24)[:, 0]
-        u = m.cell_data["u"][0].reshape(20, 24)[:, 0]
+        P = m.cell_data["P_Pa"][0].reshape(20, 24)[:, 0]
+        u = m.cell_data["u_r_m_s"][0].reshape(20, 24)[:, 0]
         r_f = np.linspace(0.01, 0.05, 21)
         r_c = 0.5 * (r_f[1:] + r_f[:-1])
         m_in = -r_f[1:-1] * med.K / med.mu * 0.5 * (P[1:] + P[:-1]) / med.RgT * np.diff(P) / np.diff(r_c)
         m_f = np.concatenate([[run.m_cavity[k]], m_in, [run.m_outer[k]]])
         np.testing.assert_allclose(u * r_c * P / med.RgT, 0.5 * (m_f[1:] + m_f[:-1]), rtol=1e-7)
     png = tmp_path / "p.png"
-    rc = main(["show", str(pvd), "--field", "P", "--out", str(png)])
+    rc = main(["show", str(pvd), "--field", "P_Pa", "--out", str(png)])
     assert rc == 0 and png.is_file()
     import matplotlib.image as mpimg
 

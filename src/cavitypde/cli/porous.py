@@ -86,8 +86,12 @@ def add_args(name, p):
         p.add_argument("--json", action="store_true", help="print the summary as JSON")
     elif name == "show":
         p.add_argument("file", help=".vtu, .vtk, .vtp or .pvd file")
-        p.add_argument("--field", default="P", help="cell or point array to colour by (default P)")
-        p.add_argument("--out", required=True, metavar="PNG", help="PNG to write")
+        p.add_argument("--field", default=None,
+                       help="cell or point array to colour by (default: the pressure, P_Pa or P)")
+        p.add_argument("--out", default=None, metavar="PNG", help="PNG to write (required unless --info)")
+        p.add_argument("--overwrite", action="store_true", help="replace an existing PNG")
+        p.add_argument("--info", action="store_true",
+                       help="print one line per field (name, unit, where, min, max) and write nothing")
         p.add_argument("--index", type=int, default=None, help="dataset of a .pvd (default: last)")
         p.add_argument("--log", action="store_true", help="logarithmic colour scale")
     elif name == "leakoff2d":
@@ -224,16 +228,24 @@ def run(name, args):
     if name == "leakoff2d":
         return run_leakoff2d(args)
     if name == "show":
-        from cavitypde.plot.show import load, render
+        from cavitypde.plot.show import default_field, info, load, render
 
+        if args.info:
+            print("\n".join(info(args.file, index=args.index)))
+            return 0
+        if not args.out:
+            raise CavityInputError("--out is missing: accepted a .png path (or --info to list the fields)")
         out = Path(args.out)
         if out.suffix.lower() != ".png":
             raise CavityInputError(f"--out {args.out!r}: accepted a .png path")
-        loaded = load(args.file, args.field, index=args.index)  # validate before creating anything
+        if out.exists() and not args.overwrite:
+            raise CavityInputError(f"--out {args.out!r} exists: accepted a new file, or add --overwrite")
+        field = args.field or default_field(args.file, index=args.index)
+        loaded = load(args.file, field, index=args.index)  # validate before creating anything
         out.parent.mkdir(parents=True, exist_ok=True)
         tmp = out.with_name(f".{out.name}.tmp.png")
         try:
-            render(args.file, args.field, tmp, index=args.index, log=args.log, loaded=loaded)
+            render(args.file, field, tmp, index=args.index, log=args.log, loaded=loaded)
             tmp.replace(out)
         finally:
             if tmp.exists():

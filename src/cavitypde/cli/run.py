@@ -105,6 +105,11 @@ def write_run(case, res, out: Path, plot: bool, overrides=None) -> None:
     write_json(out / "summary.json", summary(case, res))
     for name, table in res.extra.get("csv", {}).items():
         write_csv(out / name, table)
+    snaps = res.extra.get("ring_snapshots")
+    if snaps:  # leak = transient: the resolved gas field of the ring over time, for ParaView
+        from cavitypde.io.vtk_porous import write_ring_series
+
+        write_ring_series(out / "ring", snaps)
     if plot and len(res.t) >= 2:
         from cavitypde.plot.figures import overpressure_figure, radius_figure, run_figure
 

@@ -2,9 +2,9 @@
 
 Each radial cell [r_i, r_{i+1}] becomes ``n_theta`` quadrilaterals of the annulus, with cell data
 
-* ``P``        pressure [Pa],
-* ``u``        radial superficial velocity [m/s] (scalar) and ``velocity`` (vector, 3 components),
-* ``rho``      gas density [kg/m^3],
+* ``P_Pa``       pressure [Pa],
+* ``u_r_m_s``    radial superficial velocity [m/s] (scalar) and ``velocity_m_s`` (vector, 3 components),
+* ``rho_kg_m3``  gas density [kg/m^3],
 * ``Re_star``  modified particle Reynolds number with the local density [-].
 
 Field data carries the scalars ``R_cavity_m``, ``R_outer_m``, ``P_c_Pa``, ``u_l_m_s`` and ``t_s`` (meshio's
@@ -54,7 +54,7 @@ def ring_meshio(sol, n_theta: int = 96):
     thc = np.tile(th + np.pi / n_theta, sol.r.size)
     u = rep(f["u"])
     vel = np.stack([u * np.cos(thc), u * np.sin(thc), np.zeros_like(u)], axis=-1)
-    cell_data = {"P": [rep(f["P"])], "u": [u], "velocity": [vel], "rho": [rep(f["rho"])],
+    cell_data = {"P_Pa": [rep(f["P"])], "u_r_m_s": [u], "velocity_m_s": [vel], "rho_kg_m3": [rep(f["rho"])],
                  "Re_star": [rep(f["Re_star"])]}
     field_data = {"R_cavity_m": np.array([sol.R]), "R_outer_m": np.array([sol.R_m]), "P_c_Pa": np.array([sol.P_c]),
                   "u_l_m_s": np.array([sol.u_l]), "t_s": np.array([sol.t if np.isfinite(sol.t) else 0.0])}
@@ -94,6 +94,7 @@ def write_pvd(path: str | os.PathLike, files: Sequence[str | os.PathLike], times
 def write_ring_series(folder: str | os.PathLike, sols: Sequence, stem: str = "ring", n_theta: int = 96) -> Path:
     """Write snapshots ``stem_0000.vtu ...`` and ``series.pvd`` into ``folder``; returns the .pvd path."""
     folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
     files, times = [], []
     for i, s in enumerate(sols):
         files.append(write_ring_vtu(folder / f"{stem}_{i:04d}.vtu", s, n_theta))

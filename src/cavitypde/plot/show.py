@@ -182,6 +182,23 @@ def info(file: str | os.PathLike, index: int | None = None) -> list[str]:
     return lines
 
 
+#: Field names tried, in order, when the user names none (the pressure, with or without its unit).
+DEFAULT_FIELDS = ("P_Pa", "P")
+
+
+def default_field(file: str | os.PathLike, index: int | None = None) -> str:
+    """The field ``show`` colours by when none is named: the pressure if the file has one, else the
+    first array of the dataset (CavityInputError if it has none)."""
+    mesh, _ = _dataset(_open(file), index)
+    names = list(mesh.cell_data.keys()) + list(mesh.point_data.keys())
+    for name in DEFAULT_FIELDS:
+        if name in names:
+            return name
+    if not names:
+        raise CavityInputError(f"{Path(file).name} has no cell or point array to show")
+    return names[0]
+
+
 def load(file: str | os.PathLike, field: str, index: int | None = None):
     """Read and check a VTK file and its ``field`` without writing anything; returns ``(mesh, label)``.
 

@@ -45,6 +45,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cavitypde.errors import CavityInputError
+from cavitypde.model.kernels import forchheimer_root
 from cavitypde.result import SolverResult
 
 #: Momentum laws.
@@ -102,13 +103,6 @@ def iterative_solver(tolerance: float = 1e-12, iterations: int = 2000):
 
 
 # ----------------------------------------------------------------------------- pure kernels
-def forchheimer_root(S, b):
-    """Root x of x + b x|x| = S with the sign of S (b >= 0), free of cancellation: 2S/(1 + sqrt(1 + 4b|S|)).
-
-    # replaced by model.kernels.forchheimer_root on merge
-    """
-    S = np.asarray(S, dtype=float)
-    return 2.0 * S / (1.0 + np.sqrt(1.0 + 4.0 * b * np.abs(S)))
 
 
 def forchheimer_conductance(G, rho_F, mu, K, c_F):
