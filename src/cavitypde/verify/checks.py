@@ -13,7 +13,7 @@ from __future__ import annotations
 from cavitypde.errors import CavityInputError
 from cavitypde.verify.common import record
 
-#: verify name -> (module, function) of a check (arguments: the check's defaults)
+#: verify name -> (module, function, *positional arguments) of a check (other arguments: its defaults)
 CHECKS = {
     "model-energy": ("cavitypde.model.verification", "energy_symmetric"),
     "model-energy-per-direction": ("cavitypde.model.verification", "energy_per_direction"),
@@ -22,6 +22,11 @@ CHECKS = {
     "model-batch": ("cavitypde.model.verification", "batch_vs_lsoda"),
     "model-reduction": ("cavitypde.model.verification", "per_direction_reduction"),
     "model-scaling": ("cavitypde.model.verification", "scaling_law"),
+    "porous-darcy-order": ("cavitypde.porous.verification", "radial_order", "darcy"),
+    "porous-ergun-local-order": ("cavitypde.porous.verification", "radial_order", "ergun-local"),
+    "porous-ergun-ambient-order": ("cavitypde.porous.verification", "radial_order", "ergun-ambient"),
+    "porous-flux-uniformity": ("cavitypde.porous.verification", "flux_uniformity"),
+    "porous-bipolar-2d": ("cavitypde.porous.verification", "bipolar_2d"),
 }
 
 
@@ -43,5 +48,5 @@ def run(name: str, cells=None, cfl=None) -> dict:
                                "(the check has its own fixed resolutions)")
     import importlib
 
-    mod, fn = CHECKS[name]
-    return as_record(getattr(importlib.import_module(mod), fn)())
+    mod, fn, *args = CHECKS[name]
+    return as_record(getattr(importlib.import_module(mod), fn)(*args))
