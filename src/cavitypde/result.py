@@ -15,9 +15,11 @@ result dataclass inherits it and declares ``status`` and ``message`` itself.
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
+
 from cavitypde.errors import SolverFailure
 
-__all__ = ["SolverResult", "STATUS_SUCCESS", "STATUS_EVENT", "STATUS_FAILED"]
+__all__ = ["SolverResult", "Check", "STATUS_SUCCESS", "STATUS_EVENT", "STATUS_FAILED"]
 
 STATUS_SUCCESS = 0
 STATUS_EVENT = 1
@@ -45,3 +47,41 @@ class SolverResult:
                 t_fail = float(t) if t is not None else float("nan")
             raise SolverFailure(self.message or "solver failed", where=where, t=t_fail, partial=self)
         return self
+
+
+@dataclass
+class Check(SolverResult):
+    """Outcome of one verification check (closed model, porous solvers; ``cavitypde verify`` shows it).
+
+    Attributes
+    ----------
+    name : str
+        Check name.
+    value : float
+        The measured number: an error [-] (``kind = "error"``) or an observed order [-] (``"order"``).
+    tolerance : float
+        Accepted bound: upper for errors, lower for orders.
+    passed : bool
+        Whether ``value`` is within ``tolerance`` and finite (and any further check in ``details``).
+    metric : str
+        What ``value`` measures, one line.
+    kind : str
+        ``"error"`` or ``"order"``.
+    status, message : int, str
+        0 and a summary when the solvers ran; -1 and where/when if a solver failed (``passed`` False).
+    details : dict
+        Errors per resolution and other JSON-able numbers.
+    detail : str
+        What was run (case, options, tolerances), one line.
+    """
+
+    name: str
+    value: float
+    tolerance: float
+    passed: bool
+    metric: str
+    kind: str = "error"
+    status: int = 0
+    message: str = ""
+    details: dict = field(default_factory=dict)
+    detail: str = ""

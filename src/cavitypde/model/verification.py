@@ -25,43 +25,15 @@ problem                        what is compared
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
 
 from cavitypde.params import Params
+from cavitypde.result import Check
 
 __all__ = ["Check", "PROBLEMS", "run_all", "energy_symmetric", "energy_per_direction", "mass_isothermal",
            "formulations", "batch_vs_lsoda", "per_direction_reduction", "scaling_law"]
-
-
-@dataclass(frozen=True)
-class Check:
-    """Outcome of one verification problem.
-
-    Attributes
-    ----------
-    name : str
-        Problem name (``model.<function>``).
-    metric : str
-        What ``value`` measures (e.g. "relative energy drift").
-    value : float
-        The measured number.
-    tolerance : float
-        Largest value accepted.
-    passed : bool
-        ``value <= tolerance`` (and finite).
-    detail : str
-        What was run (case, options, tolerances).
-    """
-
-    name: str
-    metric: str
-    value: float
-    tolerance: float
-    passed: bool
-    detail: str = ""
 
 
 def _check(name, metric, value, tolerance, detail) -> Check:

@@ -17,50 +17,14 @@ Each function returns a :class:`Check` with ``name``, ``value``, ``tolerance``, 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 
 import numpy as np
 
 from cavitypde.porous import exact as ex
-from cavitypde.result import SolverResult
+from cavitypde.result import Check
 
 MEDIUM = ex.Medium(d_p=4e-4)  # Re* ~ 10-100: inertia matters
 RING = (0.01, 0.05, 5e5)
-
-
-@dataclass
-class Check(SolverResult):
-    """One verification result.
-
-    Attributes
-    ----------
-    name : str
-        Problem name.
-    value : float
-        The measured number (an error [-] or an observed order [-]).
-    tolerance : float
-        Accepted bound (upper for errors, lower for orders).
-    passed : bool
-        Whether ``value`` is within ``tolerance`` (and any further check in ``details``).
-    metric : str
-        What ``value`` measures, one line.
-    kind : str
-        ``"error"`` or ``"order"``.
-    status, message : int, str
-        0 and a summary when the solvers ran; -1 if a solver failed (then ``passed`` is False).
-    details : dict
-        Errors per resolution etc.
-    """
-
-    name: str
-    value: float
-    tolerance: float
-    passed: bool
-    metric: str
-    kind: str = "error"
-    status: int = 0
-    message: str = ""
-    details: dict = field(default_factory=dict)
 
 
 def _order(n, e):
