@@ -148,3 +148,41 @@ def verification_suite(names=None, *, progress: bool = False) -> dict:
 
     names = list(names or verify.PROBLEMS)
     return {n: verify.run(n) for n in _each(names, "demo verification", "problem", progress)}
+
+
+def fields_suite(quick: bool = False) -> dict:
+    """Resolved gas fields to open in ParaView: the ring of S4 relaxing from its peak-pressure state
+    (transient FiPy ring, fixed R, R_m, P) and the 2-D bed around a buried circular cavity of N1.
+
+    Returns ``{"ring": [RingSolution snapshots], "bed": BedSolution, "report": numbers}`` (SI).
+    """
+    import numpy as np
+
+    from cavitypde.model import solve as solve_model
+    from cavitypde.porous import bed2d, radial
+    from cavitypde.porous.exact import medium_from_params
+    from cavitypde.porous.problem import default_solver
+
+    p = load_case("S4").params
+    res = solve_model(p)
+    i = int(np.argmax(res.P))
+    R, R_m, P = float(res.R[i]), float(res.R_m[i]), float(res.P[i])
+    med = medium_from_params(p)
+    tau = radial.relaxation_time_estimate(R, R_m, P, med)
+    t_end = 3.0 * tau
+    ring = radial.solve_transient(R, R_m, P, med, "ergun-local", t_end=t_end, cells=16 if quick else 60,
+                                  dt_max=t_end / (5 if quick else 50), growth=2.0 if quick else 1.2,
+                                  t_out=np.geomspace(1e-3 * t_end, t_end, 3 if quick else 12),
+                                  solver=default_solver())
+    pn = load_case("N1").params
+    radius = 0.25 * pn.D_b
+    geom = bed2d.circle_geometry(radius, pn.D_b)
+    bed = bed2d.solve_steady(geom, 2.0 * pn.P0, medium_from_params(pn), "ergun-local",
+                             resolution=16 if quick else 48, solver=default_solver())
+    report = {"ring": {"case": "S4", "t_peak_s": float(res.t[i]), "R_cavity_m": R, "R_outer_m": R_m,
+                       "P_cavity_Pa": P, "relaxation_time_estimate_s": tau, "t_end_s": t_end,
+                       "status": ring.status, "message": ring.message},
+              "bed2d": {"case": "N1", "R_cavity_m": radius, "depth_m": pn.D_b, "P_cavity_Pa": 2.0 * pn.P0,
+                        "mdot_cavity_kg_m_s": bed.mdot_cavity, "mdot_surface_kg_m_s": bed.mdot_surface,
+                        "status": bed.status, "message": bed.message}}
+    return {"ring": ring.snapshots, "bed": bed, "report": report}

@@ -105,12 +105,30 @@ def verification_step(out: Path, quick: bool = False) -> dict:
     return report
 
 
+def fields_step(out: Path, quick: bool = False) -> dict:
+    """Gas fields to open in ParaView (field names carry units), with a PNG of each, under ``out/fields``:
+    ``ring/series.pvd`` (the S4 ring relaxing from its peak state) and ``bed2d/bed.vtu`` (N1's buried
+    cavity in a bed with walls and a free surface, and its outline ``bed_outline.vtu``)."""
+    from cavitypde.io.vtk_porous import write_bed_vtu, write_ring_series
+    from cavitypde.plot.show import render
+
+    d = out / "fields"
+    suite = validate.fields_suite(quick)
+    pvd = write_ring_series(d / "ring", suite["ring"])
+    (d / "bed2d").mkdir(parents=True)
+    field, _ = write_bed_vtu(d / "bed2d", suite["bed"])
+    render(pvd, "P_Pa", d / "ring_P.png")
+    render(field, "P_Pa", d / "bed2d_P.png")
+    return suite["report"]
+
+
 #: The demo's steps in order: name -> (callable(out_dir, quick) -> report dict, top-level entries it writes).
 STEPS: dict = {
     "symmetric": (symmetric_step, ("symmetric", "fig4a_radius.png", "fig4b_overpressure.png",
                                    "fig4d_S7_assumptions.png")),
     "buried": (buried_step, ("buried",)),
     "leakoff": (leakoff_step, ("leakoff",)),
+    "fields": (fields_step, ("fields",)),
     "verification": (verification_step, ("verify",)),
 }
 #: Extra demo steps registered by other parts of the package: name -> callable(out_dir) -> dict,
