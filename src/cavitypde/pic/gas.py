@@ -56,7 +56,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cavitypde.errors import CavityInputError
-from cavitypde.pic.boundary import close_faces, face_alpha, fill_ghosts
+from cavitypde.pic.boundary import close_faces, face_alpha, fill_ghosts, pad_alpha
 from cavitypde.pic.params import GasParams
 from cavitypde.pic.reconstruct import muscl_faces
 from cavitypde.pic.riemann import hllc_flux
@@ -82,6 +82,97 @@ def primitive(U, alpha, gamma, out=None):
     W[2] = U[2] / U[0]
     W[3] = (gamma - 1.0) * (U[3] / alpha - 0.5 * W[0] * (W[1] * W[1] + W[2] * W[2]))
     return W
+
+
+def cosine_bell_weights(x, y, x_I, y_I, dx, dy, radius):
+    r"""Cell integrals of the cosine bell k(d) = (1 + cos(pi d/a))/2 for d < a (0 beyond),
+    d = |(x, y) - (x_I, y_I)|, a = ``radius`` [m], over the cells of centres ``x`` (nx,), ``y`` (ny,)
+    and size dx, dy; returns (nx, ny) [m^2] (Gauss-Legendre, n_q^2 points per cell with
+    n_q = max(4, 8 h/a) capped at 64, h = max(dx, dy)).  Bit-for-bit mirror symmetric about
+    x_I (y_I) when the grid is (see :func:`injection_weights`).  The exact integral over the plane
+    is pi a^2 (1/2 - 2/pi^2).
+    """
+    nq = int(min(64, max(4, math.ceil(8.0 * max(dx, dy) / radius))))
+    xi, wq = np.polynomial.legendre.leggauss(nq)
+    ox = np.abs(np.asarray(x, float) - x_I)
+    oy = np.abs(np.asarray(y, float) - y_I)
+    out = np.zeros((ox.size, oy.size))
+    ix = np.flatnonzero(ox < radius + dx)
+    iy = np.flatnonzero(oy < radius + dy)
+    if ix.size == 0 or iy.size == 0:
+        return out
+    # |offset + node| with nodes symmetric about 0: the same set for a cell and its mirror
+    px = np.abs(ox[ix, None] + 0.5 * dx * xi[None, :])           # (nix, nq)
+    py = np.abs(oy[iy, None] + 0.5 * dy * xi[None, :])
+    d = np.hypot(px[:, None, :, None], py[None, :, None, :])     # (nix, niy, nq, nq)
+    k = np.where(d < radius, 0.5 * (1.0 + np.cos(np.pi * np.minimum(d, radius) / radius)), 0.0)
+    out[np.ix_(ix, iy)] = np.einsum("abij,i,j->ab", k, wq, wq) * (0.25 * dx * dy)
+    return out
+
+
+def injection_weights(params):
+    """Share of the injection per cell, (nx, ny), summing to 1.
+
+    ``r_inj = 0``: the single cell containing (x_I, y_I) (section 2.2).  ``r_inj > 0``: the cell
+    integrals of a cosine bell of radius r_inj [m] centred on (x_I, y_I)
+    (:func:`cosine_bell_weights`), cut by the domain and normalised over the cells inside, so the
+    source does not sharpen with the grid.  When (x_I, y_I) is the centre of the domain the weights
+    are made exactly mirror symmetric (and transpose symmetric on square grids) by averaging with
+    their images, so a symmetric problem stays symmetric to round-off.
+    """
+    p = params
+    w = np.zeros((p.nx, p.ny))
+    if p.r_inj == 0:
+        w[p.injection_cell] = 1.0
+        return w
+    w = cosine_bell_weights(p.x_centres(), p.y_centres(), p.x_I, p.y_I, p.dx, p.dy, p.r_inj)
+    if w.sum() <= 0:
+        w[p.injection_cell] = 1.0
+        return w
+    cx = abs(p.x_I - (p.x0 + 0.5 * p.lx)) <= 1e-12 * p.lx
+    cy = abs(p.y_I - (p.y0 + 0.5 * p.ly)) <= 1e-12 * p.ly
+    if cx:
+        w = 0.5 * (w + w[::-1])
+    if cy:
+        w = 0.5 * (w + w[:, ::-1])
+    if cx and cy and p.nx == p.ny and p.dx == p.dy:
+        w = 0.5 * (w + w.T)
+    return w / w.sum()
+
+
+def steady_jump(W, ratio, gamma, n=1, iterations=8):
+    r"""States ``W`` (4, m) carried along a steady isentropic porosity jump alpha_a -> alpha_b.
+
+    ``ratio`` = alpha_a/alpha_b (m,), ``n`` the index of the normal velocity in W.  The jump keeps
+    the mass flux alpha rho u_n, the entropy P/rho^gamma, the total enthalpy
+    gamma/(gamma-1) P/rho + |u|^2/2 and the tangential velocity (these are the steady solutions of
+    (2.1)-(2.3) through a change of alpha_g with particles at rest).  With theta = rho*/rho,
+    h = c^2/(gamma-1), Newton's method from theta = 1 on the subsonic branch of
+
+        f(theta) = h (theta^(gamma-1) - 1) + (u_n^2/2) (ratio^2/theta^2 - 1) = 0.
+
+    At u_n = 0 the map is the identity bit for bit (f(1) = 0).  Returns (W*, ok): ``ok`` is False
+    where no subsonic solution exists (the mapped flow would choke) or the iteration did not
+    converge; the caller keeps the unmapped state there.
+    """
+    rho, un, p = W[0], W[n], W[3]
+    h = gamma / (gamma - 1.0) * p / rho
+    q = 0.5 * un * un
+    qr = q * ratio * ratio
+    th = np.ones_like(rho)
+    for _ in range(iterations):
+        f = h * (th ** (gamma - 1.0) - 1.0) + qr / (th * th) - q
+        fp = (gamma - 1.0) * h * th ** (gamma - 2.0) - 2.0 * qr / (th * th * th)
+        th = th - f / np.where(fp > 0, fp, np.inf)
+        th = np.maximum(th, 0.5)
+    f = h * (th ** (gamma - 1.0) - 1.0) + qr / (th * th) - q
+    fp = (gamma - 1.0) * h * th ** (gamma - 2.0) - 2.0 * qr / (th * th * th)
+    ok = (fp > 0) & (np.abs(f) <= 1e-12 * (h + q)) & np.isfinite(th)
+    Ws = np.array(W, dtype=float, copy=True)
+    Ws[0] = rho * th
+    Ws[n] = un * ratio / th
+    Ws[3] = p * th ** gamma
+    return Ws, ok
 
 
 @dataclass
@@ -194,8 +285,29 @@ class GasStepper:
         i, j = params.injection_cell
         self.inj_cell = (i, j)
         area = params.dx * params.dy
-        self.inj_mass = params.Q_E / (params.h_I * area)      # rho_I q_I [kg m^-3 s^-1]
-        self.inj_energy = params.Q_E / area                    # rho_I q_I h_I [W m^-3]
+        self.inj_mass = params.Q_E / (params.h_I * area)      # rho_I q_I [kg m^-3 s^-1], one cell
+        self.inj_energy = params.Q_E / area                    # rho_I q_I h_I [W m^-3], one cell
+        self.set_injection_weights(injection_weights(params))
+
+    def set_injection_weights(self, w):
+        """Share the injection among the cells with weights ``w`` (nx, ny), >= 0 (normalised here
+        to a sum of 1, so the injected mass and energy rates are Q_E/h_I and Q_E whatever ``w``).
+
+        The default is :func:`injection_weights` of the parameters; a verification in another
+        geometry (e.g. the 1-D radial form) sets its own.
+        """
+        w = np.asarray(w, dtype=float)
+        if w.shape != self.shape or not np.all(np.isfinite(w)) or np.any(w < 0) or w.sum() <= 0:
+            raise CavityInputError(f"injection weights have shape {w.shape} or values out of range: "
+                                   f"accepted shape {self.shape}, finite, >= 0, not all 0")
+        w = w / w.sum()
+        nz = np.argwhere(w > 0)
+        lo, hi = nz.min(axis=0), nz.max(axis=0) + 1
+        self.inj_box = (slice(lo[0], hi[0]), slice(lo[1], hi[1]))
+        self.injection_w = w
+        wb = w[self.inj_box]
+        self.inj_mass_w = self.inj_mass * wb
+        self.inj_energy_w = self.inj_energy * wb
 
     # ------------------------------------------------------------------ coupling
     def set_coupling(self, *, alpha_g=None, u_p=None, f_d=None, q_d=None, beta=None,
@@ -216,6 +328,7 @@ class GasStepper:
             # CFL amplification alpha_f/alpha_i of each cell per axis, over the cell size (max_dt)
             self.cfl_x = np.maximum(self.afx[1:], self.afx[:-1]) / (a * self.params.dx)
             self.cfl_y = np.maximum(self.afy[:, 1:], self.afy[:, :-1]) / (a * self.params.dy)
+            self._jumps = self._jump_faces(a)
         for name, val, shape in (("u_p", u_p, (2, nx, ny)), ("f_d", f_d, (2, nx, ny)),
                                  ("q_d", q_d, (nx, ny))):
             if val is not None and np.shape(val) != shape:
@@ -224,6 +337,74 @@ class GasStepper:
         self.f_d = None if f_d is None else np.asarray(f_d, float)
         self.q_d = None if q_d is None else np.asarray(q_d, float)
         self.beta = beta
+
+    def _jump_faces(self, a):
+        """Faces where the face alpha differs from an adjacent cell's (steady-jump states, see rhs).
+
+        Returns, per axis, None (no such face, or ``porosity_jump = "plain"``) or a tuple
+        (face index tuple, cell-to-face ratio left, right, mask left, mask right) on the faces of
+        the axis, for the reconstructed states of the cell on each side.
+        """
+        out = [None, None]
+        if self.params.porosity_jump != "steady":
+            return out
+        ap = pad_alpha(a, self.params.bc)
+        for axis, af in ((0, self.afx), (1, self.afy)):
+            if not self.active[axis]:
+                continue
+            if axis == 0:
+                aL, aR = ap[:-1, 1:-1], ap[1:, 1:-1]
+            else:
+                aL, aR = ap[1:-1, :-1], ap[1:-1, 1:]
+            mL = (af > 0) & (aL != af)
+            mR = (af > 0) & (aR != af)
+            if not (np.any(mL) or np.any(mR)):
+                continue
+            safe = np.where(af > 0, af, 1.0)
+            out[axis] = (aL, aR, aL / safe, aR / safe, mL, mR)
+        return out
+
+    def _jump_correction(self, WL, WR, axis, P):
+        """Map the face states of cells whose alpha differs from the face's to the face alpha along
+        the steady isentropic jump (in place), and return the momentum corrections (D_L, D_R).
+
+        D = alpha_f (Pi(W*) - P_cell) - alpha_cell (Pi(W) - P_cell), Pi = rho u_n^2 + P, on mapped
+        faces (0 elsewhere); see the module docstring.
+        """
+        jf = self._jumps[axis]
+        af = self.afx if axis == 0 else self.afy
+        aL, aR, rL, rR, mL, mR = jf
+        g = self.params.gamma
+        n = 1 + axis
+        if axis == 0:
+            PL = np.empty_like(af)
+            PL[1:] = P
+            PL[0] = P[0]
+            PR = np.empty_like(af)
+            PR[:-1] = P
+            PR[-1] = P[-1]
+        else:
+            PL = np.empty_like(af)
+            PL[:, 1:] = P
+            PL[:, 0] = P[:, 0]
+            PR = np.empty_like(af)
+            PR[:, :-1] = P
+            PR[:, -1] = P[:, -1]
+        D = []
+        for W, r, m, Pc, a in ((WL, rL, mL, PL, aL), (WR, rR, mR, PR, aR)):
+            Dk = np.zeros_like(af)
+            if np.any(m):
+                w = W[:, m]
+                pi0 = w[0] * w[n] * w[n] + w[3]
+                ws, ok = steady_jump(w, r[m], g, n)
+                pis = ws[0] * ws[n] * ws[n] + ws[3]
+                d = af[m] * (pis - Pc[m]) - a[m] * (pi0 - Pc[m])
+                d = np.where(ok, d, 0.0)
+                ws[:, ~ok] = w[:, ~ok]
+                W[:, m] = ws
+                Dk[m] = d
+            D.append(Dk)
+        return D
 
     # ------------------------------------------------------------------ kernels
     def primitive(self, U):
@@ -274,12 +455,26 @@ class GasStepper:
         R = np.zeros_like(U)
         P = W[3]
         Fx = Fy = None
+        Dx = Dy = None
+        bal = self.beta is not None and p.drag_scheme == "balanced"
+        if bal:
+            up = np.zeros((2,) + self.shape) if self.u_p is None else self.u_p
+            b = self.beta(W, self.alpha, up) if callable(self.beta) else self.beta
+            b = np.broadcast_to(np.asarray(b, dtype=float), self.shape)
         if self.active[0]:
             WL, WR = muscl_faces(Wp[:, :, 2:-2], 0, p.limiter)
+            if bal:
+                self._balanced_pressure(WL, WR, 0, Wp[3, :, 2:-2], -b * (W[1] - up[0]) / self.alpha)
+            if self._jumps[0] is not None:
+                Dx = self._jump_correction(WL, WR, 0, P)
             Fx = hllc_flux(WL, WR, g, 0)
             Fx *= self.afx
         if self.active[1]:
             WL, WR = muscl_faces(Wp[:, 2:-2, :], 1, p.limiter)
+            if bal:
+                self._balanced_pressure(WL, WR, 1, Wp[3, 2:-2, :], -b * (W[2] - up[1]) / self.alpha)
+            if self._jumps[1] is not None:
+                Dy = self._jump_correction(WL, WR, 1, P)
             Fy = hllc_flux(WL, WR, g, 1)
             Fy *= self.afy
         if Fx is not None and Fy is not None:
@@ -295,6 +490,8 @@ class GasStepper:
                 R[k] = Fx[k, :-1] - Fx[k, 1:]
             # well-balanced normal momentum: -[a+ (F+ - P_i) - a- (F- - P_i)]/dx
             R[1] = (Fx[1, :-1] - self.afx[:-1] * P) - (Fx[1, 1:] - self.afx[1:] * P)
+            if Dx is not None:
+                R[1] += Dx[0][1:] - Dx[1][:-1]
             R *= idx
             if self.u_p is not None:
                 noz = self.dax * self.u_p[0]
@@ -303,10 +500,14 @@ class GasStepper:
             for k in (0, 1, 3):
                 R[k] += idy * (Fy[k, :, :-1] - Fy[k, :, 1:])
             R[2] += idy * ((Fy[2, :, :-1] - self.afy[:, :-1] * P) - (Fy[2, :, 1:] - self.afy[:, 1:] * P))
+            if Dy is not None:
+                R[2] += idy * (Dy[0][:, 1:] - Dy[1][:, :-1])
             if self.u_p is not None:
                 noz = noz + self.day * self.u_p[1]
         if self.u_p is not None:
             R[3] += P * noz
+        if bal:
+            self._face_drag(R, U, b, up, Fx, Fy)
         if self.f_d is not None:
             R[1:3] += self.f_d
         if self.q_d is not None:
@@ -314,10 +515,56 @@ class GasStepper:
         if inject is None:
             inject = t < p.t_inj
         if p.Q_E > 0 and inject:
-            i, j = self.inj_cell
-            R[0, i, j] += self.inj_mass
-            R[3, i, j] += self.inj_energy
+            b = self.inj_box
+            R[0][b] += self.inj_mass_w
+            R[3][b] += self.inj_energy_w
         return R
+
+    def _balanced_pressure(self, WL, WR, axis, Pp, s):
+        """Drag-balanced pressure face values (in place) on the faces of cells with drag.
+
+        ``Pp`` is the pressure with ghosts along ``axis`` (n + 4, m), ``s`` (n, m) the pressure slope
+        [Pa/m] that balances the cell's drag, -beta (u - u_p)/alpha.  The reconstructed variable is
+        q = P - (the integral of s): its differences dq = dP - (s_i + s_{i+1}) h/2 get the minmod
+        slope, and P_face = P_i +- (s_i h + dq-slope)/2, clipped between the two cells' pressures
+        (TVD).  A steady drag-balanced profile is then reconstructed to second order across a kink
+        (an alpha_g or drag edge), where minmod of P itself halves the slope.
+        """
+        h = self.params.dx if axis == 0 else self.params.dy
+        if axis == 1:
+            Pp, s = Pp.T, s.T
+        sp = np.zeros_like(Pp)
+        sp[2:-2] = s * h
+        d = Pp[1:] - Pp[:-1]
+        dq = d - 0.5 * (sp[1:] + sp[:-1])
+        a, c = dq[:-1], dq[1:]                     # left/right differences of padded cells 1..n+2
+        sig = np.where(a * c > 0, np.sign(a) * np.minimum(np.abs(a), np.abs(c)), 0.0)
+        Pc = Pp[1:-1]
+        slope = sp[1:-1] + sig                     # per padded cell 1..n+2
+        PLf = Pc[:-1] + 0.5 * slope[:-1]           # faces 0..n from the left cells (padded 1..n+1)
+        PRf = Pc[1:] - 0.5 * slope[1:]
+        lo = np.minimum(Pc[:-1], Pc[1:])
+        hi = np.maximum(Pc[:-1], Pc[1:])
+        PLf = np.clip(PLf, lo, hi)
+        PRf = np.clip(PRf, lo, hi)
+        m = (sp[1:-2] != 0) | (sp[2:-1] != 0)
+        if axis == 1:
+            PLf, PRf, m = PLf.T, PRf.T, m.T
+        WL[3] = np.where(m, PLf, WL[3])
+        WR[3] = np.where(m, PRf, WR[3])
+
+    def _face_drag(self, R, U, b, up, Fx, Fy):
+        """Explicit drag correction -beta (u_f - u): the slip velocity from the face mass fluxes."""
+        for k, F in ((0, Fx), (1, Fy)):
+            if F is None:
+                continue
+            if k == 0:
+                g = 0.5 * (F[0, :-1] + F[0, 1:])
+            else:
+                g = 0.5 * (F[0, :, :-1] + F[0, :, 1:])
+            f = -b * (g - U[1 + k]) / U[0]
+            R[1 + k] += f
+            R[3] += f * up[k]
 
     def _implicit_drag(self, U, W_old, dt):
         """Point-implicit drag over ``dt`` on the momentum/energy of ``U`` (in place)."""

@@ -20,6 +20,10 @@ from cavitypde.errors import CavityInputError
 #: Boundary conditions accepted on each side (``periodic`` must be set on both sides of an axis).
 BOUNDARIES = ("open", "wall", "symmetry", "periodic")
 LIMITERS = ("minmod", "vanleer", "mc")
+#: Treatment of the face states where alpha_g changes (see :mod:`cavitypde.pic.gas`).
+POROSITY_JUMPS = ("steady", "plain")
+#: Velocity in the beta drag of the gas stepper: the cell's, or the mean of its face mass fluxes.
+DRAG_SCHEMES = ("balanced", "cell")
 SIDES = ("xlo", "xhi", "ylo", "yhi")
 
 
@@ -93,6 +97,25 @@ class GasParams:
         Temperature of the injected gas [K]; default ``p_far/(rho_far R_g)`` of side xlo.
     max_steps : int
         Step budget; exceeding it ends the run with status -1.
+    r_inj : float
+        Radius [m] of the injection kernel: the source is spread over the cells by the cell integrals
+        of a cosine bell (1 + cos(pi d/r_inj))/2, d the distance to (x_I, y_I), normalised so the
+        rates are exactly Q_E/h_I and Q_E whatever the grid (default 4 mm, the paper's cell size);
+        0 puts it all into the one cell containing (x_I, y_I) (the paper's section 2.2).  Accepted
+        0 <= r_inj <= min(lx, ly)/2.
+    porosity_jump : str
+        Face states where alpha_g changes: ``steady`` (default) carries each reconstructed state from
+        its cell's alpha to the face alpha along the steady isentropic jump (mass flux, entropy and
+        total enthalpy kept), with the matching momentum correction, so steady flow through an alpha
+        jump costs only its Bernoulli pressure change; ``plain`` uses the reconstructed states as
+        they are (the first version).
+    drag_scheme : str
+        Treatment of the point-implicit ``beta`` drag of the gas stepper (explicit f_d is not
+        affected): ``balanced`` (default) reconstructs the pressure of the cells with drag around
+        the slope that balances their drag, -beta (u - u_p)/alpha, and adds the explicit correction
+        -beta (u_f - u), u_f the mean of the cell's face mass fluxes over alpha rho, so a steady
+        flow has the drag of its through-flow and its pressure profile to second order even in the
+        cells next to an alpha_g edge; ``cell`` uses the cell velocity and the plain reconstruction.
     """
 
     nx: int = 400
@@ -117,6 +140,9 @@ class GasParams:
     t_inj: float = math.inf
     T_I: float | None = None
     max_steps: int = 10_000_000
+    r_inj: float = 4.0e-3
+    porosity_jump: str = "steady"
+    drag_scheme: str = "balanced"
 
     def __post_init__(self):
         for name in ("nx", "ny"):
@@ -132,6 +158,10 @@ class GasParams:
                self.cfl)
         _check(self.limiter in LIMITERS, "limiter", "one of " + ", ".join(LIMITERS), self.limiter)
         _check(self.rk_order in (2, 3), "rk_order", "2 or 3", self.rk_order)
+        _check(self.porosity_jump in POROSITY_JUMPS, "porosity_jump",
+               "one of " + ", ".join(POROSITY_JUMPS), self.porosity_jump)
+        _check(self.drag_scheme in DRAG_SCHEMES, "drag_scheme",
+               "one of " + ", ".join(DRAG_SCHEMES), self.drag_scheme)
         bc = (self.bc,) * 4 if isinstance(self.bc, str) else tuple(self.bc)
         _check(len(bc) == 4, "bc", "4 names (xlo, xhi, ylo, yhi)", self.bc)
         for side, b in zip(SIDES, bc):
@@ -158,6 +188,9 @@ class GasParams:
         if self.T_I is None:
             object.__setattr__(self, "T_I", ambient_temperature(p_far[0], rho_far[0], self.R_g))
         _check(self.T_I > 0, "T_I", "a temperature > 0 [K]", self.T_I)
+        _check(isinstance(self.r_inj, (int, float)) and not isinstance(self.r_inj, bool)
+               and math.isfinite(self.r_inj) and 0.0 <= self.r_inj <= 0.5 * min(self.lx, self.ly),
+               "r_inj", "0 (one cell) or a radius <= half the smaller domain side [m]", self.r_inj)
 
     @property
     def dx(self) -> float:
