@@ -218,7 +218,8 @@ def test_drag_relaxes_toward_particle_velocity_exactly():
 
 
 def test_injection_goes_into_the_injection_cell():
-    pr = GasParams(nx=9, ny=9, lx=0.036, ly=0.036, bc="wall", Q_E=5.6e4, x_I=0.006, y_I=0.03)
+    pr = GasParams(nx=9, ny=9, lx=0.036, ly=0.036, bc="wall", Q_E=5.6e4, x_I=0.006, y_I=0.03,
+                   r_inj=0.0)
     W = np.zeros((4, 9, 9))
     W[0], W[3] = 1.18, 1e5
     st = GasStepper(pr)
@@ -230,7 +231,8 @@ def test_injection_goes_into_the_injection_cell():
     R[:, i, j] = 0
     assert np.abs(R).max() == 0.0
     # after t_inj the source is off (rhs decides from t unless told)
-    late = GasStepper(GasParams(nx=9, ny=9, lx=0.036, ly=0.036, bc="wall", Q_E=5.6e4, t_inj=1e-3))
+    late = GasStepper(GasParams(nx=9, ny=9, lx=0.036, ly=0.036, bc="wall", Q_E=5.6e4, t_inj=1e-3,
+                                r_inj=0.0))
     U = conserved(W, np.ones((9, 9)), pr.gamma)
     assert np.abs(late.rhs(U, 1e-3)).max() == 0.0 and late.rhs(U, 0.9e-3)[0].max() > 0
     assert late.rhs(U, 1e-3, inject=True)[0].max() > 0

@@ -140,7 +140,7 @@ def injection_weights(params):
     return w / w.sum()
 
 
-def steady_jump(W, ratio, gamma, n=1, iterations=8):
+def steady_jump(W, ratio, gamma, n=1, iterations=4):
     r"""States ``W`` (4, m) carried along a steady isentropic porosity jump alpha_a -> alpha_b.
 
     ``ratio`` = alpha_a/alpha_b (m,), ``n`` the index of the normal velocity in W.  The jump keeps

@@ -104,18 +104,21 @@ class GasParams:
         0 puts it all into the one cell containing (x_I, y_I) (the paper's section 2.2).  Accepted
         0 <= r_inj <= min(lx, ly)/2.
     porosity_jump : str
-        Face states where alpha_g changes: ``steady`` (default) carries each reconstructed state from
+        Face states where alpha_g changes: ``steady`` carries each reconstructed state from
         its cell's alpha to the face alpha along the steady isentropic jump (mass flux, entropy and
         total enthalpy kept), with the matching momentum correction, so steady flow through an alpha
         jump costs only its Bernoulli pressure change; ``plain`` uses the reconstructed states as
-        they are (the first version).
+        they are (default: the nozzling term is then exactly P_step grad(alpha), which the parcel
+        coupling's exact momentum exchange relies on; ``steady`` adds a momentum source that the
+        coupling would have to give back to the parcels).
     drag_scheme : str
         Treatment of the point-implicit ``beta`` drag of the gas stepper (explicit f_d is not
-        affected): ``balanced`` (default) reconstructs the pressure of the cells with drag around
+        affected): ``balanced`` reconstructs the pressure of the cells with drag around
         the slope that balances their drag, -beta (u - u_p)/alpha, and adds the explicit correction
         -beta (u_f - u), u_f the mean of the cell's face mass fluxes over alpha rho, so a steady
         flow has the drag of its through-flow and its pressure profile to second order even in the
-        cells next to an alpha_g edge; ``cell`` uses the cell velocity and the plain reconstruction.
+        cells next to an alpha_g edge; ``cell`` (default, the first version) uses the cell velocity
+        and the plain reconstruction.
     """
 
     nx: int = 400
@@ -141,8 +144,8 @@ class GasParams:
     T_I: float | None = None
     max_steps: int = 10_000_000
     r_inj: float = 4.0e-3
-    porosity_jump: str = "steady"
-    drag_scheme: str = "balanced"
+    porosity_jump: str = "plain"
+    drag_scheme: str = "cell"
 
     def __post_init__(self):
         for name in ("nx", "ny"):
