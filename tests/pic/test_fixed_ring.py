@@ -104,7 +104,7 @@ def test_injection_kernel_does_not_sharpen_with_the_grid():
         X, Y = np.meshgrid(x, x, indexing="ij")
         errs.append(abs(np.sum(w * (X**2 + Y**2)) - exact) / exact)
     assert errs[-1] < 0.02 and errs[2] < errs[1] < errs[0]
-    single = GasParams(nx=41, ny=41, lx=0.04, ly=0.04, r_inj=0.0)
+    single = GasParams(nx=41, ny=41, lx=0.04, ly=0.04, r_inj=0.0, Q_E=1.0)
     st = GasStepper(single)
     assert np.count_nonzero(st.injection_w) == 1
 
@@ -133,7 +133,8 @@ def test_smooth_source_has_no_jets():
 
 
 def test_bad_injection_and_scheme_parameters_are_one_line_errors():
-    for kw in ({"r_inj": -1e-3}, {"r_inj": 1.0}, {"r_inj": math.nan}, {"porosity_jump": "x"},
+    for kw in ({"r_inj": -1e-3}, {"r_inj": 1.0}, {"r_inj": math.nan}, {"r_inj": True},
+               {"porosity_jump": "x"},
                {"drag_scheme": "x"}):
         with pytest.raises(CavityInputError) as e:
             GasParams(nx=8, ny=8, lx=0.1, ly=0.1, **kw)

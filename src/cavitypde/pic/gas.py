@@ -122,7 +122,7 @@ def injection_weights(params):
     """
     p = params
     w = np.zeros((p.nx, p.ny))
-    if p.r_inj == 0:
+    if p.r_inj == 0 or p.Q_E == 0:
         w[p.injection_cell] = 1.0
         return w
     w = cosine_bell_weights(p.x_centres(), p.y_centres(), p.x_I, p.y_I, p.dx, p.dy, p.r_inj)

@@ -102,7 +102,7 @@ class GasParams:
         of a cosine bell (1 + cos(pi d/r_inj))/2, d the distance to (x_I, y_I), normalised so the
         rates are exactly Q_E/h_I and Q_E whatever the grid (default 4 mm, the paper's cell size);
         0 puts it all into the one cell containing (x_I, y_I) (the paper's section 2.2).  Accepted
-        0 <= r_inj <= min(lx, ly)/2.
+        0 <= r_inj <= the domain diagonal (a bell cut by the domain is normalised over its cells).
     porosity_jump : str
         Face states where alpha_g changes: ``steady`` carries each reconstructed state from
         its cell's alpha to the face alpha along the steady isentropic jump (mass flux, entropy and
@@ -192,8 +192,8 @@ class GasParams:
             object.__setattr__(self, "T_I", ambient_temperature(p_far[0], rho_far[0], self.R_g))
         _check(self.T_I > 0, "T_I", "a temperature > 0 [K]", self.T_I)
         _check(isinstance(self.r_inj, (int, float)) and not isinstance(self.r_inj, bool)
-               and math.isfinite(self.r_inj) and 0.0 <= self.r_inj <= 0.5 * min(self.lx, self.ly),
-               "r_inj", "0 (one cell) or a radius <= half the smaller domain side [m]", self.r_inj)
+               and math.isfinite(self.r_inj) and 0.0 <= self.r_inj <= math.hypot(self.lx, self.ly),
+               "r_inj", "0 (one cell) or a radius <= the domain diagonal [m]", self.r_inj)
 
     @property
     def dx(self) -> float:
