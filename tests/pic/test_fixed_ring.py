@@ -142,3 +142,31 @@ def test_bad_injection_and_scheme_parameters_are_one_line_errors():
     st = GasStepper(GasParams(nx=8, ny=8, lx=0.1, ly=0.1))
     with pytest.raises(CavityInputError):
         st.set_injection_weights(-np.ones((8, 8)))
+
+
+@pytest.mark.parametrize("rk", [2, 3])
+def test_steady_jump_momentum_source_is_reported_per_step(rk):
+    """Periodic tube, alpha_g with jumps, gas in motion, porosity_jump = steady: the gas momentum
+    change of a step is dt sum(P_step (alpha_{i+1/2} - alpha_{i-1/2})/dx + D_step) dx dy to round-off
+    (what an exact exchange with the particles has to give back)."""
+    n = 40
+    pr = GasParams(nx=n, ny=1, lx=1.0, ly=1.0 / n, bc="periodic", porosity_jump="steady",
+                   rk_order=rk)
+    x = pr.x_centres()
+    alpha = np.where((x > 0.3) & (x < 0.6), 0.4, 1.0)[:, None]
+    W = np.zeros((4, n, 1))
+    W[0] = 1.2 + 0.1 * np.sin(2 * np.pi * x)[:, None]
+    W[1] = 20.0 / alpha
+    W[3] = 1e5 * (1 + 0.01 * np.cos(2 * np.pi * x))[:, None]
+    st = GasStepper(pr, alpha_g=alpha, u_p=np.zeros((2, n, 1)))
+    U = conserved(W, alpha, pr.gamma)
+    dt = st.max_dt(U)
+    U2 = st.step(U, dt, 0.0)
+    assert st.D_step is not None and np.abs(st.D_step[0]).max() > 0
+    dmom = (U2[1].sum() - U[1].sum()) * pr.dx * pr.dy
+    source = dt * np.sum(st.P_step * st.dax + st.D_step[0]) * pr.dx * pr.dy
+    scale = dt * np.sum(np.abs(st.P_step * st.dax)) * pr.dx * pr.dy
+    assert abs(dmom - source) <= 1e-12 * scale
+    plain = GasStepper(GasParams(nx=n, ny=1, lx=1.0, ly=1.0 / n, bc="periodic"), alpha_g=alpha)
+    plain.step(U, dt, 0.0)
+    assert plain.D_step is None

@@ -456,6 +456,7 @@ class GasStepper:
         P = W[3]
         Fx = Fy = None
         Dx = Dy = None
+        dsrc = None
         bal = self.beta is not None and p.drag_scheme == "balanced"
         if bal:
             up = np.zeros((2,) + self.shape) if self.u_p is None else self.u_p
@@ -491,8 +492,11 @@ class GasStepper:
             # well-balanced normal momentum: -[a+ (F+ - P_i) - a- (F- - P_i)]/dx
             R[1] = (Fx[1, :-1] - self.afx[:-1] * P) - (Fx[1, 1:] - self.afx[1:] * P)
             if Dx is not None:
-                R[1] += Dx[0][1:] - Dx[1][:-1]
+                dsrc = np.zeros((2,) + self.shape)
+                dsrc[0] = idx * (Dx[0][1:] - Dx[1][:-1])
             R *= idx
+            if Dx is not None:
+                R[1] += dsrc[0]
             if self.u_p is not None:
                 noz = self.dax * self.u_p[0]
         if Fy is not None:
@@ -501,13 +505,17 @@ class GasStepper:
                 R[k] += idy * (Fy[k, :, :-1] - Fy[k, :, 1:])
             R[2] += idy * ((Fy[2, :, :-1] - self.afy[:, :-1] * P) - (Fy[2, :, 1:] - self.afy[:, 1:] * P))
             if Dy is not None:
-                R[2] += idy * (Dy[0][:, 1:] - Dy[1][:, :-1])
+                if Dx is None:
+                    dsrc = np.zeros((2,) + self.shape)
+                dsrc[1] = idy * (Dy[0][:, 1:] - Dy[1][:, :-1])
+                R[2] += dsrc[1]
             if self.u_p is not None:
                 noz = noz + self.day * self.u_p[1]
         if self.u_p is not None:
             R[3] += P * noz
         if bal:
             self._face_drag(R, U, b, up, Fx, Fy)
+        self.D_rhs = dsrc
         if self.f_d is not None:
             R[1:3] += self.f_d
         if self.q_d is not None:
@@ -606,6 +614,11 @@ class GasStepper:
         the Runge-Kutta weights of the step (1/2, 1/2 for RK2; 1/6, 1/6, 2/3 for RK3): the nozzling
         term of the step is exactly P_step grad(alpha), so a parcel force -V grad(P_step) is its
         discrete counterpart (total momentum of gas and parcels conserved to round-off).
+
+        With ``porosity_jump = "steady"`` the momentum source of the steady-jump states, averaged
+        the same way, is ``self.D_step`` (2, nx, ny) [N/m^3] (None where no cell's alpha differs from
+        a face's): the gas's nozzling of the step is then P_step grad(alpha) + D_step, and an exact
+        exchange gives -D_step (times the cell volume) back to the particles of the cell.
         """
         inj = t < self.params.t_inj
         need_W = self.beta is not None and callable(self.beta)
@@ -613,12 +626,14 @@ class GasStepper:
         P_in = self.Wp[3, 2:-2, 2:-2]
         U1 = U + dt * self.rhs(U, t, inj)
         P0 = P_in.copy()
+        D0 = self.D_rhs
         self._implicit_drag(U1, W0, dt)
         self._floors(U1)
         if self.params.rk_order == 2:
             W1 = self.primitive(U1) if need_W else None
             U2 = U1 + dt * self.rhs(U1, t + dt, inj)
             self.P_step = 0.5 * (P0 + P_in)
+            self.D_step = None if D0 is None else 0.5 * (D0 + self.D_rhs)
             U2 += U
             U2 *= 0.5
             self._implicit_drag(U2, W1, 0.5 * dt)
@@ -627,11 +642,13 @@ class GasStepper:
         W1 = self.primitive(U1) if need_W else None
         U2 = 0.75 * U + 0.25 * (U1 + dt * self.rhs(U1, t + dt, inj))
         P1 = P_in.copy()
+        D1 = self.D_rhs
         self._implicit_drag(U2, W1, 0.25 * dt)
         self._floors(U2)
         W2 = self.primitive(U2) if need_W else None
         U3 = (1.0 / 3.0) * U + (2.0 / 3.0) * (U2 + dt * self.rhs(U2, t + 0.5 * dt, inj))
         self.P_step = (P0 + P1) / 6.0 + (2.0 / 3.0) * P_in
+        self.D_step = None if D0 is None else (D0 + D1) / 6.0 + (2.0 / 3.0) * self.D_rhs
         self._implicit_drag(U3, W2, (2.0 / 3.0) * dt)
         self._floors(U3)
         return U3
