@@ -19,30 +19,38 @@ ring sits ~ rho c u above P0, so the reference takes P_out measured just outside
 pressures are measured as the mean *stagnation* pressure P + rho |u|^2/2 over fixed annuli, the
 cavity over R/4 <= r <= 3R/4 and the outside over R_m <= r <= R_m + 5 mm: the gas in the cavity and
 outside is inviscid, so the stagnation pressure is uniform there, while the static pressure varies
-by the dynamic pressure (100 Pa at r = 5 mm), more than the errors measured here.  What the exact law
-leaves out, the gas inertia in the ring (~40 Pa of Bernoulli change, recovered at R_m to a few Pa),
-is ~3e-4 of the overpressure: the floor of the errors below.
+by the dynamic pressure (100 Pa at r = 5 mm), more than the errors measured here.  What the Ergun
+law leaves out, the gas inertia in the ring and the adiabatic temperature, is what
+:func:`inertial_cavity_pressure` adds (up to 4.6e-3 of the overpressure at d_p = 1 mm).
 
 Two forms of the same solver:
 
 * **1-D radial** (as ``blast2d``'s reference): alpha = r alpha_g at cells and faces, drag r beta,
   injection spread by the cosine bell integrated over the annuli (exactly normalised); the ring
-  faces sit on R and R_m (cells of h = R/N).  ``cells`` = N cells per cavity radius (default 15,
-  h = 1.33 mm, the resolution of the issue's cross-check), also run at N/3 to measure the order.
-* **2-D** Cartesian square of side 2 (R_m + 1 cm), open on all sides, alpha_g from the area fraction
-  of each cell inside the ring (cut cells: 1 - 0.6 f), Ergun at the cell's alpha_g; d_p = 1 mm (the
-  case whose single-cell jets reached Mach 0.4-0.6) at h = 2 mm and 4 mm, with the cosine-bell
-  injection of radius 4 mm.
+  faces sit on R and R_m (cells of h = R/N).  ``cells`` = N cells per cavity radius (default 6,
+  h = 3.3 mm, about the paper's 4 mm cells), also run at N/2 for the convergence check.
+* **2-D** Cartesian square of side 2 (R_m + 1 cm), open on all sides, 20N/3 cells a side (40 by
+  default, h = 3.5 mm), alpha_g from the area fraction f of each cell inside the ring (cut cells:
+  1 - 0.6 f) and the ring's resistance in series over f in a cut cell (see :func:`planar_run`);
+  d_p = 1 mm (the case whose single-cell jets reached Mach 0.4-0.6), cosine-bell injection of
+  radius 4 mm.
 
-The gas starts from the exact profile and runs for 6 relaxation times tau of the cavity + ring
-storage through the ring's conductance (:func:`relaxation_time`), leaving e^-6 = 2.5e-3 of the
-initial deviation (itself ~ the discretisation error).
+Both use the edge treatment of issue 11 (:data:`SCHEME`: ``porosity_jump = "steady"``,
+``drag_scheme = "balanced"``, see ``docs/pic_gas.md``) and the inertial reference
+(:func:`inertial_cavity_pressure`, the steady Euler equations with Ergun drag that the solver
+discretises; the Ergun law of :func:`cavity_pressure` is below it by 2.6e-4, 9.6e-4 and 4.6e-3 of the
+overpressure for the three d_p, reported as ``error_vs_ergun_law``).
 
-Checks (``passed``): 1-D, each d_p: |error| <= 2 % at N and observed order between N/3 and N >= 1
-(the measured order is ~2: the second-order reconstruction now holds across the alpha_g edges;
-floor 1 because the cut-cell and the kink at the edges are first order at worst); 2-D: |error| <= 2 %
-at h = 2 mm, 4-fold symmetry of the pressure to round-off (1e-9 relative), the max Mach number in the
-cavity below 0.1 on both grids (single-cell injection: 0.4-0.6), no floor hit, status 0.
+The gas starts from the exact profile and runs for 3 relaxation times tau of the cavity (+ a third
+of the ring's) storage through the ring's conductance (:func:`relaxation_time`); the steady limit is
+extrapolated from the samples at t/3, 2t/3 and t (:func:`extrapolate`).
+
+Checks (``passed``): 1-D, each d_p: |error| <= 2 % at N and converging from N/2 to N,
+|e(N)| <= 2^-1 |e(N/2)| + 2e-3 (first order above a floor: the extrapolation correction, <= 1.1e-3
+measured, plus the O(M^2) terms of the reference; the edges stay first order at worst: the TVD clip and
+the face-velocity correction); 2-D: |error| <= 2 %, 4-fold symmetry of the pressure to round-off
+(1e-9 relative; measured 5e-16), the max Mach number in the cavity below 1.5 times the source-flow
+value m/(r_inj rho_c c_c) (:func:`mach_source`), no floor hit, status 0.  Default run ~40 s here.
 """
 
 from __future__ import annotations
@@ -74,6 +82,8 @@ FLOOR = 2e-3
 MACH_FACTOR = 1.5
 SYM_TOL = 1e-9
 N_TAU = 3.0
+#: Courant number: the steady state does not depend on it (errors at 0.5 and 0.8 agree to 1e-6)
+CFL = 0.8
 
 
 def cavity_pressure(m, d_p, p_out=P0):
@@ -206,7 +216,7 @@ def extrapolate(p1, p2, p3):
 SCHEME = {"porosity_jump": "steady", "drag_scheme": "balanced"}
 
 
-def radial_run(cells, d_p, ratio, cfl=0.5, r_inj=R_INJ, t_end=None, **scheme):
+def radial_run(cells, d_p, ratio, cfl=0.8, r_inj=R_INJ, t_end=None, **scheme):
     """1-D radial form with ``cells`` cells per R; returns a dict (error, pressures, profile...)."""
     h = R / cells
     n = 4 * cells                                 # domain [0, 4R] = [0, R_m + 2 cm]
@@ -260,7 +270,7 @@ def radial_run(cells, d_p, ratio, cfl=0.5, r_inj=R_INJ, t_end=None, **scheme):
                 r=r, p=Wn[3], p_exact=exact_profile(r, m, d_p, po), u=Wn[1], Q_E=Q_E)
 
 
-def planar_run(n, d_p, ratio, cfl=0.5, r_inj=R_INJ, t_end=None, **scheme):
+def planar_run(n, d_p, ratio, cfl=0.8, r_inj=R_INJ, t_end=None, **scheme):
     """2-D run on n x n cells of the square of side 2 (R_m + 1 cm); returns a dict."""
     half = R_M + 0.01
     m = flux_for(d_p, ratio)
@@ -347,7 +357,7 @@ def run(cells=None, cfl=None):
     N = 6 if cells is None else int(cells)
     if N < 6:
         raise CavityInputError(f"--cells = {N} is out of range: accepted >= 6 for fixed-ring")
-    cfl = 0.5 if cfl is None else cfl
+    cfl = CFL if cfl is None else cfl
     radial, ok = {}, True
     prof = None
     for d_p, ratio in CASES.items():
@@ -366,7 +376,7 @@ def run(cells=None, cfl=None):
                and coarse["status"] == 0 and fine["floors"] + coarse["floors"] == 0)
         if prof is None:
             prof = {"r_m": fine["r"], "p": fine["p"], "p_exact": fine["p_exact"], "u": fine["u"]}
-    n2 = 8 * N
+    n2 = 20 * N // 3
     pl = planar_run(n2, 1e-3, CASES[1e-3], cfl=cfl)
     planar = {"cells": n2, "h_m": pl["h"], "error": pl["error"], "symmetry": pl["symmetry"],
               "error_vs_ergun_law": (pl["p_c"] - pl["p_c_ergun"]) / (pl["p_c_ergun"] - pl["p_out"]),
