@@ -12,8 +12,10 @@ volume fraction, u = u_g, E = e + |u|^2/2, P = (gamma - 1) rho e:
     \partial_t(\alpha\rho E) + \nabla\cdot(\alpha(\rho E + P) u)
         = P\nabla\alpha\cdot u_p + q_d + \rho_I q_I h_I                              (2.3)
 
-with h_I = gamma/(gamma-1) R_g T_I; rho_I q_I = Q_E/(h_I A_cell) in the injection cell
-(section 2.2: Q_E = rho_I h_I q_I A_cell) and zero elsewhere.
+with h_I = gamma/(gamma-1) R_g T_I; rho_I q_I = w_ij Q_E/(h_I A_cell), with the injection weights
+w_ij (sum 1) of :func:`injection_weights`: a cosine bell of fixed radius ``r_inj`` (default 4 mm)
+integrated over the cells, or for ``r_inj = 0`` the one injection cell (section 2.2:
+Q_E = rho_I h_I q_I A_cell).
 
 Discretisation (details and measured accuracy in ``docs/pic_gas.md``)
 ---------------------------------------------------------------------
@@ -40,6 +42,16 @@ Discretisation (details and measured accuracy in ``docs/pic_gas.md``)
   [kg m^-3 s^-1] with f_d = -beta (u - u_p), q_d = f_d . u_p, applied point-implicitly inside each
   Runge-Kutta stage (stable at any beta dt/(alpha rho); steady states are those of the exact
   equations).
+* **Alpha_g edges** (issue 11, opt-in, ``docs/pic_gas.md``): ``porosity_jump = "steady"`` carries
+  the reconstructed state of a cell whose alpha differs from the face alpha along the steady
+  isentropic jump (:func:`steady_jump`) and adds the matching momentum correction
+  D = alpha_f (Pi* - P_i) - alpha_i (Pi - P_i), Pi = rho u_n^2 + P (zero at rest, so the
+  well-balanced property is unchanged; the per-step source is ``D_step``);
+  ``drag_scheme = "balanced"`` reconstructs the pressure of cells with beta drag around the slope
+  that balances the drag and uses the face mass fluxes for the drag velocity (explicit correction
+  -beta (u_f - u)).  Together they make steady flow through a sharp alpha_g edge cost its right
+  pressure drop (fixed-ring, 0.2 mm grains: -4.4 % of the overpressure at 1.33 mm cells before,
+  -0.05 % at 3.3 mm after).
 * Positivity: density and pressure below ``rho_floor``/``p_floor`` are reset to the floor after a
   stage; each reset is counted in the result (``n_floor_rho``, ``n_floor_p``), never silent.
 
