@@ -170,3 +170,24 @@ def test_steady_jump_momentum_source_is_reported_per_step(rk):
     plain = GasStepper(GasParams(nx=n, ny=1, lx=1.0, ly=1.0 / n, bc="periodic"), alpha_g=alpha)
     plain.step(U, dt, 0.0)
     assert plain.D_step is None
+
+
+@pytest.mark.parametrize("beta", [1e5, 1e7, 1e9])
+def test_balanced_drag_is_stable_for_stiff_drag(beta):
+    """Random alpha_g 0.4 / 1 (jumps everywhere), gas moving at 10 m/s through fixed particles,
+    beta dt/(alpha rho) from 0.35 to 3.5e3: both edge treatments on, 300 steps, the gas comes to
+    rest (without the bound |u_f - u| <= |u - u_p|/2 it ran away to 1.8e3 m/s at 3.5e1)."""
+    n = 16
+    pr = GasParams(nx=n, ny=n, lx=0.064, ly=0.064, bc="periodic", drag_scheme="balanced",
+                   porosity_jump="steady")
+    rng = np.random.default_rng(1)
+    alpha = np.where(rng.uniform(size=(n, n)) < 0.5, 0.4, 1.0)
+    W = np.zeros((4, n, n))
+    W[0], W[1], W[2] = 1.18, 10 + rng.normal(size=(n, n)), rng.normal(size=(n, n))
+    W[3] = 1e5 * (1 + 0.01 * rng.normal(size=(n, n)))
+    st = GasStepper(pr, alpha_g=alpha, beta=np.full((n, n), beta), u_p=np.zeros((2, n, n)))
+    U = conserved(W, alpha, 1.4)
+    for _ in range(300):
+        U = st.step(U, st.max_dt(U), 0.0)
+    Wn = st.primitive(U)
+    assert np.all(np.isfinite(Wn)) and np.abs(Wn[1:3]).max() < 0.1

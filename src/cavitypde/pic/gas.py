@@ -574,7 +574,8 @@ class GasStepper:
         WR[3] = np.where(m, PRf, WR[3])
 
     def _face_drag(self, R, U, b, up, Fx, Fy):
-        """Explicit drag correction -beta (u_f - u): the slip velocity from the face mass fluxes."""
+        """Explicit drag correction -beta (u_f - u), |u_f - u| <= |u - u_p|/2: the slip velocity from the
+        face mass fluxes (u_f the mean face mass flux over alpha rho)."""
         for k, F in ((0, Fx), (1, Fy)):
             if F is None:
                 continue
@@ -582,7 +583,11 @@ class GasStepper:
                 g = 0.5 * (F[0, :-1] + F[0, 1:])
             else:
                 g = 0.5 * (F[0, :, :-1] + F[0, :, 1:])
-            f = -b * (g - U[1 + k]) / U[0]
+            # bounded by half the slip: the correction never drives the slip (stiff drag, where
+            # the point-implicit update sends u -> u_p - delta, then contracts by 1/2 at least)
+            slip = np.abs(U[1 + k] / U[0] - up[k])
+            delta = np.clip((g - U[1 + k]) / U[0], -0.5 * slip, 0.5 * slip)
+            f = -b * delta
             R[1 + k] += f
             R[3] += f * up[k]
 
