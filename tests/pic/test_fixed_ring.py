@@ -191,3 +191,9 @@ def test_balanced_drag_is_stable_for_stiff_drag(beta):
         U = st.step(U, st.max_dt(U), 0.0)
     Wn = st.primitive(U)
     assert np.all(np.isfinite(Wn)) and np.abs(Wn[1:3]).max() < 0.1
+
+
+def test_run_rejects_too_few_cells():
+    with pytest.raises(CavityInputError) as e:
+        fr.run(cells=5)
+    assert "--cells" in str(e.value) and "\n" not in str(e.value)
