@@ -197,3 +197,59 @@ def test_run_rejects_too_few_cells():
     with pytest.raises(CavityInputError) as e:
         fr.run(cells=5)
     assert "--cells" in str(e.value) and "\n" not in str(e.value)
+
+
+def test_balanced_reconstruction_with_explicit_drag():
+    """The parcel coupling passes its drag as explicit f_d: the drag-balanced pressure
+    reconstruction takes f_d/alpha as the slope.  1-D radial ring, d_p = 1 mm, 3.3 mm cells, drag
+    -beta u given as f_d each step: the error of the overpressure shrinks against the plain
+    reconstruction (the face-velocity part needs beta and is not used)."""
+    errs = {}
+    for ds in ("cell", "balanced"):
+        errs[ds] = abs(_explicit_drag_ring(6, 1e-3, 2.0, ds))
+    assert errs["balanced"] < 0.7 * errs["cell"]
+
+
+def _explicit_drag_ring(cells, d_p, ratio, drag_scheme):
+    from cavitypde.pic.drag import ergun_beta
+
+    ref = fr.radial_run(cells, d_p, ratio, t_end=1e-9)        # geometry and start, no time
+    h = fr.R / cells
+    n = 4 * cells
+    r = (np.arange(n) + 0.5) * h
+    m = fr.flux_for(d_p, ratio)
+    pr = GasParams(nx=n, ny=1, lx=n * h, ly=h, bc=("symmetry", "open", "symmetry", "symmetry"),
+                   Q_E=2 * math.pi * m * fr.H_I * h / (2 * math.pi), x_I=0.5 * h, y_I=0.5 * h,
+                   r_inj=0.0, cfl=0.8, porosity_jump="steady", drag_scheme=drag_scheme)
+    ring = (r > fr.R) & (r < fr.R_M)
+    ag = np.where(ring, fr.ALPHA, 1.0)
+    agf = np.ones(n + 1)
+    agf[1:-1] = 0.5 * (ag[1:] + ag[:-1])
+    rf = np.arange(n + 1) * h
+    alpha = (r * ag)[:, None]
+    st = GasStepper(pr, alpha_g=alpha, alpha_faces=((rf * agf)[:, None], np.repeat(alpha, 2, axis=1)))
+    st.set_injection_weights(fr.bell_annulus(rf[:-1], rf[1:], fr.R_INJ)[:, None])
+    W = np.zeros((4, n, 1))
+    W[3, :, 0] = ref["p"]
+    W[0, :, 0] = ref["p"] / fr.RGT
+    W[1, :, 0] = np.where(r > fr.R_INJ, m / (r * ag * W[0, :, 0]), 0.0)
+    U = conserved(W, alpha, 1.4)
+    t, t_end = 0.0, 3 * fr.relaxation_time(d_p, ratio)
+    zero = np.zeros((2, n, 1))
+    while t < t_end:
+        Wn = st.primitive(U)
+        b = np.where(ring[:, None], r[:, None] * ergun_beta(fr.ALPHA, Wn[0], Wn[1], d_p, fr.MU), 0.0)
+        fd = np.zeros((2, n, 1))
+        fd[0] = -b * Wn[1]
+        st.set_coupling(u_p=zero, f_d=fd)
+        dt = min(st.max_dt(U), t_end - t)
+        U = st.step(U, dt, t)
+        t += dt
+    Wn = st.primitive(U)[:, :, 0]
+    ps = Wn[3] + 0.5 * Wn[0] * Wn[1] ** 2
+    sel_c = (r >= 0.25 * fr.R) & (r <= 0.75 * fr.R)
+    sel_o = (r >= fr.R_M) & (r <= fr.R_M + 5e-3)
+    pc = np.sum(ps[sel_c] * r[sel_c]) / np.sum(r[sel_c])
+    po = np.sum(ps[sel_o] * r[sel_o]) / np.sum(r[sel_o])
+    ex = fr.inertial_cavity_pressure(m, d_p, po)
+    return (pc - ex) / (ex - po)

@@ -470,22 +470,31 @@ class GasStepper:
         Dx = Dy = None
         dsrc = None
         bal = self.beta is not None and p.drag_scheme == "balanced"
-        if bal:
-            up = np.zeros((2,) + self.shape) if self.u_p is None else self.u_p
-            b = self.beta(W, self.alpha, up) if callable(self.beta) else self.beta
-            b = np.broadcast_to(np.asarray(b, dtype=float), self.shape)
+        # drag-balanced pressure slope per axis [Pa/m]: from beta and/or the explicit f_d
+        slopes = None
+        if p.drag_scheme == "balanced" and (self.beta is not None or self.f_d is not None):
+            slopes = [0.0, 0.0]
+            if bal:
+                up = np.zeros((2,) + self.shape) if self.u_p is None else self.u_p
+                b = self.beta(W, self.alpha, up) if callable(self.beta) else self.beta
+                b = np.broadcast_to(np.asarray(b, dtype=float), self.shape)
+                slopes = [-b * (W[1] - up[0]) / self.alpha, -b * (W[2] - up[1]) / self.alpha]
+            if self.f_d is not None:
+                slopes = [slopes[0] + self.f_d[0] / self.alpha, slopes[1] + self.f_d[1] / self.alpha]
         if self.active[0]:
             WL, WR = muscl_faces(Wp[:, :, 2:-2], 0, p.limiter)
-            if bal:
-                self._balanced_pressure(WL, WR, 0, Wp[3, :, 2:-2], -b * (W[1] - up[0]) / self.alpha)
+            if slopes is not None:
+                self._balanced_pressure(WL, WR, 0, Wp[3, :, 2:-2],
+                                        np.broadcast_to(slopes[0], self.shape))
             if self._jumps[0] is not None:
                 Dx = self._jump_correction(WL, WR, 0, P)
             Fx = hllc_flux(WL, WR, g, 0)
             Fx *= self.afx
         if self.active[1]:
             WL, WR = muscl_faces(Wp[:, 2:-2, :], 1, p.limiter)
-            if bal:
-                self._balanced_pressure(WL, WR, 1, Wp[3, 2:-2, :], -b * (W[2] - up[1]) / self.alpha)
+            if slopes is not None:
+                self._balanced_pressure(WL, WR, 1, Wp[3, 2:-2, :],
+                                        np.broadcast_to(slopes[1], self.shape))
             if self._jumps[1] is not None:
                 Dy = self._jump_correction(WL, WR, 1, P)
             Fy = hllc_flux(WL, WR, g, 1)

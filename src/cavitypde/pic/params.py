@@ -112,9 +112,10 @@ class GasParams:
         coupling's exact momentum exchange relies on; ``steady`` adds a momentum source that the
         coupling would have to give back to the parcels).
     drag_scheme : str
-        Treatment of the point-implicit ``beta`` drag of the gas stepper (explicit f_d is not
-        affected): ``balanced`` reconstructs the pressure of the cells with drag around
-        the slope that balances their drag, -beta (u - u_p)/alpha, and adds the explicit correction
+        Treatment of the drag in the gas stepper: ``balanced`` reconstructs the pressure of the
+        cells with drag around the slope that balances their drag, -beta (u - u_p)/alpha for the
+        point-implicit ``beta`` drag plus f_d/alpha for an explicit f_d (the parcel coupling's), and,
+        for ``beta`` only, adds the explicit correction
         -beta (u_f - u), u_f the mean of the cell's face mass fluxes over alpha rho, so a steady
         flow has the drag of its through-flow and its pressure profile to second order even in the
         cells next to an alpha_g edge; ``cell`` (default, the first version) uses the cell velocity
