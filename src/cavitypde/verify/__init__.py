@@ -25,6 +25,7 @@ PROBLEMS = {
     "dem-collision": "cavitypde.verify.particles:run_collision",
     "drag-settling": "cavitypde.verify.particles:run_settling",
     "coupled-momentum": "cavitypde.verify.particles:run_momentum",
+    "fixed-ring": "cavitypde.verify.fixed_ring:run",
 }
 
 
@@ -37,12 +38,12 @@ for _name in _checks.CHECKS:
 #: smallest ``--cells`` each problem accepts (checked before any problem runs)
 MIN_CELLS = {"sod-x": 8, "sod-y": 8, "smooth": 16, "blast2d": 20, "quiescent-bed": 4,
              "conservation": 4, "injection": 3, "packed-bed": 20, "dem-collision": 20,
-             "drag-settling": 2, "coupled-momentum": 4}
+             "drag-settling": 2, "coupled-momentum": 4, "fixed-ring": 6}
 #: largest ``--cells`` (bounded work: each is a run of minutes at most on a 2-core machine; a
 #: refinement study runs up to 2x its ``--cells``)
 MAX_CELLS = {"sod-x": 4000, "sod-y": 4000, "smooth": 256, "blast2d": 300, "quiescent-bed": 256,
              "conservation": 256, "injection": 256, "packed-bed": 2000, "dem-collision": 2000,
-             "drag-settling": 64, "coupled-momentum": 64}
+             "drag-settling": 64, "coupled-momentum": 64, "fixed-ring": 24}
 #: smallest ``--cfl`` accepted: the step count grows as 1/cfl
 CFL_MIN = 0.05
 
