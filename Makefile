@@ -25,10 +25,11 @@ test: $(STAMP)
 
 # Benchmarks (not tests): figures are printed; record them in benchmarks/RESULTS.md.
 bench: $(STAMP)
-	$(PY) -m pip install --quiet -e '.[bench]'
+	$(PY) -m pip install --quiet -e '.[bench,fast]'
 	$(PY) benchmarks/ode.py
 	$(PY) benchmarks/porous.py
 	$(PY) benchmarks/pic_gas.py
+	$(PY) benchmarks/pic_parcels.py
 
 # Build and test caches only: out/ holds results (and maybe the user's files), remove it yourself.
 clean:
