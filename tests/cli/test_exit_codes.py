@@ -4,7 +4,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 
 import pytest
 
@@ -79,9 +78,10 @@ def test_quiet_silences_progress_and_is_restored(monkeypatch, capsys):
 
 
 def _start_long_run(tmp_path, out):
+    """A long run (the transient FiPy coupling) whose progress lines go to stderr (not a terminal)."""
     env = dict(os.environ, MPLBACKEND="Agg")
     env.pop("CAVITYPDE_DEBUG", None)
-    return subprocess.Popen([sys.executable, "-m", "cavitypde.cli.main", "-q", "run", "S1", "--set", "leak=transient",
+    return subprocess.Popen([sys.executable, "-m", "cavitypde.cli.main", "run", "S1", "--set", "leak=transient",
                              "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             cwd=tmp_path, env=env)
 
@@ -96,13 +96,19 @@ def test_signals_during_run(tmp_path):
         d.mkdir()
         (d / "mine.txt").write_text("user data")
         runs[sig] = (d, code, word, _start_long_run(d, d / "res"))
-    time.sleep(8.0)  # imports done (a few s on a loaded machine), the solvers are running
+    first = {}
     for sig, (d, code, word, proc) in runs.items():
+        first[sig] = proc.stderr.readline()  # the first progress line: imports done, the solver is running
+        assert first[sig].startswith("S1 "), first[sig]
         assert proc.poll() is None, proc.communicate()
         proc.send_signal(sig)
     for sig, (d, code, word, proc) in runs.items():
         stdout, stderr = proc.communicate(timeout=60)
+        stderr = first[sig] + stderr
         assert proc.returncode == code, stderr
-        assert stderr == f"cavitypde run: {word}\n", stderr
+        assert "Traceback" not in stderr, stderr
+        lines = stderr.splitlines()
+        assert lines[-1] == f"cavitypde run: {word}", stderr
+        assert all(ln.startswith("S1 ") for ln in lines[:-1]), stderr  # progress lines, then one error line
         assert sorted(p.name for p in d.iterdir()) == ["mine.txt"]
         assert (d / "mine.txt").read_text() == "user data"
