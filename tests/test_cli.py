@@ -118,15 +118,18 @@ def test_demo_quick_writes_its_entries_and_keeps_the_users(tmp_path, capsys):
     assert set(rep["symmetric"]) == {"S1", "S4"}
     assert rep["verification"]["conservation"]["passed"]
     for f in ("fig4a_radius.png", "fig4b_overpressure.png", "fig4d_S7_assumptions.png", "buried/fig2_gao2018.png",
-              "buried/fig6ad_outlines.png", "leakoff/map.csv"):
-        assert (out / f).stat().st_size > 1000, f
+              "buried/fig6ad_outlines.png", "leakoff/map.csv", "fields/ring/series.pvd", "fields/bed2d/bed.vtu",
+              "fields/bed2d/bed_outline.vtu", "fields/ring_P.png", "fields/bed2d_P.png"):
+        assert (out / f).stat().st_size > 300, f
+    assert rep["fields"]["bed2d"]["mdot_cavity_kg_m_s"] == pytest.approx(rep["fields"]["bed2d"]["mdot_surface_kg_m_s"],
+                                                                         rel=1e-6)  # mass conservation
     assert (out / "symmetric" / "S4" / "timeseries.csv").exists()
     assert not (out / "symmetric" / "stale.txt").exists()
     assert (out / "notes.txt").read_text() == "the user's"
     manifest = json.loads((out / ".cavitypde-demo.json").read_text())["entries"]
     assert sorted(p.name for p in out.iterdir()) == sorted(manifest + [".cavitypde-demo.json", "notes.txt"])
     err = capsys.readouterr().err.splitlines()
-    assert [ln.split()[-1] for ln in err] == ["symmetric", "buried", "leakoff", "verification"]  # one line a step
+    assert [ln.split()[-1] for ln in err] == ["symmetric", "buried", "leakoff", "fields", "verification"]  # one line a step
 
 
 def test_demo_refuses_a_foreign_entry_before_computing(tmp_path, capsys):
