@@ -15,7 +15,7 @@ SRC = Path(__file__).resolve().parents[1] / "src" / "cavitypde"
 
 #: (rank, group) of each top-level part of the package; same rank and different group = forbidden.
 LAYERS = {
-    "errors": (0, "base"), "constants": (0, "base"), "result": (0, "base"), "progress": (0, "base"),
+    "errors": (0, "base"), "checks": (0, "base"), "constants": (0, "base"), "result": (0, "base"), "progress": (0, "base"),
     "params": (1, "base"), "cases": (1, "base"), "io": (1, "base"),
     "model": (2, "model"),
     "porous": (3, "porous"), "pic": (3, "pic"),

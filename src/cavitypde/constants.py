@@ -22,10 +22,13 @@ the Kozeny-Carman permeability :func:`kozeny_carman` and the Forchheimer coeffic
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
-from cavitypde.errors import CavityInputError
+from cavitypde.checks import in_range, positive
+
+#: Specific gas constant of air R_g [J kg^-1 K^-1]; with the ambient state of :data:`PAPER` it gives
+#: T0 = P0/(rho_g0 R_g) = 295.27 K (the gas solver's ambient and injection temperature).
+R_G = 287.0
 
 #: Ergun's viscous constant (150) and inertial constant (1.75).
 ERGUN_A = 150.0
@@ -50,11 +53,6 @@ def kozeny_carman(d_p, alpha_g):
 def forchheimer_coefficient(d_p, alpha_g):
     """Inertial (Forchheimer) coefficient c_F = 1.75 (1-alpha_g)/(alpha_g^3 d_p) [m^-1]."""
     return ERGUN_B * (1.0 - alpha_g) / (alpha_g**3 * d_p)
-
-
-def _positive(name: str, v) -> None:
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
-        raise CavityInputError(f"{name} = {v!r} is out of range: accepted > 0 (finite)")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -86,13 +84,9 @@ class Medium:
 
     def __post_init__(self) -> None:
         for name in ("P0", "rho_g0", "mu_g", "rho_grain"):
-            _positive(name, getattr(self, name))
-        a = self.alpha_g
-        if isinstance(a, bool) or not isinstance(a, (int, float)) or not 0.0 < a < 1.0:
-            raise CavityInputError(f"alpha_g = {a!r} is out of range: accepted 0 < alpha_g < 1")
-        g = self.gamma
-        if isinstance(g, bool) or not isinstance(g, (int, float)) or not 1.0 < g <= 5.0 / 3.0 + 1e-12:
-            raise CavityInputError(f"gamma = {g!r} is out of range: accepted 1 < gamma <= 5/3")
+            positive(name, getattr(self, name))
+        in_range("alpha_g", self.alpha_g, 0.0, 1.0, lo_open=True, hi_open=True, accepted="0 < alpha_g < 1")
+        in_range("gamma", self.gamma, 1.0, 5.0 / 3.0 + 1e-12, lo_open=True, accepted="1 < gamma <= 5/3")
 
     @property
     def rho_s(self) -> float:

@@ -49,6 +49,7 @@ from typing import Any
 
 import numpy as np
 
+from cavitypde.checks import choice, positive, require
 from cavitypde.constants import BETA, PAPER, kozeny_carman
 from cavitypde.errors import CavityInputError
 
@@ -76,11 +77,6 @@ MAX_T_END_STAR = 1e3
 #: |P/P0 - 1| threshold of the critical time (paper section 4.1): the estimate t_cr* solves
 #: C_P t*^-2 = threshold, the measured one is the last time |P* - 1| = threshold.
 CRITICAL_OVERPRESSURE = 0.01
-
-
-def _check(cond: bool, name: str, accepted: str, value: Any) -> None:
-    if not cond:
-        raise CavityInputError(f"{name} = {value!r} is out of range: accepted {accepted}")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -179,17 +175,17 @@ class Params:
         pos = ("Q_E", "d_p", "E_T", "P0", "rho_s", "rho_g0", "mu_g", "R0", "delta", "t_end_star")
         for name in pos:
             v = getattr(self, name)
-            _check(isinstance(v, (int, float)) and math.isfinite(v) and v > 0, name, "> 0 (finite)", v)
-        _check(0.0 < self.alpha_g < 1.0, "alpha_g", "0 < alpha_g < 1", self.alpha_g)
-        _check(1.0 < self.gamma <= 5.0 / 3.0 + 1e-12, "gamma", "1 < gamma <= 5/3", self.gamma)
+            positive(name, v)
+        require(0.0 < self.alpha_g < 1.0, "alpha_g", "0 < alpha_g < 1", self.alpha_g)
+        require(1.0 < self.gamma <= 5.0 / 3.0 + 1e-12, "gamma", "1 < gamma <= 5/3", self.gamma)
         if self.R_m0 is None and self.D_b is None:
             raise CavityInputError("R_m0 and D_b are both unset: accepted one of them > 0 [m]")
         if self.R_m0 is not None:
-            _check(math.isfinite(self.R_m0) and self.R_m0 > self.R0, "R_m0", f"> R0 = {self.R0:g} m", self.R_m0)
+            require(math.isfinite(self.R_m0) and self.R_m0 > self.R0, "R_m0", f"> R0 = {self.R0:g} m", self.R_m0)
         if self.D_b is not None:
-            _check(math.isfinite(self.D_b) and self.D_b > self.R0, "D_b", f"> R0 = {self.R0:g} m", self.D_b)
-        _check(self.geometry is None or self.geometry in GEOMETRY_OPTIONS, "geometry",
-               " | ".join(GEOMETRY_OPTIONS) + " or unset", self.geometry)
+            require(math.isfinite(self.D_b) and self.D_b > self.R0, "D_b", f"> R0 = {self.R0:g} m", self.D_b)
+        require(self.geometry is None or self.geometry in GEOMETRY_OPTIONS, "geometry",
+                " | ".join(GEOMETRY_OPTIONS) + " or unset", self.geometry)
         if self.geometry is None and self.R_m0 is not None and self.D_b is not None:
             raise CavityInputError("R_m0 and D_b are both set and geometry is unset: accepted geometry = "
                                    "symmetric (L = R_m0) | buried (L = D_b), or only one of R_m0, D_b")
@@ -198,22 +194,22 @@ class Params:
         if self.geometry == "buried" and self.D_b is None:
             raise CavityInputError("D_b is unset with geometry = buried: accepted D_b > R0 [m]")
         if self.t_inj is not None:
-            _check(math.isfinite(self.t_inj) and self.t_inj > 0, "t_inj", "> 0 [s] or unset", self.t_inj)
-        _check(self.thermo in THERMO_OPTIONS, "thermo", " | ".join(THERMO_OPTIONS), self.thermo)
-        _check(self.leak in LEAK_OPTIONS, "leak", " | ".join(LEAK_OPTIONS), self.leak)
-        _check(self.re_density in RE_DENSITY_OPTIONS, "re_density", " | ".join(RE_DENSITY_OPTIONS), self.re_density)
-        _check(self.leak_dir in LEAK_DIR_OPTIONS, "leak_dir", " | ".join(LEAK_DIR_OPTIONS), self.leak_dir)
-        _check(self.method in METHOD_OPTIONS, "method", " | ".join(METHOD_OPTIONS), self.method)
-        _check(8 <= self.n_dir <= MAX_N_DIR, "n_dir", f"integer 8 <= n_dir <= {MAX_N_DIR} (dense Jacobian in memory)",
-               self.n_dir)
-        _check(2 <= self.n_out <= MAX_N_OUT, "n_out", f"integer 2 <= n_out <= {MAX_N_OUT:g} (output arrays in memory)",
-               self.n_out)
-        _check(RTOL_RANGE[0] <= self.rtol <= RTOL_RANGE[1], "rtol", f"{RTOL_RANGE[0]:g} <= rtol <= {RTOL_RANGE[1]:g}",
-               self.rtol)
-        _check(ATOL_RANGE[0] <= self.atol <= ATOL_RANGE[1], "atol", f"{ATOL_RANGE[0]:g} <= atol <= {ATOL_RANGE[1]:g}",
-               self.atol)
-        _check(self.t_end_star <= MAX_T_END_STAR, "t_end_star", f"0 < t_end_star <= {MAX_T_END_STAR:g} [t_c]",
-               self.t_end_star)
+            require(math.isfinite(self.t_inj) and self.t_inj > 0, "t_inj", "> 0 [s] or unset", self.t_inj)
+        choice("thermo", self.thermo, THERMO_OPTIONS)
+        choice("leak", self.leak, LEAK_OPTIONS)
+        choice("re_density", self.re_density, RE_DENSITY_OPTIONS)
+        choice("leak_dir", self.leak_dir, LEAK_DIR_OPTIONS)
+        choice("method", self.method, METHOD_OPTIONS)
+        require(8 <= self.n_dir <= MAX_N_DIR, "n_dir", f"integer 8 <= n_dir <= {MAX_N_DIR} (dense Jacobian in memory)",
+                self.n_dir)
+        require(2 <= self.n_out <= MAX_N_OUT, "n_out", f"integer 2 <= n_out <= {MAX_N_OUT:g} (output arrays in memory)",
+                self.n_out)
+        require(RTOL_RANGE[0] <= self.rtol <= RTOL_RANGE[1], "rtol", f"{RTOL_RANGE[0]:g} <= rtol <= {RTOL_RANGE[1]:g}",
+                self.rtol)
+        require(ATOL_RANGE[0] <= self.atol <= ATOL_RANGE[1], "atol", f"{ATOL_RANGE[0]:g} <= atol <= {ATOL_RANGE[1]:g}",
+                self.atol)
+        require(self.t_end_star <= MAX_T_END_STAR, "t_end_star", f"0 < t_end_star <= {MAX_T_END_STAR:g} [t_c]",
+                self.t_end_star)
         self._check_derived()
 
     def _check_derived(self) -> None:

@@ -78,7 +78,8 @@ def test_cli_compare_both_models(tmp_path, capsys, gao):
         assert r["n_late"] == 21
         assert f"{m}: |rel.err| mean" in text
     # regression (values of this implementation, docs/asymmetric.md): the paper's Q_E and no onset
-    # shift overpredict the early cavity; from 20 ms on the mean error is about 14 %.
+    # shift overpredict the early cavity; from 20 ms on the mean error is about 14 %.  Provenance: the
+    # comparison.json of ``cavitypde compare gao2018 --model both`` (the call above) at commit b7ff8d5 (2026-12-14).
     ra, re = rep["models"]["asymmetric"]["errors"], rep["models"]["equivalent"]["errors"]
     assert ra["mean_rel_err_late"] == pytest.approx(0.1385, abs=2e-3)
     assert re["mean_rel_err_late"] == pytest.approx(0.1405, abs=2e-3)

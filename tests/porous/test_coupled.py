@@ -5,7 +5,9 @@ import math
 import numpy as np
 import pytest
 
+from cavitypde import drivers
 from cavitypde.cases import load_case
+from cavitypde.errors import CavityInputError
 from cavitypde.model import symmetric
 from cavitypde.porous import exact
 from cavitypde.porous.coupled import MovingRing, solve_transient
@@ -105,18 +107,20 @@ def test_transient_result_shape_and_dispatch(short_run, monkeypatch):
     assert res.t[0] == 0 and res.t[-1] == pytest.approx(p.t_end_star * p.t_c)
     assert np.all(np.diff(res.R) >= 0) and np.all(res.P > 0)
     np.testing.assert_allclose(res.R_m, np.sqrt(res.R**2 + p.R_m0**2 - p.R0**2))
-    # the ODE solver hands leak=transient over to this solver
+    # the closed model refuses leak=transient (a coupled solve, one-line error); the driver hands it over
     import cavitypde.porous.coupled as coupled
 
-    monkeypatch.setattr(coupled, "solve_transient", lambda params: ("handed over", params.leak))
-    assert symmetric.solve(p) == ("handed over", "transient")
+    with pytest.raises(CavityInputError, match="dispatched by cavitypde.drivers.solve_case"):
+        symmetric.solve(p)
+    monkeypatch.setattr(coupled, "solve_transient", lambda params, progress=None: ("handed over", params.leak))
+    assert drivers.solve_case(p) == ("handed over", "transient")
 
 
 def test_transient_buffers_the_pressure(short_run):
     """Early on the ring soaks up gas that the quasi-steady model lets through: the leak-off at the
     cavity face exceeds the quasi-steady one, so the cavity pressure is lower (section 4.1)."""
     p, res, _ = short_run
-    qs = symmetric.solve(p.replace(leak="resolved"))
+    qs = drivers.solve_case(p.replace(leak="resolved"))
     P_qs = np.interp(res.t, qs.t, qs.P)
     assert res.P.max() < P_qs.max()
     assert np.all(res.P[1:] <= P_qs[1:] * (1 + 1e-3))

@@ -9,7 +9,10 @@ from cavitypde.porous import leakmap
 R_OUTER = 0.064
 #: (P/P0, R_m/R, d_p [m]) -> (u314/u_ergun-ambient, u314/u_ergun-local, u_darcy/u_ergun-local); exact
 #: solutions, regression tolerance 1e-9 relative (the solvers agree with their references to ~1e-11).
-#: These are the three points quoted in docs/leakoff.md.
+#: These are the three points quoted in docs/leakoff.md.  Provenance: the code's output at commit e36fdea
+#: (2026-12-14), unchanged since, from
+#: ``python -c "from cavitypde.porous import leakmap; print(leakmap.map_point(2.0, 2.0, 9e-5, 0.064, 'exact'))"``
+#: (likewise for the other two points); the FiPy test below checks them independently to 0.3%.
 POINTS = {
     (2.0, 2.0, 9e-5): (1.024443992178235, 1.0908977521791319, 1.2383665402956237),
     (5.0, 10.0, 4e-4): (1.0087563125585153, 1.8220527117351988, 13.512787091988924),

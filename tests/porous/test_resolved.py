@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from cavitypde import drivers
 from cavitypde.cases import load_case
 from cavitypde.model import leakoff, symmetric
 from cavitypde.porous import exact, radial
@@ -40,7 +41,7 @@ def test_ode_with_resolved_leakoff_small_particles_equals_eq314():
     """At low Re* (d_p = 10 um) the resolved law and eq. 3.14 both reduce to Darcy: same trajectory."""
     p = load_case("S1").params.replace(d_p=1e-5, t_end_star=0.3, n_out=60)
     a = symmetric.solve(p)
-    b = symmetric.solve(p.replace(leak="resolved"))
+    b = drivers.solve_case(p.replace(leak="resolved"))   # the driver hands the resolved law to the ODE
     assert b.success
     np.testing.assert_allclose(b.R, a.R, rtol=2e-4)
     np.testing.assert_allclose(b.P, a.P, rtol=2e-4)
@@ -49,7 +50,7 @@ def test_ode_with_resolved_leakoff_small_particles_equals_eq314():
 def test_ode_with_resolved_leakoff_uses_the_resolved_velocity():
     """The trajectory's u_l is resolved_leakoff of its own (R, R_m, P), and differs from eq. 3.14."""
     p = load_case("S7").params.replace(t_end_star=0.2, n_out=40, leak="resolved")
-    res = symmetric.solve(p)
+    res = drivers.solve_case(p)
     assert res.success
     np.testing.assert_allclose(res.u_l, resolved_leakoff(p, res.R, res.R_m, res.P), rtol=1e-12)
     u314 = leakoff.ergun_314(res.R, res.R_m, res.P, p.P0, p.K_KC, p.mu_g, p.rho_g0, p.d_p, p.alpha_g)

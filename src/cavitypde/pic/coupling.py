@@ -51,13 +51,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from cavitypde.checks import require
 from cavitypde.errors import CavityInputError
 from cavitypde.pic import drag as drag_law
 from cavitypde.pic.dem import DEM
-from cavitypde.pic.gas import GasStepper, conserved
+from cavitypde.pic.gas import GasHistory, GasStepper, conserved
 from cavitypde.pic.mapping import (Grid, deposit, gas_fraction, interpolate,  # noqa: F401
                                    pressure_gradient, stencil)
-from cavitypde.result import SolverResult
 
 __all__ = ["drag_exchange", "CoupledStepper", "PicResult", "solve"]
 
@@ -107,7 +107,7 @@ def drag_exchange(k, rate_p, idx, u_cells, v, m_cells, K_cells, dt, a_rel=None, 
 
 
 @dataclass
-class PicResult(SolverResult):
+class PicResult(GasHistory):
     """What :func:`solve` returns (arrays in SI units).
 
     Attributes
@@ -135,9 +135,6 @@ class PicResult(SolverResult):
     message : str
     """
 
-    t: np.ndarray
-    W: np.ndarray
-    alpha_g: np.ndarray
     x_p: list
     v_p: list
     momentum: np.ndarray
@@ -146,12 +143,7 @@ class PicResult(SolverResult):
     removed_mass: float = 0.0
     n_removed: int = 0
     n_alpha_clip: int = 0
-    n_steps: int = 0
     n_substeps: int = 0
-    n_floor_rho: int = 0
-    n_floor_p: int = 0
-    status: int = 0
-    message: str = ""
     parcels: object = field(default=None, repr=False)
 
 
@@ -186,8 +178,7 @@ class CoupledStepper:
         if abs(parcels.rho_p - parcel_params.rho_p) > 1e-12 * parcel_params.rho_p:
             raise CavityInputError(f"parcels.rho_p = {parcels.rho_p!r} differs from ParcelParams.rho_p"
                                    f" = {parcel_params.rho_p!r}: accepted equal")
-        if not 0.0 < parcel_cfl <= 1.0:
-            raise CavityInputError(f"parcel_cfl = {parcel_cfl!r} is out of range: accepted (0, 1]")
+        require(0.0 < parcel_cfl <= 1.0, "parcel_cfl", "(0, 1]", parcel_cfl)
         self.parcel_cfl = parcel_cfl
         self.fixed = fixed
         self.grid = Grid.from_gas(gas, parcel_params.depth)
@@ -369,8 +360,7 @@ def solve(stepper, t_end, *, t_eval=None, callback=None, progress=None, max_step
     """
     from cavitypde.pic.driver import march
 
-    if not (t_end >= 0 and math.isfinite(t_end)):
-        raise CavityInputError(f"t_end = {t_end!r} is out of range: accepted a finite time >= 0 [s]")
+    require(t_end >= 0 and math.isfinite(t_end), "t_end", "a finite time >= 0 [s]", t_end)
     st = stepper
     out = {k: [] for k in ("t", "W", "alpha", "x", "v", "mom", "mg", "mp")}
 

@@ -48,9 +48,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from cavitypde.checks import in_range, positive, require
+
 import numpy as np
 
-from cavitypde.errors import CavityInputError
 
 __all__ = ["DEMParams", "damping_from_restitution", "restitution_from_damping", "contact_time",
            "stiffness_from_overlap", "contact_forces", "wall_forces", "NeighbourList", "DEM"]
@@ -60,8 +61,7 @@ __all__ = ["DEMParams", "damping_from_restitution", "restitution_from_damping", 
 def damping_ratio(e):
     """Damping ratio zeta of the linear spring-dashpot that gives restitution ``e`` in (0, 1]."""
     e = float(e)
-    if not 0.0 < e <= 1.0:
-        raise CavityInputError(f"restitution = {e!r} is out of range: accepted 0 < e <= 1")
+    require(0.0 < e <= 1.0, "restitution", "0 < e <= 1", e)
     le = math.log(e)
     return -le / math.sqrt(math.pi**2 + le * le)
 
@@ -88,16 +88,6 @@ def stiffness_from_overlap(m_eff, v_char, delta_max):
     """Normal stiffness [N/m] that stops a head-on impact at speed ``v_char`` [m/s] within the overlap
     ``delta_max`` [m] (undamped energy balance): kn = m* v_c^2/delta_max^2."""
     return float(m_eff) * float(v_char) ** 2 / float(delta_max) ** 2
-
-
-def _num(name, v, lo=None, hi=None, lo_open=True, accepted=""):
-    ok = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-    if ok and lo is not None:
-        ok = v > lo if lo_open else v >= lo
-    if ok and hi is not None:
-        ok = v <= hi
-    if not ok:
-        raise CavityInputError(f"{name} = {v!r} is out of range: accepted {accepted}")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -129,14 +119,13 @@ class DEMParams:
     skin: float = 1e-3
 
     def __post_init__(self):
-        _num("kn", self.kn, 0.0, accepted="a stiffness > 0 [N/m]")
-        _num("restitution", self.restitution, 0.0, 1.0, accepted="0 < e <= 1")
-        _num("mu", self.mu, 0.0, 1e3, lo_open=False, accepted="0 <= mu <= 1e3")
-        _num("kt_ratio", self.kt_ratio, 0.0, 1e3, lo_open=False, accepted="0 <= kt_ratio <= 1e3")
-        if not (isinstance(self.steps_per_contact, int) and 8 <= self.steps_per_contact <= 100_000):
-            raise CavityInputError(f"steps_per_contact = {self.steps_per_contact!r} is out of range: "
-                                   "accepted an integer in [8, 100000]")
-        _num("skin", self.skin, 0.0, accepted="a length > 0 [m]")
+        positive("kn", self.kn, "a stiffness > 0 [N/m]")
+        in_range("restitution", self.restitution, 0.0, 1.0, lo_open=True, accepted="0 < e <= 1")
+        in_range("mu", self.mu, 0.0, 1e3, accepted="0 <= mu <= 1e3")
+        in_range("kt_ratio", self.kt_ratio, 0.0, 1e3, accepted="0 <= kt_ratio <= 1e3")
+        require(isinstance(self.steps_per_contact, int) and 8 <= self.steps_per_contact <= 100_000,
+                "steps_per_contact", "an integer in [8, 100000]", self.steps_per_contact)
+        positive("skin", self.skin, "a length > 0 [m]")
 
     @classmethod
     def for_parcels(cls, M_min, r_min, v_char, overlap=0.01, **kw):

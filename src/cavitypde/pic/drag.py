@@ -28,11 +28,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from cavitypde.constants import ERGUN_A, ERGUN_B
+
 
 def ergun_beta(alpha_g, rho_g, slip, d_p, mu_g):
     """Ergun drag coefficient beta_E [kg m^-3 s^-1] (arrays broadcast; ``slip`` = |u_g - u_p| [m/s])."""
     a = np.asarray(alpha_g, dtype=float)
-    return 150.0 * (1.0 - a) ** 2 * mu_g / (a * d_p**2) + 1.75 * (1.0 - a) * rho_g * np.abs(slip) / d_p
+    return ERGUN_A * (1.0 - a) ** 2 * mu_g / (a * d_p**2) + ERGUN_B * (1.0 - a) * rho_g * np.abs(slip) / d_p
 
 
 def di_felice_beta(alpha_g, rho_g, slip, d_p, mu_g):

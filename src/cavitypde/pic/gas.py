@@ -63,10 +63,11 @@ conserved ``U``; vector fields (u_p, f_d) are (2, nx, ny).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
+from cavitypde.checks import require
 from cavitypde.errors import CavityInputError
 from cavitypde.pic.boundary import close_faces, face_alpha, fill_ghosts, pad_alpha
 from cavitypde.pic.params import GasParams
@@ -188,7 +189,40 @@ def steady_jump(W, ratio, gamma, n=1, iterations=4):
 
 
 @dataclass
-class GasResult(SolverResult):
+class GasHistory(SolverResult):
+    """Fields shared by the gas-only result (:class:`GasResult`) and the coupled one
+    (:class:`cavitypde.pic.coupling.PicResult`); the counters and ``status``/``message`` are keyword-only.
+
+    Attributes
+    ----------
+    t : ndarray (nt,)
+        Output times [s].
+    W : ndarray (nt, 4, nx, ny)
+        Primitive fields (rho [kg/m^3], u [m/s], v [m/s], P [Pa]) at the output times.
+    alpha_g : ndarray
+        Gas volume fraction [-] (see the subclass for its shape).
+    n_steps : int
+        Gas time steps taken.
+    n_floor_rho, n_floor_p : int
+        Number of cell resets to the density and pressure floors (over all stages).
+    status : int
+        0 reached t_end, 1 stopped by the callback, -1 failure.
+    message : str
+        One line; for a failure where and when.
+    """
+
+    t: np.ndarray
+    W: np.ndarray
+    alpha_g: np.ndarray
+    n_steps: int = field(default=0, kw_only=True)
+    n_floor_rho: int = field(default=0, kw_only=True)
+    n_floor_p: int = field(default=0, kw_only=True)
+    status: int = field(default=0, kw_only=True)
+    message: str = field(default="", kw_only=True)
+
+
+@dataclass
+class GasResult(GasHistory):
     """What :func:`solve` returns (like scipy's ``OdeResult``).
 
     Attributes
@@ -218,19 +252,11 @@ class GasResult(SolverResult):
         Derived: ``status >= 0``.
     """
 
-    t: np.ndarray
-    W: np.ndarray
-    alpha_g: np.ndarray
     x: np.ndarray
     y: np.ndarray
     mass: np.ndarray
     energy: np.ndarray
     U: np.ndarray
-    n_steps: int = 0
-    n_floor_rho: int = 0
-    n_floor_p: int = 0
-    status: int = 0
-    message: str = ""
     params: GasParams | None = None
 
     @property
@@ -727,8 +753,7 @@ def solve(params, W0, t_end, *, alpha_g=None, u_p=None, f_d=None, q_d=None, beta
         raise CavityInputError(f"W0 has shape {W0.shape}: accepted (4, {nx}, {ny})")
     if not (np.all(W0[0] > 0) and np.all(W0[3] > 0)):
         raise CavityInputError("W0 is out of range: accepted density > 0 and pressure > 0")
-    if not (t_end >= 0 and math.isfinite(t_end)):
-        raise CavityInputError(f"t_end = {t_end!r} is out of range: accepted a finite time >= 0 [s]")
+    require(t_end >= 0 and math.isfinite(t_end), "t_end", "a finite time >= 0 [s]", t_end)
     st = GasStepper(params, alpha_g=alpha_g, u_p=u_p, f_d=f_d, q_d=q_d, beta=beta,
                     alpha_faces=alpha_faces)
     state = {"U": conserved(W0, st.alpha, params.gamma)}

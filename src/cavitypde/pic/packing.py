@@ -37,7 +37,8 @@ from pathlib import Path
 
 import numpy as np
 
-from cavitypde.errors import CavityInputError
+from cavitypde.checks import positive, require
+from cavitypde.constants import PAPER
 from cavitypde.pic.dem import DEM, DEMParams
 from cavitypde.pic.parcels import ALPHA_CP, ALPHA_D, Parcels, parcel_volume
 from cavitypde.result import SolverResult
@@ -47,10 +48,6 @@ __all__ = ["PackingParams", "Bed", "settle", "prepare_bed", "clip_disk", "clip_b
 
 #: version of the settling algorithm, part of the cache key
 ALGORITHM = 3
-
-
-def _bad(name, v, accepted):
-    raise CavityInputError(f"{name} = {v!r} is out of range: accepted {accepted}")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -88,7 +85,7 @@ class PackingParams:
     r: float = 1e-3
     spread: float = 0.2
     depth: float = 0.01
-    rho_p: float = 2500.0
+    rho_p: float = PAPER.rho_grain
     g: float = 9.81
     seed: int = 0
     ke_tol: float = 1e-5
@@ -99,23 +96,18 @@ class PackingParams:
 
     def __post_init__(self):
         for name in ("nx", "ny"):
-            v = getattr(self, name)
-            if not (isinstance(v, int) and not isinstance(v, bool) and 1 <= v <= 2000):
-                _bad(name, v, "an integer in [1, 2000]")
+            v = getattr(self, name)  # a Python int: the cache key is JSON
+            require(isinstance(v, int) and not isinstance(v, bool) and 1 <= v <= 2000, name, "an integer in [1, 2000]", v)
         for name in ("r", "depth", "rho_p", "g", "ke_tol"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                _bad(name, v, "a finite number > 0")
-        if not (isinstance(self.spread, (int, float)) and 0.0 <= self.spread < 0.5):
-            _bad("spread", self.spread, "0 <= spread < 0.5")
-        if not 0.0 < self.alpha_d < 1.0:
-            _bad("alpha_d", self.alpha_d, "0 < alpha_d < 1")
-        if self.alpha_cp is not None and not 0.0 < self.alpha_cp <= 1.0:
-            _bad("alpha_cp", self.alpha_cp, "None or 0 < alpha_cp <= 1")
-        if not (isinstance(self.seed, int) and self.seed >= 0):
-            _bad("seed", self.seed, "an integer >= 0")
-        if not (isinstance(self.max_substeps, int) and 1 <= self.max_substeps <= 10**9):
-            _bad("max_substeps", self.max_substeps, "an integer in [1, 1e9]")
+            positive(name, getattr(self, name), "a finite number > 0")
+        require(isinstance(self.spread, (int, float)) and 0.0 <= self.spread < 0.5, "spread", "0 <= spread < 0.5",
+                self.spread)
+        require(0.0 < self.alpha_d < 1.0, "alpha_d", "0 < alpha_d < 1", self.alpha_d)
+        require(self.alpha_cp is None or 0.0 < self.alpha_cp <= 1.0, "alpha_cp", "None or 0 < alpha_cp <= 1",
+                self.alpha_cp)
+        require(isinstance(self.seed, int) and self.seed >= 0, "seed", "an integer >= 0", self.seed)
+        require(isinstance(self.max_substeps, int) and 1 <= self.max_substeps <= 10**9, "max_substeps",
+                "an integer in [1, 1e9]", self.max_substeps)
 
     def key(self) -> str:
         """SHA-256 of the parameters and the algorithm version (the cache key)."""
@@ -182,7 +174,7 @@ class Bed(SolverResult):
     status: int = 0
     message: str = ""
     depth: float = 0.01
-    rho_p: float = 2500.0
+    rho_p: float = PAPER.rho_grain
     kn: float = 0.0
     pairs: np.ndarray = None
     xi: np.ndarray = None

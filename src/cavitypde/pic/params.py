@@ -15,6 +15,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from cavitypde.checks import require
+from cavitypde.constants import PAPER, R_G
 from cavitypde.errors import CavityInputError
 
 #: Boundary conditions accepted on each side (``periodic`` must be set on both sides of an axis).
@@ -27,11 +29,6 @@ DRAG_SCHEMES = ("balanced", "cell")
 SIDES = ("xlo", "xhi", "ylo", "yhi")
 
 
-def _check(cond, name, accepted, value):
-    if not cond:
-        raise CavityInputError(f"{name} = {value!r} is out of range: accepted {accepted}")
-
-
 def _four(value, name):
     """A scalar or a 4-sequence (xlo, xhi, ylo, yhi) -> tuple of 4 floats."""
     if isinstance(value, (int, float)):
@@ -40,7 +37,7 @@ def _four(value, name):
         out = tuple(float(v) for v in value)
     except (TypeError, ValueError):
         raise CavityInputError(f"{name} = {value!r} is not a number or 4 numbers (xlo, xhi, ylo, yhi)")
-    _check(len(out) == 4, name, "one number or 4 numbers (xlo, xhi, ylo, yhi)", value)
+    require(len(out) == 4, name, "one number or 4 numbers (xlo, xhi, ylo, yhi)", value)
     return out
 
 
@@ -128,14 +125,14 @@ class GasParams:
     ly: float = 1.6
     x0: float = 0.0
     y0: float = 0.0
-    gamma: float = 1.4
-    R_g: float = 287.0
+    gamma: float = PAPER.gamma
+    R_g: float = R_G
     cfl: float = 0.5
     limiter: str = "minmod"
     rk_order: int = 2
     bc: tuple = ("open", "open", "open", "open")
-    p_far: tuple = 1.0e5
-    rho_far: tuple = 1.18
+    p_far: tuple = PAPER.P0
+    rho_far: tuple = PAPER.rho_g0
     rho_floor: float = 1.0e-10
     p_floor: float = 1.0e-8
     Q_E: float = 0.0
@@ -151,50 +148,50 @@ class GasParams:
     def __post_init__(self):
         for name in ("nx", "ny"):
             v = getattr(self, name)
-            _check(isinstance(v, int) and not isinstance(v, bool) and v >= 1, name,
-                   "an integer cell count >= 1", v)
+            require(isinstance(v, int) and not isinstance(v, bool) and v >= 1, name,
+                    "an integer cell count >= 1", v)
         for name in ("lx", "ly", "R_g", "rho_floor", "p_floor", "t_inj"):
             v = getattr(self, name)
-            _check(isinstance(v, (int, float)) and v > 0, name, "a number > 0", v)
-        _check(isinstance(self.gamma, (int, float)) and self.gamma > 1.0, "gamma", "a number > 1",
-               self.gamma)
-        _check(isinstance(self.cfl, (int, float)) and 0.0 < self.cfl <= 1.0, "cfl", "0 < cfl <= 1",
-               self.cfl)
-        _check(self.limiter in LIMITERS, "limiter", "one of " + ", ".join(LIMITERS), self.limiter)
-        _check(self.rk_order in (2, 3), "rk_order", "2 or 3", self.rk_order)
-        _check(self.porosity_jump in POROSITY_JUMPS, "porosity_jump",
-               "one of " + ", ".join(POROSITY_JUMPS), self.porosity_jump)
-        _check(self.drag_scheme in DRAG_SCHEMES, "drag_scheme",
-               "one of " + ", ".join(DRAG_SCHEMES), self.drag_scheme)
+            require(isinstance(v, (int, float)) and v > 0, name, "a number > 0", v)
+        require(isinstance(self.gamma, (int, float)) and self.gamma > 1.0, "gamma", "a number > 1",
+                self.gamma)
+        require(isinstance(self.cfl, (int, float)) and 0.0 < self.cfl <= 1.0, "cfl", "0 < cfl <= 1",
+                self.cfl)
+        require(self.limiter in LIMITERS, "limiter", "one of " + ", ".join(LIMITERS), self.limiter)
+        require(self.rk_order in (2, 3), "rk_order", "2 or 3", self.rk_order)
+        require(self.porosity_jump in POROSITY_JUMPS, "porosity_jump",
+                "one of " + ", ".join(POROSITY_JUMPS), self.porosity_jump)
+        require(self.drag_scheme in DRAG_SCHEMES, "drag_scheme",
+                "one of " + ", ".join(DRAG_SCHEMES), self.drag_scheme)
         bc = (self.bc,) * 4 if isinstance(self.bc, str) else tuple(self.bc)
-        _check(len(bc) == 4, "bc", "4 names (xlo, xhi, ylo, yhi)", self.bc)
+        require(len(bc) == 4, "bc", "4 names (xlo, xhi, ylo, yhi)", self.bc)
         for side, b in zip(SIDES, bc):
-            _check(b in BOUNDARIES, f"bc.{side}", "one of " + ", ".join(BOUNDARIES), b)
+            require(b in BOUNDARIES, f"bc.{side}", "one of " + ", ".join(BOUNDARIES), b)
         for a, (lo, hi) in (("x", bc[0:2]), ("y", bc[2:4])):
-            _check((lo == "periodic") == (hi == "periodic"), f"bc along {a}",
-                   "periodic on both sides or on neither", (lo, hi))
+            require((lo == "periodic") == (hi == "periodic"), f"bc along {a}",
+                    "periodic on both sides or on neither", (lo, hi))
         object.__setattr__(self, "bc", bc)
         p_far, rho_far = _four(self.p_far, "p_far"), _four(self.rho_far, "rho_far")
         for name, vals in (("p_far", p_far), ("rho_far", rho_far)):
-            _check(all(v > 0 and math.isfinite(v) for v in vals), name, "numbers > 0", vals)
+            require(all(v > 0 and math.isfinite(v) for v in vals), name, "numbers > 0", vals)
         object.__setattr__(self, "p_far", p_far)
         object.__setattr__(self, "rho_far", rho_far)
-        _check(isinstance(self.Q_E, (int, float)) and self.Q_E >= 0, "Q_E", "a number >= 0 [J/m/s]",
-               self.Q_E)
-        _check(isinstance(self.max_steps, int) and self.max_steps >= 1, "max_steps", "an integer >= 1",
-               self.max_steps)
+        require(isinstance(self.Q_E, (int, float)) and self.Q_E >= 0, "Q_E", "a number >= 0 [J/m/s]",
+                self.Q_E)
+        require(isinstance(self.max_steps, int) and self.max_steps >= 1, "max_steps", "an integer >= 1",
+                self.max_steps)
         if self.x_I is None:
             object.__setattr__(self, "x_I", self.x0 + 0.5 * self.lx)
         if self.y_I is None:
             object.__setattr__(self, "y_I", self.y0 + 0.5 * self.ly)
-        _check(self.x0 <= self.x_I <= self.x0 + self.lx, "x_I", "inside the domain [m]", self.x_I)
-        _check(self.y0 <= self.y_I <= self.y0 + self.ly, "y_I", "inside the domain [m]", self.y_I)
+        require(self.x0 <= self.x_I <= self.x0 + self.lx, "x_I", "inside the domain [m]", self.x_I)
+        require(self.y0 <= self.y_I <= self.y0 + self.ly, "y_I", "inside the domain [m]", self.y_I)
         if self.T_I is None:
             object.__setattr__(self, "T_I", ambient_temperature(p_far[0], rho_far[0], self.R_g))
-        _check(self.T_I > 0, "T_I", "a temperature > 0 [K]", self.T_I)
-        _check(isinstance(self.r_inj, (int, float)) and not isinstance(self.r_inj, bool)
-               and math.isfinite(self.r_inj) and 0.0 <= self.r_inj <= math.hypot(self.lx, self.ly),
-               "r_inj", "0 (one cell) or a radius <= the domain diagonal [m]", self.r_inj)
+        require(self.T_I > 0, "T_I", "a temperature > 0 [K]", self.T_I)
+        require(isinstance(self.r_inj, (int, float)) and not isinstance(self.r_inj, bool)
+                and math.isfinite(self.r_inj) and 0.0 <= self.r_inj <= math.hypot(self.lx, self.ly),
+                "r_inj", "0 (one cell) or a radius <= the domain diagonal [m]", self.r_inj)
 
     @property
     def dx(self) -> float:

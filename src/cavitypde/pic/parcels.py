@@ -38,6 +38,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from cavitypde.checks import positive, require
 from cavitypde.constants import PAPER
 from cavitypde.errors import CavityInputError
 
@@ -56,15 +57,6 @@ def collision_radius(V, depth, alpha_cp=ALPHA_CP, alpha_d=ALPHA_D):
 def parcel_volume(r, depth, alpha_cp=ALPHA_CP, alpha_d=ALPHA_D):
     """Inverse of :func:`collision_radius`: volume [m^3] of parcels of collision radius ``r`` [m]."""
     return math.pi * depth * np.asarray(r, float) ** 2 * alpha_d / alpha_cp
-
-
-def _check(cond, name, value, accepted):
-    if not cond:
-        raise CavityInputError(f"{name} = {value!r} is out of range: accepted {accepted}")
-
-
-def _finite_pos(v):
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v > 0
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -108,13 +100,13 @@ class ParcelParams:
     def __post_init__(self):
         for name in ("rho_p", "d_p", "mu_g", "depth"):
             v = getattr(self, name)
-            _check(_finite_pos(v), name, v, "a finite number > 0")
+            positive(name, v, "a finite number > 0")
         g = tuple(float(c) for c in self.gravity)
-        _check(len(g) == 2 and all(math.isfinite(c) and abs(c) < 1e6 for c in g), "gravity",
-               self.gravity, "two finite components |g| < 1e6 [m/s^2]")
+        require(len(g) == 2 and all(math.isfinite(c) and abs(c) < 1e6 for c in g), "gravity",
+                "two finite components |g| < 1e6 [m/s^2]", self.gravity)
         object.__setattr__(self, "gravity", g)
         a = self.alpha_g_min
-        _check(isinstance(a, (int, float)) and 0.0 < a < 1.0, "alpha_g_min", a, "0 < alpha_g_min < 1")
+        require(isinstance(a, (int, float)) and 0.0 < a < 1.0, "alpha_g_min", "0 < alpha_g_min < 1", a)
 
 
 @dataclass

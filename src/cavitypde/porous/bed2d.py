@@ -29,10 +29,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from cavitypde.checks import choice, integer, require
 from cavitypde.errors import CavityInputError
 from cavitypde.porous import meshes as _meshes
 from cavitypde.porous.exact import MAX_PRESSURE, Medium
-from cavitypde.porous.problem import LAWS, GasFlowProblem, forchheimer_conductance, inertial_density
+from cavitypde.porous.problem import LAWS, GasFlowProblem, StepBudget, forchheimer_conductance, inertial_density
 from cavitypde.result import SolverResult
 
 #: Default bed size in units of the cavity depth: width, height.
@@ -158,14 +159,11 @@ class BedSolution(SolverResult):
 
 
 def _checks(P_c, med, law, tol, max_sweeps):
-    if not (isinstance(P_c, (int, float)) and math.isfinite(P_c) and 0 < P_c <= MAX_PRESSURE):
-        raise CavityInputError(f"P = {P_c!r} is out of range: accepted 0 < P <= {MAX_PRESSURE:g} [Pa]")
-    if law not in LAWS:
-        raise CavityInputError(f"law = {law!r} is unknown: accepted {' | '.join(LAWS)}")
-    if not (isinstance(tol, (int, float)) and 0 < tol < 1):
-        raise CavityInputError(f"tol = {tol!r} is out of range: accepted 0 < tol < 1")
-    if isinstance(max_sweeps, bool) or not (isinstance(max_sweeps, (int, np.integer)) and max_sweeps >= 1):
-        raise CavityInputError(f"max_sweeps = {max_sweeps!r} is out of range: accepted an integer >= 1")
+    require(isinstance(P_c, (int, float)) and math.isfinite(P_c) and 0 < P_c <= MAX_PRESSURE, "P",
+            f"0 < P <= {MAX_PRESSURE:g} [Pa]", P_c)
+    choice("law", law, LAWS, what="is unknown")
+    require(isinstance(tol, (int, float)) and 0 < tol < 1, "tol", "0 < tol < 1", tol)
+    integer("max_sweeps", max_sweeps, 1, accepted="an integer >= 1")
 
 
 def build_problem(md, geom, P_c, med, law, *, transient=False, solver=None, P_init=None, far_field=None):
@@ -279,26 +277,22 @@ def solve_transient(geom, P_c: float, med: Medium, law: str = "ergun-local", *, 
     """
     _checks(P_c, med, law, tol, max_sweeps)
     for name, v in (("t_end", t_end), ("dt0", dt0)):
-        if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-            raise CavityInputError(f"{name} = {v!r} is out of range: accepted > 0 [s]")
+        require(isinstance(v, (int, float)) and math.isfinite(v) and v > 0, name, "> 0 [s]", v)
     md = mesh if mesh is not None else mesh_for(geom, resolution, grading)
     pb = build_problem(md, geom, float(P_c), med, law, transient=True, solver=solver,
                        P_init=np.full(md.n_cells, med.P0))
     vol = np.asarray(md.mesh.cellVolumes, float)
     hist = {"t_s": [0.0], "mdot_cavity_kg_m_s": [0.0], "mdot_surface_kg_m_s": [0.0], "bed_gas_kg_m": [0.0]}
-    t, dt, steps = 0.0, float(dt0), 0
+    t, dt = 0.0, float(dt0)
     dt_max = t_end / 20 if dt_max is None else dt_max
-    status, message, rep = 0, "reached t_end", None
-    while t < t_end * (1 - 1e-12):
-        steps += 1
-        if steps > max_steps:
-            status, message = -1, f"bed2d.solve_transient: more than {max_steps} steps at t = {t:.6g} s"
-            break
+    rep = None
+    budget = StepBudget(t_end, max_steps, "bed2d.solve_transient")
+    while budget.running(t):
         dt = min(dt, dt_max, t_end - t)
         pb.update_old()
         rep = pb.picard(tol, max_sweeps, dt=dt)
         if not rep.success:
-            status, message = -1, f"bed2d.solve_transient failed at t = {t:.6g} s: {rep.message}"
+            budget.fail(f"bed2d.solve_transient failed at t = {t:.6g} s: {rep.message}")
             break
         t += dt
         F = pb.face_flux(rep.gamma)
@@ -309,6 +303,7 @@ def solve_transient(geom, P_c: float, med: Medium, law: str = "ergun-local", *, 
         if progress is not None:
             progress.update(t)
         dt *= growth
+    status, message = budget.status, budget.message
     if rep is None:
         rep = pb.picard(tol, max_sweeps)
     final = _solution(pb, md, geom, float(P_c), med, law, rep, t=t, status=status, message=message)

@@ -37,8 +37,9 @@ import math
 import numpy as np
 
 from cavitypde.errors import SolverFailure
+from cavitypde.params import CRITICAL_OVERPRESSURE
 from cavitypde.porous.exact import medium_from_params
-from cavitypde.porous.problem import GasFlowProblem, import_fipy
+from cavitypde.porous.problem import GasFlowProblem, StepBudget, import_fipy
 from cavitypde.porous.radial import RingSolution
 from cavitypde.porous.resolved import resolved_law
 
@@ -212,14 +213,10 @@ def solve_transient(params, *, cells: int = 48, change: float = 0.02, dt0_star: 
 
     record(t, y, 0.0, 0.0, 0)
     snap_times = list(np.geomspace(1e-3 * t_end, t_end, n_snapshots)) if n_snapshots else []
-    snaps, nfev, total_sweeps, status, message = [], 0, 0, 0, "success"
+    snaps, nfev, total_sweeps = [], 0, 0
     dPdt = 0.0
-    steps = 0
-    while t < t_end * (1 - 1e-12):
-        steps += 1
-        if steps > max_steps:
-            status, message = -1, f"transient model: more than {max_steps} steps at t = {t:.6g} s"
-            break
+    budget = StepBudget(t_end, max_steps, "transient model", message="success")
+    while budget.running(t):
         dt = min(dt, t_end - t)
         if t < t_inj < t + dt:
             dt = t_inj - t
@@ -228,7 +225,7 @@ def solve_transient(params, *, cells: int = 48, change: float = 0.02, dt0_star: 
             P_pred = y[2] + dPdt * dt
             y_new, m_new, mo, sw, fe = _coupled_step(p, ring, y, t, dt, Q, m, k, secant_tol, P_pred)
         except SolverFailure as exc:
-            status, message = -1, f"transient model failed at t = {t:.6g} s (t* = {t / tc:.6g}): {exc}"
+            budget.fail(f"transient model failed at t = {t:.6g} s (t* = {t / tc:.6g}): {exc}")
             break
         nfev += fe
         total_sweeps += sw
@@ -247,6 +244,7 @@ def solve_transient(params, *, cells: int = 48, change: float = 0.02, dt0_star: 
         if progress is not None:
             progress.update(t)
         dt *= min(2.0, max(0.3, change / max(rel, 1e-12)))
+    status, message = budget.status, budget.message
     H = {k_: np.array(v) for k_, v in hist.items()}
     t_out = output_times(H["t"][-1] if status else t_end, p.n_out, extra=(t_inj,))
     t_out = t_out[t_out <= H["t"][-1]]
@@ -271,7 +269,7 @@ def solve_transient(params, *, cells: int = 48, change: float = 0.02, dt0_star: 
     return res
 
 
-def _critical_time(t, P, P0, t_end, thr=0.01):
+def _critical_time(t, P, P0, t_end, thr=CRITICAL_OVERPRESSURE):
     """Last time [s] with |P/P0 - 1| = thr, linear between steps (NaN if still above at the end, 0 if never)."""
     g = np.abs(P / P0 - 1.0) - thr
     idx = np.flatnonzero(g >= 0)

@@ -45,8 +45,9 @@ from functools import lru_cache
 
 import numpy as np
 
+from cavitypde.checks import choice, integer, positive, require
 from cavitypde.constants import ERGUN_B, PAPER, forchheimer_coefficient, kozeny_carman
-from cavitypde.errors import CavityInputError, SolverFailure
+from cavitypde.errors import SolverFailure
 from cavitypde.porous.problem import LAWS, forchheimer_root
 
 __all__ = ["LAWS", "ERGUN_B", "Medium", "medium_from_params", "check_ring", "darcy_flux", "ergun_local_flux",
@@ -87,15 +88,11 @@ class Medium:
 
     def __post_init__(self) -> None:
         for name in ("d_p", "mu", "P0", "rho_g0"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise CavityInputError(f"{name} = {v!r} is out of range: accepted > 0 (finite)")
-        if not self.d_p <= MAX_D_P:
-            raise CavityInputError(f"d_p = {self.d_p!r} is out of range: accepted 0 < d_p <= {MAX_D_P:g} [m]")
-        if not self.P0 <= MAX_PRESSURE:
-            raise CavityInputError(f"P0 = {self.P0!r} is out of range: accepted 0 < P0 <= {MAX_PRESSURE:g} [Pa]")
-        if not (isinstance(self.alpha_g, (int, float)) and 0.0 < self.alpha_g < 1.0):
-            raise CavityInputError(f"alpha_g = {self.alpha_g!r} is out of range: accepted 0 < alpha_g < 1")
+            positive(name, getattr(self, name))
+        require(self.d_p <= MAX_D_P, "d_p", f"0 < d_p <= {MAX_D_P:g} [m]", self.d_p)
+        require(self.P0 <= MAX_PRESSURE, "P0", f"0 < P0 <= {MAX_PRESSURE:g} [Pa]", self.P0)
+        require(isinstance(self.alpha_g, (int, float)) and 0.0 < self.alpha_g < 1.0, "alpha_g", "0 < alpha_g < 1",
+                self.alpha_g)
 
     @property
     def K(self) -> float:
@@ -121,14 +118,13 @@ def medium_from_params(p) -> Medium:
 def check_ring(R, R_m, P, law: str | None = None) -> None:
     """Raise :class:`CavityInputError` unless 0 < R < R_m <= MAX_LENGTH, 0 < P <= MAX_PRESSURE, ``law`` known."""
     R_a, Rm_a, P_a = (np.asarray(x, dtype=float) for x in (R, R_m, P))
-    if not (np.all(np.isfinite(R_a)) and np.all(R_a > 0)):
-        raise CavityInputError(f"R = {R!r} is out of range: accepted 0 < R < R_m [m]")
-    if not (np.all(np.isfinite(Rm_a)) and np.all(Rm_a > R_a) and np.all(Rm_a <= MAX_LENGTH)):
-        raise CavityInputError(f"R_m = {R_m!r} is out of range: accepted R = {R!r} < R_m <= {MAX_LENGTH:g} [m]")
-    if not (np.all(np.isfinite(P_a)) and np.all(P_a > 0) and np.all(P_a <= MAX_PRESSURE)):
-        raise CavityInputError(f"P = {P!r} is out of range: accepted 0 < P <= {MAX_PRESSURE:g} [Pa]")
-    if law is not None and law not in LAWS:
-        raise CavityInputError(f"law = {law!r} is unknown: accepted {' | '.join(LAWS)}")
+    require(np.all(np.isfinite(R_a)) and np.all(R_a > 0), "R", "0 < R < R_m [m]", R)
+    require(np.all(np.isfinite(Rm_a)) and np.all(Rm_a > R_a) and np.all(Rm_a <= MAX_LENGTH), "R_m",
+            f"R = {R!r} < R_m <= {MAX_LENGTH:g} [m]", R_m)
+    require(np.all(np.isfinite(P_a)) and np.all(P_a > 0) and np.all(P_a <= MAX_PRESSURE), "P",
+            f"0 < P <= {MAX_PRESSURE:g} [Pa]", P)
+    if law is not None:
+        choice("law", law, LAWS, what="is unknown")
 
 
 def _signed_quadratic(D, a, b):
@@ -260,10 +256,8 @@ def ergun_ambient_fast(R, R_m, P, med: Medium, *, nodes: int = 32, tol: float = 
         If Newton's method has not converged (relative flux step <= ``tol``) in ``maxiter`` iterations: an
         unconverged iterate is never returned (``maxiter = 1`` used to give a flux 61% off silently).
     """
-    if isinstance(maxiter, bool) or not isinstance(maxiter, (int, np.integer)) or maxiter < 1:
-        raise CavityInputError(f"maxiter = {maxiter!r} is out of range: accepted an integer >= 1")
-    if isinstance(nodes, bool) or not isinstance(nodes, (int, np.integer)) or not 4 <= nodes <= 512:
-        raise CavityInputError(f"nodes = {nodes!r} is out of range: accepted an integer 4..512")
+    integer("maxiter", maxiter, 1, accepted="an integer >= 1")
+    integer("nodes", nodes, 4, 512, accepted="an integer 4..512")
     R, R_m, P = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (R, R_m, P)))
     shape = R.shape
     R, R_m, P = R.ravel(), R_m.ravel(), P.ravel()
@@ -369,10 +363,8 @@ def bipolar_darcy(a, h, P_c, med: Medium):
     ``local_flux(x, y)`` [kg m^-2 s^-1] (the latter valid on the cavity circle).
     """
     for name, v in (("a", a), ("h", h)):
-        if not (math.isfinite(v) and 0 < v <= MAX_LENGTH):
-            raise CavityInputError(f"{name} = {v!r} is out of range: accepted 0 < {name} <= {MAX_LENGTH:g} [m]")
-    if not h > a:
-        raise CavityInputError(f"h = {h!r} is out of range: accepted h > a = {a!r} (the circle must lie below the surface)")
+        require(math.isfinite(v) and 0 < v <= MAX_LENGTH, name, f"0 < {name} <= {MAX_LENGTH:g} [m]", v)
+    require(h > a, "h", f"h > a = {a!r} (the circle must lie below the surface)", h)
     check_ring(1.0, 2.0, P_c)
     c = math.sqrt(h * h - a * a)
     L = math.acosh(h / a)

@@ -35,6 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
+from cavitypde.checks import choice, integer, is_int, require
 from cavitypde.errors import CavityInputError
 
 #: Default resolution of ``cavitypde leakoff-map`` (196 points, 2 FiPy solves each, cos-graded mesh).
@@ -47,8 +48,7 @@ METHODS = ("fipy", "exact")
 def map_grid(n_P: int, n_ratio: int, n_dp: int):
     """The grid axes (geometric spacing): P/P0 [-], R_m/R [-], d_p [m]."""
     for name, n in (("n_P", n_P), ("n_ratio", n_ratio), ("n_dp", n_dp)):
-        if not (isinstance(n, int) and 2 <= n <= 200):
-            raise CavityInputError(f"{name} = {n!r} is out of range: accepted an integer 2..200")
+        require(isinstance(n, int) and 2 <= n <= 200, name, "an integer 2..200", n)
     return (np.geomspace(*RANGE["P_ratio"], n_P), np.geomspace(*RANGE["Rm_over_R"], n_ratio),
             np.geomspace(*RANGE["d_p"], n_dp))
 
@@ -118,15 +118,11 @@ def compute_map(n_P: int = 7, n_ratio: int = 7, n_dp: int = 4, *, R_m: float = 0
     base : dict, optional
         Medium constants other than d_p (``alpha_g``, ``mu``, ``P0``, ``rho_g0``).
     """
-    if method not in METHODS:
-        raise CavityInputError(f"method = {method!r} is unknown: accepted {' | '.join(METHODS)}")
-    if not (math.isfinite(R_m) and R_m > 0):
-        raise CavityInputError(f"R_m = {R_m!r} is out of range: accepted > 0 [m]")
-    if not (isinstance(cells, (int, np.integer)) and not isinstance(cells, bool) and cells >= 2):
-        raise CavityInputError(f"cells = {cells!r} is out of range: accepted an integer >= 2")
-    if workers is not None and not (isinstance(workers, (int, np.integer)) and not isinstance(workers, bool)
-                                    and workers >= 1):
-        raise CavityInputError(f"workers = {workers!r} is out of range: accepted an integer >= 1")
+    choice("method", method, METHODS, what="is unknown")
+    require(math.isfinite(R_m) and R_m > 0, "R_m", "> 0 [m]", R_m)
+    integer("cells", cells, 2, accepted="an integer >= 2")
+    if workers is not None:
+        integer("workers", workers, 1, accepted="an integer >= 1")
     Ps, lams, dps = map_grid(n_P, n_ratio, n_dp)
     pts = [(float(p), float(l), float(d)) for d in dps for l in lams for p in Ps]
     chunks = [pts[i:i + chunk] for i in range(0, len(pts), chunk)]
@@ -213,11 +209,9 @@ def audit(params, *, method: str = "exact", cells: int = 100, every: int = 1, re
     from cavitypde.model import symmetric
     from cavitypde.porous import exact
 
-    if method not in METHODS:
-        raise CavityInputError(f"method = {method!r} is unknown: accepted {' | '.join(METHODS)}")
+    choice("method", method, METHODS, what="is unknown")
     n_out = int(params.n_out)
-    if isinstance(every, bool) or not isinstance(every, (int, np.integer)) or not 1 <= every < max(n_out, 2):
-        raise CavityInputError(f"every = {every!r} is out of range: accepted an integer 1 <= every < n_out = {n_out}")
+    require(is_int(every) and 1 <= every < max(n_out, 2), "every", f"an integer 1 <= every < n_out = {n_out}", every)
     if params.leak in ("resolved", "transient", "none"):
         raise CavityInputError(f"leak = {params.leak!r}: the audit checks a closed leak-off law (ergun | darcy)")
     res = symmetric.solve(params) if result is None else result

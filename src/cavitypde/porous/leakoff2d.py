@@ -16,6 +16,7 @@ import math
 
 import numpy as np
 
+from cavitypde.checks import choice
 from cavitypde.errors import CavityInputError
 from cavitypde.porous import bed2d, meshes
 from cavitypde.porous.exact import Medium
@@ -27,8 +28,7 @@ def compare(sol, theta, R_dir, R_m_dir, med: Medium, re_density: str = "ambient"
     """The per-direction table and the mass rates of one 2-D solution (module docstring)."""
     from cavitypde.model import leakoff
 
-    if re_density not in RE_DENSITIES:
-        raise CavityInputError(f"re_density = {re_density!r} is unknown: accepted ambient | local")
+    choice("re_density", re_density, RE_DENSITIES, accepted="ambient | local", what="is unknown")
     P = sol.P_c
     theta = np.asarray(theta, float)
     R_dir = np.asarray(R_dir, float)

@@ -33,6 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
+from cavitypde.checks import integer, positive, require
 from cavitypde.errors import CavityInputError
 
 #: Bumped when the builder changes, so that old cached meshes are not reused.
@@ -54,15 +55,13 @@ def cache_dir() -> Path:
 
 
 def _finite_pos(name, v):
-    if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)) or not math.isfinite(v) or v <= 0:
-        raise CavityInputError(f"{name} = {v!r} is out of range: accepted > 0 (finite) [m]")
+    positive(name, v, "> 0 (finite) [m]")
 
 
 def _check_resolution(resolution, grading):
-    if isinstance(resolution, bool) or not isinstance(resolution, (int, np.integer)) or not 8 <= resolution <= MAX_RESOLUTION:
-        raise CavityInputError(f"resolution = {resolution!r} is out of range: accepted an integer 8..{MAX_RESOLUTION}")
-    if not (isinstance(grading, (int, float)) and math.isfinite(grading) and 0.0 <= grading <= 4.0):
-        raise CavityInputError(f"grading = {grading!r} is out of range: accepted 0 <= grading <= 4")
+    integer("resolution", resolution, 8, MAX_RESOLUTION, accepted=f"an integer 8..{MAX_RESOLUTION}")
+    require(isinstance(grading, (int, float)) and math.isfinite(grading) and 0.0 <= grading <= 4.0, "grading",
+            "0 <= grading <= 4", grading)
 
 
 def _segments_intersect(P: np.ndarray) -> bool:
@@ -202,8 +201,7 @@ class RingGeometry:
     def __post_init__(self):
         _finite_pos("R", self.R)
         _finite_pos("R_m", self.R_m)
-        if not self.R_m > self.R:
-            raise CavityInputError(f"R_m = {self.R_m!r} is out of range: accepted R_m > R = {self.R!r} [m]")
+        require(self.R_m > self.R, "R_m", f"R_m > R = {self.R!r} [m]", self.R_m)
 
 
 def _key(kind: str, geom, resolution: int, grading: float) -> str:

@@ -44,7 +44,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cavitypde.errors import CavityInputError
+from cavitypde.checks import choice, fail
 from cavitypde.model.kernels import forchheimer_root
 from cavitypde.result import SolverResult
 
@@ -127,7 +127,7 @@ def inertial_density(law: str, P_f, med):
         return np.asarray(P_f) / med.RgT
     if law == "ergun-ambient":
         return med.rho_g0
-    raise CavityInputError(f"law = {law!r} is unknown: accepted {' | '.join(LAWS)}")
+    fail("law", law, " | ".join(LAWS), what="is unknown")
 
 
 def picard_iterate(x, sweep, tol, max_sweeps, scale, depth=3, setter=None):
@@ -167,6 +167,33 @@ def picard_iterate(x, sweep, tol, max_sweeps, scale, depth=3, setter=None):
     if setter is not None:
         setter(x)
     return -max_sweeps, change, aux
+
+
+class StepBudget:
+    """Loop head of the implicit time marches: ``while budget.running(t):`` runs while t < t_end.
+
+    Each call that returns True counts one step (retries included); beyond ``max_steps`` it returns
+    False and sets ``status = -1`` and ``message = "{where}: more than {max_steps} steps at t = ... s"``
+    (else ``status`` stays 0 with ``message``), which the march reports with the history so far.
+    """
+
+    def __init__(self, t_end: float, max_steps: int, where: str, message: str = "reached t_end"):
+        self.t_end, self.max_steps, self.where = t_end, max_steps, where
+        self.steps, self.status, self.message = 0, 0, message
+
+    def running(self, t: float) -> bool:
+        """True while ``t < t_end`` (relative 1e-12) and the step budget lasts."""
+        if not t < self.t_end * (1 - 1e-12):
+            return False
+        self.steps += 1
+        if self.steps > self.max_steps:
+            self.status, self.message = -1, f"{self.where}: more than {self.max_steps} steps at t = {t:.6g} s"
+            return False
+        return True
+
+    def fail(self, message: str) -> None:
+        """Record a failure of the current step (``status = -1``); the march then breaks."""
+        self.status, self.message = -1, message
 
 
 @dataclass
@@ -221,8 +248,7 @@ class GasFlowProblem:
     def __init__(self, mesh, med, law: str, dirichlet: dict, P_init, *, transient: bool = False, solver=None,
                  grad_scale=None, coeff_scale=None):
         fipy = import_fipy()
-        if law not in LAWS:
-            raise CavityInputError(f"law = {law!r} is unknown: accepted {' | '.join(LAWS)}")
+        choice("law", law, LAWS, what="is unknown")
         self.mesh, self.med, self.law = mesh, med, law
         n = mesh.numberOfCells
         self.var = fipy.CellVariable(mesh=mesh, value=np.broadcast_to(np.asarray(P_init, float), (n,)).copy(),

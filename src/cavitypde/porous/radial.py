@@ -44,9 +44,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from cavitypde.checks import fail, integer, positive, require
 from cavitypde.errors import CavityInputError
 from cavitypde.porous.exact import Medium, check_ring, darcy_flux
-from cavitypde.porous.problem import (GasFlowProblem, default_solver, forchheimer_conductance,  # noqa: F401
+from cavitypde.porous.problem import (GasFlowProblem, StepBudget, default_solver, forchheimer_conductance,  # noqa: F401
                                       import_fipy, inertial_density, picard_iterate)
 from cavitypde.result import SolverResult
 
@@ -65,16 +66,15 @@ def ring_faces(R: float, R_m: float, cells: int, grading: float | str = 1.0) -> 
     Chebyshev-Lobatto points of ln r, refining at both faces (the ergun-ambient law has a steep,
     square-root-like pressure drop at the outer face when P_c >> P0).
     """
-    if isinstance(cells, bool) or not (isinstance(cells, (int, np.integer)) and 2 <= cells <= MAX_CELLS):
-        raise CavityInputError(f"cells = {cells!r} is out of range: accepted an integer 2..{MAX_CELLS}")
+    integer("cells", cells, 2, MAX_CELLS, accepted=f"an integer 2..{MAX_CELLS}")
     if isinstance(grading, str):
         if grading == "log":
             return R * (R_m / R) ** np.linspace(0.0, 1.0, cells + 1)
         if grading == "cos":
             return R * (R_m / R) ** (0.5 * (1.0 - np.cos(np.pi * np.arange(cells + 1) / cells)))
-        raise CavityInputError(f"grading = {grading!r} is out of range: accepted a ratio in [0.5, 2], 'log' or 'cos'")
-    if not (math.isfinite(grading) and 0.5 <= grading <= 2.0):
-        raise CavityInputError(f"grading = {grading!r} is out of range: accepted 0.5 <= grading <= 2, 'log' or 'cos'")
+        fail("grading", grading, "a ratio in [0.5, 2], 'log' or 'cos'")
+    require(math.isfinite(grading) and 0.5 <= grading <= 2.0, "grading", "0.5 <= grading <= 2, 'log' or 'cos'",
+            grading)
     if abs(math.log(grading)) * (cells - 1) > math.log(MAX_CELL_RATIO):
         raise CavityInputError(f"grading = {grading!r} with cells = {cells}: largest/smallest cell = grading^(cells-1) "
                                f"exceeds {MAX_CELL_RATIO:g} (a singular system); accepted |ln grading| (cells - 1) <= "
@@ -244,10 +244,8 @@ def solve_steady(R: float, R_m: float, P_c: float, med: Medium, law: str = "ergu
 
 
 def _check_solve(tol, max_sweeps):
-    if not (isinstance(tol, (int, float)) and math.isfinite(tol) and 0 < tol < 1):
-        raise CavityInputError(f"tol = {tol!r} is out of range: accepted 0 < tol < 1")
-    if isinstance(max_sweeps, bool) or not (isinstance(max_sweeps, (int, np.integer)) and 1 <= max_sweeps <= 100_000):
-        raise CavityInputError(f"max_sweeps = {max_sweeps!r} is out of range: accepted an integer 1..100000")
+    require(isinstance(tol, (int, float)) and math.isfinite(tol) and 0 < tol < 1, "tol", "0 < tol < 1", tol)
+    integer("max_sweeps", max_sweeps, 1, 100_000, accepted="an integer 1..100000")
 
 
 @dataclass
@@ -311,10 +309,8 @@ def solve_transient(R: float, R_m: float, P_c: float, med: Medium, law: str = "e
     """
     check_ring(R, R_m, P_c, law)
     _check_solve(tol, max_sweeps)
-    if not (isinstance(t_end, (int, float)) and math.isfinite(t_end) and t_end > 0):
-        raise CavityInputError(f"t_end = {t_end!r} is out of range: accepted > 0 [s]")
-    if not (isinstance(growth, (int, float)) and 1.0 <= growth <= 10.0):
-        raise CavityInputError(f"growth = {growth!r} is out of range: accepted 1 <= growth <= 10")
+    positive("t_end", t_end, "> 0 [s]")
+    require(isinstance(growth, (int, float)) and 1.0 <= growth <= 10.0, "growth", "1 <= growth <= 10", growth)
     tau = relaxation_time_estimate(R, R_m, P_c, med)
     dt = 1e-6 * tau if dt0 is None else dt0
     dt_max = 1e-2 * tau if dt_max is None else dt_max
@@ -324,23 +320,18 @@ def solve_transient(R: float, R_m: float, P_c: float, med: Medium, law: str = "e
     if not (math.isfinite(dt) and dt > 0 and math.isfinite(dt_max) and dt_max > 0):
         raise CavityInputError(f"dt0 = {dt!r}, dt_max = {dt_max!r}: accepted > 0 [s]")
     t, ts, mc, mo, snaps, total = 0.0, [0.0], [], [], [], 0
-    status, message, change, g = 0, "reached t_end", 0.0, None
+    change, g = 0.0, None
+    budget = StepBudget(t_end, max_steps, f"porous ring transient ({law})")
     outs = sorted(float(x) for x in t_out)
     P_f, rho_f, m_f = ring.fluxes()
     mc.append(float(m_f[0]))
     mo.append(float(m_f[-1]))
-    steps = 0
-    while t < t_end * (1 - 1e-12):
-        steps += 1
-        if steps > max_steps:
-            status, message = -1, f"porous ring transient ({law}): more than {max_steps} steps at t = {t:.6g} s"
-            break
+    while budget.running(t):
         dt = min(dt, dt_max, t_end - t)
         ring.var.updateOld()
         sweeps, change, g, msg = ring.picard(tol, max_sweeps, dt=dt)
         if sweeps < 0:
-            status = -1
-            message = f"porous ring transient (radial.solve_transient) failed at t = {t:.6g} s: {msg}"
+            budget.fail(f"porous ring transient (radial.solve_transient) failed at t = {t:.6g} s: {msg}")
             ring.var.setValue(ring.var.old.value)
             g = None
             break
@@ -356,6 +347,7 @@ def solve_transient(R: float, R_m: float, P_c: float, med: Medium, law: str = "e
         if progress is not None:
             progress.update(t)
         dt *= growth
+    status, message = budget.status, budget.message
     final = ring.solution(total, change, t=t, status=status, message=message)
     mc_a = np.array(mc)
     return TransientRun(t=np.array(ts), m_cavity=mc_a, m_outer=np.array(mo),
