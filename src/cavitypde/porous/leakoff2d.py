@@ -19,16 +19,15 @@ import numpy as np
 from cavitypde.checks import choice
 from cavitypde.errors import CavityInputError
 from cavitypde.porous import bed2d, meshes
+from cavitypde.params import RE_DENSITY_OPTIONS as RE_DENSITIES
 from cavitypde.porous.exact import Medium
-
-RE_DENSITIES = ("ambient", "local")
 
 
 def compare(sol, theta, R_dir, R_m_dir, med: Medium, re_density: str = "ambient") -> dict:
     """The per-direction table and the mass rates of one 2-D solution (module docstring)."""
     from cavitypde.model import leakoff
 
-    choice("re_density", re_density, RE_DENSITIES, accepted="ambient | local", what="is unknown")
+    choice("re_density", re_density, RE_DENSITIES, what="is unknown")
     P = sol.P_c
     theta = np.asarray(theta, float)
     R_dir = np.asarray(R_dir, float)

@@ -8,10 +8,10 @@ from __future__ import annotations
 
 import math
 
+from cavitypde.checks import choice
 from cavitypde.constants import PAPER
 from cavitypde.errors import CavityInputError
-
-RE_DENSITIES = ("ambient", "local")
+from cavitypde.params import RE_DENSITY_OPTIONS as RE_DENSITIES
 
 
 def _ratio(a, b):
@@ -29,8 +29,7 @@ def leakoff_report(R, R_m, P, d_p, *, law="ergun-local", re_density="ambient", c
     from cavitypde.model import leakoff
     from cavitypde.porous import exact, radial
 
-    if re_density not in RE_DENSITIES:
-        raise CavityInputError(f"re_density = {re_density!r} is unknown: accepted ambient | local")
+    choice("re_density", re_density, RE_DENSITIES, what="is unknown")
     med = exact.Medium(d_p=d_p, alpha_g=alpha_g, mu=mu, P0=P0, rho_g0=rho_g0)
     exact.check_ring(R, R_m, P, law)
     sol = radial.solve_steady(R, R_m, P, med, law, cells=cells, grading=grading, solver=solver)
