@@ -102,7 +102,7 @@ def run_compare(args) -> int:
     exp, case, t, R = _load(args)
     if not (math.isfinite(args.t0) and abs(args.t0) <= cal.T0_BOUND):
         raise CavityInputError(f"--t0 = {args.t0!r} s is out of range: accepted |t0| <= {cal.T0_BOUND:g} s")
-    out = check_out(args.out or f"out/compare-{exp['id']}-{args.model}", args.overwrite)
+    out = check_out(args.out if args.out is not None else f"out/compare-{exp['id']}-{args.model}", args.overwrite)
     results = {m: cal.compare(case.params, t, R, m, t0=args.t0) for m in models}
     table = {"t_ms": t * 1e3, "R_eff_meas_mm": R * 1e3}
     for m, r in results.items():
@@ -141,7 +141,7 @@ def run_calibrate(args) -> int:
     if args.weights not in cal.WEIGHTS:
         raise CavityInputError(f"--weights {args.weights!r}: accepted {' | '.join(cal.WEIGHTS)}")
     exp, case, t, R = _load(args)
-    out = check_out(args.out or f"out/calibrate-{exp['id']}-{model}", args.overwrite)
+    out = check_out(args.out if args.out is not None else f"out/calibrate-{exp['id']}-{model}", args.overwrite)
     c = cal.calibrate(case.params, t, R, model=model, fit=fit, injection=args.injection, weights=args.weights)
     paper_Q = exp.get("paper_Q_E")
     start = cal.compare(case.params, t, R, model)

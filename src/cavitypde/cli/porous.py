@@ -61,11 +61,15 @@ def add_args(name, p):
                        help="(needs --out) also run the transient filling of the ring from P0 (cavity face held at P) "
                             "for TAU relaxation times alpha_g mu (R_m-R)^2/(K P), written as series.pvd + .vtu")
         p.add_argument("--json", action="store_true", help="print JSON instead of a table")
-        p.add_argument("--out", default=None, metavar="DIR", help="write leakoff.json and ring.vtu into DIR")
+        from cavitypde.cli.common import add_out_args
+
+        add_out_args(p, help="write leakoff.json and ring.vtu into DIR")
     elif name == "leakoff-map":
         from cavitypde.porous.leakmap import DEFAULT_GRID
 
-        p.add_argument("--out", default="out/leakoff-map", metavar="DIR", help="output folder (default out/leakoff-map)")
+        from cavitypde.cli.common import add_out_args
+
+        add_out_args(p, default="out/leakoff-map")
         p.add_argument("--n-P", type=int, default=DEFAULT_GRID["n_P"], help=f"P/P0 points in [1.01, 20] (default {DEFAULT_GRID['n_P']})")
         p.add_argument("--n-ratio", type=int, default=DEFAULT_GRID["n_ratio"], help=f"R_m/R points in [1.05, 50] (default {DEFAULT_GRID['n_ratio']})")
         p.add_argument("--n-dp", type=int, default=DEFAULT_GRID["n_dp"], help=f"d_p points in [50 um, 1 mm] (default {DEFAULT_GRID['n_dp']})")
@@ -75,14 +79,14 @@ def add_args(name, p):
         p.add_argument("--workers", type=int, default=None, help="processes (default: the CPU count)")
         p.add_argument("--no-progress", action="store_true", help="no progress report on stderr")
     elif name == "leakoff-audit":
-        from cavitypde.cli.common import add_set_arg
+        from cavitypde.cli.common import add_out_args, add_set_arg
 
         p.add_argument("case", help="case id (S1-S7) or TOML path")
         add_set_arg(p)
         p.add_argument("--method", default="exact", help="resolved solution at each output time: exact (default) | fipy")
         p.add_argument("--cells", type=int, default=100, help="FiPy cells with --method fipy (default 100)")
         p.add_argument("--every", type=int, default=1, help="use every k-th output time, 1 <= k < n_out (default 1)")
-        p.add_argument("--out", default=None, metavar="DIR", help="output folder (default out/leakoff-audit-CASE)")
+        add_out_args(p, help="output folder (default out/leakoff-audit-CASE)")
         p.add_argument("--json", action="store_true", help="print the summary as JSON")
     elif name == "show":
         p.add_argument("file", help=".vtu, .vtk, .vtp or .pvd file")
@@ -157,8 +161,12 @@ def _run_leakoff(args):
     _check_medium_args(args)
     if not 2 <= args.cells <= MAX_CELLS:
         raise CavityInputError(f"--cells = {args.cells} is out of range: accepted 2..{MAX_CELLS}")
+    if args.out is not None:  # '' included: refused by check_out, never silently ignored
+        from cavitypde.io.output import check_out
+
+        check_out(args.out, args.overwrite)
     if args.transient is not None:
-        if not args.out:
+        if args.out is None:
             raise CavityInputError("--transient needs --out DIR (the series is written there)")
         if not (args.transient == args.transient and 0 < args.transient <= 100):
             raise CavityInputError(f"--transient = {args.transient!r} is out of range: accepted 0 < TAU <= 100")
@@ -173,11 +181,11 @@ def _run_leakoff(args):
         print(f"cavitypde leakoff: warning: the resolved leak-off differs from the exact solution by {100 * err:+.2g}% "
               f"({sol.cells} cells, grading {args.grading}): refine --cells"
               + ("" if args.grading == "cos" else " or use --grading cos"), file=sys.stderr)
-    if args.out:
+    if args.out is not None:
         from cavitypde.io.output import atomic_dir, write_json
         from cavitypde.io.vtk_porous import write_ring_vtu
 
-        with atomic_dir(args.out) as tmp:
+        with atomic_dir(args.out, args.overwrite) as tmp:
             if args.transient is not None:
                 rep["transient"] = _transient_series(args, sol, tmp)
             write_json(tmp / "leakoff.json", rep)
@@ -188,7 +196,7 @@ def _run_leakoff(args):
         print(json.dumps(_jsonable(rep), indent=2))
     else:
         _print_table(rep)
-        if args.out:
+        if args.out is not None:
             print(f"wrote {args.out}/leakoff.json and {args.out}/ring.vtu")
     return 0
 
@@ -259,12 +267,13 @@ def run(name, args):
 def run_map_command(args) -> int:
     import numpy as np
 
-    from cavitypde.io.output import atomic_dir, write_csv, write_json
+    from cavitypde.io.output import atomic_dir, check_out, write_csv, write_json
     from cavitypde.plot.leakmap import map_figures
     from cavitypde.porous.leakmap import RANGE, compute_map, map_grid, region_statement
     from cavitypde.progress import Progress
 
     map_grid(args.n_P, args.n_ratio, args.n_dp)  # validates the counts before anything else
+    out = check_out(args.out, args.overwrite)  # and the folder, before any computation
     t0 = time.time()
     n = args.n_P * args.n_ratio * args.n_dp
     with Progress(n, "leakoff-map", "point", enabled=not args.no_progress) as bar:
@@ -283,7 +292,7 @@ def run_map_command(args) -> int:
     if args.method == "fipy":
         summary["fipy_vs_exact_max_rel_error"] = {
             k: float(np.max(np.abs(cols[f"fipy_error_{k}"]))) for k in ("ambient", "local")}
-    with atomic_dir(args.out) as tmp:
+    with atomic_dir(out, args.overwrite) as tmp:
         write_csv(tmp / "leakoff_map.csv", cols)
         write_json(tmp / "summary.json", summary)
         map_figures(cols, tmp)
@@ -303,7 +312,7 @@ def run_map_command(args) -> int:
 
 def run_audit_command(args) -> int:
     from cavitypde.cli.common import case_with_overrides
-    from cavitypde.io.output import _jsonable, atomic_dir, write_csv, write_json
+    from cavitypde.io.output import _jsonable, atomic_dir, check_out, write_csv, write_json
     from cavitypde.porous.leakmap import audit, audit_summary
     from cavitypde.progress import Progress
 
@@ -317,6 +326,7 @@ def run_audit_command(args) -> int:
         raise CavityInputError(f"--method = {args.method!r} is unknown: accepted exact | fipy")
     if not 2 <= args.cells <= 1_000_000:
         raise CavityInputError(f"--cells = {args.cells} is out of range: accepted 2..1000000")
+    out = check_out(args.out if args.out is not None else f"out/leakoff-audit-{case.id}", args.overwrite)
     total = 2 * len(range(0, n_out, args.every)) if args.method == "fipy" else 1
     with Progress(total, f"leakoff-audit {case.id}", "solve") as bar:
         cols = audit(case.params, method=args.method, cells=args.cells, every=args.every,
@@ -324,8 +334,7 @@ def run_audit_command(args) -> int:
         bar.update(total)
     summ = {"case": case.id, "leak": case.params.leak, "re_density": case.params.re_density,
             "method": args.method, "points": int(cols["t_star"].size), **audit_summary(cols, case.params)}
-    out = args.out or f"out/leakoff-audit-{case.id}"
-    with atomic_dir(out) as tmp:
+    with atomic_dir(out, args.overwrite) as tmp:
         write_csv(tmp / "audit.csv", cols)
         write_json(tmp / "summary.json", summ)
     if args.json:
@@ -341,7 +350,7 @@ def run_audit_command(args) -> int:
 
 # ----------------------------------------------------------------------------- leakoff2d
 def _leakoff2d_args(p):
-    from cavitypde.cli.common import add_set_arg
+    from cavitypde.cli.common import add_out_args, add_set_arg
 
     p.add_argument("case", nargs="?", default=None, help="buried case id (N1-N25) or TOML path; with --time")
     p.add_argument("--time", type=float, default=None, metavar="TSTAR", help="t* of the per-direction model's state")
@@ -359,7 +368,7 @@ def _leakoff2d_args(p):
     p.add_argument("--resolution", type=int, default=64, help="segments along the cavity outline (default 64)")
     p.add_argument("--directions", type=int, default=32, help="directions of the table in the raw form (default 32)")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
-    p.add_argument("--out", default=None, metavar="DIR", help="write leakoff2d.json, per_direction.csv, VTK and figures")
+    add_out_args(p, help="write leakoff2d.json, per_direction.csv, VTK and figures into DIR")
 
 
 def _leakoff2d_geometry(args):
@@ -399,6 +408,10 @@ def run_leakoff2d(args) -> int:
         raise CavityInputError(f"--law = {args.law!r} is unknown: accepted {' | '.join(LAWS)}")
     if not 8 <= args.resolution <= 4096:
         raise CavityInputError(f"--resolution = {args.resolution} is out of range: accepted 8..4096")
+    if args.out is not None:  # before any computation ('' is refused, not ignored)
+        from cavitypde.io.output import check_out
+
+        check_out(args.out, args.overwrite)
     if args.case is not None:
         from cavitypde.cli.common import case_with_overrides
 
@@ -427,12 +440,12 @@ def run_leakoff2d(args) -> int:
         sol, rep = leakoff2d.raw(geom, args.P, med, args.law, resolution=args.resolution, n_dir=args.directions,
                                  re_density=args.re_density, solver=default_solver())
     sol.raise_for_status("leakoff2d")
-    if args.out:
+    if args.out is not None:
         from cavitypde.io.output import atomic_dir, write_csv, write_json
         from cavitypde.io.vtk_porous import write_bed_vtu
         from cavitypde.plot.bed2d import leakoff_figure, render_field
 
-        with atomic_dir(args.out) as tmp:
+        with atomic_dir(args.out, args.overwrite) as tmp:
             write_json(tmp / "leakoff2d.json", rep)
             write_csv(tmp / "per_direction.csv", rep["table"])
             f, line = write_bed_vtu(tmp, sol)
@@ -461,6 +474,6 @@ def run_leakoff2d(args) -> int:
         for i in range(tab["theta_rad"].size):
             print(f"  {np.degrees(tab['theta_rad'][i]):9.1f}  {tab['u_leak_2d_m_s'][i]:.5g}  "
                   f"{tab['ratio_eq317_to_2d'][i]:10.4g}  {tab['ratio_eq314_equiv_to_2d'][i]:10.4g}")
-        if args.out:
+        if args.out is not None:
             print(f"wrote {args.out}/leakoff2d.json, per_direction.csv, bed.vtu, bed_outline.vtu, *.png")
     return 0

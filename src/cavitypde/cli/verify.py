@@ -28,7 +28,9 @@ def add_args(name, parser):
                         help="cells along the problem's main axis (default: the problem's own)")
     parser.add_argument("--cfl", type=float, default=None,
                         help="Courant number in [0.05, 1] (default: the problem's own)")
-    parser.add_argument("--out", default=None, help="output folder (default: out/verify/NAME)")
+    from cavitypde.cli.common import add_out_args
+
+    add_out_args(parser, help="output folder (default: out/verify/NAME, out/verify for 'all')")
 
 
 def _row(res, seconds):
@@ -43,7 +45,7 @@ def _row(res, seconds):
 
 
 def run(name, args):
-    from cavitypde.io.output import atomic_dir
+    from cavitypde.io.output import atomic_dir, check_out
     from cavitypde.progress import Progress
     from cavitypde.plot.verify import write_outputs
     from cavitypde.verify import PROBLEMS, check_cells, check_cfl, get, run as run_problem
@@ -55,10 +57,11 @@ def run(name, args):
     for n in names:
         get(n)                                   # unknown names and bad sizes fail before any output
         check_cells(n, args.cells, args.cfl)
-    out = args.out or ("out/verify" if args.problem == "all" else f"out/verify/{args.problem}")
+    out = check_out(args.out if args.out is not None else
+                    ("out/verify" if args.problem == "all" else f"out/verify/{args.problem}"), args.overwrite)
     results = []
     print(f"{'problem':<16} {'':<5} {'':<5} {'value':>11} {'':>3} {'bound':<11} {'time_s':>7}  metric")
-    with atomic_dir(out) as tmp, Progress(len(names), "verify", "problem", min_interval=0.0) as bar:
+    with atomic_dir(out, args.overwrite) as tmp, Progress(len(names), "verify", "problem", min_interval=0.0) as bar:
         for n in names:
             t0 = time.perf_counter()
             res = run_problem(n, args.cells, args.cfl)

@@ -125,7 +125,17 @@ def _check_out(s: str, overwrite: bool, option: str, merge: bool) -> Path:
         _fail(option, s, f"parent {str(anc)!r} is a file: accepted a folder path")
     if not os.access(anc, os.W_OK | os.X_OK):
         _fail(option, s, f"parent folder {str(anc)!r} is not writable")
+    _probe(anc, option, s)
     return p
+
+
+def _probe(folder: Path, option: str, s: str) -> None:
+    """Create and remove an empty folder in ``folder``: ``os.access`` is blind to read-only or virtual
+    file systems (``/proc``, ``/sys``) and says yes to everything for root."""
+    try:
+        os.rmdir(tempfile.mkdtemp(prefix=".cavitypde-probe-", dir=folder))
+    except OSError as exc:
+        _fail(option, s, f"folder {str(folder)!r} cannot hold a new folder: {exc.strerror or exc}")
 
 
 # --------------------------------------------------------------------------- atomic installation
@@ -209,9 +219,13 @@ def _remove(path: Path) -> None:
             path.unlink()
 
 
-def _make_tmp(parent: Path, name: str) -> Path:
-    parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{name}.tmp-", dir=parent))
+def _make_tmp(parent: Path, name: str, option: str = "--out") -> Path:
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=f".{name}.tmp-", dir=parent))
+    except OSError as exc:  # changed since check_out, or a file system that refuses: one line, exit 2
+        raise CavityInputError(f"{option} {str(parent / name)!r}: cannot create the folder: "
+                               f"{exc.strerror or exc}") from None
     os.chmod(tmp, 0o777 & ~_umask())
     return tmp
 
@@ -225,7 +239,7 @@ def atomic_dir(out: str | os.PathLike, overwrite: bool = False, *, option: str =
     """
     out = check_out(out, overwrite, option=option)
     target = Path(os.path.abspath(out))
-    tmp = _make_tmp(target.parent, target.name)
+    tmp = _make_tmp(target.parent, target.name, option)
     try:
         yield tmp
         _install(tmp, target, overwrite, option)
