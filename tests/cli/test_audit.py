@@ -1,0 +1,149 @@
+"""Hostile-input audit of the merged command line (issue 8): each test here failed before its fix.
+
+Found by trying every ``--out`` class and edge numbers against every subcommand:
+
+* ``leakoff``, ``leakoff-map``, ``leakoff-audit``, ``leakoff2d`` and ``verify`` checked ``--out`` only
+  after the computation (minutes of work thrown away on a typo) and had no ``--overwrite``;
+* ``leakoff --out ''`` and ``leakoff2d --out ''`` were silently ignored (exit 0, nothing written), and
+  ``compare``/``calibrate --out ''`` wrote to the default folder instead;
+* an ``--out`` under a parent that cannot hold a folder although ``os.access`` says yes (``/proc``, a
+  read-only mount, anything for root) ended in ``internal error: FileNotFoundError`` (exit 3) after the
+  computation.
+"""
+
+import errno
+import os
+
+import pytest
+
+from cavitypde.cli.main import main
+from cavitypde.errors import CavityInputError
+from cavitypde.io import output
+
+LEAK = ["leakoff", "--R", "0.01", "--Rm", "0.05", "--P", "2e5", "--d-p", "1e-4", "--cells", "20"]
+L2D = ["leakoff2d", "--circle", "0.01,0.05", "--P", "2e5", "--d-p", "1e-4", "--resolution", "8"]
+MAP = ["leakoff-map", "--n-P", "2", "--n-ratio", "2", "--n-dp", "2", "--method", "exact", "--workers", "1"]
+AUDIT = ["leakoff-audit", "S1"]
+VERIFY = ["verify", "sod-x"]
+
+#: command line -> (module, attribute) of the computation, replaced by a trap: reaching it is exit 3
+COMPUTE = {
+    "leakoff": (LEAK, "cavitypde.porous.report", "leakoff_report"),
+    "leakoff2d": (L2D, "cavitypde.porous.leakoff2d", "raw"),
+    "leakoff-map": (MAP, "cavitypde.porous.leakmap", "compute_map"),
+    "leakoff-audit": (AUDIT, "cavitypde.porous.leakmap", "audit"),
+    "verify": (VERIFY, "cavitypde.verify", "run"),
+}
+
+
+def _trap(*a, **kw):
+    raise AssertionError("computed before --out was checked")
+
+
+def _one_line(capsys, needle):
+    err = capsys.readouterr().err
+    lines = [ln for ln in err.splitlines() if "error" in ln or "Traceback" in ln]
+    assert len(lines) == 1 and needle in lines[0] and "Traceback" not in err, err
+    return lines[0]
+
+
+def _no_temp(folder):
+    left = [p.name for p in folder.rglob(".*tmp-*")] + [p.name for p in folder.rglob(".*probe-*")]
+    assert not left, left
+
+
+@pytest.fixture
+def work(tmp_path, monkeypatch):
+    w = tmp_path / "work"
+    w.mkdir()
+    (w / "mine.txt").write_text("user data")
+    monkeypatch.chdir(w)
+    return w
+
+
+@pytest.mark.parametrize("cmd", sorted(COMPUTE))
+@pytest.mark.parametrize("kind, needle", [
+    ("nonempty", "not empty"), ("file", "existing file"), ("dot", "'.' or '..'"), ("symlink", "symbolic link"),
+])
+def test_out_checked_before_computing(work, capsys, monkeypatch, cmd, kind, needle):
+    argv, mod, attr = COMPUTE[cmd]
+    monkeypatch.setattr(__import__(mod, fromlist=[attr]), attr, _trap)
+    (work / "res").mkdir()
+    (work / "res" / "keep.txt").write_text("user result")
+    target = {"nonempty": "res", "file": "mine.txt", "dot": ".", "symlink": "link"}[kind]
+    if kind == "symlink":
+        os.symlink(work / "res", work / "link")
+    assert main(argv + ["--out", target]) == 2
+    _one_line(capsys, needle)
+    assert (work / "res" / "keep.txt").read_text() == "user result"
+    assert (work / "mine.txt").read_text() == "user data"
+    _no_temp(work)
+
+
+@pytest.mark.parametrize("cmd", ["leakoff", "leakoff2d", "compare", "calibrate", "leakoff-audit", "verify"])
+def test_empty_out_refused_not_ignored(work, capsys, monkeypatch, cmd):
+    if cmd in COMPUTE:
+        argv, mod, attr = COMPUTE[cmd]
+        monkeypatch.setattr(__import__(mod, fromlist=[attr]), attr, _trap)
+    else:
+        argv = [cmd]
+    assert main(argv + ["--out", ""]) == 2
+    _one_line(capsys, "empty")
+    assert sorted(p.name for p in work.iterdir()) == ["mine.txt"]
+
+
+@pytest.mark.parametrize("cmd", ["run", "leakoff", "leakoff-map"])
+def test_parent_that_cannot_hold_a_folder(work, capsys, monkeypatch, cmd):
+    """/proc accepts os.access(W_OK) for root but refuses mkdir: exit 2 before the work, not exit 3 after."""
+    argv = {"run": ["run", "S1", "--t-end", "0.05"], "leakoff": LEAK, "leakoff-map": MAP}[cmd]
+    assert main(argv + ["--out", "/proc/cavitypde-audit/x"]) == 2
+    _one_line(capsys, "--out '/proc/cavitypde-audit/x'")
+
+
+def test_probe_sees_read_only_file_system(work, monkeypatch):
+    def refuse(*a, **kw):
+        raise OSError(errno.EROFS, "Read-only file system")
+
+    monkeypatch.setattr(output.tempfile, "mkdtemp", refuse)
+    with pytest.raises(CavityInputError, match="Read-only file system") as info:
+        output.check_out("new")
+    assert "\n" not in str(info.value)
+    assert not (work / "new").exists()
+
+
+def test_tmp_creation_failure_is_input_error(work, monkeypatch):
+    """A parent that changes between the check and the install: one line, not an internal error."""
+    calls = []
+    real = output.tempfile.mkdtemp
+
+    def second_refuses(*a, **kw):
+        calls.append(1)
+        if len(calls) > 1:
+            raise OSError(errno.ENOSPC, "No space left on device")
+        return real(*a, **kw)
+
+    monkeypatch.setattr(output.tempfile, "mkdtemp", second_refuses)
+    with pytest.raises(CavityInputError, match="No space left"):
+        with output.atomic_dir("new"):
+            pass
+    _no_temp(work)
+
+
+def test_leakoff_overwrite_replaces_only_when_complete(work, capsys):
+    (work / "res").mkdir()
+    (work / "res" / "old.txt").write_text("old")
+    assert main(LEAK + ["--out", "res", "--overwrite"]) == 0
+    assert sorted(p.name for p in (work / "res").iterdir()) == ["leakoff.json", "ring.vtu"]
+    _no_temp(work)
+    assert main(LEAK + ["--out", "res"]) == 2  # and without the flag a second run is refused
+    _one_line(capsys, "not empty")
+
+
+@pytest.mark.parametrize("cmd", ["leakoff-audit", "leakoff2d", "verify", "leakoff-map"])
+def test_overwrite_flag_exists(cmd):
+    """Before, ``--overwrite`` was an unrecognised argument of these commands (usage error)."""
+    from cavitypde.cli.main import build_parser
+
+    parser, _ = build_parser()
+    argv = {"leakoff-audit": AUDIT, "leakoff2d": L2D, "verify": VERIFY, "leakoff-map": MAP}[cmd]
+    assert parser.parse_args(argv + ["--out", "x", "--overwrite"]).overwrite is True
