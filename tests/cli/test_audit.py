@@ -147,3 +147,79 @@ def test_overwrite_flag_exists(cmd):
     parser, _ = build_parser()
     argv = {"leakoff-audit": AUDIT, "leakoff2d": L2D, "verify": VERIFY, "leakoff-map": MAP}[cmd]
     assert parser.parse_args(argv + ["--out", "x", "--overwrite"]).overwrite is True
+
+
+@pytest.mark.parametrize("exc", [KeyboardInterrupt, RuntimeError])
+def test_demo_merge_interrupted_leaves_no_new_folder(work, exc):
+    """``demo --out NEW`` interrupted by Ctrl-C left an empty NEW folder behind."""
+    with pytest.raises(exc):
+        with output.merge_entries("new", ["a.txt"]) as tmp:
+            (tmp / "a.txt").write_text("half")
+            raise exc()
+    assert sorted(p.name for p in work.iterdir()) == ["mine.txt"]
+
+
+def test_demo_merge_interrupted_keeps_existing_folder(work):
+    (work / "res").mkdir()
+    (work / "res" / "keep.txt").write_text("user")
+    with pytest.raises(KeyboardInterrupt):
+        with output.merge_entries("res", ["a.txt"]) as tmp:
+            raise KeyboardInterrupt()
+    assert sorted(p.name for p in (work / "res").iterdir()) == ["keep.txt"]
+
+
+LEAK_MEDIUM = ["leakoff", "--R", "0.01", "--Rm", "0.05", "--P", "2e5", "--d-p", "1e-4", "--cells", "20"]
+
+
+@pytest.mark.parametrize("flag", ["--R", "--d-p", "--alpha-g", "--P0", "--rho-g0", "--mu", "--P"])
+def test_leakoff_tiny_inputs_refused(work, capsys, monkeypatch, flag):
+    """1e-300 for these passed the check and ended in ZeroDivisionError, 'Factor is exactly singular'
+    or an overflow (exit 3, RuntimeWarning source lines on stderr)."""
+    monkeypatch.setattr(__import__("cavitypde.porous.report", fromlist=["x"]), "leakoff_report", _trap)
+    argv = list(LEAK_MEDIUM)
+    if flag in argv:
+        argv[argv.index(flag) + 1] = "1e-300"
+    else:
+        argv += [flag, "1e-300"]
+    assert main(argv) == 2
+    _one_line(capsys, f"{flag} = 1e-300 is out of range")
+
+
+@pytest.mark.parametrize("flag, lo", [("--R", "1e-9"), ("--alpha-g", "1e-6"), ("--P0", "1e-3"), ("--rho-g0", "1e-9")])
+def test_leakoff_lower_bounds_run(work, capsys, flag, lo):
+    """The smallest accepted value computes (exit 0), so the bound is not tighter than it needs to be
+    for the solver to survive; leak-off flux finite and positive for P > P0."""
+    import json
+
+    argv = list(LEAK_MEDIUM)
+    if flag in argv:
+        argv[argv.index(flag) + 1] = lo
+    else:
+        argv += [flag, lo]
+    assert main(argv + ["--json"]) == 0
+    rep = json.loads(capsys.readouterr().out)
+    assert rep["status"] == 0 and rep["u_resolved_m_s"] is not None and rep["u_resolved_m_s"] > 0
+
+
+def test_numerical_warnings_are_one_line(work, capsys):
+    """``run --set P0=1e300`` printed numpy RuntimeWarning source lines before its error line."""
+    assert main(["-q", "run", "S1", "--t-end", "0.05", "--set", "P0=1e300", "--out", "w"]) == 3
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "RuntimeWarning" not in err and "solver failure" in err, err
+
+
+def test_numerical_warning_note_on_success(work, capsys, monkeypatch):
+    import warnings
+
+    import cavitypde.cli.cases as cases_cmd
+
+    def noisy(name, args):
+        warnings.warn("overflow encountered in multiply", RuntimeWarning)
+        warnings.warn("overflow encountered in multiply", RuntimeWarning)
+        return 0
+
+    monkeypatch.delenv("CAVITYPDE_DEBUG", raising=False)
+    monkeypatch.setattr(cases_cmd, "run", noisy)
+    assert main(["cases"]) == 0
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "note: " in err and "overflow encountered" in err, err

@@ -33,6 +33,7 @@ import os
 import signal
 import sys
 import traceback
+import warnings
 
 from cavitypde.errors import CavityInputError, SolverFailure
 
@@ -148,6 +149,41 @@ def _run(table, args) -> int:
     if getattr(args, "quiet", False):
         progress.set_quiet(True)
     try:
+        with _numerical_warnings_counted() as numwarn:
+            code = _dispatch(table, cmd, args)
+        if numwarn and code == EXIT_OK:  # an error already said it in one line; a success says it once
+            _say(cmd, f"note: {len(numwarn)} numerical warning(s) at the edge of the accepted range, first: "
+                      f"{numwarn[0]} (CAVITYPDE_DEBUG=1 shows them all)")
+        return code
+    finally:
+        progress.set_quiet(was_quiet)
+
+
+@contextlib.contextmanager
+def _numerical_warnings_counted():
+    """numpy/FiPy ``RuntimeWarning`` s (overflow, invalid value) are counted, not printed: each would be
+    two lines of source on stderr.  Other warnings pass.  ``CAVITYPDE_DEBUG=1`` prints them as usual."""
+    seen: list[str] = []
+    if _debug():
+        yield seen
+        return
+    old = warnings.showwarning
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        if issubclass(category, RuntimeWarning):
+            seen.append(f"{os.path.basename(filename)}:{lineno}: {_one_line(message) if isinstance(message, BaseException) else str(message).splitlines()[0]}")
+        else:
+            old(message, category, filename, lineno, file, line)
+
+    warnings.showwarning = show
+    try:
+        yield seen
+    finally:
+        warnings.showwarning = old
+
+
+def _dispatch(table, cmd, args) -> int:
+    try:
         return int(table[cmd].run(cmd, args) or 0)
     except CavityInputError as exc:
         _say(cmd, f"error: {_one_line(exc)}")
@@ -181,8 +217,6 @@ def _run(table, args) -> int:
         _say(cmd, f"internal error: {type(exc).__name__}: {_one_line(exc)} (please report; "
                   "CAVITYPDE_DEBUG=1 shows the traceback)")
         return EXIT_SOLVER
-    finally:
-        progress.set_quiet(was_quiet)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -131,21 +131,32 @@ def _grading(text):
         raise CavityInputError(f"--grading = {text!r}: accepted a ratio in [0.5, 2], 'log' or 'cos'") from None
 
 
-def _positive(flag, v, hi=None, unit=""):
-    if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0 and (hi is None or v <= hi)):
-        rng = f"0 < {flag} <= {hi:g}" if hi is not None else f"{flag} > 0"
+#: smallest accepted value of each dimensional input (below it the resolved solvers divide by zero, the
+#: Forchheimer term overflows or the FiPy matrix is exactly singular; found by the input audit)
+MIN_LENGTH = 1e-9     # m: --R, --Rm, --d-p, --circle, --depth, --width, --height
+MIN_PRESSURE = 1e-3   # Pa: --P, --P0
+MIN_DENSITY = 1e-9    # kg/m3: --rho-g0
+MIN_VISCOSITY = 1e-9  # Pa s: --mu
+MIN_ALPHA_G = 1e-6    # -: --alpha-g
+
+
+def _positive(flag, v, hi=None, unit="", lo=None):
+    ok = isinstance(v, (int, float)) and math.isfinite(v) and v > 0 and (lo is None or v >= lo)
+    if not (ok and (hi is None or v <= hi)):
+        left = f"{lo:g} <= " if lo is not None else "0 < "
+        rng = f"{left}{flag} <= {hi:g}" if hi is not None else (f"{flag} >= {lo:g}" if lo is not None else f"{flag} > 0")
         raise CavityInputError(f"{flag} = {v!r} is out of range: accepted {rng}{' [' + unit + ']' if unit else ''}")
 
 
 def _check_medium_args(args):
     from cavitypde.porous.exact import MAX_D_P, MAX_PRESSURE
 
-    _positive("--d-p", args.d_p, MAX_D_P, "m")
-    _positive("--mu", args.mu, 1.0, "Pa s")
-    _positive("--P0", args.P0, MAX_PRESSURE, "Pa")
-    _positive("--rho-g0", args.rho_g0, 1e4, "kg/m3")
-    if not (isinstance(args.alpha_g, float) and 0 < args.alpha_g < 1):
-        raise CavityInputError(f"--alpha-g = {args.alpha_g!r} is out of range: accepted 0 < --alpha-g < 1")
+    _positive("--d-p", args.d_p, MAX_D_P, "m", lo=MIN_LENGTH)
+    _positive("--mu", args.mu, 1.0, "Pa s", lo=MIN_VISCOSITY)
+    _positive("--P0", args.P0, MAX_PRESSURE, "Pa", lo=MIN_PRESSURE)
+    _positive("--rho-g0", args.rho_g0, 1e4, "kg/m3", lo=MIN_DENSITY)
+    if not (isinstance(args.alpha_g, float) and MIN_ALPHA_G <= args.alpha_g < 1):
+        raise CavityInputError(f"--alpha-g = {args.alpha_g!r} is out of range: accepted {MIN_ALPHA_G:g} <= --alpha-g < 1")
 
 
 def _run_leakoff(args):
@@ -153,11 +164,11 @@ def _run_leakoff(args):
     from cavitypde.porous.radial import MAX_CELLS
 
     args.grading = _grading(args.grading)
-    _positive("--R", args.R, MAX_LENGTH, "m")
-    _positive("--Rm", args.Rm, MAX_LENGTH, "m")
+    _positive("--R", args.R, MAX_LENGTH, "m", lo=MIN_LENGTH)
+    _positive("--Rm", args.Rm, MAX_LENGTH, "m", lo=MIN_LENGTH)
     if not args.Rm > args.R:
         raise CavityInputError(f"--Rm = {args.Rm!r} is out of range: accepted --Rm > --R = {args.R!r} [m]")
-    _positive("--P", args.P, MAX_PRESSURE, "Pa")
+    _positive("--P", args.P, MAX_PRESSURE, "Pa", lo=MIN_PRESSURE)
     _check_medium_args(args)
     if not 2 <= args.cells <= MAX_CELLS:
         raise CavityInputError(f"--cells = {args.cells} is out of range: accepted 2..{MAX_CELLS}")
@@ -382,21 +393,21 @@ def _leakoff2d_geometry(args):
             radius, depth = (float(v) for v in args.circle.split(","))
         except ValueError:
             raise CavityInputError(f"--circle = {args.circle!r}: accepted RADIUS,DEPTH in metres") from None
-        _positive("--circle radius", radius, 1e4, "m")
-        _positive("--circle depth", depth, 1e4, "m")
+        _positive("--circle radius", radius, 1e4, "m", lo=MIN_LENGTH)
+        _positive("--circle depth", depth, 1e4, "m", lo=MIN_LENGTH)
         for flag, v in (("--width", args.width), ("--height", args.height)):
             if v is not None:
-                _positive(flag, v, 1e5, "m")
+                _positive(flag, v, 1e5, "m", lo=MIN_LENGTH)
         return bed2d.circle_geometry(radius, depth, args.width, args.height)
     if args.depth is None:
         raise CavityInputError("--outline needs --depth M (centre depth below the free surface)")
-    _positive("--depth", args.depth, 1e4, "m")
+    _positive("--depth", args.depth, 1e4, "m", lo=MIN_LENGTH)
     pts = read_outline(args.outline)
     ext = float(np.max(np.hypot(pts[:, 0], pts[:, 1])))
     W0, H0 = bed2d.default_bed(args.depth, ext)
     W, H = args.width or W0, args.height or H0
-    _positive("--width", W, 1e5, "m")
-    _positive("--height", H, 1e5, "m")
+    _positive("--width", W, 1e5, "m", lo=MIN_LENGTH)
+    _positive("--height", H, 1e5, "m", lo=MIN_LENGTH)
     return meshes.outline_geometry(pts, args.depth, W, H)
 
 
@@ -431,7 +442,7 @@ def run_leakoff2d(args) -> int:
             raise CavityInputError("leakoff2d --circle/--outline needs --P PA and --d-p M")
         from cavitypde.porous.exact import MAX_PRESSURE, Medium
 
-        _positive("--P", args.P, MAX_PRESSURE, "Pa")
+        _positive("--P", args.P, MAX_PRESSURE, "Pa", lo=MIN_PRESSURE)
         _check_medium_args(args)
         if not 4 <= args.directions <= 4096:
             raise CavityInputError(f"--directions = {args.directions} is out of range: accepted 4..4096")

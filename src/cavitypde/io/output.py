@@ -299,9 +299,16 @@ def merge_entries(folder: str | os.PathLike, entries: Sequence[str], overwrite: 
             raise ValueError(f"entry {e!r} is not a plain name")
     p = check_merge(folder, entries, overwrite, option)
     target = Path(os.path.abspath(p))
-    target.mkdir(parents=True, exist_ok=True)
-    os.chmod(target, os.stat(target).st_mode)  # exists now; keep its mode
-    tmp = _make_tmp(target, MANIFEST.lstrip(".").split(".")[0])
+    created = not target.exists()  # then an interrupted or failed run removes it again (if still empty)
+    try:
+        target.mkdir(parents=True, exist_ok=True)
+        tmp = _make_tmp(target, MANIFEST.lstrip(".").split(".")[0], option)
+    except BaseException:
+        if created:
+            with contextlib.suppress(OSError):
+                target.rmdir()
+        raise
+    ok = False
     try:
         yield tmp
         missing = [e for e in entries if not os.path.lexists(tmp / e)]
@@ -317,8 +324,12 @@ def merge_entries(folder: str | os.PathLike, entries: Sequence[str], overwrite: 
         mf = tmp / MANIFEST
         write_json(mf, {"written_by": label, "entries": installed + previous})
         os.replace(mf, target / MANIFEST)
+        ok = True
     finally:
         _remove(tmp)
+        if created and not ok:
+            with contextlib.suppress(OSError):  # only if nothing else appeared in it meanwhile
+                target.rmdir()
 
 
 # --------------------------------------------------------------------------- writers
