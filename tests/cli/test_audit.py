@@ -223,3 +223,11 @@ def test_numerical_warning_note_on_success(work, capsys, monkeypatch):
     assert main(["cases"]) == 0
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "note: " in err and "overflow encountered" in err, err
+
+
+@pytest.mark.parametrize("workers", ["0", "-1", "65", "100000000"])
+def test_leakoff_map_workers_bounded(work, capsys, monkeypatch, workers):
+    """``--workers 100000000`` started processes until the time-out (a fork bomb)."""
+    monkeypatch.setattr(__import__("cavitypde.porous.leakmap", fromlist=["x"]), "compute_map", _trap)
+    assert main(MAP[:-2] + ["--workers", workers, "--out", "m"]) == 2
+    _one_line(capsys, "workers")

@@ -131,6 +131,9 @@ def _grading(text):
         raise CavityInputError(f"--grading = {text!r}: accepted a ratio in [0.5, 2], 'log' or 'cos'") from None
 
 
+#: most processes ``leakoff-map --workers`` may start
+MAX_WORKERS = 64
+
 #: smallest accepted value of each dimensional input (below it the resolved solvers divide by zero, the
 #: Forchheimer term overflows or the FiPy matrix is exactly singular; found by the input audit)
 MIN_LENGTH = 1e-9     # m: --R, --Rm, --d-p, --circle, --depth, --width, --height
@@ -284,6 +287,8 @@ def run_map_command(args) -> int:
     from cavitypde.progress import Progress
 
     map_grid(args.n_P, args.n_ratio, args.n_dp)  # validates the counts before anything else
+    if args.workers is not None and not 1 <= args.workers <= MAX_WORKERS:  # 1e8 was a fork bomb
+        raise CavityInputError(f"--workers = {args.workers} is out of range: accepted 1..{MAX_WORKERS}")
     out = check_out(args.out, args.overwrite)  # and the folder, before any computation
     t0 = time.time()
     n = args.n_P * args.n_ratio * args.n_dp
