@@ -231,3 +231,11 @@ def test_leakoff_map_workers_bounded(work, capsys, monkeypatch, workers):
     monkeypatch.setattr(__import__("cavitypde.porous.leakmap", fromlist=["x"]), "compute_map", _trap)
     assert main(MAP[:-2] + ["--workers", workers, "--out", "m"]) == 2
     _one_line(capsys, "workers")
+
+
+@pytest.mark.parametrize("rm", ["1e-300", "0", "nan", "1e300"])
+def test_leakoff_map_rm_bounded(work, capsys, monkeypatch, rm):
+    """``leakoff-map --Rm 1e-300`` passed and ended in a NaN Newton failure (exit 3)."""
+    monkeypatch.setattr(__import__("cavitypde.porous.leakmap", fromlist=["x"]), "compute_map", _trap)
+    assert main(MAP + ["--Rm", rm, "--out", "m"]) == 2
+    _one_line(capsys, "--Rm")

@@ -289,6 +289,9 @@ def run_map_command(args) -> int:
     map_grid(args.n_P, args.n_ratio, args.n_dp)  # validates the counts before anything else
     if args.workers is not None and not 1 <= args.workers <= MAX_WORKERS:  # 1e8 was a fork bomb
         raise CavityInputError(f"--workers = {args.workers} is out of range: accepted 1..{MAX_WORKERS}")
+    from cavitypde.porous.exact import MAX_LENGTH
+
+    _positive("--Rm", args.Rm, MAX_LENGTH, "m", lo=MIN_LENGTH)  # 1e-300: NaN in the exact flux, exit 3
     out = check_out(args.out, args.overwrite)  # and the folder, before any computation
     t0 = time.time()
     n = args.n_P * args.n_ratio * args.n_dp
