@@ -239,3 +239,35 @@ def test_leakoff_map_rm_bounded(work, capsys, monkeypatch, rm):
     monkeypatch.setattr(__import__("cavitypde.porous.leakmap", fromlist=["x"]), "compute_map", _trap)
     assert main(MAP + ["--Rm", rm, "--out", "m"]) == 2
     _one_line(capsys, "--Rm")
+
+
+@pytest.fixture(scope="module")
+def ring_vtu(tmp_path_factory):
+    from cavitypde.io.vtk_porous import write_ring_vtu
+    from cavitypde.porous.problem import default_solver
+    from cavitypde.porous.report import leakoff_report
+
+    _, sol = leakoff_report(0.01, 0.05, 2e5, 1e-4, law="darcy", cells=10, solver=default_solver())
+    f = tmp_path_factory.mktemp("vtu") / "ring.vtu"
+    write_ring_vtu(f, sol)
+    return f
+
+
+@pytest.mark.parametrize("kind, needle", [
+    ("proc", "cannot hold"), ("folder", "is a folder"), ("symlink", "symbolic link"), ("exists", "exists"),
+    ("empty", "empty"), ("suffix", "accepted a .png path"),
+])
+def test_show_out_refused_before_render(work, capsys, ring_vtu, kind, needle):
+    """``show --out /proc/x/p.png`` and ``--out FOLDER.png --overwrite`` were internal errors (exit 3)
+    after rendering; ``--out LINK.png --overwrite`` replaced the link."""
+    (work / "d.png").mkdir()
+    (work / "p.png").write_text("user png")
+    os.symlink(work / "d.png", work / "l.png")
+    target = {"proc": "/proc/cavitypde-audit/p.png", "folder": "d.png", "symlink": "l.png", "exists": "p.png",
+              "empty": "", "suffix": "p.txt"}[kind]
+    extra = [] if kind == "exists" else ["--overwrite"]
+    assert main(["show", str(ring_vtu), "--out", target] + extra) == 2
+    line = _one_line(capsys, needle)
+    assert "not a usable path" not in line
+    assert (work / "p.png").read_text() == "user png" and (work / "l.png").is_symlink()
+    assert sorted(p.name for p in work.iterdir()) == ["d.png", "l.png", "mine.txt", "p.png"]

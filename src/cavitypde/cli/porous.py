@@ -255,16 +255,17 @@ def run(name, args):
         if args.info:
             print("\n".join(info(args.file, index=args.index)))
             return 0
-        if not args.out:
+        if args.out is None:
             raise CavityInputError("--out is missing: accepted a .png path (or --info to list the fields)")
-        out = Path(args.out)
-        if out.suffix.lower() != ".png":
-            raise CavityInputError(f"--out {args.out!r}: accepted a .png path")
-        if out.exists() and not args.overwrite:
-            raise CavityInputError(f"--out {args.out!r} exists: accepted a new file, or add --overwrite")
+        from cavitypde.io.output import check_out_file
+
+        out = check_out_file(args.out, args.overwrite, suffix=".png")
         field = args.field or default_field(args.file, index=args.index)
         loaded = load(args.file, field, index=args.index)  # validate before creating anything
-        out.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            out.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise CavityInputError(f"--out {args.out!r}: cannot create its folder: {exc.strerror or exc}") from None
         tmp = out.with_name(f".{out.name}.tmp.png")
         try:
             render(args.file, field, tmp, index=args.index, log=args.log, loaded=loaded)

@@ -45,7 +45,7 @@ import numpy as np
 
 from cavitypde.errors import CavityInputError
 
-__all__ = ["check_out", "atomic_dir", "check_merge", "merge_entries", "read_manifest", "write_json", "write_csv",
+__all__ = ["check_out", "check_out_file", "atomic_dir", "check_merge", "merge_entries", "read_manifest", "write_json", "write_csv",
            "read_csv", "jsonable"]
 
 
@@ -136,6 +136,43 @@ def _probe(folder: Path, option: str, s: str) -> None:
         os.rmdir(tempfile.mkdtemp(prefix=".cavitypde-probe-", dir=folder))
     except OSError as exc:
         _fail(option, s, f"folder {str(folder)!r} cannot hold a new folder: {exc.strerror or exc}")
+
+
+def check_out_file(path: str | os.PathLike, overwrite: bool = False, *, option: str = "--out",
+                   suffix: str | None = None) -> Path:
+    """Validate an output FILE before any work (``show --out PNG``); one-line
+    :class:`~cavitypde.errors.CavityInputError` for ``''``, a wrong suffix, a symbolic link, a folder,
+    an existing file without ``overwrite``, or a parent that cannot hold a new file."""
+    s = os.fspath(path)
+    if not s.strip():
+        _fail(option, s, "empty: accepted a file name")
+    p = Path(s)
+    if suffix is not None and (p.suffix.lower() != suffix or p.name.lower() == suffix):
+        _fail(option, s, f"accepted a {suffix} path")
+    try:
+        if p.is_symlink():
+            _fail(option, s, "is a symbolic link: accepted a plain file")
+        if p.exists() and not p.is_file():
+            _fail(option, s, "is a folder or not a regular file: accepted a file")
+        if p.exists() and not overwrite:
+            _fail(option, s, "exists: accepted a new file, or add --overwrite")
+        anc = Path(os.path.abspath(s)).parent
+        while not anc.exists():
+            if anc.is_symlink():
+                _fail(option, s, f"parent {str(anc)!r} is a broken symbolic link")
+            anc = anc.parent
+        if not anc.is_dir():
+            _fail(option, s, f"parent {str(anc)!r} is a file: accepted a folder path")
+        if not os.access(anc, os.W_OK | os.X_OK):
+            _fail(option, s, f"parent folder {str(anc)!r} is not writable")
+        _probe(anc, option, s)
+    except CavityInputError:
+        raise
+    except OSError as exc:
+        _fail(option, s, f"cannot be inspected: {exc.strerror or exc}")
+    except ValueError as exc:
+        _fail(option, s, f"is not a usable path: {exc}")
+    return p
 
 
 # --------------------------------------------------------------------------- atomic installation
