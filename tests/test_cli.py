@@ -126,7 +126,11 @@ def test_demo_quick_writes_its_entries_and_keeps_the_users(tmp_path, capsys):
     manifest = json.loads((out / ".cavitypde-demo.json").read_text())["entries"]
     assert sorted(p.name for p in out.iterdir()) == sorted(manifest + [".cavitypde-demo.json", "notes.txt"])
     err = capsys.readouterr().err.splitlines()
-    assert [ln.split()[-1] for ln in err] == ["symmetric", "buried", "leakoff", "verification"]  # one line a step
+    from cavitypde.cli.demo import _all_steps
+
+    steps = list(_all_steps())
+    assert {"symmetric", "buried", "leakoff", "fields", "verification"} <= set(steps)
+    assert [ln.split()[-1] for ln in err] == steps  # one line a step, in order
 
 
 def test_demo_refuses_a_foreign_entry_before_computing(tmp_path, capsys):
