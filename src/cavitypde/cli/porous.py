@@ -61,11 +61,15 @@ def add_args(name, p):
                        help="(needs --out) also run the transient filling of the ring from P0 (cavity face held at P) "
                             "for TAU relaxation times alpha_g mu (R_m-R)^2/(K P), written as series.pvd + .vtu")
         p.add_argument("--json", action="store_true", help="print JSON instead of a table")
-        p.add_argument("--out", default=None, metavar="DIR", help="write leakoff.json and ring.vtu into DIR")
+        from cavitypde.cli.common import add_out_args
+
+        add_out_args(p, help="write leakoff.json and ring.vtu into DIR")
     elif name == "leakoff-map":
         from cavitypde.porous.leakmap import DEFAULT_GRID
 
-        p.add_argument("--out", default="out/leakoff-map", metavar="DIR", help="output folder (default out/leakoff-map)")
+        from cavitypde.cli.common import add_out_args
+
+        add_out_args(p, default="out/leakoff-map")
         p.add_argument("--n-P", type=int, default=DEFAULT_GRID["n_P"], help=f"P/P0 points in [1.01, 20] (default {DEFAULT_GRID['n_P']})")
         p.add_argument("--n-ratio", type=int, default=DEFAULT_GRID["n_ratio"], help=f"R_m/R points in [1.05, 50] (default {DEFAULT_GRID['n_ratio']})")
         p.add_argument("--n-dp", type=int, default=DEFAULT_GRID["n_dp"], help=f"d_p points in [50 um, 1 mm] (default {DEFAULT_GRID['n_dp']})")
@@ -75,14 +79,14 @@ def add_args(name, p):
         p.add_argument("--workers", type=int, default=None, help="processes (default: the CPU count)")
         p.add_argument("--no-progress", action="store_true", help="no progress report on stderr")
     elif name == "leakoff-audit":
-        from cavitypde.cli.common import add_set_arg
+        from cavitypde.cli.common import add_out_args, add_set_arg
 
         p.add_argument("case", help="case id (S1-S7) or TOML path")
         add_set_arg(p)
         p.add_argument("--method", default="exact", help="resolved solution at each output time: exact (default) | fipy")
         p.add_argument("--cells", type=int, default=100, help="FiPy cells with --method fipy (default 100)")
         p.add_argument("--every", type=int, default=1, help="use every k-th output time, 1 <= k < n_out (default 1)")
-        p.add_argument("--out", default=None, metavar="DIR", help="output folder (default out/leakoff-audit-CASE)")
+        add_out_args(p, help="output folder (default out/leakoff-audit-CASE)")
         p.add_argument("--json", action="store_true", help="print the summary as JSON")
     elif name == "show":
         p.add_argument("file", help=".vtu, .vtk, .vtp or .pvd file")
@@ -127,21 +131,35 @@ def _grading(text):
         raise CavityInputError(f"--grading = {text!r}: accepted a ratio in [0.5, 2], 'log' or 'cos'") from None
 
 
-def _positive(flag, v, hi=None, unit=""):
-    if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0 and (hi is None or v <= hi)):
-        rng = f"0 < {flag} <= {hi:g}" if hi is not None else f"{flag} > 0"
+#: most processes ``leakoff-map --workers`` may start
+MAX_WORKERS = 64
+
+#: smallest accepted value of each dimensional input (below it the resolved solvers divide by zero, the
+#: Forchheimer term overflows or the FiPy matrix is exactly singular; found by the input audit)
+MIN_LENGTH = 1e-9     # m: --R, --Rm, --d-p, --circle, --depth, --width, --height
+MIN_PRESSURE = 1e-3   # Pa: --P, --P0
+MIN_DENSITY = 1e-9    # kg/m3: --rho-g0
+MIN_VISCOSITY = 1e-9  # Pa s: --mu
+MIN_ALPHA_G = 1e-6    # -: --alpha-g
+
+
+def _positive(flag, v, hi=None, unit="", lo=None):
+    ok = isinstance(v, (int, float)) and math.isfinite(v) and v > 0 and (lo is None or v >= lo)
+    if not (ok and (hi is None or v <= hi)):
+        left = f"{lo:g} <= " if lo is not None else "0 < "
+        rng = f"{left}{flag} <= {hi:g}" if hi is not None else (f"{flag} >= {lo:g}" if lo is not None else f"{flag} > 0")
         raise CavityInputError(f"{flag} = {v!r} is out of range: accepted {rng}{' [' + unit + ']' if unit else ''}")
 
 
 def _check_medium_args(args):
     from cavitypde.porous.exact import MAX_D_P, MAX_PRESSURE
 
-    _positive("--d-p", args.d_p, MAX_D_P, "m")
-    _positive("--mu", args.mu, 1.0, "Pa s")
-    _positive("--P0", args.P0, MAX_PRESSURE, "Pa")
-    _positive("--rho-g0", args.rho_g0, 1e4, "kg/m3")
-    if not (isinstance(args.alpha_g, float) and 0 < args.alpha_g < 1):
-        raise CavityInputError(f"--alpha-g = {args.alpha_g!r} is out of range: accepted 0 < --alpha-g < 1")
+    _positive("--d-p", args.d_p, MAX_D_P, "m", lo=MIN_LENGTH)
+    _positive("--mu", args.mu, 1.0, "Pa s", lo=MIN_VISCOSITY)
+    _positive("--P0", args.P0, MAX_PRESSURE, "Pa", lo=MIN_PRESSURE)
+    _positive("--rho-g0", args.rho_g0, 1e4, "kg/m3", lo=MIN_DENSITY)
+    if not (isinstance(args.alpha_g, float) and MIN_ALPHA_G <= args.alpha_g < 1):
+        raise CavityInputError(f"--alpha-g = {args.alpha_g!r} is out of range: accepted {MIN_ALPHA_G:g} <= --alpha-g < 1")
 
 
 def _run_leakoff(args):
@@ -149,16 +167,20 @@ def _run_leakoff(args):
     from cavitypde.porous.radial import MAX_CELLS
 
     args.grading = _grading(args.grading)
-    _positive("--R", args.R, MAX_LENGTH, "m")
-    _positive("--Rm", args.Rm, MAX_LENGTH, "m")
+    _positive("--R", args.R, MAX_LENGTH, "m", lo=MIN_LENGTH)
+    _positive("--Rm", args.Rm, MAX_LENGTH, "m", lo=MIN_LENGTH)
     if not args.Rm > args.R:
         raise CavityInputError(f"--Rm = {args.Rm!r} is out of range: accepted --Rm > --R = {args.R!r} [m]")
-    _positive("--P", args.P, MAX_PRESSURE, "Pa")
+    _positive("--P", args.P, MAX_PRESSURE, "Pa", lo=MIN_PRESSURE)
     _check_medium_args(args)
     if not 2 <= args.cells <= MAX_CELLS:
         raise CavityInputError(f"--cells = {args.cells} is out of range: accepted 2..{MAX_CELLS}")
+    if args.out is not None:  # '' included: refused by check_out, never silently ignored
+        from cavitypde.io.output import check_out
+
+        check_out(args.out, args.overwrite)
     if args.transient is not None:
-        if not args.out:
+        if args.out is None:
             raise CavityInputError("--transient needs --out DIR (the series is written there)")
         if not (args.transient == args.transient and 0 < args.transient <= 100):
             raise CavityInputError(f"--transient = {args.transient!r} is out of range: accepted 0 < TAU <= 100")
@@ -173,11 +195,11 @@ def _run_leakoff(args):
         print(f"cavitypde leakoff: warning: the resolved leak-off differs from the exact solution by {100 * err:+.2g}% "
               f"({sol.cells} cells, grading {args.grading}): refine --cells"
               + ("" if args.grading == "cos" else " or use --grading cos"), file=sys.stderr)
-    if args.out:
+    if args.out is not None:
         from cavitypde.io.output import atomic_dir, write_json
         from cavitypde.io.vtk_porous import write_ring_vtu
 
-        with atomic_dir(args.out) as tmp:
+        with atomic_dir(args.out, args.overwrite) as tmp:
             if args.transient is not None:
                 rep["transient"] = _transient_series(args, sol, tmp)
             write_json(tmp / "leakoff.json", rep)
@@ -188,7 +210,7 @@ def _run_leakoff(args):
         print(json.dumps(_jsonable(rep), indent=2))
     else:
         _print_table(rep)
-        if args.out:
+        if args.out is not None:
             print(f"wrote {args.out}/leakoff.json and {args.out}/ring.vtu")
     return 0
 
@@ -233,16 +255,17 @@ def run(name, args):
         if args.info:
             print("\n".join(info(args.file, index=args.index)))
             return 0
-        if not args.out:
+        if args.out is None:
             raise CavityInputError("--out is missing: accepted a .png path (or --info to list the fields)")
-        out = Path(args.out)
-        if out.suffix.lower() != ".png":
-            raise CavityInputError(f"--out {args.out!r}: accepted a .png path")
-        if out.exists() and not args.overwrite:
-            raise CavityInputError(f"--out {args.out!r} exists: accepted a new file, or add --overwrite")
+        from cavitypde.io.output import check_out_file
+
+        out = check_out_file(args.out, args.overwrite, suffix=".png")
         field = args.field or default_field(args.file, index=args.index)
         loaded = load(args.file, field, index=args.index)  # validate before creating anything
-        out.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            out.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise CavityInputError(f"--out {args.out!r}: cannot create its folder: {exc.strerror or exc}") from None
         tmp = out.with_name(f".{out.name}.tmp.png")
         try:
             render(args.file, field, tmp, index=args.index, log=args.log, loaded=loaded)
@@ -259,12 +282,18 @@ def run(name, args):
 def run_map_command(args) -> int:
     import numpy as np
 
-    from cavitypde.io.output import atomic_dir, write_csv, write_json
+    from cavitypde.io.output import atomic_dir, check_out, write_csv, write_json
     from cavitypde.plot.leakmap import map_figures
     from cavitypde.porous.leakmap import RANGE, compute_map, map_grid, region_statement
     from cavitypde.progress import Progress
 
     map_grid(args.n_P, args.n_ratio, args.n_dp)  # validates the counts before anything else
+    if args.workers is not None and not 1 <= args.workers <= MAX_WORKERS:  # 1e8 was a fork bomb
+        raise CavityInputError(f"--workers = {args.workers} is out of range: accepted 1..{MAX_WORKERS}")
+    from cavitypde.porous.exact import MAX_LENGTH
+
+    _positive("--Rm", args.Rm, MAX_LENGTH, "m", lo=MIN_LENGTH)  # 1e-300: NaN in the exact flux, exit 3
+    out = check_out(args.out, args.overwrite)  # and the folder, before any computation
     t0 = time.time()
     n = args.n_P * args.n_ratio * args.n_dp
     with Progress(n, "leakoff-map", "point", enabled=not args.no_progress) as bar:
@@ -283,7 +312,7 @@ def run_map_command(args) -> int:
     if args.method == "fipy":
         summary["fipy_vs_exact_max_rel_error"] = {
             k: float(np.max(np.abs(cols[f"fipy_error_{k}"]))) for k in ("ambient", "local")}
-    with atomic_dir(args.out) as tmp:
+    with atomic_dir(out, args.overwrite) as tmp:
         write_csv(tmp / "leakoff_map.csv", cols)
         write_json(tmp / "summary.json", summary)
         map_figures(cols, tmp)
@@ -303,7 +332,7 @@ def run_map_command(args) -> int:
 
 def run_audit_command(args) -> int:
     from cavitypde.cli.common import case_with_overrides
-    from cavitypde.io.output import _jsonable, atomic_dir, write_csv, write_json
+    from cavitypde.io.output import _jsonable, atomic_dir, check_out, write_csv, write_json
     from cavitypde.porous.leakmap import audit, audit_summary
     from cavitypde.progress import Progress
 
@@ -317,6 +346,7 @@ def run_audit_command(args) -> int:
         raise CavityInputError(f"--method = {args.method!r} is unknown: accepted exact | fipy")
     if not 2 <= args.cells <= 1_000_000:
         raise CavityInputError(f"--cells = {args.cells} is out of range: accepted 2..1000000")
+    out = check_out(args.out if args.out is not None else f"out/leakoff-audit-{case.id}", args.overwrite)
     total = 2 * len(range(0, n_out, args.every)) if args.method == "fipy" else 1
     with Progress(total, f"leakoff-audit {case.id}", "solve") as bar:
         cols = audit(case.params, method=args.method, cells=args.cells, every=args.every,
@@ -324,8 +354,7 @@ def run_audit_command(args) -> int:
         bar.update(total)
     summ = {"case": case.id, "leak": case.params.leak, "re_density": case.params.re_density,
             "method": args.method, "points": int(cols["t_star"].size), **audit_summary(cols, case.params)}
-    out = args.out or f"out/leakoff-audit-{case.id}"
-    with atomic_dir(out) as tmp:
+    with atomic_dir(out, args.overwrite) as tmp:
         write_csv(tmp / "audit.csv", cols)
         write_json(tmp / "summary.json", summ)
     if args.json:
@@ -341,7 +370,7 @@ def run_audit_command(args) -> int:
 
 # ----------------------------------------------------------------------------- leakoff2d
 def _leakoff2d_args(p):
-    from cavitypde.cli.common import add_set_arg
+    from cavitypde.cli.common import add_out_args, add_set_arg
 
     p.add_argument("case", nargs="?", default=None, help="buried case id (N1-N25) or TOML path; with --time")
     p.add_argument("--time", type=float, default=None, metavar="TSTAR", help="t* of the per-direction model's state")
@@ -359,7 +388,7 @@ def _leakoff2d_args(p):
     p.add_argument("--resolution", type=int, default=64, help="segments along the cavity outline (default 64)")
     p.add_argument("--directions", type=int, default=32, help="directions of the table in the raw form (default 32)")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
-    p.add_argument("--out", default=None, metavar="DIR", help="write leakoff2d.json, per_direction.csv, VTK and figures")
+    add_out_args(p, help="write leakoff2d.json, per_direction.csv, VTK and figures into DIR")
 
 
 def _leakoff2d_geometry(args):
@@ -373,21 +402,21 @@ def _leakoff2d_geometry(args):
             radius, depth = (float(v) for v in args.circle.split(","))
         except ValueError:
             raise CavityInputError(f"--circle = {args.circle!r}: accepted RADIUS,DEPTH in metres") from None
-        _positive("--circle radius", radius, 1e4, "m")
-        _positive("--circle depth", depth, 1e4, "m")
+        _positive("--circle radius", radius, 1e4, "m", lo=MIN_LENGTH)
+        _positive("--circle depth", depth, 1e4, "m", lo=MIN_LENGTH)
         for flag, v in (("--width", args.width), ("--height", args.height)):
             if v is not None:
-                _positive(flag, v, 1e5, "m")
+                _positive(flag, v, 1e5, "m", lo=MIN_LENGTH)
         return bed2d.circle_geometry(radius, depth, args.width, args.height)
     if args.depth is None:
         raise CavityInputError("--outline needs --depth M (centre depth below the free surface)")
-    _positive("--depth", args.depth, 1e4, "m")
+    _positive("--depth", args.depth, 1e4, "m", lo=MIN_LENGTH)
     pts = read_outline(args.outline)
     ext = float(np.max(np.hypot(pts[:, 0], pts[:, 1])))
     W0, H0 = bed2d.default_bed(args.depth, ext)
     W, H = args.width or W0, args.height or H0
-    _positive("--width", W, 1e5, "m")
-    _positive("--height", H, 1e5, "m")
+    _positive("--width", W, 1e5, "m", lo=MIN_LENGTH)
+    _positive("--height", H, 1e5, "m", lo=MIN_LENGTH)
     return meshes.outline_geometry(pts, args.depth, W, H)
 
 
@@ -399,6 +428,10 @@ def run_leakoff2d(args) -> int:
         raise CavityInputError(f"--law = {args.law!r} is unknown: accepted {' | '.join(LAWS)}")
     if not 8 <= args.resolution <= 4096:
         raise CavityInputError(f"--resolution = {args.resolution} is out of range: accepted 8..4096")
+    if args.out is not None:  # before any computation ('' is refused, not ignored)
+        from cavitypde.io.output import check_out
+
+        check_out(args.out, args.overwrite)
     if args.case is not None:
         from cavitypde.cli.common import case_with_overrides
 
@@ -418,7 +451,7 @@ def run_leakoff2d(args) -> int:
             raise CavityInputError("leakoff2d --circle/--outline needs --P PA and --d-p M")
         from cavitypde.porous.exact import MAX_PRESSURE, Medium
 
-        _positive("--P", args.P, MAX_PRESSURE, "Pa")
+        _positive("--P", args.P, MAX_PRESSURE, "Pa", lo=MIN_PRESSURE)
         _check_medium_args(args)
         if not 4 <= args.directions <= 4096:
             raise CavityInputError(f"--directions = {args.directions} is out of range: accepted 4..4096")
@@ -427,12 +460,12 @@ def run_leakoff2d(args) -> int:
         sol, rep = leakoff2d.raw(geom, args.P, med, args.law, resolution=args.resolution, n_dir=args.directions,
                                  re_density=args.re_density, solver=default_solver())
     sol.raise_for_status("leakoff2d")
-    if args.out:
+    if args.out is not None:
         from cavitypde.io.output import atomic_dir, write_csv, write_json
         from cavitypde.io.vtk_porous import write_bed_vtu
         from cavitypde.plot.bed2d import leakoff_figure, render_field
 
-        with atomic_dir(args.out) as tmp:
+        with atomic_dir(args.out, args.overwrite) as tmp:
             write_json(tmp / "leakoff2d.json", rep)
             write_csv(tmp / "per_direction.csv", rep["table"])
             f, line = write_bed_vtu(tmp, sol)
@@ -461,6 +494,6 @@ def run_leakoff2d(args) -> int:
         for i in range(tab["theta_rad"].size):
             print(f"  {np.degrees(tab['theta_rad'][i]):9.1f}  {tab['u_leak_2d_m_s'][i]:.5g}  "
                   f"{tab['ratio_eq317_to_2d'][i]:10.4g}  {tab['ratio_eq314_equiv_to_2d'][i]:10.4g}")
-        if args.out:
+        if args.out is not None:
             print(f"wrote {args.out}/leakoff2d.json, per_direction.csv, bed.vtu, bed_outline.vtu, *.png")
     return 0

@@ -45,7 +45,7 @@ import numpy as np
 
 from cavitypde.errors import CavityInputError
 
-__all__ = ["check_out", "atomic_dir", "check_merge", "merge_entries", "read_manifest", "write_json", "write_csv",
+__all__ = ["check_out", "check_out_file", "atomic_dir", "check_merge", "merge_entries", "read_manifest", "write_json", "write_csv",
            "read_csv", "jsonable"]
 
 
@@ -125,6 +125,53 @@ def _check_out(s: str, overwrite: bool, option: str, merge: bool) -> Path:
         _fail(option, s, f"parent {str(anc)!r} is a file: accepted a folder path")
     if not os.access(anc, os.W_OK | os.X_OK):
         _fail(option, s, f"parent folder {str(anc)!r} is not writable")
+    _probe(anc, option, s)
+    return p
+
+
+def _probe(folder: Path, option: str, s: str) -> None:
+    """Create and remove an empty folder in ``folder``: ``os.access`` is blind to read-only or virtual
+    file systems (``/proc``, ``/sys``) and says yes to everything for root."""
+    try:
+        os.rmdir(tempfile.mkdtemp(prefix=".cavitypde-probe-", dir=folder))
+    except OSError as exc:
+        _fail(option, s, f"folder {str(folder)!r} cannot hold a new folder: {exc.strerror or exc}")
+
+
+def check_out_file(path: str | os.PathLike, overwrite: bool = False, *, option: str = "--out",
+                   suffix: str | None = None) -> Path:
+    """Validate an output FILE before any work (``show --out PNG``); one-line
+    :class:`~cavitypde.errors.CavityInputError` for ``''``, a wrong suffix, a symbolic link, a folder,
+    an existing file without ``overwrite``, or a parent that cannot hold a new file."""
+    s = os.fspath(path)
+    if not s.strip():
+        _fail(option, s, "empty: accepted a file name")
+    p = Path(s)
+    if suffix is not None and (p.suffix.lower() != suffix or p.name.lower() == suffix):
+        _fail(option, s, f"accepted a {suffix} path")
+    try:
+        if p.is_symlink():
+            _fail(option, s, "is a symbolic link: accepted a plain file")
+        if p.exists() and not p.is_file():
+            _fail(option, s, "is a folder or not a regular file: accepted a file")
+        if p.exists() and not overwrite:
+            _fail(option, s, "exists: accepted a new file, or add --overwrite")
+        anc = Path(os.path.abspath(s)).parent
+        while not anc.exists():
+            if anc.is_symlink():
+                _fail(option, s, f"parent {str(anc)!r} is a broken symbolic link")
+            anc = anc.parent
+        if not anc.is_dir():
+            _fail(option, s, f"parent {str(anc)!r} is a file: accepted a folder path")
+        if not os.access(anc, os.W_OK | os.X_OK):
+            _fail(option, s, f"parent folder {str(anc)!r} is not writable")
+        _probe(anc, option, s)
+    except CavityInputError:
+        raise
+    except OSError as exc:
+        _fail(option, s, f"cannot be inspected: {exc.strerror or exc}")
+    except ValueError as exc:
+        _fail(option, s, f"is not a usable path: {exc}")
     return p
 
 
@@ -209,9 +256,13 @@ def _remove(path: Path) -> None:
             path.unlink()
 
 
-def _make_tmp(parent: Path, name: str) -> Path:
-    parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{name}.tmp-", dir=parent))
+def _make_tmp(parent: Path, name: str, option: str = "--out") -> Path:
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=f".{name}.tmp-", dir=parent))
+    except OSError as exc:  # changed since check_out, or a file system that refuses: one line, exit 2
+        raise CavityInputError(f"{option} {str(parent / name)!r}: cannot create the folder: "
+                               f"{exc.strerror or exc}") from None
     os.chmod(tmp, 0o777 & ~_umask())
     return tmp
 
@@ -225,7 +276,7 @@ def atomic_dir(out: str | os.PathLike, overwrite: bool = False, *, option: str =
     """
     out = check_out(out, overwrite, option=option)
     target = Path(os.path.abspath(out))
-    tmp = _make_tmp(target.parent, target.name)
+    tmp = _make_tmp(target.parent, target.name, option)
     try:
         yield tmp
         _install(tmp, target, overwrite, option)
@@ -285,9 +336,16 @@ def merge_entries(folder: str | os.PathLike, entries: Sequence[str], overwrite: 
             raise ValueError(f"entry {e!r} is not a plain name")
     p = check_merge(folder, entries, overwrite, option)
     target = Path(os.path.abspath(p))
-    target.mkdir(parents=True, exist_ok=True)
-    os.chmod(target, os.stat(target).st_mode)  # exists now; keep its mode
-    tmp = _make_tmp(target, MANIFEST.lstrip(".").split(".")[0])
+    created = not target.exists()  # then an interrupted or failed run removes it again (if still empty)
+    try:
+        target.mkdir(parents=True, exist_ok=True)
+        tmp = _make_tmp(target, MANIFEST.lstrip(".").split(".")[0], option)
+    except BaseException:
+        if created:
+            with contextlib.suppress(OSError):
+                target.rmdir()
+        raise
+    ok = False
     try:
         yield tmp
         missing = [e for e in entries if not os.path.lexists(tmp / e)]
@@ -303,8 +361,12 @@ def merge_entries(folder: str | os.PathLike, entries: Sequence[str], overwrite: 
         mf = tmp / MANIFEST
         write_json(mf, {"written_by": label, "entries": installed + previous})
         os.replace(mf, target / MANIFEST)
+        ok = True
     finally:
         _remove(tmp)
+        if created and not ok:
+            with contextlib.suppress(OSError):  # only if nothing else appeared in it meanwhile
+                target.rmdir()
 
 
 # --------------------------------------------------------------------------- writers
