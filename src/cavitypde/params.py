@@ -76,6 +76,13 @@ ATOL_RANGE = (1e-20, 1e-2)
 MAX_T_END_STAR = 1e3
 #: |P/P0 - 1| threshold of the critical time (paper section 4.1): the estimate t_cr* solves
 #: C_P t*^-2 = threshold, the measured one is the last time |P* - 1| = threshold.
+#: Floors and ceilings that keep every derived quantity representable: the smallest length [m] (a
+#: nanometre), bulk density [kg m^-3], largest viscosity [Pa s] and the smallest time in units of t_c
+#: (t_end_star, t_inj / t_c) accepted.
+MIN_LENGTH = 1e-9
+MIN_DENSITY = 1e-6
+MAX_VISCOSITY = 1e3
+MIN_T_STAR = 1e-9
 CRITICAL_OVERPRESSURE = 0.01
 
 
@@ -176,6 +183,12 @@ class Params:
         for name in pos:
             v = getattr(self, name)
             positive(name, v)
+        # physical floors: below them 1/R0, 1/rho_s and the step sizes under- or overflow downstream
+        require(self.R0 >= MIN_LENGTH, "R0", f">= {MIN_LENGTH:g} m", self.R0)
+        require(self.rho_s >= MIN_DENSITY, "rho_s", f">= {MIN_DENSITY:g} kg/m^3", self.rho_s)
+        require(self.mu_g <= MAX_VISCOSITY, "mu_g", f"0 < mu_g <= {MAX_VISCOSITY:g} Pa s", self.mu_g)
+        require(self.t_end_star >= MIN_T_STAR, "t_end_star", f"{MIN_T_STAR:g} <= t_end_star <= {MAX_T_END_STAR:g} [t_c]",
+                self.t_end_star)
         require(0.0 < self.alpha_g < 1.0, "alpha_g", "0 < alpha_g < 1", self.alpha_g)
         require(1.0 < self.gamma <= 5.0 / 3.0 + 1e-12, "gamma", "1 < gamma <= 5/3", self.gamma)
         if self.R_m0 is None and self.D_b is None:
@@ -194,7 +207,8 @@ class Params:
         if self.geometry == "buried" and self.D_b is None:
             raise CavityInputError("D_b is unset with geometry = buried: accepted D_b > R0 [m]")
         if self.t_inj is not None:
-            require(math.isfinite(self.t_inj) and self.t_inj > 0, "t_inj", "> 0 [s] or unset", self.t_inj)
+            require(math.isfinite(self.t_inj) and self.t_inj >= MIN_T_STAR * self.E_T / self.Q_E, "t_inj",
+                    f">= {MIN_T_STAR:g} t_c [s] or unset", self.t_inj)
         choice("thermo", self.thermo, THERMO_OPTIONS)
         choice("leak", self.leak, LEAK_OPTIONS)
         choice("re_density", self.re_density, RE_DENSITY_OPTIONS)

@@ -22,6 +22,11 @@ from cavitypde.params import Params
     ("rtol", 1e-16, "rtol"),
     ("atol", 1e-300, "atol"),
     ("t_end_star", 1e300, "t_end_star"),    # --t-end 1e300 spent minutes in the event loop
+    ("t_end_star", 1e-300, "t_end_star"),   # step budget spent before an end of 1e-301 s
+    ("t_inj", 1e-300, "t_inj"),             # step budget spent at t = 0
+    ("rho_s", 1e-300, "rho_s"),             # ZeroDivisionError in the radius equation
+    ("R0", 1e-300, "R0"),                   # ZeroDivisionError in ln(R_m/R)
+    ("mu_g", 1e300, "mu_g"),                # Newton of the resolved leak-off did not converge
     ("t_end_star", 1e6, "t_end_star"),
     ("n_out", 10**9, "n_out"),              # MemoryError before
     ("n_dir", 10**6, "n_dir"),
