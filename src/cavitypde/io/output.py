@@ -116,7 +116,13 @@ def _check_out(s: str, overwrite: bool, option: str, merge: bool) -> Path:
             _fail(option, s, "exists and is not empty: accepted a new or empty folder, or add --overwrite")
         if merge and not os.access(p, os.W_OK | os.X_OK):
             _fail(option, s, "is not writable")
-    anc = target.parent
+    _check_parent(target.parent, option, s)
+    return p
+
+
+def _check_parent(anc: Path, option: str, s: str) -> None:
+    """The nearest existing ancestor ``anc`` of an output must be a writable folder that can hold a new
+    entry (one-line error otherwise)."""
     while not anc.exists():
         if anc.is_symlink():  # dangling link on the way
             _fail(option, s, f"parent {str(anc)!r} is a broken symbolic link")
@@ -126,7 +132,6 @@ def _check_out(s: str, overwrite: bool, option: str, merge: bool) -> Path:
     if not os.access(anc, os.W_OK | os.X_OK):
         _fail(option, s, f"parent folder {str(anc)!r} is not writable")
     _probe(anc, option, s)
-    return p
 
 
 def _probe(folder: Path, option: str, s: str) -> None:
@@ -156,16 +161,7 @@ def check_out_file(path: str | os.PathLike, overwrite: bool = False, *, option: 
             _fail(option, s, "is a folder or not a regular file: accepted a file")
         if p.exists() and not overwrite:
             _fail(option, s, "exists: accepted a new file, or add --overwrite")
-        anc = Path(os.path.abspath(s)).parent
-        while not anc.exists():
-            if anc.is_symlink():
-                _fail(option, s, f"parent {str(anc)!r} is a broken symbolic link")
-            anc = anc.parent
-        if not anc.is_dir():
-            _fail(option, s, f"parent {str(anc)!r} is a file: accepted a folder path")
-        if not os.access(anc, os.W_OK | os.X_OK):
-            _fail(option, s, f"parent folder {str(anc)!r} is not writable")
-        _probe(anc, option, s)
+        _check_parent(Path(os.path.abspath(s)).parent, option, s)
     except CavityInputError:
         raise
     except OSError as exc:
