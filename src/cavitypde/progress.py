@@ -111,7 +111,8 @@ class Progress:
         elapsed = time.monotonic() - self._t0
         eta = elapsed * (1.0 - frac) / frac if frac > 0 else float("nan")
         extra = f" {note}" if note else ""
-        eta_s = f", eta {eta:.0f} s" if frac < 1 and eta == eta else ""
+        # an ETA from the first per cent or the first second of work is noise (work is rarely uniform)
+        eta_s = f", eta {eta:.0f} s" if frac < 1 and frac >= 0.01 and elapsed >= 1.0 else ""
         self.stream.write(f"{self.label}: {100 * frac:3.0f}% {self.value:.4g}/{self.total:.4g} {self.unit}"
                           f" ({elapsed:.1f} s{eta_s}){extra}\n")
         self.stream.flush()
