@@ -101,7 +101,7 @@ def verification_step(out: Path, quick: bool = False) -> dict:
     report = {}
     for name, res in validate.verification_suite(["conservation"] if quick else None, progress=not quick).items():
         write_outputs(res, out / "verify" / name)
-        report[name] = {k: res.get(k) for k in ("passed", "metric", "error", "tolerance") if k in res}
+        report[name] = {k: res.get(k) for k in ("passed", "metric", "kind", "error", "tolerance", "reason") if k in res}
     return report
 
 
@@ -162,9 +162,10 @@ def run(name, args):
         print(f"{cid}: R*({r['t_star_end']:.3g}) = {r['R_star_end']:.4f}  peak P* = {r['peak_P_star']:.3f}  "
               f"t_cr* measured {r['t_cr_star_measured']:.3g} / estimate {r['t_cr_star_estimate']:.3g}")
     for vname, r in report.get("verification", {}).items():
-        bound = "required >=" if "order" in str(r.get("metric", "")) else "tolerance"
-        print(f"verify {vname:<14} {'PASS' if r['passed'] else 'FAIL'}  {r.get('metric', 'error')} = {r['error']:.3g} "
-              f"({bound} {r['tolerance']:.3g})")
+        bound = "required >=" if r.get("kind") == "order" else "required <="
+        why = f" -- {r['reason']}" if r.get("reason") else ""
+        print(f"verify {vname:<14} {'PASS' if r['passed'] else 'FAIL'}  {r.get('metric', 'error')}: {r['error']:.3g} "
+              f"({bound} {r['tolerance']:.3g}){why}")
     for key, r in report.get("leakoff", {}).get("map", {}).items():
         print(f"leak-off map {key}: within 5% at {100 * r['fraction_within_5pct']:.0f}% of points, within 20% at "
               f"{100 * r['fraction_within_20pct']:.0f}%")
