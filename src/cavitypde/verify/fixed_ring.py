@@ -59,7 +59,7 @@ import math
 
 import numpy as np
 
-from cavitypde.constants import forchheimer_coefficient, kozeny_carman
+from cavitypde.constants import PAPER, R_G, forchheimer_coefficient, kozeny_carman
 from cavitypde.errors import CavityInputError
 from cavitypde.pic.drag import ergun_beta
 from cavitypde.pic.gas import GasStepper, conserved
@@ -67,7 +67,7 @@ from cavitypde.pic.params import GasParams
 from cavitypde.verify.common import observed_order, record
 
 R, R_M, ALPHA = 0.02, 0.06, 0.4
-MU, P0, RHO0, R_G, GAMMA = 1.81e-5, 1.0e5, 1.18, 287.0, 1.4
+MU, P0, RHO0, GAMMA = PAPER.mu_g, PAPER.P0, PAPER.rho_g0, PAPER.gamma
 T0 = P0 / (RHO0 * R_G)
 RGT = P0 / RHO0
 H_I = GAMMA / (GAMMA - 1.0) * RGT

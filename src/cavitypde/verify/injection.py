@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from cavitypde.constants import PAPER, R_G
 from cavitypde.errors import CavityInputError
 from cavitypde.pic.gas import GasStepper, conserved, solve
 from cavitypde.pic.params import GasParams
@@ -39,15 +40,15 @@ def run(cells=None, cfl=None):
     X, Y = np.meshgrid(pr.x_centres(), pr.y_centres(), indexing="ij")
     alpha = np.where(np.hypot(X - pr.x_I, Y - pr.y_I) < 0.032, 0.4, 1.0)
     W = np.zeros((4, n, n))
-    W[0], W[3] = 1.18, 1.0e5
+    W[0], W[3] = PAPER.rho_g0, PAPER.P0
     st = GasStepper(pr, alpha_g=alpha)
     m0, e0 = st.totals(conserved(W, alpha, pr.gamma))
     times = np.linspace(0.0, T_END, 11)
     res = solve(budget(pr, W, T_END, alpha_g=alpha), W, T_END, alpha_g=alpha, t_eval=times)
     tin = np.minimum(res.t, T_INJ)
     e_ex = e0 + Q_E * tin
-    T0 = 1.0e5 / (1.18 * 287.0)
-    h_I = 1.4 / (1.4 - 1.0) * 287.0 * T0                 # J/kg, section 2.2
+    T0 = PAPER.P0 / (PAPER.rho_g0 * R_G)
+    h_I = PAPER.gamma / (PAPER.gamma - 1.0) * R_G * T0                 # J/kg, section 2.2
     m_ex = m0 + Q_E * tin / h_I
     em = np.abs(res.mass - m_ex) / m_ex
     ee = np.abs(res.energy - e_ex) / e_ex

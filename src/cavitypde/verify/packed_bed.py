@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from cavitypde.constants import PAPER, R_G
 from cavitypde.errors import CavityInputError
 from cavitypde.pic.drag import blend_weight, blended_beta, ergun_beta, gas_drag_callback
 from cavitypde.pic.gas import solve
@@ -49,15 +50,15 @@ from cavitypde.verify.common import budget, record
 TOL = 0.02
 ALPHA = 0.4
 D_P = 1.0e-3
-MU = 1.81e-5
+MU = PAPER.mu_g
 P_IN, P_OUT = 1.02e5, 1.0e5
 P_IN_HIGH = 1.5e5
 SPREAD_MAX, SPREAD_MAX_HIGH = 1e-3, 2e-2
-T0 = 1.0e5 / (1.18 * 287.0)
+T0 = PAPER.P0 / (PAPER.rho_g0 * R_G)
 T_END = 0.03
 
 
-def ergun_drop(p_a, G, T, length, R_g=287.0, alpha=ALPHA, d_p=D_P, mu=MU):
+def ergun_drop(p_a, G, T, length, R_g=R_G, alpha=ALPHA, d_p=D_P, mu=MU):
     """Pressure drop [Pa] over ``length`` [m] from Ergun with an isothermal ideal gas."""
     A = 150.0 * mu * (1 - alpha) ** 2 / (alpha**3 * d_p**2)
     B = 1.75 * (1 - alpha) / (alpha**3 * d_p)
@@ -71,7 +72,7 @@ def ergun_drop_incompressible(rho, G, length, alpha=ALPHA, d_p=D_P, mu=MU):
     return (A * G + B * G * G) * length / rho
 
 
-def initial_guess(x, p_in, R_g=287.0, gamma=1.4):
+def initial_guess(x, p_in, R_g=R_G, gamma=PAPER.gamma):
     """A start near the steady state, (4, n, 1): the flow of the compressible Ergun law between the
     two far-field pressures (mass flux G0 from P_in^2 - P_out^2 = 2 R_g T (A G0 + B G0^2) L_bed, the
     open ends' losses ignored), the isothermal P profile through the bed, and the temperature the gas
@@ -96,10 +97,10 @@ def initial_guess(x, p_in, R_g=287.0, gamma=1.4):
 def bed_run(n, law=blended_beta, cfl=0.5, p_in=P_IN, t_end=T_END):
     """The packed bed on n cells with drag law ``law`` and inlet far-field pressure ``p_in`` [Pa];
     returns (error, details, profile, result)."""
-    R_g = 287.0
+    R_g = R_G
     pr = GasParams(nx=n, ny=1, lx=1.0, ly=1.0 / n, bc=("open", "open", "symmetry", "symmetry"),
                    p_far=(p_in, P_OUT, P_OUT, P_OUT),
-                   rho_far=(p_in / (R_g * T0), P_OUT / (R_g * T0), 1.18, 1.18), R_g=R_g, cfl=cfl)
+                   rho_far=(p_in / (R_g * T0), P_OUT / (R_g * T0), PAPER.rho_g0, PAPER.rho_g0), R_g=R_g, cfl=cfl)
     x = pr.x_centres()
     bed = (x > 0.25) & (x < 0.75)
     alpha = np.where(bed, ALPHA, 1.0)[:, None]

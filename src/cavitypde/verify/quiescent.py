@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from cavitypde.constants import PAPER, R_G
 from cavitypde.errors import CavityInputError
 from cavitypde.pic.gas import GasStepper, conserved, solve_steps
 from cavitypde.pic.params import GasParams
@@ -34,7 +35,7 @@ def run(cells=None, cfl=None, n_steps=N_STEPS):
     r = np.hypot(X - L / 2, Y - L / 2)
     alpha = np.where(r < 0.032, 0.4, 1.0)
     W = np.zeros((4, n, n))
-    W[0], W[3] = 1.18, 1.0e5
+    W[0], W[3] = PAPER.rho_g0, PAPER.P0
     dt = GasStepper(pr, alpha_g=alpha).max_dt(conserved(W, alpha, pr.gamma))
     U, st = solve_steps(pr, W, n_steps, dt, alpha_g=alpha)
     Wf = st.primitive(U)
