@@ -10,6 +10,7 @@ import pytest
 import cavitypde.cli.cases as cases_cmd
 from cavitypde import progress
 from cavitypde.cli.main import main
+import cavitypde.cli.main as main_module
 from cavitypde.errors import SolverFailure
 
 
@@ -112,3 +113,23 @@ def test_signals_during_run(tmp_path):
         assert all(ln.startswith("S1 ") for ln in lines[:-1]), stderr  # progress lines, then one error line
         assert sorted(p.name for p in d.iterdir()) == ["mine.txt"]
         assert (d / "mine.txt").read_text() == "user data"
+
+
+@pytest.mark.parametrize("sig, code, word", [(signal.SIGTERM, 143, "terminated"), (signal.SIGINT, 130, "interrupted")])
+def test_signal_swallowed_by_a_library_still_ends_as_the_signal(monkeypatch, capsys, sig, code, word):
+    """FiPy catches the exception a signal raises in its lazy evaluation and fails later with an
+    IndexError (seen once in 20 SIGTERMs of a transient run): the command still ends as the signal."""
+    def library_that_swallows(name, args):
+        try:
+            os.kill(os.getpid(), sig)
+            for _ in range(10**6):  # the handler raises at the next bytecode
+                pass
+        except BaseException:  # noqa: BLE001 - what the library does
+            pass
+        raise IndexError("too many indices for array: array is 0-dimensional, but 1 were indexed")
+
+    monkeypatch.setattr(cases_cmd, "run", library_that_swallows)
+    assert main(["cases"]) == code
+    err = capsys.readouterr().err
+    assert err == f"cavitypde cases: {word}\n", err
+    assert signal.getsignal(signal.SIGTERM) is not main_module._raise_terminated

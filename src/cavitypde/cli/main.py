@@ -90,22 +90,56 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict]:
     return parser, table
 
 
+#: Signals received while the command ran (a library may catch the exception a signal raises and fail
+#: later with another one: the command then still ends as interrupted/terminated, not internal error).
+_RECEIVED: list[int] = []
+
+
 def _raise_terminated(signum, frame):
+    _RECEIVED.append(signal.SIGTERM)
     raise Terminated()
+
+
+def _raise_interrupt(signum, frame):
+    _RECEIVED.append(signal.SIGINT)
+    raise KeyboardInterrupt()
 
 
 @contextlib.contextmanager
 def _sigterm_raises():
-    """SIGTERM -> :class:`Terminated` in the main thread while the command runs (restored after)."""
+    """SIGTERM -> :class:`Terminated` and SIGINT -> KeyboardInterrupt in the main thread while the
+    command runs, both recorded in :data:`_RECEIVED` (handlers restored after)."""
+    _RECEIVED.clear()
     try:
         old = signal.signal(signal.SIGTERM, _raise_terminated)
     except (ValueError, OSError):  # not the main thread: leave signals alone
         yield
         return
+    old_int = signal.getsignal(signal.SIGINT)
+    if old_int is signal.default_int_handler:
+        signal.signal(signal.SIGINT, _raise_interrupt)
     try:
         yield
     finally:
         signal.signal(signal.SIGTERM, old)
+        if old_int is signal.default_int_handler:
+            signal.signal(signal.SIGINT, old_int)
+
+
+def _signal_exit(cmd: str, exc: BaseException) -> int | None:
+    """Exit status of a command that failed after a signal arrived (one line said), else None: a
+    library that swallowed the signal's exception and failed with another still ends as 130/143."""
+    chain, e = [], exc
+    while e is not None and len(chain) < 20:
+        chain.append(e)
+        e = e.__context__ or e.__cause__
+    if signal.SIGTERM in _RECEIVED or any(isinstance(c, Terminated) for c in chain):
+        _say(cmd, "terminated")
+        return EXIT_SIGTERM
+    if signal.SIGINT in _RECEIVED or any(isinstance(c, KeyboardInterrupt) for c in chain):
+        _say(cmd, "interrupted")
+        return EXIT_SIGINT
+    return None
 
 
 def _one_line(exc: BaseException) -> str:
@@ -202,6 +236,17 @@ def _dispatch(table, cmd, args) -> int:
             devnull = os.open(os.devnull, os.O_WRONLY)
             os.dup2(devnull, sys.stdout.fileno())
         return EXIT_OK
+    except BaseException as exc:  # noqa: BLE001 - classified below; a signal comes first
+        code = _signal_exit(cmd, exc)
+        if code is not None:
+            return code
+        return _other_failure(cmd, exc)
+
+
+def _other_failure(cmd, exc) -> int:
+    """One line and the exit status of an exception that is not an input error, solver failure or signal."""
+    try:
+        raise exc
     except MemoryError:
         _say(cmd, "error: out of memory for the requested sizes (reduce n_out, n_dir, --cells or the grid)")
         return EXIT_INPUT
