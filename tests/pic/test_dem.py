@@ -7,42 +7,14 @@ import pytest
 from scipy.integrate import quad
 
 from cavitypde.errors import CavityInputError
-from cavitypde.pic.dem import (DEM, DEMParams, NeighbourList, contact_forces, contact_time,
+from cavitypde.pic.dem import (DEM, DEMParams, NeighbourList, contact_forces,
                                damping_from_restitution, damping_ratio, restitution_from_damping,
                                stiffness_from_overlap)
 from cavitypde.pic.parcels import Parcels
+from cavitypde.verify.particles import head_on_collision
 
 R = 1e-3
 KN = 1e4
-
-
-def _pair(e, spc, shift=0.0, mu=0.0):
-    """Two equal parcels approaching head-on at 1 m/s relative speed, ``shift`` of a sub-step apart
-    from touching (sets the phase of the contact against the sub-steps)."""
-    p = Parcels.from_radii([[0.0, 0.0], [2 * R, 0.0]], R, 1.0, v=[[0.5, 0.0], [-0.5, 0.0]])
-    d = DEM(DEMParams(kn=KN, restitution=e, mu=mu, steps_per_contact=spc), p)
-    h = d.dt_max()
-    p.x[1, 0] += (shift + 1e-3) * h
-    return p, d, h
-
-
-def _collide(e, spc, shift):
-    """Run through the collision; returns (restitution, contact duration / t_c, KE ratio)."""
-    p, d, h = _pair(e, spc, shift)
-    ke0 = p.kinetic_energy()
-    t, ov_prev, t_in, t_out = 0.0, 2 * R - (p.x[1, 0] - p.x[0, 0]), None, None
-    for _ in range(4 * spc):
-        d.substep(h)
-        ov = 2 * R - (p.x[1, 0] - p.x[0, 0])
-        if ov_prev <= 0 < ov:
-            t_in = t + h * ov_prev / (ov_prev - ov)        # linear interpolation of the zero crossing
-        if ov_prev > 0 >= ov:
-            t_out = t + h * ov_prev / (ov_prev - ov)
-        t += h
-        ov_prev = ov
-    m = 0.5 * p.M[0]
-    tc = float(contact_time(KN, m, damping_from_restitution(KN, m, e)))
-    return (p.v[1, 0] - p.v[0, 0]) / 1.0, (t_out - t_in) / tc, p.kinetic_energy() / ke0
 
 
 def test_damping_helpers_invert_and_validate():
@@ -82,13 +54,13 @@ def test_head_on_restitution_and_contact_time(e):
     second order, measured worst 5.0 %, 1.0 %, 0.12 % at t_c/20 for e = 0.1, 0.5, 0.9); duration
     within 2 %."""
     for shift in np.linspace(0.0, 1.0, 9)[:-1]:
-        e_num, dur, _ = _collide(e, 50, shift)
+        e_num, dur, _ = head_on_collision(e, 50, shift)
         assert abs(e_num / e - 1) < 0.01, (shift, e_num)
         assert abs(dur - 1) < 0.02, (shift, dur)
 
 
 def test_restitution_error_is_second_order():
-    errs = [abs(_collide(0.1, n, 0.8)[0] / 0.1 - 1) for n in (20, 40, 80)]
+    errs = [abs(head_on_collision(0.1, n, 0.8)[0] / 0.1 - 1) for n in (20, 40, 80)]
     order = math.log(errs[0] / errs[2], 2) / 2
     assert order >= 1.8, errs
 
@@ -96,7 +68,7 @@ def test_restitution_error_is_second_order():
 def test_elastic_collision_conserves_energy():
     """e = 1: kinetic energy conserved to 1e-6 at t_c/100 (error second order: 2.6e-5 at t_c/20)."""
     for shift in np.linspace(0.0, 1.0, 5)[:-1]:
-        _, _, ke = _collide(1.0, 100, shift)
+        _, _, ke = head_on_collision(1.0, 100, shift)
         assert abs(ke - 1) < 1e-6, shift
 
 

@@ -32,7 +32,10 @@ from cavitypde.verify.common import record
 R, KN = 1e-3, 1e4
 
 
-def _collide(e, spc, shift):
+def head_on_collision(e, spc, shift):
+    """Two equal parcels meeting head-on at 1 m/s relative speed with restitution ``e``, ``spc`` DEM
+    sub-steps per contact and first touching ``shift`` of a sub-step late (the contact's phase against
+    the sub-steps); returns (numerical restitution [-], contact duration / t_c [-], KE after / before [-])."""
     p = Parcels.from_radii([[0.0, 0.0], [2 * R, 0.0]], R, 1.0, v=[[0.5, 0.0], [-0.5, 0.0]])
     d = DEM(DEMParams(kn=KN, restitution=e, mu=0.0, steps_per_contact=spc), p)
     h = d.dt_max()
@@ -62,14 +65,14 @@ def run_collision(cells=None, cfl=None):
     for e in (0.1, 0.5, 0.9):
         es, ts = [], []
         for s in shifts:
-            en, dur, _ = _collide(e, spc, s)
+            en, dur, _ = head_on_collision(e, spc, s)
             es.append(en / e - 1)
             ts.append(dur - 1)
         prof[f"rel_err_e{e}"] = np.array(es)
         prof[f"rel_err_tc_e{e}"] = np.array(ts)
         worst_e = max(worst_e, float(np.abs(es).max()))
         worst_t = max(worst_t, float(np.abs(ts).max()))
-    ke = max(abs(_collide(1.0, max(spc, 100), s)[2] - 1) for s in shifts[::2])
+    ke = max(abs(head_on_collision(1.0, max(spc, 100), s)[2] - 1) for s in shifts[::2])
     ok = worst_e <= 0.01 and worst_t <= 0.02 and ke <= 1e-6
     why = "; ".join(t for c, t in ((worst_e <= 0.01, f"restitution error {worst_e:.3g} > 0.01"),
                                    (worst_t <= 0.02, f"contact-time error {worst_t:.3g} > 0.02"),
