@@ -58,8 +58,64 @@ from cavitypde.pic.dem import DEM
 from cavitypde.pic.gas import GasHistory, GasStepper, conserved
 from cavitypde.pic.mapping import (Grid, deposit, gas_fraction, interpolate,  # noqa: F401
                                    pressure_gradient, stencil)
+from cavitypde.pic.parcels import ALPHA_D
 
-__all__ = ["drag_exchange", "CoupledStepper", "PicResult", "solve"]
+__all__ = ["drag_exchange", "edge_beta", "CoupledStepper", "PicResult", "solve", "COUPLED_SCHEME",
+           "EDGE_DRAGS"]
+
+#: the coupled stepper's treatment of alpha_g edges (docs/pic.md, "Edges of a parcel bed")
+COUPLED_SCHEME = {"porosity_jump": "steady", "drag_scheme": "balanced", "edge_drag": "series"}
+EDGE_DRAGS = ("series", "local")
+
+
+def _neighbourhood(a, bc, fn):
+    """``fn`` (np.maximum or np.minimum) of ``a`` (nx, ny) over each cell's 3 x 3 neighbourhood
+    (periodic sides wrap, other sides see only the interior)."""
+    out = a.copy()
+    for axis in (0, 1):
+        per = bc[2 * axis] == "periodic"
+        src = out.copy()
+        n = a.shape[axis]
+        if n == 1:
+            continue
+        lo = np.take(src, np.r_[n - 1, 0:n - 1] if per else np.r_[0, 0:n - 1], axis=axis)
+        hi = np.take(src, np.r_[1:n, 0] if per else np.r_[1:n, n - 1], axis=axis)
+        out = fn(out, fn(lo, hi))
+    return out
+
+
+def edge_beta(beta, alpha, a_s, rho, slip, d_p, mu, alpha_pack, bc):
+    r"""Drag coefficient [kg m^-3 s^-1] of the cells at the edge of a packed region (``series``).
+
+    A parcel bed's sharp edge reaches the grid smeared by the kernel over ~3 cells (deposited solid
+    fractions about a_p, 5/6 a_p, 1/6 a_p, 0 across a straight edge, a_p = 1 - alpha_pack), and the
+    Ergun resistance per superficial velocity, beta/alpha^2 ~ a_s^2/(1 - a_s)^3, is convex in a_s:
+    the smeared edge is too permeable (a cell at half the packed solid has ~1/10 of the resistance
+    of the half cell of packed bed it stands for).  In an edge cell the solids are read as packed
+    bed over the fraction f = a_s/a_p of the cell, in series with free gas (as the cut cells of the
+    gas-only fixed ring, ``verify/fixed_ring.py``): the pressure gradient per superficial velocity
+    U = alpha |u - u_p| is f times the packed bed's,
+
+        beta_series = f (alpha/alpha_pack)^2 beta(alpha_pack, rho, U/alpha_pack),
+
+    and the cell takes max(beta_local, beta_series).  A cell is an edge cell when 0 < a_s < a_p and
+    its 3 x 3 neighbourhood straddles half the packed fraction (max >= a_p/2 > min): the noise of a
+    packed interior (all >= a_p/2) and a dilute cloud of parcels (all < a_p/2) keep the local law,
+    for which it is right.  ``beta`` (nx, ny) is the local law's value, returned unchanged elsewhere.
+    """
+    a_p = 1.0 - alpha_pack
+    half = 0.5 * a_p
+    edge = (a_s > 0) & (a_s < a_p)
+    if not np.any(edge):
+        return beta
+    edge &= (_neighbourhood(a_s, bc, np.maximum) >= half) & (_neighbourhood(a_s, bc, np.minimum) < half)
+    if not np.any(edge):
+        return beta
+    U = alpha[edge] * slip[edge]
+    bp = drag_law.blended_beta(alpha_pack, rho[edge], U / alpha_pack, d_p, mu)
+    out = beta.copy()
+    out[edge] = np.maximum(beta[edge], (a_s[edge] / a_p) * (alpha[edge] / alpha_pack) ** 2 * bp)
+    return out
 
 
 def drag_exchange(k, rate_p, idx, u_cells, v, m_cells, K_cells, dt, a_rel=None, two_way=True):
@@ -166,13 +222,34 @@ class CoupledStepper:
     parcel_walls : list of (axis, position [m], sign), optional
         Further plane walls that only the parcels see (e.g. a gas distributor: the gas flows
         through, the parcels rest on it); the sides of kind ``wall``/``symmetry`` are walls anyway.
+    porosity_jump, drag_scheme : str, optional
+        The gas's treatment of alpha_g edges (:class:`cavitypde.pic.params.GasParams`), replacing the
+        fields of ``gas``; default :data:`COUPLED_SCHEME` (``steady``, ``balanced``; docs/pic.md).
+        With ``steady`` the steady-jump momentum source of the gas is given back to the parcels of
+        the face's cells (momentum exact to round-off).
+    edge_drag : str, optional
+        Drag of the partly filled cells at the edge of a packed region: ``series`` (default) or
+        ``local`` (the cell law at the deposited alpha_g everywhere); see :func:`edge_beta`.
+    alpha_pack : float
+        Gas fraction of the packed bed for ``edge_drag = "series"`` (default 1 - ALPHA_D = 0.4).
 
     With ``ParcelParams.two_way = False`` the gas sees neither the drag nor the parcels' volume
     (alpha_g = 1 for the gas); the drag law still uses the local deposited alpha_g.
     """
 
     def __init__(self, gas, parcel_params, dem_params, parcels, W0, parcel_cfl=0.25, fixed=False,
-                 parcel_walls=()):
+                 parcel_walls=(), *, porosity_jump=None, drag_scheme=None, edge_drag=None,
+                 alpha_pack=1.0 - ALPHA_D):
+        from dataclasses import replace
+
+        pj = COUPLED_SCHEME["porosity_jump"] if porosity_jump is None else porosity_jump
+        ds = COUPLED_SCHEME["drag_scheme"] if drag_scheme is None else drag_scheme
+        ed = COUPLED_SCHEME["edge_drag"] if edge_drag is None else edge_drag
+        require(ed in EDGE_DRAGS, "edge_drag", "one of " + ", ".join(EDGE_DRAGS), ed)
+        require(isinstance(alpha_pack, (int, float)) and 0.0 < alpha_pack < 1.0, "alpha_pack",
+                "0 < alpha_pack < 1", alpha_pack)
+        gas = replace(gas, porosity_jump=pj, drag_scheme=ds)      # validated by GasParams
+        self.edge_drag, self.alpha_pack = ed, float(alpha_pack)
         self.gp, self.pp, self.dp = gas, parcel_params, dem_params
         self.p = parcels
         if abs(parcels.rho_p - parcel_params.rho_p) > 1e-12 * parcel_params.rho_p:
@@ -196,6 +273,7 @@ class CoupledStepper:
         self.n_alpha_clip = 0
         alpha, up = self._deposit()
         self.gas = GasStepper(gas, alpha_g=self._gas_alpha(alpha), u_p=up)
+        self.gas.solid_jump_force = True
         self.U = conserved(W0, self.gas.alpha, gas.gamma)
         nc = gas.nx * gas.ny
         self.a_gas = np.zeros((2, nc))                 # non-drag gas acceleration, previous step
@@ -204,6 +282,7 @@ class CoupledStepper:
         self.F_pressure = np.zeros((parcels.n, 2))     # pressure force, previous step [N]
         self.n_substeps = 0
         self.t = 0.0
+        self._init_budget()
 
     # ------------------------------------------------------------------ pieces
     def _deposit(self):
@@ -263,12 +342,15 @@ class CoupledStepper:
         Vc = g.cell_volume
         f_d = q_d = None
         J = np.zeros((n, 2))
+        Jp = None
+        a_s = self._a_s
         if n:
             # the cell drag law at the cell's alpha_g, density and slip against the mean solid
             # velocity u_p, shared among the parcels by their deposited volume
             slip = np.hypot(W[1] - up[0], W[2] - up[1])
             beta = drag_law.blended_beta(alpha, W[0], slip, pp.d_p, pp.mu_g)
-            a_s = self._a_s
+            if self.edge_drag == "series":
+                beta = edge_beta(beta, alpha, a_s, W[0], slip, pp.d_p, pp.mu_g, self.alpha_pack, gp.bc)
             per = np.where(a_s > 0, beta / np.where(a_s > 0, a_s, 1.0), 0.0).ravel()   # [kg m^-3 s^-1]
             k = wt * p.V[:, None] * per[idx]                    # pair drag per slip [kg/s]
             fl = idx.ravel()
@@ -303,11 +385,19 @@ class CoupledStepper:
         if f_d is not None:
             dm = dm - f_d
         self.a_gas = (dm / Un[0]).reshape(2, -1)
+        u_mean = 0.5 * (W[1:3] + self.gas.primitive(Un)[1:3]).reshape(2, -1)
         self.U = Un
+        v_step = p.v.copy()                          # mean parcel velocity over the step
         if n and not self.fixed:
             gradP = pressure_gradient(self.gas.P_step, g)
             Fp = -p.V[:, None] * interpolate(gradP, p.x, g, self._st) if pp.pressure_force else \
                 np.zeros((n, 2))
+            E = self.gas.E_step if pp.two_way else None
+            if E is not None:
+                # the steady-jump source of the gas, given back to the solids of the face's cells
+                # by their deposited volume (gas._solid_side): sum over the parcels = -sum(E V_cell)
+                perE = np.where(a_s > 0, 1.0 / np.where(a_s > 0, a_s, 1.0), 0.0)
+                Fp = Fp - p.V[:, None] * interpolate(E * perE, p.x, g, self._st)
             force = Fp + J / dt
             h = self.dem.dt_max()
             ns = max(1, math.ceil(dt / h - 1e-9))
@@ -319,19 +409,102 @@ class CoupledStepper:
 
             hs = dt / ns
             Fc = np.zeros((n, 2))
+            vsum = np.zeros((n, 2))
             for _ in range(ns):
+                v0 = p.v.copy()
                 self.dem.substep(hs, force, pp.gravity)
+                vsum += v0 + p.v
                 Fc += self.dem.F
+            # the trapezoidal mean velocity of the Verlet sub-steps: the work of a constant force F
+            # over the step is exactly F . v_step dt
+            v_step = vsum / (2.0 * ns)
             self.n_substeps += ns
             self.F_contact = Fc / ns
             self.F_pressure = Fp
+            self._bud["pressure_work"] += float(np.sum(Fp * v_step)) * dt
+            self._bud["gravity_work"] += float(np.sum(p.M[:, None] * np.asarray(pp.gravity) * v_step)) * dt
+            if Jp is not None and pp.two_way:
+                # exact energy exchange of the drag: the gas gave -J . v_bar with the predicted
+                # mean velocity v + J/(2M); the parcels received J . v_step
+                dv = v_step - vbar
+                corr = -np.bincount(fl, np.einsum("pkd,pd->pk", Jp, dv).ravel(), nc)
+                self.U[3] += corr.reshape(gp.nx, gp.ny) / Vc
+                self._bud["drag_energy_correction"] += float(np.sum(corr))
             if not (np.all(np.isfinite(p.x)) and np.all(np.isfinite(p.v))):
                 bad = ~np.all(np.isfinite(p.v), axis=1) | ~np.all(np.isfinite(p.x), axis=1)
                 j = int(np.argwhere(bad)[0, 0])
                 return f"parcel {j}"
+        if Jp is not None:
+            # drag dissipation (information): work of the gas on the pairs less that on the parcels
+            rel = np.moveaxis(u_mean[:, idx], 0, -1) - v_step[:, None, :]
+            self._bud["drag_heat"] += float(np.sum(Jp * rel))
+        if n and not self.fixed:
             self._remove_outside()
         self.t += dt
         return None
+
+    # ------------------------------------------------------------------ budget
+    def _init_budget(self):
+        self._bud = {k: 0.0 for k in ("pressure_work", "gravity_work", "drag_energy_correction",
+                                      "drag_heat", "removed_parcel_energy")}
+        self._start = self._state_totals()
+
+    def _state_totals(self):
+        a = self.grid.dx * self.grid.dy * self.grid.depth
+        elastic = self.dem.elastic_energy() if hasattr(self.dem, "elastic_energy") else math.nan
+        dissipated = getattr(self.dem, "dissipated", math.nan)
+        return {"gas_mass": float(self.U[0].sum() * a), "gas_energy": float(self.U[3].sum() * a),
+                "parcel_kinetic": self.p.kinetic_energy(), "parcel_mass": float(self.p.M.sum()),
+                "contact_elastic": float(elastic), "contact_dissipated": float(dissipated),
+                "removed_parcel_mass": float(self.p.removed_mass)}
+
+    def budget(self):
+        """Mass and energy budget of the run since the stepper was built, in the whole Hele-Shaw
+        width d (like :meth:`totals`): kg and J (dict of floats).
+
+        State: ``gas_mass``, ``gas_energy`` (internal + kinetic), ``parcel_mass``,
+        ``parcel_kinetic`` (translation + rotation), ``contact_elastic`` (stored spring energy,
+        ``DEM.elastic_energy()``); counters since the start: ``injected_mass``,
+        ``injected_energy``, ``outflow_mass``, ``outflow_energy`` (enthalpy + kinetic flux through
+        the open sides: the work against P0 is in it), ``contact_dissipated`` (``DEM.dissipated``),
+        ``removed_parcel_mass``, ``removed_parcel_energy`` (kinetic energy of the parcels removed at
+        open sides), ``floor_mass``, ``floor_energy`` (added by the gas's positivity floors, 0
+        unless counted in the result), ``gravity_work``; information: ``drag_heat`` (the drag
+        dissipation, inside gas_energy), ``pressure_work`` (work of the pressure force on the
+        parcels), ``exchange_energy`` (energy the gas received from the particle phase).
+        Residuals (``*_0`` the values at the start):
+
+            mass_residual = gas_mass - gas_mass_0 - injected_mass + outflow_mass - floor_mass
+            parcel_mass_residual = parcel_mass + removed_parcel_mass - parcel_mass_0
+            energy_residual = injected_energy + floor_energy + gravity_work
+                - (delta gas_energy + delta parcel_kinetic + delta contact_elastic)
+                - contact_dissipated - outflow_energy - removed_parcel_energy
+
+        The mass residuals are round-off; the energy residual is the discretisation error of the
+        pressure coupling (docs/pic.md, "Budgets").
+        """
+        s0, s1 = self._start, self._state_totals()
+        d = self.grid.depth
+        gb = self.gas.budget
+        b = {k: v * d for k, v in gb.items()}
+        b["exchange_energy"] += self._bud["drag_energy_correction"]
+        out = {"gas_mass": s1["gas_mass"], "gas_energy": s1["gas_energy"],
+               "parcel_mass": s1["parcel_mass"], "parcel_kinetic": s1["parcel_kinetic"],
+               "contact_elastic": s1["contact_elastic"],
+               "contact_dissipated": s1["contact_dissipated"] - s0["contact_dissipated"],
+               "removed_parcel_mass": s1["removed_parcel_mass"] - s0["removed_parcel_mass"],
+               **b, **{k: v for k, v in self._bud.items() if k != "drag_energy_correction"}}
+        out["mass_residual"] = (s1["gas_mass"] - s0["gas_mass"] - b["injected_mass"]
+                                + b["outflow_mass"] - b["floor_mass"])
+        out["parcel_mass_residual"] = (s1["parcel_mass"] + out["removed_parcel_mass"]
+                                       - s0["parcel_mass"])
+        out["energy_residual"] = (b["injected_energy"] + b["floor_energy"] + out["gravity_work"]
+                                  - (s1["gas_energy"] - s0["gas_energy"])
+                                  - (s1["parcel_kinetic"] - s0["parcel_kinetic"])
+                                  - (s1["contact_elastic"] - s0["contact_elastic"])
+                                  - out["contact_dissipated"] - b["outflow_energy"]
+                                  - out["removed_parcel_energy"])
+        return out
 
     def _remove_outside(self):
         gp, p = self.gp, self.p
@@ -345,6 +518,10 @@ class CoupledStepper:
             else:
                 keep &= p.x[:, axis] <= hi
         if not np.all(keep):
+            gone = ~keep
+            self._bud["removed_parcel_energy"] += float(
+                0.5 * np.sum(p.M[gone] * np.einsum("ij,ij->i", p.v[gone], p.v[gone]))
+                + 0.5 * np.sum(p.I[gone] * p.w[gone] ** 2))
             p.keep(keep)
             self.dem.remove(keep)
             self.F_contact, self.F_pressure = self.F_contact[keep], self.F_pressure[keep]

@@ -69,7 +69,7 @@ import numpy as np
 
 from cavitypde.checks import require
 from cavitypde.errors import CavityInputError
-from cavitypde.pic.boundary import close_faces, face_alpha, fill_ghosts, pad_alpha
+from cavitypde.pic.boundary import REFLECTING, close_faces, face_alpha, fill_ghosts, pad_alpha
 from cavitypde.pic.params import GasParams
 from cavitypde.pic.reconstruct import muscl_faces
 from cavitypde.pic.riemann import hllc_flux
@@ -319,6 +319,11 @@ class GasStepper:
         self.Wp = np.zeros((4, nx + 4, ny + 4))
         self.n_floor_rho = 0
         self.n_floor_p = 0
+        #: whether the steady-jump momentum source is also reassigned to the solid side of each face
+        #: (``E_step``, with the energy source E . u_p): set by the parcel coupling
+        self.solid_jump_force = False
+        self.E_rhs = self.E_step = None
+        self.reset_budget()
         self.set_coupling(alpha_g=np.ones((nx, ny)) if alpha_g is None else alpha_g,
                           u_p=u_p, f_d=f_d, q_d=q_d, beta=beta, alpha_faces=alpha_faces)
         i, j = params.injection_cell
@@ -347,6 +352,9 @@ class GasStepper:
         wb = w[self.inj_box]
         self.inj_mass_w = self.inj_mass * wb
         self.inj_energy_w = self.inj_energy * wb
+        area = self.params.dx * self.params.dy
+        # the rates the source applies, per unit depth [kg m^-1 s^-1], [W/m] (Q_E/h_I, Q_E to round-off)
+        self._inj_rates = (float(np.sum(self.inj_mass_w)) * area, float(np.sum(self.inj_energy_w)) * area)
 
     # ------------------------------------------------------------------ coupling
     def set_coupling(self, *, alpha_g=None, u_p=None, f_d=None, q_d=None, beta=None,
@@ -532,6 +540,17 @@ class GasStepper:
             close_faces(Fx, np.zeros((4, 1, 1)), p.bc[:2] + ("open", "open"))
         elif Fy is not None:
             close_faces(np.zeros((4, 1, 1)), Fy, ("open", "open") + p.bc[2:])
+        acc = self._rhs_acc
+        acc[:] = 0.0
+        # what leaves through each side per unit depth and time: mass [kg m^-1 s^-1] (acc[0:4]) and
+        # energy [W/m] (acc[4:8]), sides xlo, xhi, ylo, yhi, from the boundary faces' fluxes
+        for k, row in ((0, 0), (3, 4)):
+            if Fx is not None:
+                acc[row] = -float(np.sum(Fx[k, 0])) * p.dy
+                acc[row + 1] = float(np.sum(Fx[k, -1])) * p.dy
+            if Fy is not None:
+                acc[row + 2] = -float(np.sum(Fy[k, :, 0])) * p.dx
+                acc[row + 3] = float(np.sum(Fy[k, :, -1])) * p.dx
         noz = 0.0
         if Fx is not None:
             idx = 1.0 / p.dx
@@ -559,22 +578,81 @@ class GasStepper:
                 R[2] += dsrc[1]
             if self.u_p is not None:
                 noz = noz + self.day * self.u_p[1]
+        area = p.dx * p.dy
+        ex = 0.0                                   # energy given to the gas by the particles [W/m]
         if self.u_p is not None:
-            R[3] += P * noz
+            noz = P * noz
+            R[3] += noz
+            ex += float(np.sum(noz))
         if bal:
-            self._face_drag(R, U, b, up, Fx, Fy)
+            ex += self._face_drag(R, U, b, up, Fx, Fy)
         self.D_rhs = dsrc
+        self.E_rhs = None
+        if dsrc is not None and self.solid_jump_force:
+            self.E_rhs = self._solid_side(Dx, Dy)
+            if self.u_p is not None:
+                e = self.E_rhs[0] * self.u_p[0] + self.E_rhs[1] * self.u_p[1]
+                R[3] += e
+                ex += float(np.sum(e))
         if self.f_d is not None:
             R[1:3] += self.f_d
         if self.q_d is not None:
             R[3] += self.q_d
+            ex += float(np.sum(self.q_d))
+        acc[10] = ex * area
         if inject is None:
             inject = t < p.t_inj
         if p.Q_E > 0 and inject:
             b = self.inj_box
             R[0][b] += self.inj_mass_w
             R[3][b] += self.inj_energy_w
+            acc[8] = self._inj_rates[0]
+            acc[9] = self._inj_rates[1]
         return R
+
+    def _solid_side(self, Dx, Dy):
+        r"""The steady-jump momentum source reassigned to the solid side of each face, (2, nx, ny)
+        [N/m^3].
+
+        The correction of a face (D_L into its left cell, -D_R into its right cell, see
+        :meth:`_jump_correction`) is the force of the alpha_g jump, i.e. of the particles at the face,
+        on the gas.  Its total T = D_L - D_R is shared between the two cells in proportion to their
+        solid fractions 1 - alpha (a face with a jump has alpha_L != alpha_R, so at least one is
+        > 0), so that the particles of those cells can take -T back (momentum exchange exact to
+        round-off) whatever the deposited alpha of the neighbour.  The sum over the cells equals
+        that of ``D_rhs`` to round-off.
+        """
+        p = self.params
+        s = 1.0 - self.alpha
+        E = np.zeros((2,) + self.shape)
+        for axis, D in ((0, Dx), (1, Dy)):
+            if D is None:
+                continue
+            DL, DR = (D[0], D[1]) if axis == 0 else (D[0].T, D[1].T)
+            sa = s if axis == 0 else s.T
+            e = np.zeros(sa.shape)
+            periodic = p.bc[2 * axis] == "periodic"
+
+            def share(T, sL, sR, fL, fR):
+                tot = sL + sR
+                ok = tot > 0
+                safe = np.where(ok, tot, 1.0)
+                return np.where(ok, T * sL / safe, fL), np.where(ok, T * sR / safe, fR)
+
+            T = DL[1:-1] - DR[1:-1]
+            aL, aR = share(T, sa[:-1], sa[1:], DL[1:-1], -DR[1:-1])
+            e[:-1] += aL
+            e[1:] += aR
+            if periodic:
+                aL, aR = share(DL[-1] - DR[0], sa[-1], sa[0], DL[-1], -DR[0])
+                e[-1] += aL
+                e[0] += aR
+            else:
+                e[0] -= DR[0]
+                e[-1] += DL[-1]
+            h = p.dx if axis == 0 else p.dy
+            E[axis] = (e if axis == 0 else e.T) / h
+        return E
 
     def _balanced_pressure(self, WL, WR, axis, Pp, s):
         """Drag-balanced pressure face values (in place) on the faces of cells with drag.
@@ -585,12 +663,26 @@ class GasStepper:
         slope, and P_face = P_i +- (s_i h + dq-slope)/2, clipped between the two cells' pressures
         (TVD).  A steady drag-balanced profile is then reconstructed to second order across a kink
         (an alpha_g or drag edge), where minmod of P itself halves the slope.
+
+        The ghost cells carry the slopes of their images: wrapped across periodic sides (so that
+        the two copies of a periodic face get the same states and fluxes), negated at walls and
+        symmetry planes (the mirror state has the normal slip negated), 0 at open sides.
         """
         h = self.params.dx if axis == 0 else self.params.dy
         if axis == 1:
             Pp, s = Pp.T, s.T
         sp = np.zeros_like(Pp)
         sp[2:-2] = s * h
+        bc = self.params.bc
+        lo, hi = bc[2 * axis], bc[2 * axis + 1]
+        if lo == "periodic":
+            sp[0:2] = sp[-4:-2]
+            sp[-2:] = sp[2:4]
+        else:
+            if lo in REFLECTING:
+                sp[1], sp[0] = -sp[2], -sp[3]
+            if hi in REFLECTING:
+                sp[-2], sp[-1] = -sp[-3], -sp[-4]
         d = Pp[1:] - Pp[:-1]
         dq = d - 0.5 * (sp[1:] + sp[:-1])
         a, c = dq[:-1], dq[1:]                     # left/right differences of padded cells 1..n+2
@@ -611,7 +703,9 @@ class GasStepper:
 
     def _face_drag(self, R, U, b, up, Fx, Fy):
         """Explicit drag correction -beta (u_f - u), |u_f - u| <= |u - u_p|/2: the slip velocity from the
-        face mass fluxes (u_f the mean face mass flux over alpha rho)."""
+        face mass fluxes (u_f the mean face mass flux over alpha rho).  Returns the energy source
+        sum(f . u_p) over the cells [W/m^2 per cell area]."""
+        ex = 0.0
         for k, F in ((0, Fx), (1, Fy)):
             if F is None:
                 continue
@@ -625,10 +719,14 @@ class GasStepper:
             delta = np.clip((g - U[1 + k]) / U[0], -0.5 * slip, 0.5 * slip)
             f = -b * delta
             R[1 + k] += f
-            R[3] += f * up[k]
+            fu = f * up[k]
+            R[3] += fu
+            ex += float(np.sum(fu))
+        return ex
 
-    def _implicit_drag(self, U, W_old, dt):
-        """Point-implicit drag over ``dt`` on the momentum/energy of ``U`` (in place)."""
+    def _implicit_drag(self, U, W_old, dt, weight):
+        """Point-implicit drag over ``dt`` on the momentum/energy of ``U`` (in place); ``weight`` the
+        share of this stage's change in the step's result (budget)."""
         if self.beta is None:
             return
         up = np.zeros((2,) + self.shape) if self.u_p is None else self.u_p
@@ -640,21 +738,27 @@ class GasStepper:
             new = (U[1 + k] + bdt * up[k]) / (1.0 + bdt / m)
             fd_dt[k] = new - U[1 + k]
             U[1 + k] = new
-        U[3] += fd_dt[0] * up[0] + fd_dt[1] * up[1]
+        de = fd_dt[0] * up[0] + fd_dt[1] * up[1]
+        U[3] += de
+        self._post[2] += weight * float(np.sum(de))
 
-    def _floors(self, U):
+    def _floors(self, U, weight):
         p = self.params
         lo = U[0] < self.alpha * p.rho_floor
         n = int(np.count_nonzero(lo))
         if n:
-            U[0][lo] = self.alpha[lo] * p.rho_floor
+            new = self.alpha[lo] * p.rho_floor
+            self._post[0] += weight * float(np.sum(new - U[0][lo]))
+            U[0][lo] = new
             self.n_floor_rho += n
         ke = 0.5 * (U[1] ** 2 + U[2] ** 2) / U[0]
         eint = U[3] - ke
         lowp = eint < self.alpha * p.p_floor / (p.gamma - 1.0)
         n = int(np.count_nonzero(lowp))
         if n:
-            U[3][lowp] = ke[lowp] + self.alpha[lowp] * p.p_floor / (p.gamma - 1.0)
+            new = ke[lowp] + self.alpha[lowp] * p.p_floor / (p.gamma - 1.0)
+            self._post[1] += weight * float(np.sum(new - U[3][lowp]))
+            U[3][lowp] = new
             self.n_floor_p += n
 
     def step(self, U, dt, t):
@@ -669,42 +773,103 @@ class GasStepper:
         discrete counterpart (total momentum of gas and parcels conserved to round-off).
 
         With ``porosity_jump = "steady"`` the momentum source of the steady-jump states, averaged
-        the same way, is ``self.D_step`` (2, nx, ny) [N/m^3] (None where no cell's alpha differs from
+        the same way, is ``self.D_step`` (2, nx, ny) [N/m^3] (None when no cell's alpha differs from
         a face's): the gas's nozzling of the step is then P_step grad(alpha) + D_step, and an exact
-        exchange gives -D_step (times the cell volume) back to the particles of the cell.
+        exchange gives -D_step (times the cell volume) back to the particles of the cell (with
+        ``solid_jump_force``: ``self.E_step``, the same source reassigned to the solid side of each
+        face, :meth:`_solid_side`).
+
+        The budget counters (:attr:`boundary_out`, :attr:`budget`) accumulate what the step applies,
+        with the same stage weights: the boundary fluxes and sources of each stage with its weight
+        (1/2, 1/2; 1/6, 1/6, 2/3), the changes made after a stage (floors, point-implicit drag) with
+        the share of that stage's state in the result (1/2, 1; 1/6, 2/3, 1).
         """
         inj = t < self.params.t_inj
         need_W = self.beta is not None and callable(self.beta)
         W0 = self.primitive(U) if need_W else None
         P_in = self.Wp[3, 2:-2, 2:-2]
+        acc = self._rhs_acc
+        bud = self._bud
         U1 = U + dt * self.rhs(U, t, inj)
         P0 = P_in.copy()
-        D0 = self.D_rhs
-        self._implicit_drag(U1, W0, dt)
-        self._floors(U1)
+        D0, E0 = self.D_rhs, self.E_rhs
         if self.params.rk_order == 2:
+            bud += (0.5 * dt) * acc
+            self._implicit_drag(U1, W0, dt, 0.5)
+            self._floors(U1, 0.5)
             W1 = self.primitive(U1) if need_W else None
             U2 = U1 + dt * self.rhs(U1, t + dt, inj)
+            bud += (0.5 * dt) * acc
             self.P_step = 0.5 * (P0 + P_in)
             self.D_step = None if D0 is None else 0.5 * (D0 + self.D_rhs)
+            self.E_step = None if E0 is None else 0.5 * (E0 + self.E_rhs)
             U2 += U
             U2 *= 0.5
-            self._implicit_drag(U2, W1, 0.5 * dt)
-            self._floors(U2)
+            self._implicit_drag(U2, W1, 0.5 * dt, 1.0)
+            self._floors(U2, 1.0)
             return U2
+        bud += (dt / 6.0) * acc
+        self._implicit_drag(U1, W0, dt, 1.0 / 6.0)
+        self._floors(U1, 1.0 / 6.0)
         W1 = self.primitive(U1) if need_W else None
         U2 = 0.75 * U + 0.25 * (U1 + dt * self.rhs(U1, t + dt, inj))
+        bud += (dt / 6.0) * acc
         P1 = P_in.copy()
-        D1 = self.D_rhs
-        self._implicit_drag(U2, W1, 0.25 * dt)
-        self._floors(U2)
+        D1, E1 = self.D_rhs, self.E_rhs
+        self._implicit_drag(U2, W1, 0.25 * dt, 2.0 / 3.0)
+        self._floors(U2, 2.0 / 3.0)
         W2 = self.primitive(U2) if need_W else None
         U3 = (1.0 / 3.0) * U + (2.0 / 3.0) * (U2 + dt * self.rhs(U2, t + 0.5 * dt, inj))
+        bud += (2.0 * dt / 3.0) * acc
         self.P_step = (P0 + P1) / 6.0 + (2.0 / 3.0) * P_in
         self.D_step = None if D0 is None else (D0 + D1) / 6.0 + (2.0 / 3.0) * self.D_rhs
-        self._implicit_drag(U3, W2, (2.0 / 3.0) * dt)
-        self._floors(U3)
+        self.E_step = None if E0 is None else (E0 + E1) / 6.0 + (2.0 / 3.0) * self.E_rhs
+        self._implicit_drag(U3, W2, (2.0 / 3.0) * dt, 1.0)
+        self._floors(U3, 1.0)
         return U3
+
+    # ------------------------------------------------------------------ budget
+    def reset_budget(self):
+        """Zero the budget counters (:attr:`boundary_out`, :attr:`budget`)."""
+        self._rhs_acc = np.zeros(11)
+        self._bud = np.zeros(11)
+        self._post = np.zeros(3)
+
+    @property
+    def boundary_out(self):
+        """What has left through the sides since the start (or :meth:`reset_budget`), per unit depth,
+        exactly as the scheme applied it (Runge-Kutta stage weights included).
+
+        Returns a dict of floats: ``mass`` [kg/m] and ``energy`` [J/m] (total energy alpha rho E;
+        negative = net inflow) over all sides, and ``mass_<side>``, ``energy_<side>`` for each side
+        xlo, xhi, ylo, yhi (exactly 0 through walls and symmetry planes; through a periodic pair
+        the two sides cancel).
+        """
+        b = self._bud
+        out = {"mass": float(np.sum(b[0:4])), "energy": float(np.sum(b[4:8]))}
+        for k, side in enumerate(("xlo", "xhi", "ylo", "yhi")):
+            out[f"mass_{side}"] = float(b[k])
+            out[f"energy_{side}"] = float(b[4 + k])
+        return out
+
+    @property
+    def budget(self):
+        """All counters since the start, per unit depth (dict of floats).
+
+        ``injected_mass`` [kg/m], ``injected_energy`` [J/m] (the source as applied), ``outflow_mass``,
+        ``outflow_energy`` (= :attr:`boundary_out`), ``floor_mass``, ``floor_energy`` (added by the
+        positivity floors), ``exchange_energy`` [J/m] (given to the gas by the particle phase: the
+        nozzling work P grad(alpha) . u_p, the drag sources q_d and f_d . u_p, the steady-jump term
+        E . u_p).  Then mass(t) = mass(0) + injected - outflow + floor and
+        energy(t) = energy(0) + injected - outflow + floor + exchange to round-off (a telescoping
+        sum of the same numbers).
+        """
+        b, a = self._bud, self.params.dx * self.params.dy
+        o = self.boundary_out
+        return {"injected_mass": float(b[8]), "injected_energy": float(b[9]),
+                "outflow_mass": o["mass"], "outflow_energy": o["energy"],
+                "floor_mass": float(self._post[0]) * a, "floor_energy": float(self._post[1]) * a,
+                "exchange_energy": float(b[10]) + float(self._post[2]) * a}
 
     def totals(self, U):
         """(mass [kg/m], energy [J/m]) of state U: sums of alpha rho and alpha rho E times dx dy."""
