@@ -271,9 +271,11 @@ class CoupledStepper:
         if W0.shape != (4, gas.nx, gas.ny):
             raise CavityInputError(f"W0 has shape {W0.shape}: accepted (4, {gas.nx}, {gas.ny})")
         self.n_alpha_clip = 0
+        self._pre = None
         alpha, up = self._deposit()
         self.gas = GasStepper(gas, alpha_g=self._gas_alpha(alpha), u_p=up)
         self.gas.solid_jump_force = True
+        self.gas.nozzling_energy = False
         self.U = conserved(W0, self.gas.alpha, gas.gamma)
         nc = gas.nx * gas.ny
         self.a_gas = np.zeros((2, nc))                 # non-drag gas acceleration, previous step
@@ -287,8 +289,12 @@ class CoupledStepper:
     # ------------------------------------------------------------------ pieces
     def _deposit(self):
         p, g = self.p, self.grid
-        st = stencil(p.x, g)
-        alpha, a_s, n = gas_fraction(p.x, p.V, g, self.pp.alpha_g_min, st)
+        pre, self._pre = self._pre, None
+        if pre is not None and pre[0].shape == p.x.shape and np.array_equal(pre[0], p.x):
+            st, alpha, a_s, n = pre[1:]
+        else:
+            st = stencil(p.x, g)
+            alpha, a_s, n = gas_fraction(p.x, p.V, g, self.pp.alpha_g_min, st)
         self._a_s = a_s
         self.n_alpha_clip += n
         vol = deposit(p.x, p.V, g, st)
@@ -389,15 +395,20 @@ class CoupledStepper:
         self.U = Un
         v_step = p.v.copy()                          # mean parcel velocity over the step
         if n and not self.fixed:
-            gradP = pressure_gradient(self.gas.P_step, g)
+            P_step = self.gas.P_step
+            gradP = pressure_gradient(P_step, g)
             Fp = -p.V[:, None] * interpolate(gradP, p.x, g, self._st) if pp.pressure_force else \
                 np.zeros((n, 2))
             E = self.gas.E_step if pp.two_way else None
+            FD = None
             if E is not None:
                 # the steady-jump source of the gas, given back to the solids of the face's cells
                 # by their deposited volume (gas._solid_side): sum over the parcels = -sum(E V_cell)
                 perE = np.where(a_s > 0, 1.0 / np.where(a_s > 0, a_s, 1.0), 0.0)
-                Fp = Fp - p.V[:, None] * interpolate(E * perE, p.x, g, self._st)
+                FD = -p.V[:, None] * interpolate(E * perE, p.x, g, self._st)
+                Fp = Fp + FD
+            x_old = p.x.copy()
+            P_old = interpolate(P_step, x_old, g, self._st)
             force = Fp + J / dt
             h = self.dem.dt_max()
             ns = max(1, math.ceil(dt / h - 1e-9))
@@ -422,6 +433,7 @@ class CoupledStepper:
             self.F_contact = Fc / ns
             self.F_pressure = Fp
             self._bud["pressure_work"] += float(np.sum(Fp * v_step)) * dt
+            self._bud["pressure_work_gross"] += float(np.sum(np.abs(np.einsum("pd,pd->p", Fp, v_step)))) * dt
             self._bud["gravity_work"] += float(np.sum(p.M[:, None] * np.asarray(pp.gravity) * v_step)) * dt
             if Jp is not None and pp.two_way:
                 # exact energy exchange of the drag: the gas gave -J . v_bar with the predicted
@@ -430,6 +442,25 @@ class CoupledStepper:
                 corr = -np.bincount(fl, np.einsum("pkd,pd->pk", Jp, dv).ravel(), nc)
                 self.U[3] += corr.reshape(gp.nx, gp.ny) / Vc
                 self._bud["drag_energy_correction"] += float(np.sum(corr))
+            # the compression work of the parcels' move on the gas, -P_step (alpha_new - alpha_old)
+            # (eq. 2.3's P grad(alpha) . u_p is the advective part of -P d(alpha)/dt), made the exact
+            # counterpart of the pressure work on each parcel, docs/pic.md "Budgets"
+            st_new = stencil(p.x, g)
+            a_new, as_new, nclip = gas_fraction(p.x, p.V, g, pp.alpha_g_min, st_new)
+            self._pre = (p.x.copy(), st_new, a_new, as_new, nclip)
+            if pp.two_way:
+                work = -P_step * (a_new - self.gas.alpha) * Vc            # [J] per cell
+                # per parcel: the gas's compression work sum_c P_c (S_jc(x_new) - S_jc(x_old)) V_j
+                # = V_j (P~(x_new) - P~(x_old)) (P~ the kernel interpolant) differs from the work
+                # -F_j . v_step dt the parcel received by a grid-scale amount: put the difference
+                # where the parcel was, so that the gas gives exactly what the parcel gains
+                Wp = np.einsum("pd,pd->p", Fp, v_step) * dt
+                c = -Wp - p.V * (interpolate(P_step, p.x, g, st_new) - P_old)
+                work += deposit(x_old, c, g, self._st)
+                self.U[3] += work / Vc
+                self._bud["compression_work"] += float(np.sum(work))
+                self._bud["compression_correction"] += float(np.sum(np.abs(c)))
+                self._bud["compression_gross"] += float(np.sum(np.abs(work)))
             if not (np.all(np.isfinite(p.x)) and np.all(np.isfinite(p.v))):
                 bad = ~np.all(np.isfinite(p.v), axis=1) | ~np.all(np.isfinite(p.x), axis=1)
                 j = int(np.argwhere(bad)[0, 0])
@@ -446,7 +477,9 @@ class CoupledStepper:
     # ------------------------------------------------------------------ budget
     def _init_budget(self):
         self._bud = {k: 0.0 for k in ("pressure_work", "gravity_work", "drag_energy_correction",
-                                      "drag_heat", "removed_parcel_energy")}
+                                      "drag_heat", "removed_parcel_energy", "compression_work",
+                                      "compression_correction", "compression_gross",
+                                      "pressure_work_gross")}
         self._start = self._state_totals()
 
     def _state_totals(self):
@@ -487,7 +520,7 @@ class CoupledStepper:
         d = self.grid.depth
         gb = self.gas.budget
         b = {k: v * d for k, v in gb.items()}
-        b["exchange_energy"] += self._bud["drag_energy_correction"]
+        b["exchange_energy"] += self._bud["drag_energy_correction"] + self._bud["compression_work"]
         out = {"gas_mass": s1["gas_mass"], "gas_energy": s1["gas_energy"],
                "parcel_mass": s1["parcel_mass"], "parcel_kinetic": s1["parcel_kinetic"],
                "contact_elastic": s1["contact_elastic"],

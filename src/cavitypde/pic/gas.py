@@ -320,8 +320,11 @@ class GasStepper:
         self.n_floor_rho = 0
         self.n_floor_p = 0
         #: whether the steady-jump momentum source is also reassigned to the solid side of each face
-        #: (``E_step``, with the energy source E . u_p): set by the parcel coupling
+        #: (``E_step``; its work on the parcels is the coupling's to give to the gas energy)
         self.solid_jump_force = False
+        #: the energy nozzling term P grad(alpha) . u_p of eq. 2.3 (the parcel coupling switches it
+        #: off and applies the compression work -P d(alpha) of the moving parcels itself)
+        self.nozzling_energy = True
         self.E_rhs = self.E_step = None
         self.reset_budget()
         self.set_coupling(alpha_g=np.ones((nx, ny)) if alpha_g is None else alpha_g,
@@ -580,7 +583,7 @@ class GasStepper:
                 noz = noz + self.day * self.u_p[1]
         area = p.dx * p.dy
         ex = 0.0                                   # energy given to the gas by the particles [W/m]
-        if self.u_p is not None:
+        if self.u_p is not None and self.nozzling_energy:
             noz = P * noz
             R[3] += noz
             ex += float(np.sum(noz))
@@ -590,10 +593,6 @@ class GasStepper:
         self.E_rhs = None
         if dsrc is not None and self.solid_jump_force:
             self.E_rhs = self._solid_side(Dx, Dy)
-            if self.u_p is not None:
-                e = self.E_rhs[0] * self.u_p[0] + self.E_rhs[1] * self.u_p[1]
-                R[3] += e
-                ex += float(np.sum(e))
         if self.f_d is not None:
             R[1:3] += self.f_d
         if self.q_d is not None:
