@@ -24,9 +24,10 @@ except ImportError:  # pragma: no cover - exercised by the fallback test through
 
 
 def pair_kernel(x, v, w, r, pairs, kn, eta, mu, kt, eta_t, xi, dt, box_x, box_y, ddx, dth, use_disp,
-                F, T, xi_out):
+                F, T, xi_out, D, TD, plastic):
     """Accumulate the contact forces F (N, 2) and torques T (N,) of ``pairs`` (P, 2) in place and
-    write the new tangential displacements into ``xi_out`` (P,) (see ``dem.contact_forces``)."""
+    write the new tangential displacements into ``xi_out`` (P,) (see ``dem.contact_forces``); the
+    dissipative parts into D (N, 2), TD (N,) and the removed spring energy into plastic[0]."""
     for k in range(pairs.shape[0]):
         i = pairs[k, 0]
         j = pairs[k, 1]
@@ -40,6 +41,7 @@ def pair_kernel(x, v, w, r, pairs, kn, eta, mu, kt, eta_t, xi, dt, box_x, box_y,
         delta = r[i] + r[j] - dist
         if not delta > 0.0:
             xi_out[k] = 0.0
+            plastic[0] += 0.5 * kt * xi[k] * xi[k]
             continue
         nx = dx / dist
         ny = dy / dist
@@ -55,7 +57,8 @@ def pair_kernel(x, v, w, r, pairs, kn, eta, mu, kt, eta_t, xi, dt, box_x, box_y,
                 - (dth[i] * r[i] + dth[j] * r[j])
         else:
             dxi = vt * dt
-        xin = xi[k] + dxi
+        xi0 = xi[k]
+        xin = xi0 + dxi
         Ft = -kt * xin - eta_t[k] * vt
         cap = mu * max(Fn, 0.0)
         if abs(Ft) > cap:
@@ -73,6 +76,17 @@ def pair_kernel(x, v, w, r, pairs, kn, eta, mu, kt, eta_t, xi, dt, box_x, box_y,
         F[i, 1] -= fy
         T[i] -= r[i] * Ft
         T[j] -= r[j] * Ft
+        Fd = -eta[k] * vn
+        Ftd = Ft + kt * xin
+        dx_ = Fd * nx + Ftd * tx
+        dy_ = Fd * ny + Ftd * ty
+        D[j, 0] += dx_
+        D[j, 1] += dy_
+        D[i, 0] -= dx_
+        D[i, 1] -= dy_
+        TD[i] -= r[i] * Ftd
+        TD[j] -= r[j] * Ftd
+        plastic[0] += kt * 0.5 * (xi0 + xin) * (xi0 + dxi - xin)
 
 
 def exchange_kernel(k, rate_p, idx, ux, uy, v, m_cells, K_cells, dt, arx, ary, two_way, J):
@@ -126,13 +140,16 @@ def use_compiled() -> bool:
 
 
 def contact_forces_loop(x, v, w, r, pairs, kn, eta, mu, *, kt=0.0, eta_t=0.0, xi=None, dt=0.0,
-                        box=None, disp=None, compiled=True):
+                        box=None, disp=None, energy=None, compiled=True):
     """Same interface and results as :func:`cavitypde.pic.dem.contact_forces`, by the loop kernel
     (compiled when ``compiled`` and numba is present, plain Python otherwise)."""
     N, P = len(x), len(pairs)
     F = np.zeros((N, 2))
     T = np.zeros(N)
     xi_out = np.zeros(P)
+    D, TD, plastic = np.zeros((N, 2)), np.zeros(N), np.zeros(1)
+    if energy is not None:
+        energy.update(D=D, TD=TD, plastic=0.0)
     if P == 0:
         return F, T, (None if xi is None else xi_out)
     eta_a = np.broadcast_to(np.asarray(eta, float), (P,)).copy()
@@ -149,7 +166,9 @@ def contact_forces_loop(x, v, w, r, pairs, kn, eta, mu, *, kt=0.0, eta_t=0.0, xi
     kern(np.ascontiguousarray(x, float), np.ascontiguousarray(v, float), np.ascontiguousarray(w, float),
          np.ascontiguousarray(r, float), np.ascontiguousarray(pairs, np.intp), float(kn), eta_a,
          float(mu), float(kt) if has_t else 0.0, eta_t_a if has_t else np.zeros(P), xi_in, float(dt),
-         bx, by, ddx, dth, use, F, T, xi_out)
+         bx, by, ddx, dth, use, F, T, xi_out, D, TD, plastic)
+    if energy is not None:
+        energy["plastic"] = float(plastic[0])
     if not has_t:
         # normal force only: redo without the tangential part (kt = eta_t = 0, mu = 0 keeps Ft = 0)
         return F, T, None

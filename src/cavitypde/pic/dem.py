@@ -184,7 +184,7 @@ def min_image(d, box):
 
 
 def contact_forces(x, v, w, r, pairs, kn, eta, mu, *, kt=0.0, eta_t=0.0, xi=None, dt=0.0, box=None,
-                   disp=None):
+                   disp=None, energy=None):
     """Forces and torques of the parcel-parcel contacts (pure; arrays in SI).
 
     Parameters
@@ -216,6 +216,12 @@ def contact_forces(x, v, w, r, pairs, kn, eta, mu, *, kt=0.0, eta_t=0.0, xi=None
         Displacements [m] and rotations [rad] of the parcels over the step; when given, ``xi`` grows
         by the relative tangential displacement of the contact points (second order in a
         velocity-Verlet step) instead of v_t dt.
+    energy : dict, optional
+        When given, filled with the parts the energy account of :class:`DEM` needs: ``"D"`` (N, 2)
+        [N] and ``"TD"`` (N,) [N m], the dissipative part of ``F`` and ``T`` (the normal dashpot
+        -eta v_n and the tangential force less its spring, F_t + k_t xi_new), and ``"plastic"`` [J],
+        the tangential spring energy destroyed in the step by Coulomb sliding and by contacts that
+        opened (see :meth:`DEM.substep`).
 
     Returns
     -------
@@ -229,6 +235,8 @@ def contact_forces(x, v, w, r, pairs, kn, eta, mu, *, kt=0.0, eta_t=0.0, xi=None
     N = len(x)
     F = np.zeros((N, 2))
     T = np.zeros(N)
+    if energy is not None:
+        energy.update(D=np.zeros((N, 2)), TD=np.zeros(N), plastic=0.0)
     if len(pairs) == 0:
         return F, T, (None if xi is None else np.zeros(0))
     i, j = pairs[:, 0], pairs[:, 1]
@@ -237,6 +245,8 @@ def contact_forces(x, v, w, r, pairs, kn, eta, mu, *, kt=0.0, eta_t=0.0, xi=None
     delta = r[i] + r[j] - dist
     on = delta > 0.0
     xi_out = None if xi is None else np.zeros(len(pairs))
+    if energy is not None and xi is not None:
+        energy["plastic"] = _opened_energy(kt, xi, on)
     if not np.any(on):
         return F, T, xi_out
     i, j, d, dist, delta = i[on], j[on], d[on], dist[on], delta[on]
@@ -261,24 +271,51 @@ def contact_forces(x, v, w, r, pairs, kn, eta, mu, *, kt=0.0, eta_t=0.0, xi=None
     T -= np.bincount(i, r[i] * Ft, N) + np.bincount(j, r[j] * Ft, N)
     if xi is not None:
         xi_out[on] = xin
+    if energy is not None:
+        Fd = -eta_on * vn
+        Ftd = Ft if xi is None else Ft + kt * xin
+        f = Fd[:, None] * n + Ftd[:, None] * t
+        D = energy["D"]
+        for k in (0, 1):
+            D[:, k] += np.bincount(j, f[:, k], N) - np.bincount(i, f[:, k], N)
+        energy["TD"] -= np.bincount(i, r[i] * Ftd, N) + np.bincount(j, r[j] * Ftd, N)
+        if xi is not None:
+            energy["plastic"] += _slide_energy(kt, xi[on], dxi, xin)
     return F, T, xi_out
 
 
-def wall_forces(x, v, w, r, walls, kn, eta, mu, *, kt=0.0, eta_t=0.0, xi=None, dt=0.0, disp=None):
+def _opened_energy(kt, xi, on):
+    """Tangential spring energy [J] of the contacts that are open now (their spring is reset)."""
+    off = xi[~on]
+    return 0.5 * kt * float(np.dot(off, off))
+
+
+def _slide_energy(kt, xi0, dxi, xi1):
+    """Spring energy [J] that Cundall's rescaling removes: k_t (xi0 + xi1)/2 (xi0 + dxi - xi1), the
+    force at the mid-point of the step times the slip (zero for a contact that sticks)."""
+    return float(np.sum(kt * 0.5 * (xi0 + xi1) * (xi0 + dxi - xi1)))
+
+
+def wall_forces(x, v, w, r, walls, kn, eta, mu, *, kt=0.0, eta_t=0.0, xi=None, dt=0.0, disp=None,
+                energy=None):
     """Forces and torques of plane walls on the parcels.
 
     ``walls`` is a list of (axis, position [m], inward sign +1/-1): the wall x_axis = position with
     the domain on the side ``sign``.  ``eta``, ``eta_t`` per parcel (N,) or scalars (the wall has
     infinite mass, m* = M).  ``xi`` (N, len(walls)) the tangential displacement per parcel and wall;
-    ``disp`` as in :func:`contact_forces`.  Returns (F (N, 2), T (N,), xi_new).
+    ``disp`` and ``energy`` as in :func:`contact_forces`.  Returns (F (N, 2), T (N,), xi_new).
     """
     N = len(x)
     F = np.zeros((N, 2))
     T = np.zeros(N)
     xi_out = None if xi is None else np.zeros_like(xi)
+    if energy is not None:
+        energy.update(D=np.zeros((N, 2)), TD=np.zeros(N), plastic=0.0)
     for k, (axis, pos, sign) in enumerate(walls):
         gap = sign * (x[:, axis] - pos)
         delta = r - gap
+        if energy is not None and xi is not None:
+            energy["plastic"] += _opened_energy(kt, xi[:, k], delta > 0.0)
         on = np.nonzero(delta > 0.0)[0]
         if len(on) == 0:
             continue
@@ -300,6 +337,12 @@ def wall_forces(x, v, w, r, walls, kn, eta, mu, *, kt=0.0, eta_t=0.0, xi=None, d
         T[on] -= r[on] * Ft
         if xi is not None:
             xi_out[on, k] = xin
+        if energy is not None:
+            Ftd = Ft if xi is None else Ft + kt * xin
+            energy["D"][on] += (-e_on * vn)[:, None] * n + Ftd[:, None] * t
+            energy["TD"][on] -= r[on] * Ftd
+            if xi is not None:
+                energy["plastic"] += _slide_energy(kt, xi[on, k], dxi, xin)
     return F, T, xi_out
 
 
@@ -412,6 +455,11 @@ class DEM:
         self.n_substeps = 0
         self.F = np.zeros((parcels.n, 2))
         self.T = np.zeros(parcels.n)
+        self.D = np.zeros((parcels.n, 2))
+        self.TD = np.zeros(parcels.n)
+        #: energy [J] (whole width) taken from the parcels by the contacts since construction: the
+        #: work of the normal and tangential dashpots and of Coulomb sliding (see :meth:`substep`)
+        self.dissipated = 0.0
 
     def dt_max(self):
         """The DEM sub-step [s] from the lightest parcel (pair mass M_min/2)."""
@@ -438,9 +486,13 @@ class DEM:
         return eta
 
     def remove(self, keep):
-        """Drop parcels where ``keep`` is False (histories follow; the pair list is rebuilt)."""
+        """Drop parcels where ``keep`` is False (histories follow; the pair list is rebuilt).
+
+        The tangential spring energy of the dropped pairs leaves with them (not counted in
+        :attr:`dissipated`)."""
         self.xi_wall = self.xi_wall[keep]
         self.F, self.T = self.F[keep], self.T[keep]
+        self.D, self.TD = self.D[keep], self.TD[keep]
         self.nlist.x_ref = None
         self.xi = np.zeros(0)
         self.nlist.pairs = np.zeros((0, 2), dtype=np.intp)
@@ -462,18 +514,51 @@ class DEM:
         from cavitypde.pic import _compiled
 
         kern = _compiled.contact_forces_loop if _compiled.use_compiled() and len(pairs) else contact_forces
+        en = {}
         F, T, self.xi = kern(p.x, v, w, p.r, pairs, prm.kn, eta, prm.mu, kt=prm.kt,
-                             eta_t=eta * sq, xi=self.xi, dt=dt, box=self.box, disp=disp)
+                             eta_t=eta * sq, xi=self.xi, dt=dt, box=self.box, disp=disp, energy=en)
+        self.D, self.TD = en["D"], en["TD"]
+        self.dissipated += en["plastic"]
         if self.walls:
             if self._eta_w is None or len(self._eta_w) != p.n:
                 self._eta_w = damping_from_restitution(prm.kn, p.M, prm.restitution)
             eta_w = self._eta_w
             Fw, Tw, self.xi_wall = wall_forces(p.x, v, w, p.r, self.walls, prm.kn, eta_w, prm.mu,
                                                kt=prm.kt, eta_t=eta_w * sq, xi=self.xi_wall, dt=dt,
-                                               disp=disp)
+                                               disp=disp, energy=en)
             F += Fw
             T += Tw
+            self.D += en["D"]
+            self.TD += en["TD"]
+            self.dissipated += en["plastic"]
         return F, T
+
+    def elastic_energy(self):
+        """Energy [J] (whole width) stored in the springs of the current contacts: sum over the
+        parcel-parcel and parcel-wall contacts (overlap delta > 0 at the current positions) of
+        k_n delta^2/2 + k_t xi^2/2, xi the tangential spring of the last force evaluation."""
+        p, prm = self.p, self.params
+        E = 0.0
+        pairs, xi = self.nlist.pairs, self.xi
+        if p.n and self.nlist.needs_rebuild(p.x):
+            # stale list (parcels moved, or before the first step): a fresh one, the state untouched
+            fresh = NeighbourList(self.nlist.skin, self.box, self.origin).build(p.x, p.r)
+            xi = carry_history(pairs, xi if len(xi) == len(pairs) else None, fresh, p.n)
+            pairs = fresh
+        if len(pairs) and p.n:
+            i, j = pairs[:, 0], pairs[:, 1]
+            d = min_image(p.x[j] - p.x[i], self.box)
+            delta = p.r[i] + p.r[j] - np.sqrt(np.einsum("ij,ij->i", d, d))
+            on = delta > 0.0
+            E += 0.5 * prm.kn * float(np.dot(delta[on], delta[on]))
+            if len(xi) == len(pairs):
+                E += 0.5 * prm.kt * float(np.dot(xi[on], xi[on]))
+        for k, (axis, pos, sign) in enumerate(self.walls):
+            delta = p.r - sign * (p.x[:, axis] - pos)
+            on = delta > 0.0
+            E += 0.5 * prm.kn * float(np.dot(delta[on], delta[on]))
+            E += 0.5 * prm.kt * float(np.dot(self.xi_wall[on, k], self.xi_wall[on, k]))
+        return E
 
     def substep(self, dt, force=None, accel=None):
         """One velocity-Verlet sub-step of ``dt`` [s].
@@ -483,11 +568,25 @@ class DEM:
         order); v += dt (a_old + a_new)/2 (same for omega).  ``force`` (N, 2) [N] and ``accel`` (2,)
         [m/s^2] are constant over the step (drag, pressure gradient, gravity).  The contact force and
         torque at the end of the step are kept in ``self.F``, ``self.T``.
+
+        Energy account: every body's kinetic energy changes over the step by exactly
+        M (v1 - v0).(v1 + v0)/2 = (impulse).v_bar (and I (w1 - w0) w_bar), v_bar = (v0 + v1)/2, and
+        the impulse of the step is h (F0 + F1)/2 plus the opening/closing corrections.  The part of
+        it from the dissipative forces (normal dashpot, tangential force less its spring; the
+        arrays ``D``, ``TD`` of :func:`contact_forces` and :func:`wall_forces`) does the work
+        -[h (D0 + D1)/2 . v_bar + h (TD0 + TD1)/2 w_bar + dJ_dashpot . v_bar], which is added (with
+        the sign of a loss) to :attr:`dissipated`, together with the spring energy that Coulomb
+        sliding and opening contacts remove from the tangential springs.  So KE + elastic energy
+        + dissipated is constant up to the work of the springs, which differs from the change of
+        :meth:`elastic_energy` by the integration error of the step (second order), and e = 1
+        without friction dissipates exactly nothing (``tests/pic/test_dem_energy.py``).
         """
         p = self.p
         if not self._fresh or len(self.F) != p.n:
             self.F, self.T = self.forces(0.0, (np.zeros((p.n, 2)), np.zeros(p.n)))
             self._fresh = True
+        D0, TD0 = self.D, self.TD
+        w_old = p.w.copy()
         ext = np.zeros((p.n, 2)) if force is None else np.asarray(force, float)
         g = np.zeros(2) if accel is None else np.asarray(accel, float)
         a0 = (self.F + ext) / p.M[:, None] + g
@@ -506,8 +605,14 @@ class DEM:
         v_old = p.v.copy()
         p.v += (0.5 * dt) * (a0 + a1)
         p.w += (0.5 * dt) * (al0 + T / p.I)
-        self._opening_closing(p.x - dx, v_old, v_pred, dt)
+        Ev = self._opening_closing(p.x - dx, v_old, v_pred, dt)
         self.F, self.T = F, T
+        vbar = 0.5 * (v_old + p.v)
+        wbar = 0.5 * (w_old + p.w)
+        work = 0.5 * dt * (float(np.sum((D0 + self.D) * vbar)) + float(np.dot(TD0 + self.TD, wbar)))
+        if Ev is not None:
+            work += float(np.sum(Ev * vbar))
+        self.dissipated -= work
         self.n_substeps += 1
 
     def _opening_closing(self, x_old, v_old, v_pred, h):
@@ -524,10 +629,14 @@ class DEM:
         opening:  s h (F_n0 + F_open)/2 instead of h F_n0/2,          F_open = -eta v_n(predicted end);
 
         applied as equal and opposite velocity corrections along n (momentum conserved exactly).
+        Returns the dashpot part of these corrections per parcel (N, 2) [N s] (None if no event):
+        closing (1 - s) h (-eta v_n0 - eta v_n1)/2 + h eta v_n1/2, opening
+        s h (-eta v_n0 - eta v_n1)/2 + h eta v_n0/2.
         """
         p, prm = self.p, self.params
         pairs = self.nlist.pairs
         x_new = p.x
+        Ev = None
         if len(pairs):
             i, j = pairs[:, 0], pairs[:, 1]
             d0 = min_image(x_old[j] - x_old[i], self.box)
@@ -545,6 +654,11 @@ class DEM:
                 N = p.n
                 for a in (0, 1):
                     p.v[:, a] += (np.bincount(j, dJ * n[:, a], N) - np.bincount(i, dJ * n[:, a], N)) / p.M
+                dD = self._event_dashpot(del0[ev], del1[ev], n, v_old[j] - v_old[i],
+                                         v_pred[j] - v_pred[i], eta, h)
+                Ev = np.zeros((N, 2))
+                for a in (0, 1):
+                    Ev[:, a] += np.bincount(j, dD * n[:, a], N) - np.bincount(i, dD * n[:, a], N)
         for axis, pos, sign in self.walls:
             del0 = p.r - sign * (x_old[:, axis] - pos)
             del1 = p.r - sign * (x_new[:, axis] - pos)
@@ -555,6 +669,23 @@ class DEM:
                 dJ = self._event_impulse(del0[ev], del1[ev], n, v_old[ev], v_pred[ev],
                                          self._eta_w[ev], h)
                 p.v[ev] += dJ[:, None] * n / p.M[ev, None]
+                dD = self._event_dashpot(del0[ev], del1[ev], n, v_old[ev], v_pred[ev],
+                                         self._eta_w[ev], h)
+                if Ev is None:
+                    Ev = np.zeros((p.n, 2))
+                Ev[ev] += dD[:, None] * n
+        return Ev
+
+    @staticmethod
+    def _event_dashpot(del0, del1, n, dv0, dv1, eta, h):
+        """The dashpot part of :meth:`_event_impulse` (see :meth:`_opening_closing`)."""
+        vn0 = np.einsum("ij,ij->i", dv0, n)
+        vn1 = np.einsum("ij,ij->i", dv1, n)
+        closing = del1 > 0
+        s = del0 / (del0 - del1)
+        both = -eta * (vn0 + vn1)
+        return np.where(closing, (1.0 - s) * h * 0.5 * both + 0.5 * h * eta * vn1,
+                        s * h * 0.5 * both + 0.5 * h * eta * vn0)
 
     def _event_impulse(self, del0, del1, n, dv0, dv1, eta, h):
         kn = self.params.kn
