@@ -134,12 +134,16 @@ def _random_parcels(n, seed, box):
     return p
 
 
-@pytest.mark.parametrize("mu, kt_ratio", [(0.4, 0.0), (10.0, 1.0 / 3.0)])
-def test_many_body_balance_closes_to_second_order(mu, kt_ratio):
+@pytest.mark.parametrize("mu, kt_ratio", [(0.4, 0.0), (0.0, 1.0 / 3.0), (10.0, 1.0 / 3.0)])
+def test_many_body_balance_closes_to_the_step_order(mu, kt_ratio):
     """80 parcels (e = 0.7) released with random velocities, spins and overlaps: contacts open and
     close many times and the neighbour list is rebuilt; KE + elastic + dissipated stays at its
-    initial value with an error of second order in the sub-step (order >= 1.7 over t_c/20..t_c/80,
-    measured 1.95 and 2.35), normal dashpots only (k_t = 0) and with sticking tangential springs."""
+    initial value with an error that falls with the sub-step: normal dashpots only (k_t = 0), a
+    tangential dashpot without friction (every contact slides), sticking tangential springs.
+    Measured orders over t_c/20..t_c/80: 1.95, 2.5, 1.72; asserted >= 1.5, because the tangential
+    force, unlike the normal one, gets no opening/closing correction in the Verlet step, which
+    leaves first-order terms of small size at those events; and the residual at t_c/20 is within
+    (omega h)^2/2 as for the head-on collision (measured 0.71, 0.56, 0.79 %)."""
     box = np.array([0.5, 0.4])
     res = []
     for spc in (20, 40, 80):
@@ -152,7 +156,8 @@ def test_many_body_balance_closes_to_second_order(mu, kt_ratio):
         assert d.dissipated > 0.05 * e0 and d.nlist.n_builds >= 2
         res.append(abs(p.kinetic_energy() + d.elastic_energy() + d.dissipated - e0) / e0)
     order = math.log(res[0] / res[2], 2) / 2
-    assert order >= 1.7, res
+    assert order >= 1.5, res
+    assert res[0] < 0.5 * (math.pi / 20) ** 2, res
 
 
 @pytest.mark.parametrize("periodic", [False, True])

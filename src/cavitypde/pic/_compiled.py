@@ -39,9 +39,8 @@ def pair_kernel(x, v, w, r, pairs, kn, eta, mu, kt, eta_t, xi, dt, box_x, box_y,
             dy -= box_y * np.round(dy / box_y)
         dist = math.sqrt(dx * dx + dy * dy)
         delta = r[i] + r[j] - dist
-        if not delta > 0.0:
+        if not delta > 0.0 and xi[k] == 0.0:
             xi_out[k] = 0.0
-            plastic[0] += 0.5 * kt * xi[k] * xi[k]
             continue
         nx = dx / dist
         ny = dy / dist
@@ -49,14 +48,18 @@ def pair_kernel(x, v, w, r, pairs, kn, eta, mu, kt, eta_t, xi, dt, box_x, box_y,
         ty = nx
         dvx = v[j, 0] - v[i, 0]
         dvy = v[j, 1] - v[i, 1]
-        vn = dvx * nx + dvy * ny
         vt = dvx * tx + dvy * ty - (w[i] * r[i] + w[j] * r[j])
-        Fn = kn * delta - eta[k] * vn
         if use_disp:
             dxi = (ddx[j, 0] - ddx[i, 0]) * tx + (ddx[j, 1] - ddx[i, 1]) * ty \
                 - (dth[i] * r[i] + dth[j] * r[j])
         else:
             dxi = vt * dt
+        if not delta > 0.0:               # opened in the step: its spring is reset
+            xi_out[k] = 0.0
+            plastic[0] += kt * 0.5 * xi[k] * (xi[k] + dxi)
+            continue
+        vn = dvx * nx + dvy * ny
+        Fn = kn * delta - eta[k] * vn
         xi0 = xi[k]
         xin = xi0 + dxi
         Ft = -kt * xin - eta_t[k] * vt

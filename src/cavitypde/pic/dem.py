@@ -246,7 +246,18 @@ def contact_forces(x, v, w, r, pairs, kn, eta, mu, *, kt=0.0, eta_t=0.0, xi=None
     on = delta > 0.0
     xi_out = None if xi is None else np.zeros(len(pairs))
     if energy is not None and xi is not None:
-        energy["plastic"] = _opened_energy(kt, xi, on)
+        off = np.nonzero(~on & (xi != 0.0))[0]
+        if len(off):
+            io, jo = i[off], j[off]
+            no = d[off] / dist[off, None]
+            to = np.column_stack([-no[:, 1], no[:, 0]])
+            if disp is not None:
+                dd = disp[0][jo] - disp[0][io]
+                dxo = np.einsum("ij,ij->i", dd, to) - (disp[1][io] * r[io] + disp[1][jo] * r[jo])
+            else:
+                dvo = v[jo] - v[io]
+                dxo = (np.einsum("ij,ij->i", dvo, to) - (w[io] * r[io] + w[jo] * r[jo])) * dt
+            energy["plastic"] = _opened_energy(kt, xi[off], dxo)
     if not np.any(on):
         return F, T, xi_out
     i, j, d, dist, delta = i[on], j[on], d[on], dist[on], delta[on]
@@ -284,10 +295,11 @@ def contact_forces(x, v, w, r, pairs, kn, eta, mu, *, kt=0.0, eta_t=0.0, xi=None
     return F, T, xi_out
 
 
-def _opened_energy(kt, xi, on):
-    """Tangential spring energy [J] of the contacts that are open now (their spring is reset)."""
-    off = xi[~on]
-    return 0.5 * kt * float(np.dot(off, off))
+def _opened_energy(kt, xi0, dxi):
+    """Tangential spring energy [J] that the reset of the contacts that opened in the step removes:
+    the stored k_t xi0^2/2 less the work of the spring force -k_t xi0 (applied over the first half
+    of the step) on the displacement dxi, i.e. :func:`_slide_energy` with xi1 = 0."""
+    return float(np.sum(kt * 0.5 * xi0 * (xi0 + dxi)))
 
 
 def _slide_energy(kt, xi0, dxi, xi1):
@@ -315,7 +327,16 @@ def wall_forces(x, v, w, r, walls, kn, eta, mu, *, kt=0.0, eta_t=0.0, xi=None, d
         gap = sign * (x[:, axis] - pos)
         delta = r - gap
         if energy is not None and xi is not None:
-            energy["plastic"] += _opened_energy(kt, xi[:, k], delta > 0.0)
+            off = np.nonzero(~(delta > 0.0) & (xi[:, k] != 0.0))[0]
+            if len(off):
+                no = np.zeros((len(off), 2))
+                no[:, axis] = sign
+                to = np.column_stack([-no[:, 1], no[:, 0]])
+                if disp is not None:
+                    dxo = np.einsum("ij,ij->i", disp[0][off], to) - disp[1][off] * r[off]
+                else:
+                    dxo = (np.einsum("ij,ij->i", v[off], to) - w[off] * r[off]) * dt
+                energy["plastic"] += _opened_energy(kt, xi[off, k], dxo)
         on = np.nonzero(delta > 0.0)[0]
         if len(on) == 0:
             continue
