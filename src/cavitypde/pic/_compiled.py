@@ -176,3 +176,246 @@ def contact_forces_loop(x, v, w, r, pairs, kn, eta, mu, *, kt=0.0, eta_t=0.0, xi
         # normal force only: redo without the tangential part (kt = eta_t = 0, mu = 0 keeps Ft = 0)
         return F, T, None
     return F, T, xi_out
+
+
+# ----------------------------------------------------------------------------- fused DEM sub-step
+# The two halves of :meth:`cavitypde.pic.dem.DEM.substep` (numpy oracle: the same method with the
+# compiled path off), split where the neighbour list may have to be rebuilt (scipy, in Python).
+
+def _wrap(q, o, L):
+    """o + mod(q - o, L) with numpy's (Python's) sign convention of the floating-point modulo."""
+    a = q - o
+    m = np.fmod(a, L)
+    if m != 0.0:
+        if (L < 0.0) != (m < 0.0):
+            m += L
+    else:
+        m = math.copysign(0.0, L)
+    return o + m
+
+
+def predict_kernel(x, v, w, F, T, ext, gx, gy, M, I, dt, box_x, box_y, ox, oy, x_ref, has_ref,
+                   dx, dth, a0, al0, v_pred, w_pred, x_old):
+    """First half of the velocity-Verlet sub-step, in place: accelerations a0 (N, 2), al0 (N,) from
+    the stored contact force F, T and the constant ``ext`` (N, 2) [N] and (gx, gy) [m/s^2];
+    displacements dx, dth; x += dx (wrapped on periodic axes); predicted velocities; x_old = x - dx.
+    Returns the largest squared displacement [m^2] since ``x_ref`` (minimum image), -1 without one."""
+    h2 = 0.5 * dt * dt
+    dmax = 0.0
+    for p in range(x.shape[0]):
+        ax = (F[p, 0] + ext[p, 0]) / M[p] + gx
+        ay = (F[p, 1] + ext[p, 1]) / M[p] + gy
+        al = T[p] / I[p]
+        a0[p, 0] = ax
+        a0[p, 1] = ay
+        al0[p] = al
+        ddx = dt * v[p, 0] + h2 * ax
+        ddy = dt * v[p, 1] + h2 * ay
+        dx[p, 0] = ddx
+        dx[p, 1] = ddy
+        dth[p] = dt * w[p] + h2 * al
+        qx = x[p, 0] + ddx
+        qy = x[p, 1] + ddy
+        if box_x > 0.0:
+            qx = _wrap(qx, ox, box_x)
+        if box_y > 0.0:
+            qy = _wrap(qy, oy, box_y)
+        x[p, 0] = qx
+        x[p, 1] = qy
+        x_old[p, 0] = qx - ddx
+        x_old[p, 1] = qy - ddy
+        v_pred[p, 0] = v[p, 0] + dt * ax
+        v_pred[p, 1] = v[p, 1] + dt * ay
+        w_pred[p] = w[p] + dt * al
+        if has_ref:
+            ex = qx - x_ref[p, 0]
+            ey = qy - x_ref[p, 1]
+            if box_x > 0.0:
+                ex -= box_x * np.round(ex / box_x)
+            if box_y > 0.0:
+                ey -= box_y * np.round(ey / box_y)
+            d2 = ex * ex + ey * ey
+            if d2 > dmax:
+                dmax = d2
+    return dmax if has_ref else -1.0
+
+
+def _event(del0, del1, vn0, vn1, eta, kn, h):
+    """(normal impulse correction, its dashpot part) of a contact whose overlap changes sign in the
+    step (``DEM._event_impulse`` and ``DEM._event_dashpot``)."""
+    s = del0 / (del0 - del1)
+    F0 = kn * del0 - eta * vn0
+    F1 = kn * del1 - eta * vn1
+    both = -eta * (vn0 + vn1)
+    if del1 > 0:
+        return ((1.0 - s) * h * 0.5 * (-eta * vn0 + F1) - 0.5 * h * F1,
+                (1.0 - s) * h * 0.5 * both + 0.5 * h * eta * vn1)
+    return (s * h * 0.5 * (F0 - eta * vn1) - 0.5 * h * F0,
+            s * h * 0.5 * both + 0.5 * h * eta * vn0)
+
+
+def correct_kernel(x, v, w, r, M, I, pairs, eta, eta_t, xi, kn, kt, mu, box_x, box_y,
+                   wall_axis, wall_pos, wall_sign, eta_w, eta_tw, xi_wall,
+                   dx, dth, v_pred, w_pred, x_old, a0, al0, ext, gx, gy, dt, D0, TD0,
+                   F1, T1, D1, TD1, xi_out, xi_wall_out, Jev, Ev):
+    """Second half of the sub-step, in place: contact forces F1, T1 at the new positions x with the
+    predicted velocities (parcel-parcel ``pairs`` and plane walls), their dissipative parts D1, TD1
+    and the new springs xi_out, xi_wall_out; v, w advanced by the trapezoid of the forces plus the
+    opening/closing corrections (accumulated in Jev, dashpot part Ev).  Returns (spring energy
+    removed by sliding and opening [J], work of the dissipative forces in the step [J])."""
+    N = x.shape[0]
+    plastic = 0.0
+    for k in range(pairs.shape[0]):
+        i = pairs[k, 0]
+        j = pairs[k, 1]
+        ddx = x[j, 0] - x[i, 0]
+        ddy = x[j, 1] - x[i, 1]
+        if box_x > 0.0:
+            ddx -= box_x * np.round(ddx / box_x)
+        if box_y > 0.0:
+            ddy -= box_y * np.round(ddy / box_y)
+        dist = math.sqrt(ddx * ddx + ddy * ddy)
+        rs = r[i] + r[j]
+        delta = rs - dist
+        # opening/closing: the overlap at the start of the step
+        ox = x_old[j, 0] - x_old[i, 0]
+        oy = x_old[j, 1] - x_old[i, 1]
+        if box_x > 0.0:
+            ox -= box_x * np.round(ox / box_x)
+        if box_y > 0.0:
+            oy -= box_y * np.round(oy / box_y)
+        del0 = rs - math.sqrt(ox * ox + oy * oy)
+        if not delta > 0.0 and xi[k] == 0.0 and not del0 > 0.0:
+            xi_out[k] = 0.0
+            continue
+        nx = ddx / dist
+        ny = ddy / dist
+        if (del0 > 0.0) != (delta > 0.0):
+            vn0 = (v[j, 0] - v[i, 0]) * nx + (v[j, 1] - v[i, 1]) * ny
+            vn1 = (v_pred[j, 0] - v_pred[i, 0]) * nx + (v_pred[j, 1] - v_pred[i, 1]) * ny
+            dJ, dD = _event(del0, delta, vn0, vn1, eta[k], kn, dt)
+            Jev[j, 0] += dJ * nx
+            Jev[j, 1] += dJ * ny
+            Jev[i, 0] -= dJ * nx
+            Jev[i, 1] -= dJ * ny
+            Ev[j, 0] += dD * nx
+            Ev[j, 1] += dD * ny
+            Ev[i, 0] -= dD * nx
+            Ev[i, 1] -= dD * ny
+        tx = -ny
+        ty = nx
+        dvx = v_pred[j, 0] - v_pred[i, 0]
+        dvy = v_pred[j, 1] - v_pred[i, 1]
+        vt = dvx * tx + dvy * ty - (w_pred[i] * r[i] + w_pred[j] * r[j])
+        dxi = (dx[j, 0] - dx[i, 0]) * tx + (dx[j, 1] - dx[i, 1]) * ty - (dth[i] * r[i] + dth[j] * r[j])
+        if not delta > 0.0:
+            xi_out[k] = 0.0
+            plastic += kt * 0.5 * xi[k] * (xi[k] + dxi)
+            continue
+        vn = dvx * nx + dvy * ny
+        Fn = kn * delta - eta[k] * vn
+        xi0 = xi[k]
+        xin = xi0 + dxi
+        Ft = -kt * xin - eta_t[k] * vt
+        cap = mu * max(Fn, 0.0)
+        if abs(Ft) > cap:
+            Ft = math.copysign(cap, Ft)
+            if kt > 0.0:
+                xin = -(Ft + eta_t[k] * vt) / kt
+            else:
+                xin = 0.0
+        xi_out[k] = xin
+        fx = Fn * nx + Ft * tx
+        fy = Fn * ny + Ft * ty
+        F1[j, 0] += fx
+        F1[j, 1] += fy
+        F1[i, 0] -= fx
+        F1[i, 1] -= fy
+        T1[i] -= r[i] * Ft
+        T1[j] -= r[j] * Ft
+        Fd = -eta[k] * vn
+        Ftd = Ft + kt * xin
+        gx_ = Fd * nx + Ftd * tx
+        gy_ = Fd * ny + Ftd * ty
+        D1[j, 0] += gx_
+        D1[j, 1] += gy_
+        D1[i, 0] -= gx_
+        D1[i, 1] -= gy_
+        TD1[i] -= r[i] * Ftd
+        TD1[j] -= r[j] * Ftd
+        plastic += kt * 0.5 * (xi0 + xin) * (xi0 + dxi - xin)
+    for q in range(wall_axis.shape[0]):
+        ax_ = wall_axis[q]
+        pos = wall_pos[q]
+        sg = wall_sign[q]
+        nx = sg if ax_ == 0 else 0.0
+        ny = sg if ax_ == 1 else 0.0
+        tx = -ny
+        ty = nx
+        for p in range(N):
+            delta = r[p] - sg * (x[p, ax_] - pos)
+            del0 = r[p] - sg * (x_old[p, ax_] - pos)
+            x0 = xi_wall[p, q]
+            if not delta > 0.0 and x0 == 0.0 and not del0 > 0.0:
+                continue
+            if (del0 > 0.0) != (delta > 0.0):
+                vn0 = v[p, 0] * nx + v[p, 1] * ny
+                vn1 = v_pred[p, 0] * nx + v_pred[p, 1] * ny
+                dJ, dD = _event(del0, delta, vn0, vn1, eta_w[p], kn, dt)
+                Jev[p, 0] += dJ * nx
+                Jev[p, 1] += dJ * ny
+                Ev[p, 0] += dD * nx
+                Ev[p, 1] += dD * ny
+            dxi = dx[p, 0] * tx + dx[p, 1] * ty - dth[p] * r[p]
+            if not delta > 0.0:
+                plastic += kt * 0.5 * x0 * (x0 + dxi)
+                continue
+            vn = v_pred[p, 0] * nx + v_pred[p, 1] * ny
+            vt = v_pred[p, 0] * tx + v_pred[p, 1] * ty - w_pred[p] * r[p]
+            Fn = kn * delta - eta_w[p] * vn
+            xin = x0 + dxi
+            Ft = -kt * xin - eta_tw[p] * vt
+            cap = mu * max(Fn, 0.0)
+            if abs(Ft) > cap:
+                Ft = math.copysign(cap, Ft)
+                if kt > 0.0:
+                    xin = -(Ft + eta_tw[p] * vt) / kt
+                else:
+                    xin = 0.0
+            xi_wall_out[p, q] = xin
+            F1[p, 0] += Fn * nx + Ft * tx
+            F1[p, 1] += Fn * ny + Ft * ty
+            T1[p] -= r[p] * Ft
+            Fd = -eta_w[p] * vn
+            Ftd = Ft + kt * xin
+            D1[p, 0] += Fd * nx + Ftd * tx
+            D1[p, 1] += Fd * ny + Ftd * ty
+            TD1[p] -= r[p] * Ftd
+            plastic += kt * 0.5 * (x0 + xin) * (x0 + dxi - xin)
+    hh = 0.5 * dt
+    work = 0.0
+    for p in range(N):
+        a1x = (F1[p, 0] + ext[p, 0]) / M[p] + gx
+        a1y = (F1[p, 1] + ext[p, 1]) / M[p] + gy
+        v0x = v[p, 0]
+        v0y = v[p, 1]
+        w0 = w[p]
+        v1x = v0x + hh * (a0[p, 0] + a1x) + Jev[p, 0] / M[p]
+        v1y = v0y + hh * (a0[p, 1] + a1y) + Jev[p, 1] / M[p]
+        w1 = w0 + hh * (al0[p] + T1[p] / I[p])
+        v[p, 0] = v1x
+        v[p, 1] = v1y
+        w[p] = w1
+        work += hh * ((D0[p, 0] + D1[p, 0]) * 0.5 * (v0x + v1x) + (D0[p, 1] + D1[p, 1]) * 0.5 * (v0y + v1y)
+                      + (TD0[p] + TD1[p]) * 0.5 * (w0 + w1)) \
+            + Ev[p, 0] * 0.5 * (v0x + v1x) + Ev[p, 1] * 0.5 * (v0y + v1y)
+    return plastic, work
+
+
+if AVAILABLE:
+    _wrap = _numba.njit(cache=True)(_wrap)
+    _event = _numba.njit(cache=True)(_event)
+    compiled_predict_kernel = _numba.njit(cache=True)(predict_kernel)
+    compiled_correct_kernel = _numba.njit(cache=True)(correct_kernel)
+else:  # pragma: no cover
+    compiled_predict_kernel = compiled_correct_kernel = None

@@ -606,6 +606,10 @@ class DEM:
         if not self._fresh or len(self.F) != p.n:
             self.F, self.T = self.forces(0.0, (np.zeros((p.n, 2)), np.zeros(p.n)))
             self._fresh = True
+        from cavitypde.pic import _compiled
+
+        if _compiled.use_compiled() and p.n:
+            return self._substep_compiled(dt, force, accel)
         D0, TD0 = self.D, self.TD
         w_old = p.w.copy()
         ext = np.zeros((p.n, 2)) if force is None else np.asarray(force, float)
@@ -634,6 +638,54 @@ class DEM:
         if Ev is not None:
             work += float(np.sum(Ev * vbar))
         self.dissipated -= work
+        self.n_substeps += 1
+
+    def _substep_compiled(self, dt, force, accel):
+        """:meth:`substep` by the two fused kernels of :mod:`cavitypde.pic._compiled` (the numpy
+        formulation above is their oracle: ``tests/pic/test_dem_kernels.py``)."""
+        from cavitypde.pic import _compiled as C
+
+        p, prm = self.p, self.params
+        n = p.n
+        ext = np.zeros((n, 2)) if force is None else np.ascontiguousarray(force, float)
+        g = (0.0, 0.0) if accel is None else tuple(float(a) for a in accel)
+        dx, a0, v_pred, x_old = (np.empty((n, 2)) for _ in range(4))
+        dth, al0, w_pred = np.empty(n), np.empty(n), np.empty(n)
+        nl = self.nlist
+        has_ref = nl.x_ref is not None and len(nl.x_ref) == n
+        bx, by = (float(self.box[0]), float(self.box[1])) if self.box is not None else (0.0, 0.0)
+        d2 = C.compiled_predict_kernel(p.x, p.v, p.w, self.F, self.T, ext, g[0], g[1], p.M, p.I,
+                                       float(dt), bx, by, float(self.origin[0]),
+                                       float(self.origin[1]), nl.x_ref if has_ref else p.x, has_ref,
+                                       dx, dth, a0, al0, v_pred, w_pred, x_old)
+        if not has_ref or d2 > (0.5 * nl.skin) ** 2:
+            old_pairs = nl.pairs
+            pairs = nl.build(p.x, p.r)
+            self.xi = carry_history(old_pairs, self.xi, pairs, n)
+            self._eta = self._pair_damping(pairs) if len(pairs) else np.zeros(0)
+        pairs = nl.pairs
+        if self._eta_w is None or len(self._eta_w) != n:
+            self._eta_w = damping_from_restitution(prm.kn, p.M, prm.restitution)
+        sq = math.sqrt(prm.kt_ratio / 3.0)
+        eta = self._eta if len(pairs) else np.zeros(0)
+        nw = len(self.walls)
+        wa = np.array([w_[0] for w_ in self.walls], dtype=np.intp)
+        wp = np.array([w_[1] for w_ in self.walls], dtype=float)
+        ws = np.array([w_[2] for w_ in self.walls], dtype=float)
+        F1, D1, Jev, Ev = (np.zeros((n, 2)) for _ in range(4))
+        T1, TD1 = np.zeros(n), np.zeros(n)
+        xi_out = np.zeros(len(pairs))
+        xiw_out = np.zeros((n, nw))
+        xi_in = self.xi if len(self.xi) == len(pairs) else np.zeros(len(pairs))
+        plastic, work = C.compiled_correct_kernel(
+            p.x, p.v, p.w, p.r, p.M, p.I, np.ascontiguousarray(pairs, np.intp), eta, eta * sq, xi_in,
+            float(prm.kn), float(prm.kt), float(prm.mu), bx, by, wa, wp, ws, self._eta_w,
+            self._eta_w * sq, np.ascontiguousarray(self.xi_wall, float), dx, dth, v_pred, w_pred, x_old,
+            a0, al0, ext, g[0], g[1], float(dt), self.D, self.TD, F1, T1, D1, TD1, xi_out, xiw_out,
+            Jev, Ev)
+        self.xi, self.xi_wall = xi_out, xiw_out
+        self.F, self.T, self.D, self.TD = F1, T1, D1, TD1
+        self.dissipated += plastic - work
         self.n_substeps += 1
 
     def _opening_closing(self, x_old, v_old, v_pred, h):
