@@ -289,3 +289,24 @@ def test_dem_runs_the_same_without_numba(monkeypatch):
     c = run()
     np.testing.assert_array_equal(a.x, b.x)
     np.testing.assert_allclose(c.x, a.x, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("box", [None, (0.5, 0.0), (0.0, 0.4), (0.5, 0.4)])
+def test_cell_list_equals_the_tree(monkeypatch, box):
+    """The cell list of the compiled path (its plain-Python loop when numba is absent) gives exactly
+    the tree's candidate pairs in the same order (i < j, lexicographic), also across periodic edges
+    and for parcels outside the box; with fewer than 3 cells along a periodic axis it declines."""
+    from cavitypde.pic import _compiled
+
+    rng = np.random.default_rng(21)
+    for n in (2, 40, 2000):
+        x = rng.uniform(0, 1, (n, 2)) * [0.5, 0.4]
+        x[: n // 10] += rng.uniform(-0.6, 0.6, (n // 10, 2))
+        r = rng.uniform(0.8, 1.2, n) * 0.01
+        monkeypatch.setenv("CAVITYPDE_NO_NUMBA", "1")
+        tree = NeighbourList(0.005, box).build(x.copy(), r)
+        assert n < 2000 or len(tree) > n
+        for compiled in [False] + ([True] if _compiled.AVAILABLE else []):
+            cells = _compiled.cell_pairs(x, 2 * r.max() + 0.005, box, compiled=compiled)
+            np.testing.assert_array_equal(cells, tree)
+    assert _compiled.cell_pairs(x, 0.2, (0.5, 0.0)) is None

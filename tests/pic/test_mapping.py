@@ -123,3 +123,41 @@ def test_collision_radius_eq_6_1():
     p = Parcels.from_radii([[0, 0], [1, 1]], r, 0.01)
     np.testing.assert_allclose(p.M, 2500.0 * V, rtol=1e-14)
     np.testing.assert_allclose(p.I, 0.5 * p.M * r**2, rtol=1e-15)
+
+
+@pytest.mark.parametrize("bc", list(BCS))
+def test_compiled_mapping_equals_the_numpy_oracle(monkeypatch, bc):
+    """The loop kernels (numba-compiled when numba is installed, the plain-Python loops otherwise)
+    give the numpy stencil (same cells, weights to 1e-12), deposition (scalar and vector, to 1e-12 of
+    the totals) and interpolation (to 1e-12 of the field's scale), for parcels near every side and
+    corner and outside the domain (mapped on the boundary row)."""
+    from cavitypde.pic import _compiled
+
+    if not _compiled.AVAILABLE:
+        monkeypatch.setattr(_compiled, "AVAILABLE", True)
+        for name in ("stencil_kernel", "deposit_kernel", "interpolate_kernel"):
+            monkeypatch.setattr(_compiled, "compiled_" + name, getattr(_compiled, name))
+    g = _grid(BCS[bc])
+    x = _near_edges(g, 400, 7)
+    x[-10:] += [[0.3 * g.dx * (k - 5), -0.4 * g.dy * (k - 4)] for k in range(10)]   # some outside
+    rng = np.random.default_rng(8)
+    V = rng.uniform(1e-9, 3e-9, len(x))
+    mom = rng.normal(0, 1, (len(x), 2)) * V[:, None]
+    fields = rng.normal(0, 1, (2, g.nx, g.ny))
+    out = []
+    for off in ("1", "0"):
+        monkeypatch.setenv("CAVITYPDE_NO_NUMBA", off)
+        assert _compiled.use_compiled() == (off == "0")
+        st = stencil(x, g)
+        out.append((st, deposit(x, V, g, st), deposit(x, mom, g, st), interpolate(fields[0], x, g, st),
+                    interpolate(fields, x, g, st), gas_fraction(x, V, g, 0.2, st)))
+    (s0, v0, m0, f0, F0, a0), (s1, v1, m1, f1, F1, a1) = out
+    np.testing.assert_array_equal(s1[0], s0[0])
+    np.testing.assert_allclose(s1[1], s0[1], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(v1, v0, rtol=0, atol=1e-12 * V.sum())
+    np.testing.assert_allclose(m1, m0, rtol=0, atol=1e-12 * np.abs(mom).sum())
+    np.testing.assert_allclose(f1, f0, rtol=0, atol=1e-12 * np.abs(fields).max())
+    np.testing.assert_allclose(F1, F0, rtol=0, atol=1e-12 * np.abs(fields).max())
+    assert f1.shape == f0.shape and F1.shape == F0.shape == (len(x), 2)
+    np.testing.assert_allclose(a1[0], a0[0], rtol=0, atol=1e-12)
+    assert a1[2] == a0[2]

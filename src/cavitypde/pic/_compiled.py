@@ -419,3 +419,192 @@ if AVAILABLE:
     compiled_correct_kernel = _numba.njit(cache=True)(correct_kernel)
 else:  # pragma: no cover
     compiled_predict_kernel = compiled_correct_kernel = None
+
+
+# ----------------------------------------------------------------------------- grid <-> parcel mapping
+# Loop forms of :func:`cavitypde.pic.mapping.stencil`, ``deposit`` and ``interpolate`` (their numpy
+# formulations are the oracles; ``tests/pic/test_mapping.py``): one pass over the parcels each,
+# serial accumulation (no atomics needed).
+
+def _axis(xc, n, periodic, idx, w):
+    """Cell indices (3,) and quadratic B-spline weights (3,) along one axis, ``xc`` in cell-centre
+    units (``mapping._axis_weights`` for one parcel)."""
+    i = np.floor(xc + 0.5)
+    f = xc - i
+    if not periodic:
+        inside = i >= 0.0 and i <= n - 1.0
+        if i < 0.0:
+            i = 0.0
+        elif i > n - 1.0:
+            i = n - 1.0
+        if not inside:
+            f = min(max(xc - i, -0.5), 0.5)
+    ii = int(i)
+    a = 0.5 - f
+    b = 0.5 + f
+    w[0] = 0.5 * (a * a)
+    w[1] = 0.75 - f * f
+    w[2] = 0.5 * (b * b)
+    for k in range(3):
+        c = ii - 1 + k
+        if periodic:
+            c %= n
+        elif c < 0:
+            c = 0
+        elif c > n - 1:
+            c = n - 1
+        idx[k] = c
+    return 0
+
+
+def stencil_kernel(x, x0, y0, dx, dy, nx, ny, px, py, idx, wt):
+    """Flat cell indices idx (N, 9) and weights wt (N, 9) of the parcels at x (N, 2), in place."""
+    ix = np.empty(3, np.intp)
+    iy = np.empty(3, np.intp)
+    wx = np.empty(3)
+    wy = np.empty(3)
+    for p in range(x.shape[0]):
+        _axis((x[p, 0] - x0) / dx - 0.5, nx, px, ix, wx)
+        _axis((x[p, 1] - y0) / dy - 0.5, ny, py, iy, wy)
+        for a in range(3):
+            for b in range(3):
+                idx[p, 3 * a + b] = ix[a] * ny + iy[b]
+                wt[p, 3 * a + b] = wx[a] * wy[b]
+
+
+def deposit_kernel(idx, wt, vals, out):
+    """out[c, idx[p, s]] += wt[p, s] vals[p, c] over parcels p and stencil cells s (out (k, m))."""
+    for p in range(idx.shape[0]):
+        for s in range(idx.shape[1]):
+            c = idx[p, s]
+            for q in range(vals.shape[1]):
+                out[q, c] += wt[p, s] * vals[p, q]
+
+
+def interpolate_kernel(field, idx, wt, out):
+    """out[p, c] = sum_s field[c, idx[p, s]] wt[p, s] (field (k, m), out (N, k))."""
+    for p in range(idx.shape[0]):
+        for q in range(field.shape[0]):
+            acc = 0.0
+            for s in range(idx.shape[1]):
+                acc += field[q, idx[p, s]] * wt[p, s]
+            out[p, q] = acc
+
+
+if AVAILABLE:
+    _axis = _numba.njit(cache=True)(_axis)
+    compiled_stencil_kernel = _numba.njit(cache=True)(stencil_kernel)
+    compiled_deposit_kernel = _numba.njit(cache=True)(deposit_kernel)
+    compiled_interpolate_kernel = _numba.njit(cache=True)(interpolate_kernel)
+else:  # pragma: no cover
+    compiled_stencil_kernel = compiled_deposit_kernel = compiled_interpolate_kernel = None
+
+
+# ----------------------------------------------------------------------------- neighbour list
+def cell_pairs_kernel(x, cut, x0, y0, ncx, ncy, hx, hy, box_x, box_y, out):
+    """Pairs (i < j) closer than ``cut`` (|d|^2 <= cut^2, minimum image on periodic axes), from a cell
+    list of ncx x ncy cells of hx x hy >= cut from (x0, y0) (at least 3 cells along a periodic axis),
+    written into ``out`` (capacity rows, grown by doubling): each i's partners ascending, so the rows
+    come out in lexicographic order, as ``NeighbourList.build`` sorts them.  Returns (out, count)."""
+    N = x.shape[0]
+    cx = np.empty(N, np.intp)
+    cy = np.empty(N, np.intp)
+    for p in range(N):
+        a = int(np.floor((x[p, 0] - x0) / hx))
+        b = int(np.floor((x[p, 1] - y0) / hy))
+        if box_x > 0.0:
+            a = a % ncx
+        if box_y > 0.0:
+            b = b % ncy
+        cx[p] = min(max(a, 0), ncx - 1)
+        cy[p] = min(max(b, 0), ncy - 1)
+    # counting sort of the parcels by cell
+    nc = ncx * ncy
+    head = np.zeros(nc + 1, np.intp)
+    for p in range(N):
+        head[cx[p] * ncy + cy[p] + 1] += 1
+    for c in range(nc):
+        head[c + 1] += head[c]
+    order = np.empty(N, np.intp)
+    pos = head[:nc].copy()
+    for p in range(N):
+        c = cx[p] * ncy + cy[p]
+        order[pos[c]] = p
+        pos[c] += 1
+    c2 = cut * cut
+    P = 0
+    for i in range(N):
+        start = P
+        xi_ = x[i, 0]
+        yi_ = x[i, 1]
+        for da in range(-1, 2):
+            a = cx[i] + da
+            if box_x > 0.0:
+                a = a % ncx
+            elif a < 0 or a >= ncx:
+                continue
+            for db in range(-1, 2):
+                b = cy[i] + db
+                if box_y > 0.0:
+                    b = b % ncy
+                elif b < 0 or b >= ncy:
+                    continue
+                c = a * ncy + b
+                for q in range(head[c], head[c + 1]):
+                    j = order[q]
+                    if j <= i:
+                        continue
+                    dx = x[j, 0] - xi_
+                    dy = x[j, 1] - yi_
+                    if box_x > 0.0:
+                        dx -= box_x * np.round(dx / box_x)
+                    if box_y > 0.0:
+                        dy -= box_y * np.round(dy / box_y)
+                    if dx * dx + dy * dy <= c2:
+                        if P == out.shape[0]:
+                            grown = np.empty((2 * P + 16, 2), np.intp)
+                            grown[:P] = out[:P]
+                            out = grown
+                        # insertion into the ascending run of i's partners
+                        k = P
+                        while k > start and out[k - 1, 1] > j:
+                            out[k, 1] = out[k - 1, 1]
+                            k -= 1
+                        out[k, 1] = j
+                        P += 1
+        for k in range(start, P):
+            out[k, 0] = i
+    return out, P
+
+
+compiled_cell_pairs_kernel = _numba.njit(cache=True)(cell_pairs_kernel) if AVAILABLE else None
+
+
+def cell_pairs(x, cut, box=None, origin=(0.0, 0.0), compiled=True):
+    """Candidate pairs (P, 2), sorted, closer than ``cut`` [m], by the cell-list kernel; None when the
+    cell list does not apply (fewer than 3 cells along a periodic axis: use the tree)."""
+    x = np.ascontiguousarray(x, float)
+    N = len(x)
+    if N < 2:
+        return np.zeros((0, 2), dtype=np.intp)
+    bx = float(box[0]) if box is not None and box[0] else 0.0
+    by = float(box[1]) if box is not None and box[1] else 0.0
+    lo = x.min(axis=0)
+    hi = x.max(axis=0)
+    ext = []
+    for a, L in ((0, bx), (1, by)):
+        if L > 0.0:
+            n = int(L // cut)
+            if n < 3:
+                return None
+            ext.append((float(origin[a]), n, L / n))
+        else:
+            span = float(hi[a] - lo[a])
+            n = max(1, min(int(span // cut), 4 * int(math.sqrt(N)) + 1))
+            ext.append((float(lo[a]), n, max(span / n, cut) * (1.0 + 1e-12)))
+    (x0, ncx, hx), (y0, ncy, hy) = ext
+    if ncx * ncy > 16 * N + 1024:          # a sparse periodic box: the tree needs less memory
+        return None
+    kern = compiled_cell_pairs_kernel if (compiled and AVAILABLE) else cell_pairs_kernel
+    out, P = kern(x, float(cut), x0, y0, ncx, ncy, hx, hy, bx, by, np.empty((8 * N, 2), np.intp))
+    return out[:P].copy()

@@ -369,7 +369,9 @@ def wall_forces(x, v, w, r, walls, kn, eta, mu, *, kt=0.0, eta_t=0.0, xi=None, d
 
 # ------------------------------------------------------------------------- contact search
 class NeighbourList:
-    """Verlet list of candidate pairs from ``scipy.spatial.cKDTree``.
+    """Verlet list of candidate pairs from ``scipy.spatial.cKDTree`` (or, when the compiled kernels
+    are in use, the same pairs in the same order from the cell list of
+    :func:`cavitypde.pic._compiled.cell_pairs`).
 
     Pairs closer than 2 r_max + skin are kept; :meth:`update` rebuilds only when some parcel has
     moved more than skin/2 since the last build (then no pair can have come into contact unseen).
@@ -393,8 +395,15 @@ class NeighbourList:
     def build(self, x, r):
         from scipy.spatial import cKDTree
 
+        from cavitypde.pic import _compiled
+
         cut = 2.0 * float(np.max(r, initial=0.0)) + self.skin
-        if len(x) < 2:
+        cells = None
+        if len(x) >= 2 and _compiled.use_compiled():
+            cells = _compiled.cell_pairs(x, cut, self.box, self.origin)
+        if cells is not None:
+            self.pairs = cells                 # same pairs, same order (compiled cell list)
+        elif len(x) < 2:
             self.pairs = np.zeros((0, 2), dtype=np.intp)
         else:
             if self.box is not None and any(self.box):

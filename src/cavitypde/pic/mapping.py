@@ -91,10 +91,26 @@ def _axis_weights(xc, n, periodic):
     return idx, w
 
 
+def _kernels():
+    """The compiled loop kernels of :mod:`cavitypde.pic._compiled` when in use, else None."""
+    from cavitypde.pic import _compiled
+
+    return _compiled if _compiled.use_compiled() else None
+
+
 def stencil(x, grid):
     """Flat cell indices (N, 9) (i ny + j) and weights (N, 9) of the parcels at ``x`` (N, 2) [m]."""
     x = np.asarray(x, float)
     px, py = grid.periodic
+    C = _kernels()
+    if C is not None:
+        n = len(x)
+        idx = np.empty((n, 9), dtype=np.intp)
+        w = np.empty((n, 9))
+        C.compiled_stencil_kernel(np.ascontiguousarray(x), float(grid.x0), float(grid.y0),
+                                  float(grid.dx), float(grid.dy), int(grid.nx), int(grid.ny),
+                                  bool(px), bool(py), idx, w)
+        return idx, w
     ix, wx = _axis_weights((x[:, 0] - grid.x0) / grid.dx - 0.5, grid.nx, px)
     iy, wy = _axis_weights((x[:, 1] - grid.y0) / grid.dy - 0.5, grid.ny, py)
     idx = (ix[:, :, None] * grid.ny + iy[:, None, :]).reshape(-1, 9)
@@ -111,6 +127,12 @@ def deposit(x, w, grid, st=None):
     idx, wt = stencil(x, grid) if st is None else st
     w = np.asarray(w, float)
     m = grid.nx * grid.ny
+    C = _kernels()
+    if C is not None and w.ndim in (1, 2):
+        vals = np.ascontiguousarray(w.reshape(len(w), -1))
+        out = np.zeros((vals.shape[1], m))
+        C.compiled_deposit_kernel(np.ascontiguousarray(idx, np.intp), np.ascontiguousarray(wt), vals, out)
+        return out.reshape(grid.nx, grid.ny) if w.ndim == 1 else out.reshape(-1, grid.nx, grid.ny)
     flat = idx.ravel()
     if w.ndim == 1:
         return np.bincount(flat, (wt * w[:, None]).ravel(), m).reshape(grid.nx, grid.ny)
@@ -124,6 +146,12 @@ def interpolate(field, x, grid, st=None):
     """Cell field(s) ``field`` ((nx, ny) or (k, nx, ny)) at the parcels: (N,) or (N, k)."""
     idx, wt = stencil(x, grid) if st is None else st
     f = np.asarray(field, float)
+    C = _kernels()
+    if C is not None and f.ndim in (2, 3):
+        flat = np.ascontiguousarray(f.reshape(1, -1) if f.ndim == 2 else f.reshape(f.shape[0], -1))
+        out = np.empty((len(idx), flat.shape[0]))
+        C.compiled_interpolate_kernel(flat, np.ascontiguousarray(idx, np.intp), np.ascontiguousarray(wt), out)
+        return out[:, 0] if f.ndim == 2 else out
     if f.ndim == 2:
         return np.einsum("pk,pk->p", f.reshape(-1)[idx], wt)
     flat = f.reshape(f.shape[0], -1)
