@@ -2,7 +2,8 @@
 
 Usage::
 
-    .venv/bin/python benchmarks/pic_parcels.py [--sizes 1000 10000 100000] [--steps 20] [--write]
+    nice .venv/bin/python benchmarks/pic_parcels.py [--sizes 1000 10000 100000] [--steps 20] [--numpy]
+        [--write]
 
 A packed bed of N parcels (a staggered lattice of polydisperse disks in contact, r = 1 mm +-10 %,
 about 4 parcels per gas cell, walls on three sides, open top) with small random velocities
@@ -11,12 +12,15 @@ with one DEM sub-step per gas step (the gas step is set to the DEM sub-step), fo
 after two warm-up steps.  Reported per N:
 
 * parcel-steps/s = N x DEM sub-steps / (wall time less the gas step), the particle phase's throughput;
-* the share of each part: mapping (deposition of volume and momentum, alpha_g), coupling (cell drag,
-  pair exchange, interpolation, gas sources), contact search (Verlet-list checks and rebuilds),
-  contact forces (pair and wall kernels), integration (velocity Verlet and contact opening/closing),
-  and the gas step (reported, not counted in parcel-steps/s);
+* the share of each part of the wall time: mapping (deposition of volume and momentum, alpha_g,
+  interpolation of grad P), exchange (the pair drag-exchange kernel), coupling arrays (the rest of
+  ``CoupledStepper.step``: the (N, 9) numpy pair arrays of ``coupling.py``), contact search
+  (Verlet-list checks and rebuilds), DEM sub-step (contact forces, velocity Verlet, opening/closing,
+  energy account), and the gas step (reported, not counted in parcel-steps/s);
 * the growth exponent of the cost between sizes (N log N would be ~1.1).
 
+With numba installed the compiled kernels are used (``--numpy`` adds a run with
+``CAVITYPDE_NO_NUMBA=1``, the numpy formulation, in the same process).
 ``--write`` replaces the ``## pic parcels`` section of ``benchmarks/RESULTS.md`` (other sections kept).
 """
 
@@ -51,10 +55,12 @@ def packed_bed(n, seed=0, r=1e-3, depth=0.01):
 
 
 class Timers:
+    """Inclusive wall time of wrapped callables, by label."""
+
     def __init__(self):
         self.t = defaultdict(float)
 
-    def wrap(self, obj, name, label, subtract=None):
+    def wrap(self, obj, name, label):
         f = getattr(obj, name)
 
         def timed(*a, **k):
@@ -64,6 +70,9 @@ class Timers:
             return out
 
         setattr(obj, name, timed)
+
+
+PARTS = ("mapping", "exchange", "coupling arrays", "contact search", "DEM sub-step", "gas step")
 
 
 def run_size(n, steps):
@@ -83,20 +92,18 @@ def run_size(n, steps):
     st = cp.CoupledStepper(gp, pp, dp, p, W)
     dt = st.dem.dt_max()
     T = Timers()
-    # mapping / coupling / gas / contacts / integration
-    T.wrap(st, "_deposit", "mapping")
-    T.wrap(cp, "drag_exchange", "coupling: pair exchange")
-    T.wrap(cp, "interpolate", "coupling: interpolation")
-    T.wrap(st.gas, "step", "gas step")
-    T.wrap(st.dem.nlist, "update", "contact search")
-    import cavitypde.pic.dem as dm
-
     from cavitypde.pic import _compiled
 
-    T.wrap(dm, "contact_forces", "contact forces")
-    T.wrap(_compiled, "contact_forces_loop", "contact forces")
-    T.wrap(dm, "wall_forces", "contact forces")
-    T.wrap(_compiled, "drag_exchange_loop", "coupling: pair exchange")
+    # inclusive timers; the parts are derived from them below
+    T.wrap(st, "step", "step")
+    T.wrap(st, "_deposit", "deposit")
+    T.wrap(cp, "interpolate", "interpolate")
+    T.wrap(cp, "drag_exchange", "exchange")
+    T.wrap(_compiled, "drag_exchange_loop", "exchange")
+    T.wrap(st.gas, "step", "gas step")
+    T.wrap(st.dem, "substep", "substep")
+    T.wrap(st.dem.nlist, "build", "search")
+    T.wrap(st.dem.nlist, "needs_rebuild", "search")
     for _ in range(2):
         st.step(dt)
     T.t.clear()
@@ -107,13 +114,12 @@ def run_size(n, steps):
         st.step(dt)
     wall = time.perf_counter() - t0
     sub = st.dem.n_substeps
-    parts = dict(T.t)
-    # contact search is called inside forces: take it out of the force time
-    known = parts.get("mapping", 0) + parts.get("coupling: pair exchange", 0) \
-        + parts.get("coupling: interpolation", 0) + parts.get("gas step", 0) \
-        + parts.get("contact forces", 0) + parts.get("contact search", 0)
-    parts["integration and the rest"] = max(wall - known, 0.0)
-    part_time = wall - parts.get("gas step", 0.0)
+    t = T.t
+    parts = {"mapping": t["deposit"] + t["interpolate"], "exchange": t["exchange"],
+             "contact search": t["search"], "DEM sub-step": t["substep"] - t["search"],
+             "gas step": t["gas step"]}
+    parts["coupling arrays"] = wall - sum(parts.values())   # coupling.py's own numpy work, the rest
+    part_time = wall - parts["gas step"]
     return {"n": n, "cells": nx * ny, "substeps": sub, "wall_s": wall, "particle_s": part_time,
             "rate": n * sub / part_time, "rebuilds": st.dem.nlist.n_builds - b0, "pairs":
             len(st.dem.nlist.pairs), "parts": parts}
@@ -136,59 +142,88 @@ def machine():
 
 
 def table(results):
-    lines = ["| N parcels | cells | parcel-steps/s | mapping | coupling | contact search | contact forces"
-             " | integration, rest | gas step (not counted) | Verlet rebuilds / steps |",
-             "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    lines = ["| N parcels | cells | parcel-steps/s | " + " | ".join(
+        f"{k}{' (not counted)' if k == 'gas step' else ''}" for k in PARTS)
+        + " | Verlet rebuilds / steps |", "|---:|---:|---:|" + "---:|" * len(PARTS) + "---:|"]
     for r in results:
         P = r["parts"]
         tot = r["wall_s"]
-        sh = lambda *k: 100 * sum(P.get(x, 0.0) for x in k) / tot
-        lines.append(f"| {r['n']:,} | {r['cells']:,} | {r['rate']:.3g} | {sh('mapping'):.0f} % | "
-                     f"{sh('coupling: pair exchange', 'coupling: interpolation'):.0f} % | "
-                     f"{sh('contact search'):.0f} % | {sh('contact forces'):.0f} % | "
-                     f"{sh('integration and the rest'):.0f} % | {sh('gas step'):.0f} % | "
+        sh = " | ".join(f"{100 * P[k] / tot:.0f} %" for k in PARTS)
+        lines.append(f"| {r['n']:,} | {r['cells']:,} | {r['rate']:.3g} | {sh} | "
                      f"{r['rebuilds']} / {r['substeps']} |")
     return "\n".join(lines)
 
 
+def growth(results):
+    if len(results) < 2:
+        return float("nan")
+    c = [r["particle_s"] / r["substeps"] for r in results]
+    return float(np.polyfit(np.log([r["n"] for r in results]), np.log(c), 1)[0])
+
+
+def run_all(sizes, steps):
+    out = []
+    for n in sizes:
+        r = run_size(n, steps)
+        out.append(r)
+        print(f"N = {n}: {r['rate']:.3g} parcel-steps/s ({r['wall_s']:.2f} s for {r['substeps']} "
+              f"sub-steps, {r['pairs']} candidate pairs)", flush=True)
+    print(table(out))
+    print(f"cost per sub-step ~ N^{growth(out):.2f}")
+    return out
+
+
 def main(argv=None):
+    import os
+
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", type=int, nargs="+", default=[1000, 10000, 100000])
     ap.add_argument("--steps", type=int, default=20)
+    ap.add_argument("--numpy", action="store_true", help="also run with CAVITYPDE_NO_NUMBA=1")
     ap.add_argument("--write", action="store_true")
     a = ap.parse_args(argv)
-    results = []
-    for n in a.sizes:
-        r = run_size(n, a.steps)
-        results.append(r)
-        print(f"N = {n}: {r['rate']:.3g} parcel-steps/s ({r['wall_s']:.2f} s for {r['substeps']} "
-              f"sub-steps, {r['pairs']} candidate pairs)", flush=True)
-    tab = table(results)
-    print(tab)
-    growth = ""
-    if len(results) >= 2:
-        c = [r["particle_s"] / r["substeps"] for r in results]
-        ns = [r["n"] for r in results]
-        k = np.polyfit(np.log(ns), np.log(c), 1)[0]
-        growth = f"Cost per sub-step grows as N^{k:.2f} over N = {ns[0]:,}..{ns[-1]:,}."
-        print(growth)
+    from cavitypde.pic import _compiled
+
+    load0 = os.getloadavg()[0]
+    runs = []
+    modes = ["numba"] if _compiled.AVAILABLE else []
+    if a.numpy or not modes:
+        modes.append("numpy")
+    for mode in modes:
+        os.environ["CAVITYPDE_NO_NUMBA"] = "1" if mode == "numpy" else "0"
+        print(f"-- {mode}", flush=True)
+        runs.append((mode, run_all(a.sizes, a.steps)))
+    load1 = os.getloadavg()[0]
     if a.write:
-        import os
-
-        from cavitypde.pic import _compiled
-
         model, cores = machine()
-        load = os.getloadavg()[0]
-        kern = ("numba kernels for the contacts and the exchange" if _compiled.use_compiled()
-                else "numpy only")
-        body = (f"## pic parcels\n\nMachine: {model}, {cores} cores (shared with other jobs, load "
-                f"average {load:.1f} during the run), {datetime.date.today().isoformat()}; {kern}, "
-                f"`python benchmarks/pic_parcels.py "
-                f"--sizes {' '.join(map(str, a.sizes))} --steps {a.steps}`.\n\n{tab}\n\n{growth}\n")
+        ver = ""
+        if _compiled.AVAILABLE:
+            import numba
+
+            ver = f"numba {numba.__version__}"
+        cmd = (f"`nice python benchmarks/pic_parcels.py --sizes {' '.join(map(str, a.sizes))} "
+               f"--steps {a.steps}{' --numpy' if a.numpy else ''} --write`")
+        body = [f"## pic parcels\n\nMachine: {model}, {cores} cores shared with other jobs (load "
+                f"average {load0:.1f} before, {load1:.1f} after the run), "
+                f"{datetime.date.today().isoformat()}; {cmd}.  A parcel-step is one parcel through one "
+                f"coupled step with one DEM sub-step; parcel-steps/s = N x sub-steps/(wall time less "
+                f"the gas step).  Parts (share of the wall time): mapping = deposition of volume and "
+                f"momentum, alpha_g, interpolation of grad P (`mapping.py`); exchange = the pair drag "
+                f"exchange kernel; coupling arrays = the rest of `CoupledStepper.step` (the numpy "
+                f"(N, 9) pair arrays of `coupling.py`: cell drag shared by volume, non-drag "
+                f"accelerations, gas sources, checks); contact search = Verlet-list checks and "
+                f"rebuilds; DEM sub-step = contact forces, velocity Verlet, opening/closing, energy "
+                f"account (one fused kernel pair with numba).\n"]
+        for mode, res in runs:
+            kern = (f"{ver}: fused DEM sub-step, cell list, mapping and exchange kernels"
+                    if mode == "numba" else "numpy only (`CAVITYPDE_NO_NUMBA=1`)")
+            body.append(f"{kern}:\n\n{table(res)}\n\nCost per sub-step grows as "
+                        f"N^{growth(res):.2f} over N = {a.sizes[0]:,}..{a.sizes[-1]:,}.\n")
         path = Path(__file__).with_name("RESULTS.md")
         text = path.read_text() if path.exists() else ""
+        sec = "\n".join(body)
         pat = re.compile(r"^## pic parcels\n.*?(?=^## |\Z)", re.S | re.M)
-        text = pat.sub(body + "\n", text) if pat.search(text) else text.rstrip() + "\n\n" + body
+        text = pat.sub(lambda m: sec + "\n", text) if pat.search(text) else text.rstrip() + "\n\n" + sec
         path.write_text(text)
 
 
