@@ -125,6 +125,109 @@ def run_size(n, steps):
             len(st.dem.nlist.pairs), "parts": parts}
 
 
+# ----------------------------------------------------------------------------- reference DEM
+def _bed_and_dem(n):
+    """The benchmark's bed (positions, velocities, radii, masses) and its DEM parameters, and the
+    side walls and floor of the coupled run's domain (width W [m])."""
+    from cavitypde.pic.dem import DEMParams
+
+    p, width, height = packed_bed(n)
+    h = 4e-3
+    nx = max(2, int(math.ceil(width / h)))
+    dp = DEMParams.for_parcels(float(p.M.min()), float(p.r.min()), 0.5, skin=2e-4)
+    return p, dp, nx * h
+
+
+def dem_only(n, steps):
+    """Parcel-steps/s of the DEM alone (contact search, forces, Verlet, events, energy) on the bed,
+    with gravity and the three walls, as in the coupled run but without the gas."""
+    from cavitypde.pic.dem import DEM
+
+    p, dp, W = _bed_and_dem(n)
+    d = DEM(dp, p, walls=[(0, 0.0, 1.0), (0, W, -1.0), (1, 0.0, 1.0)])
+    h = d.dt_max()
+    for _ in range(2):
+        d.substep(h, accel=(0.0, -9.81))
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        d.substep(h, accel=(0.0, -9.81))
+    return n * steps / (time.perf_counter() - t0), h
+
+
+_LAMMPS_DRIVER = """
+import sys, time
+from lammps import lammps
+L = lammps(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
+L.file(sys.argv[1])
+L.command("run 2")
+t0 = time.perf_counter()
+L.command("run " + sys.argv[2])
+L.command("variable m equal mass(all)")
+print(time.perf_counter() - t0, L.get_natoms(), L.extract_variable("m"))
+"""
+
+
+def lammps_reference(n, steps, python, workdir):
+    """The same bed and contact law run by LAMMPS (GRANULAR package, ``pair_style
+    gran/hooke/history``: linear spring-dashpot, tangential spring with Coulomb friction; discs in
+    2-D, ``fix nve/sphere disc``, velocity Verlet; walls by ``fix wall/gran``; same dt, same Verlet
+    skin and rebuild criterion, one thread), run by the interpreter ``python`` of a separate venv
+    that has the ``lammps`` wheel.  LAMMPS's dashpot is gamma_n m_eff v_n: gamma_n is set from the
+    lightest pair (ours is per pair; the cost does not depend on it).  Returns parcel-steps/s."""
+    import os
+    import subprocess
+
+    from cavitypde.pic.dem import damping_from_restitution
+
+    p, dp, W = _bed_and_dem(n)
+    d = Path(workdir)
+    d.mkdir(parents=True, exist_ok=True)
+    m_eff = 0.5 * float(p.M.min())
+    gn = float(damping_from_restitution(dp.kn, m_eff, dp.restitution)) / m_eff
+    # LAMMPS takes the density per volume of the sphere of the diameter (also in 2-D): give each
+    # disc our mass M = rho_p V exactly (checked against the total mass LAMMPS reports)
+    rows = [f"{k + 1} 1 {2 * p.r[k]:.17g} {p.M[k] / (4.0 / 3.0 * math.pi * p.r[k] ** 3):.17g} "
+            f"{p.x[k, 0]:.17g} {p.x[k, 1]:.17g} 0" for k in range(p.n)]
+    vel = [f"{k + 1} {p.v[k, 0]:.17g} {p.v[k, 1]:.17g} 0 0 0 0" for k in range(p.n)]
+    top = float(p.x[:, 1].max() + 10 * p.r.max())
+    (d / "bed.data").write_text(
+        f"LAMMPS data: cavitypde benchmark bed\n\n{p.n} atoms\n1 atom types\n\n"
+        f"0 {W:.17g} xlo xhi\n0 {top:.17g} ylo yhi\n-0.01 0.01 zlo zhi\n\nAtoms # sphere\n\n"
+        + "\n".join(rows) + "\n\nVelocities\n\n" + "\n".join(vel) + "\n")
+    law = f"{dp.kn:.17g} {dp.kt:.17g} {gn:.17g} {gn / 3:.17g} {dp.mu} 1"
+    h = dp.dt(m_eff)
+    (d / "in.bed").write_text(f"""units si
+dimension 2
+atom_style sphere
+boundary f f p
+comm_modify vel yes
+read_data {d / 'bed.data'}
+pair_style gran/hooke/history {law}
+pair_coeff * *
+neighbor {dp.skin:.17g} bin
+neigh_modify delay 0 every 1 check yes
+fix 1 all nve/sphere disc
+fix 2 all gravity 9.81 vector 0 -1 0
+fix 3 all wall/gran hooke/history {law} xplane 0 {W:.17g}
+fix 4 all wall/gran hooke/history {law} yplane 0 NULL
+fix 5 all enforce2d
+timestep {h:.17g}
+thermo_style custom step ke
+""")
+    env = dict(os.environ, OMP_NUM_THREADS="1")
+    lib = Path(python).absolute().parent.parent / "lib"
+    env["LD_LIBRARY_PATH"] = f"{lib}:{env.get('LD_LIBRARY_PATH', '')}"
+    run = subprocess.run([python, "-c", _LAMMPS_DRIVER, str(d / "in.bed"), str(steps)], env=env,
+                         capture_output=True, text=True)
+    if run.returncode:
+        raise RuntimeError(f"LAMMPS reference failed: {run.stderr.strip()[-2000:]}")
+    out = run.stdout.split()
+    if int(float(out[1])) != p.n or abs(float(out[2]) / float(p.M.sum()) - 1) > 1e-9:
+        raise RuntimeError(f"LAMMPS reference: {out[1]} atoms of total mass {out[2]} kg, expected "
+                           f"{p.n} of {float(p.M.sum())} kg")
+    return n * steps / float(out[0]), h
+
+
 def machine():
     import os
     import platform
@@ -180,6 +283,8 @@ def main(argv=None):
     ap.add_argument("--sizes", type=int, nargs="+", default=[1000, 10000, 100000])
     ap.add_argument("--steps", type=int, default=20)
     ap.add_argument("--numpy", action="store_true", help="also run with CAVITYPDE_NO_NUMBA=1")
+    ap.add_argument("--reference", metavar="PYTHON",
+                    help="interpreter of a venv with the `lammps` wheel: run the DEM side by side")
     ap.add_argument("--write", action="store_true")
     a = ap.parse_args(argv)
     from cavitypde.pic import _compiled
@@ -193,6 +298,18 @@ def main(argv=None):
         os.environ["CAVITYPDE_NO_NUMBA"] = "1" if mode == "numpy" else "0"
         print(f"-- {mode}", flush=True)
         runs.append((mode, run_all(a.sizes, a.steps)))
+    ref = []
+    if a.reference:
+        import tempfile
+
+        os.environ["CAVITYPDE_NO_NUMBA"] = "0"
+        with tempfile.TemporaryDirectory() as tmp:
+            for n in a.sizes:
+                ours, h = dem_only(n, a.steps)
+                theirs, h2 = lammps_reference(n, a.steps, a.reference, tmp)
+                ref.append((n, ours, theirs, h))
+                print(f"DEM only, N = {n}: cavitypde {ours:.3g}, LAMMPS {theirs:.3g} parcel-steps/s, "
+                      f"ratio {ours / theirs:.2f} (dt = {h:.3g} s)", flush=True)
     load1 = os.getloadavg()[0]
     if a.write:
         model, cores = machine()
@@ -219,6 +336,20 @@ def main(argv=None):
                     if mode == "numba" else "numpy only (`CAVITYPDE_NO_NUMBA=1`)")
             body.append(f"{kern}:\n\n{table(res)}\n\nCost per sub-step grows as "
                         f"N^{growth(res):.2f} over N = {a.sizes[0]:,}..{a.sizes[-1]:,}.\n")
+        if ref:
+            import subprocess
+
+            v = subprocess.run([a.reference, "-c", "import importlib.metadata as m; "
+                                "print(m.version('lammps'))"], capture_output=True, text=True).stdout
+            rows = "\n".join(f"| {n:,} | {o:.3g} | {t:.3g} | {o / t:.2f} |" for n, o, t, _ in ref)
+            body.append(f"Reference DEM side by side (DEM alone, no gas: the same bed, contact law, "
+                        f"walls, gravity, dt = {ref[0][3]:.3g} s, skin and rebuild rule, {a.steps} "
+                        f"steps after 2, one thread): LAMMPS {v.strip()} (PyPI wheel `lammps`, "
+                        f"GRANULAR package, `pair_style gran/hooke/history`, discs via `fix "
+                        f"nve/sphere disc`, `fix wall/gran`) in a separate venv, against "
+                        f"`cavitypde.pic.dem.DEM` with the numba kernels.\n\n"
+                        f"| N parcels | cavitypde DEM parcel-steps/s | LAMMPS parcel-steps/s | "
+                        f"ratio |\n|---:|---:|---:|---:|\n{rows}\n")
         path = Path(__file__).with_name("RESULTS.md")
         text = path.read_text() if path.exists() else ""
         sec = "\n".join(body)
