@@ -24,9 +24,10 @@ except ImportError:  # pragma: no cover - exercised by the fallback test through
 
 
 def pair_kernel(x, v, w, r, pairs, kn, eta, mu, kt, eta_t, xi, dt, box_x, box_y, ddx, dth, use_disp,
-                F, T, xi_out):
+                F, T, xi_out, D, TD, plastic):
     """Accumulate the contact forces F (N, 2) and torques T (N,) of ``pairs`` (P, 2) in place and
-    write the new tangential displacements into ``xi_out`` (P,) (see ``dem.contact_forces``)."""
+    write the new tangential displacements into ``xi_out`` (P,) (see ``dem.contact_forces``); the
+    dissipative parts into D (N, 2), TD (N,) and the removed spring energy into plastic[0]."""
     for k in range(pairs.shape[0]):
         i = pairs[k, 0]
         j = pairs[k, 1]
@@ -38,7 +39,7 @@ def pair_kernel(x, v, w, r, pairs, kn, eta, mu, kt, eta_t, xi, dt, box_x, box_y,
             dy -= box_y * np.round(dy / box_y)
         dist = math.sqrt(dx * dx + dy * dy)
         delta = r[i] + r[j] - dist
-        if not delta > 0.0:
+        if not delta > 0.0 and xi[k] == 0.0:
             xi_out[k] = 0.0
             continue
         nx = dx / dist
@@ -47,15 +48,20 @@ def pair_kernel(x, v, w, r, pairs, kn, eta, mu, kt, eta_t, xi, dt, box_x, box_y,
         ty = nx
         dvx = v[j, 0] - v[i, 0]
         dvy = v[j, 1] - v[i, 1]
-        vn = dvx * nx + dvy * ny
         vt = dvx * tx + dvy * ty - (w[i] * r[i] + w[j] * r[j])
-        Fn = kn * delta - eta[k] * vn
         if use_disp:
             dxi = (ddx[j, 0] - ddx[i, 0]) * tx + (ddx[j, 1] - ddx[i, 1]) * ty \
                 - (dth[i] * r[i] + dth[j] * r[j])
         else:
             dxi = vt * dt
-        xin = xi[k] + dxi
+        if not delta > 0.0:               # opened in the step: its spring is reset
+            xi_out[k] = 0.0
+            plastic[0] += kt * 0.5 * xi[k] * (xi[k] + dxi)
+            continue
+        vn = dvx * nx + dvy * ny
+        Fn = kn * delta - eta[k] * vn
+        xi0 = xi[k]
+        xin = xi0 + dxi
         Ft = -kt * xin - eta_t[k] * vt
         cap = mu * max(Fn, 0.0)
         if abs(Ft) > cap:
@@ -73,6 +79,17 @@ def pair_kernel(x, v, w, r, pairs, kn, eta, mu, kt, eta_t, xi, dt, box_x, box_y,
         F[i, 1] -= fy
         T[i] -= r[i] * Ft
         T[j] -= r[j] * Ft
+        Fd = -eta[k] * vn
+        Ftd = Ft + kt * xin
+        dx_ = Fd * nx + Ftd * tx
+        dy_ = Fd * ny + Ftd * ty
+        D[j, 0] += dx_
+        D[j, 1] += dy_
+        D[i, 0] -= dx_
+        D[i, 1] -= dy_
+        TD[i] -= r[i] * Ftd
+        TD[j] -= r[j] * Ftd
+        plastic[0] += kt * 0.5 * (xi0 + xin) * (xi0 + dxi - xin)
 
 
 def exchange_kernel(k, rate_p, idx, ux, uy, v, m_cells, K_cells, dt, arx, ary, two_way, J):
@@ -126,13 +143,16 @@ def use_compiled() -> bool:
 
 
 def contact_forces_loop(x, v, w, r, pairs, kn, eta, mu, *, kt=0.0, eta_t=0.0, xi=None, dt=0.0,
-                        box=None, disp=None, compiled=True):
+                        box=None, disp=None, energy=None, compiled=True):
     """Same interface and results as :func:`cavitypde.pic.dem.contact_forces`, by the loop kernel
     (compiled when ``compiled`` and numba is present, plain Python otherwise)."""
     N, P = len(x), len(pairs)
     F = np.zeros((N, 2))
     T = np.zeros(N)
     xi_out = np.zeros(P)
+    D, TD, plastic = np.zeros((N, 2)), np.zeros(N), np.zeros(1)
+    if energy is not None:
+        energy.update(D=D, TD=TD, plastic=0.0)
     if P == 0:
         return F, T, (None if xi is None else xi_out)
     eta_a = np.broadcast_to(np.asarray(eta, float), (P,)).copy()
@@ -149,8 +169,442 @@ def contact_forces_loop(x, v, w, r, pairs, kn, eta, mu, *, kt=0.0, eta_t=0.0, xi
     kern(np.ascontiguousarray(x, float), np.ascontiguousarray(v, float), np.ascontiguousarray(w, float),
          np.ascontiguousarray(r, float), np.ascontiguousarray(pairs, np.intp), float(kn), eta_a,
          float(mu), float(kt) if has_t else 0.0, eta_t_a if has_t else np.zeros(P), xi_in, float(dt),
-         bx, by, ddx, dth, use, F, T, xi_out)
+         bx, by, ddx, dth, use, F, T, xi_out, D, TD, plastic)
+    if energy is not None:
+        energy["plastic"] = float(plastic[0])
     if not has_t:
         # normal force only: redo without the tangential part (kt = eta_t = 0, mu = 0 keeps Ft = 0)
         return F, T, None
     return F, T, xi_out
+
+
+# ----------------------------------------------------------------------------- fused DEM sub-step
+# The two halves of :meth:`cavitypde.pic.dem.DEM.substep` (numpy oracle: the same method with the
+# compiled path off), split where the neighbour list may have to be rebuilt (scipy, in Python).
+
+def _wrap(q, o, L):
+    """o + mod(q - o, L) with numpy's (Python's) sign convention of the floating-point modulo."""
+    a = q - o
+    m = np.fmod(a, L)
+    if m != 0.0:
+        if (L < 0.0) != (m < 0.0):
+            m += L
+    else:
+        m = math.copysign(0.0, L)
+    return o + m
+
+
+def predict_kernel(x, v, w, F, T, ext, gx, gy, M, I, dt, box_x, box_y, ox, oy, x_ref, has_ref,
+                   dx, dth, a0, al0, v_pred, w_pred, x_old):
+    """First half of the velocity-Verlet sub-step, in place: accelerations a0 (N, 2), al0 (N,) from
+    the stored contact force F, T and the constant ``ext`` (N, 2) [N] and (gx, gy) [m/s^2];
+    displacements dx, dth; x += dx (wrapped on periodic axes); predicted velocities; x_old = x - dx.
+    Returns the largest squared displacement [m^2] since ``x_ref`` (minimum image), -1 without one."""
+    h2 = 0.5 * dt * dt
+    dmax = 0.0
+    for p in range(x.shape[0]):
+        ax = (F[p, 0] + ext[p, 0]) / M[p] + gx
+        ay = (F[p, 1] + ext[p, 1]) / M[p] + gy
+        al = T[p] / I[p]
+        a0[p, 0] = ax
+        a0[p, 1] = ay
+        al0[p] = al
+        ddx = dt * v[p, 0] + h2 * ax
+        ddy = dt * v[p, 1] + h2 * ay
+        dx[p, 0] = ddx
+        dx[p, 1] = ddy
+        dth[p] = dt * w[p] + h2 * al
+        qx = x[p, 0] + ddx
+        qy = x[p, 1] + ddy
+        if box_x > 0.0:
+            qx = _wrap(qx, ox, box_x)
+        if box_y > 0.0:
+            qy = _wrap(qy, oy, box_y)
+        x[p, 0] = qx
+        x[p, 1] = qy
+        x_old[p, 0] = qx - ddx
+        x_old[p, 1] = qy - ddy
+        v_pred[p, 0] = v[p, 0] + dt * ax
+        v_pred[p, 1] = v[p, 1] + dt * ay
+        w_pred[p] = w[p] + dt * al
+        if has_ref:
+            ex = qx - x_ref[p, 0]
+            ey = qy - x_ref[p, 1]
+            if box_x > 0.0:
+                ex -= box_x * np.round(ex / box_x)
+            if box_y > 0.0:
+                ey -= box_y * np.round(ey / box_y)
+            d2 = ex * ex + ey * ey
+            if d2 > dmax:
+                dmax = d2
+    return dmax if has_ref else -1.0
+
+
+def _event(del0, del1, vn0, vn1, eta, kn, h):
+    """(normal impulse correction, its dashpot part) of a contact whose overlap changes sign in the
+    step (``DEM._event_impulse`` and ``DEM._event_dashpot``)."""
+    s = del0 / (del0 - del1)
+    F0 = kn * del0 - eta * vn0
+    F1 = kn * del1 - eta * vn1
+    both = -eta * (vn0 + vn1)
+    if del1 > 0:
+        return ((1.0 - s) * h * 0.5 * (-eta * vn0 + F1) - 0.5 * h * F1,
+                (1.0 - s) * h * 0.5 * both + 0.5 * h * eta * vn1)
+    return (s * h * 0.5 * (F0 - eta * vn1) - 0.5 * h * F0,
+            s * h * 0.5 * both + 0.5 * h * eta * vn0)
+
+
+def correct_kernel(x, v, w, r, M, I, pairs, eta, eta_t, xi, kn, kt, mu, box_x, box_y,
+                   wall_axis, wall_pos, wall_sign, eta_w, eta_tw, xi_wall,
+                   dx, dth, v_pred, w_pred, x_old, a0, al0, ext, gx, gy, dt, D0, TD0,
+                   F1, T1, D1, TD1, xi_out, xi_wall_out, Jev, Ev):
+    """Second half of the sub-step, in place: contact forces F1, T1 at the new positions x with the
+    predicted velocities (parcel-parcel ``pairs`` and plane walls), their dissipative parts D1, TD1
+    and the new springs xi_out, xi_wall_out; v, w advanced by the trapezoid of the forces plus the
+    opening/closing corrections (accumulated in Jev, dashpot part Ev).  Returns (spring energy
+    removed by sliding and opening [J], work of the dissipative forces in the step [J])."""
+    N = x.shape[0]
+    plastic = 0.0
+    for k in range(pairs.shape[0]):
+        i = pairs[k, 0]
+        j = pairs[k, 1]
+        ddx = x[j, 0] - x[i, 0]
+        ddy = x[j, 1] - x[i, 1]
+        if box_x > 0.0:
+            ddx -= box_x * np.round(ddx / box_x)
+        if box_y > 0.0:
+            ddy -= box_y * np.round(ddy / box_y)
+        dist = math.sqrt(ddx * ddx + ddy * ddy)
+        rs = r[i] + r[j]
+        delta = rs - dist
+        # opening/closing: the overlap at the start of the step
+        ox = x_old[j, 0] - x_old[i, 0]
+        oy = x_old[j, 1] - x_old[i, 1]
+        if box_x > 0.0:
+            ox -= box_x * np.round(ox / box_x)
+        if box_y > 0.0:
+            oy -= box_y * np.round(oy / box_y)
+        del0 = rs - math.sqrt(ox * ox + oy * oy)
+        if not delta > 0.0 and xi[k] == 0.0 and not del0 > 0.0:
+            xi_out[k] = 0.0
+            continue
+        nx = ddx / dist
+        ny = ddy / dist
+        if (del0 > 0.0) != (delta > 0.0):
+            vn0 = (v[j, 0] - v[i, 0]) * nx + (v[j, 1] - v[i, 1]) * ny
+            vn1 = (v_pred[j, 0] - v_pred[i, 0]) * nx + (v_pred[j, 1] - v_pred[i, 1]) * ny
+            dJ, dD = _event(del0, delta, vn0, vn1, eta[k], kn, dt)
+            Jev[j, 0] += dJ * nx
+            Jev[j, 1] += dJ * ny
+            Jev[i, 0] -= dJ * nx
+            Jev[i, 1] -= dJ * ny
+            Ev[j, 0] += dD * nx
+            Ev[j, 1] += dD * ny
+            Ev[i, 0] -= dD * nx
+            Ev[i, 1] -= dD * ny
+        tx = -ny
+        ty = nx
+        dvx = v_pred[j, 0] - v_pred[i, 0]
+        dvy = v_pred[j, 1] - v_pred[i, 1]
+        vt = dvx * tx + dvy * ty - (w_pred[i] * r[i] + w_pred[j] * r[j])
+        dxi = (dx[j, 0] - dx[i, 0]) * tx + (dx[j, 1] - dx[i, 1]) * ty - (dth[i] * r[i] + dth[j] * r[j])
+        if not delta > 0.0:
+            xi_out[k] = 0.0
+            plastic += kt * 0.5 * xi[k] * (xi[k] + dxi)
+            continue
+        vn = dvx * nx + dvy * ny
+        Fn = kn * delta - eta[k] * vn
+        xi0 = xi[k]
+        xin = xi0 + dxi
+        Ft = -kt * xin - eta_t[k] * vt
+        cap = mu * max(Fn, 0.0)
+        if abs(Ft) > cap:
+            Ft = math.copysign(cap, Ft)
+            if kt > 0.0:
+                xin = -(Ft + eta_t[k] * vt) / kt
+            else:
+                xin = 0.0
+        xi_out[k] = xin
+        fx = Fn * nx + Ft * tx
+        fy = Fn * ny + Ft * ty
+        F1[j, 0] += fx
+        F1[j, 1] += fy
+        F1[i, 0] -= fx
+        F1[i, 1] -= fy
+        T1[i] -= r[i] * Ft
+        T1[j] -= r[j] * Ft
+        Fd = -eta[k] * vn
+        Ftd = Ft + kt * xin
+        gx_ = Fd * nx + Ftd * tx
+        gy_ = Fd * ny + Ftd * ty
+        D1[j, 0] += gx_
+        D1[j, 1] += gy_
+        D1[i, 0] -= gx_
+        D1[i, 1] -= gy_
+        TD1[i] -= r[i] * Ftd
+        TD1[j] -= r[j] * Ftd
+        plastic += kt * 0.5 * (xi0 + xin) * (xi0 + dxi - xin)
+    for q in range(wall_axis.shape[0]):
+        ax_ = wall_axis[q]
+        pos = wall_pos[q]
+        sg = wall_sign[q]
+        nx = sg if ax_ == 0 else 0.0
+        ny = sg if ax_ == 1 else 0.0
+        tx = -ny
+        ty = nx
+        for p in range(N):
+            delta = r[p] - sg * (x[p, ax_] - pos)
+            del0 = r[p] - sg * (x_old[p, ax_] - pos)
+            x0 = xi_wall[p, q]
+            if not delta > 0.0 and x0 == 0.0 and not del0 > 0.0:
+                continue
+            if (del0 > 0.0) != (delta > 0.0):
+                vn0 = v[p, 0] * nx + v[p, 1] * ny
+                vn1 = v_pred[p, 0] * nx + v_pred[p, 1] * ny
+                dJ, dD = _event(del0, delta, vn0, vn1, eta_w[p], kn, dt)
+                Jev[p, 0] += dJ * nx
+                Jev[p, 1] += dJ * ny
+                Ev[p, 0] += dD * nx
+                Ev[p, 1] += dD * ny
+            dxi = dx[p, 0] * tx + dx[p, 1] * ty - dth[p] * r[p]
+            if not delta > 0.0:
+                plastic += kt * 0.5 * x0 * (x0 + dxi)
+                continue
+            vn = v_pred[p, 0] * nx + v_pred[p, 1] * ny
+            vt = v_pred[p, 0] * tx + v_pred[p, 1] * ty - w_pred[p] * r[p]
+            Fn = kn * delta - eta_w[p] * vn
+            xin = x0 + dxi
+            Ft = -kt * xin - eta_tw[p] * vt
+            cap = mu * max(Fn, 0.0)
+            if abs(Ft) > cap:
+                Ft = math.copysign(cap, Ft)
+                if kt > 0.0:
+                    xin = -(Ft + eta_tw[p] * vt) / kt
+                else:
+                    xin = 0.0
+            xi_wall_out[p, q] = xin
+            F1[p, 0] += Fn * nx + Ft * tx
+            F1[p, 1] += Fn * ny + Ft * ty
+            T1[p] -= r[p] * Ft
+            Fd = -eta_w[p] * vn
+            Ftd = Ft + kt * xin
+            D1[p, 0] += Fd * nx + Ftd * tx
+            D1[p, 1] += Fd * ny + Ftd * ty
+            TD1[p] -= r[p] * Ftd
+            plastic += kt * 0.5 * (x0 + xin) * (x0 + dxi - xin)
+    hh = 0.5 * dt
+    work = 0.0
+    for p in range(N):
+        a1x = (F1[p, 0] + ext[p, 0]) / M[p] + gx
+        a1y = (F1[p, 1] + ext[p, 1]) / M[p] + gy
+        v0x = v[p, 0]
+        v0y = v[p, 1]
+        w0 = w[p]
+        v1x = v0x + hh * (a0[p, 0] + a1x) + Jev[p, 0] / M[p]
+        v1y = v0y + hh * (a0[p, 1] + a1y) + Jev[p, 1] / M[p]
+        w1 = w0 + hh * (al0[p] + T1[p] / I[p])
+        v[p, 0] = v1x
+        v[p, 1] = v1y
+        w[p] = w1
+        work += hh * ((D0[p, 0] + D1[p, 0]) * 0.5 * (v0x + v1x) + (D0[p, 1] + D1[p, 1]) * 0.5 * (v0y + v1y)
+                      + (TD0[p] + TD1[p]) * 0.5 * (w0 + w1)) \
+            + Ev[p, 0] * 0.5 * (v0x + v1x) + Ev[p, 1] * 0.5 * (v0y + v1y)
+    return plastic, work
+
+
+if AVAILABLE:
+    _wrap = _numba.njit(cache=True)(_wrap)
+    _event = _numba.njit(cache=True)(_event)
+    compiled_predict_kernel = _numba.njit(cache=True)(predict_kernel)
+    compiled_correct_kernel = _numba.njit(cache=True)(correct_kernel)
+else:  # pragma: no cover
+    compiled_predict_kernel = compiled_correct_kernel = None
+
+
+# ----------------------------------------------------------------------------- grid <-> parcel mapping
+# Loop forms of :func:`cavitypde.pic.mapping.stencil`, ``deposit`` and ``interpolate`` (their numpy
+# formulations are the oracles; ``tests/pic/test_mapping.py``): one pass over the parcels each,
+# serial accumulation (no atomics needed).
+
+def _axis(xc, n, periodic, idx, w):
+    """Cell indices (3,) and quadratic B-spline weights (3,) along one axis, ``xc`` in cell-centre
+    units (``mapping._axis_weights`` for one parcel)."""
+    i = np.floor(xc + 0.5)
+    f = xc - i
+    if not periodic:
+        inside = i >= 0.0 and i <= n - 1.0
+        if i < 0.0:
+            i = 0.0
+        elif i > n - 1.0:
+            i = n - 1.0
+        if not inside:
+            f = min(max(xc - i, -0.5), 0.5)
+    ii = int(i)
+    a = 0.5 - f
+    b = 0.5 + f
+    w[0] = 0.5 * (a * a)
+    w[1] = 0.75 - f * f
+    w[2] = 0.5 * (b * b)
+    for k in range(3):
+        c = ii - 1 + k
+        if periodic:
+            c %= n
+        elif c < 0:
+            c = 0
+        elif c > n - 1:
+            c = n - 1
+        idx[k] = c
+    return 0
+
+
+def stencil_kernel(x, x0, y0, dx, dy, nx, ny, px, py, idx, wt):
+    """Flat cell indices idx (N, 9) and weights wt (N, 9) of the parcels at x (N, 2), in place."""
+    ix = np.empty(3, np.intp)
+    iy = np.empty(3, np.intp)
+    wx = np.empty(3)
+    wy = np.empty(3)
+    for p in range(x.shape[0]):
+        _axis((x[p, 0] - x0) / dx - 0.5, nx, px, ix, wx)
+        _axis((x[p, 1] - y0) / dy - 0.5, ny, py, iy, wy)
+        for a in range(3):
+            for b in range(3):
+                idx[p, 3 * a + b] = ix[a] * ny + iy[b]
+                wt[p, 3 * a + b] = wx[a] * wy[b]
+
+
+def deposit_kernel(idx, wt, vals, out):
+    """out[c, idx[p, s]] += wt[p, s] vals[p, c] over parcels p and stencil cells s (out (k, m))."""
+    for p in range(idx.shape[0]):
+        for s in range(idx.shape[1]):
+            c = idx[p, s]
+            for q in range(vals.shape[1]):
+                out[q, c] += wt[p, s] * vals[p, q]
+
+
+def interpolate_kernel(field, idx, wt, out):
+    """out[p, c] = sum_s field[c, idx[p, s]] wt[p, s] (field (k, m), out (N, k))."""
+    for p in range(idx.shape[0]):
+        for q in range(field.shape[0]):
+            acc = 0.0
+            for s in range(idx.shape[1]):
+                acc += field[q, idx[p, s]] * wt[p, s]
+            out[p, q] = acc
+
+
+if AVAILABLE:
+    _axis = _numba.njit(cache=True)(_axis)
+    compiled_stencil_kernel = _numba.njit(cache=True)(stencil_kernel)
+    compiled_deposit_kernel = _numba.njit(cache=True)(deposit_kernel)
+    compiled_interpolate_kernel = _numba.njit(cache=True)(interpolate_kernel)
+else:  # pragma: no cover
+    compiled_stencil_kernel = compiled_deposit_kernel = compiled_interpolate_kernel = None
+
+
+# ----------------------------------------------------------------------------- neighbour list
+def cell_pairs_kernel(x, cut, x0, y0, ncx, ncy, hx, hy, box_x, box_y, out):
+    """Pairs (i < j) closer than ``cut`` (|d|^2 <= cut^2, minimum image on periodic axes), from a cell
+    list of ncx x ncy cells of hx x hy >= cut from (x0, y0) (at least 3 cells along a periodic axis),
+    written into ``out`` (capacity rows, grown by doubling): each i's partners ascending, so the rows
+    come out in lexicographic order, as ``NeighbourList.build`` sorts them.  Returns (out, count)."""
+    N = x.shape[0]
+    cx = np.empty(N, np.intp)
+    cy = np.empty(N, np.intp)
+    for p in range(N):
+        a = int(np.floor((x[p, 0] - x0) / hx))
+        b = int(np.floor((x[p, 1] - y0) / hy))
+        if box_x > 0.0:
+            a = a % ncx
+        if box_y > 0.0:
+            b = b % ncy
+        cx[p] = min(max(a, 0), ncx - 1)
+        cy[p] = min(max(b, 0), ncy - 1)
+    # counting sort of the parcels by cell
+    nc = ncx * ncy
+    head = np.zeros(nc + 1, np.intp)
+    for p in range(N):
+        head[cx[p] * ncy + cy[p] + 1] += 1
+    for c in range(nc):
+        head[c + 1] += head[c]
+    order = np.empty(N, np.intp)
+    pos = head[:nc].copy()
+    for p in range(N):
+        c = cx[p] * ncy + cy[p]
+        order[pos[c]] = p
+        pos[c] += 1
+    c2 = cut * cut
+    P = 0
+    for i in range(N):
+        start = P
+        xi_ = x[i, 0]
+        yi_ = x[i, 1]
+        for da in range(-1, 2):
+            a = cx[i] + da
+            if box_x > 0.0:
+                a = a % ncx
+            elif a < 0 or a >= ncx:
+                continue
+            for db in range(-1, 2):
+                b = cy[i] + db
+                if box_y > 0.0:
+                    b = b % ncy
+                elif b < 0 or b >= ncy:
+                    continue
+                c = a * ncy + b
+                for q in range(head[c], head[c + 1]):
+                    j = order[q]
+                    if j <= i:
+                        continue
+                    dx = x[j, 0] - xi_
+                    dy = x[j, 1] - yi_
+                    if box_x > 0.0:
+                        dx -= box_x * np.round(dx / box_x)
+                    if box_y > 0.0:
+                        dy -= box_y * np.round(dy / box_y)
+                    if dx * dx + dy * dy <= c2:
+                        if P == out.shape[0]:
+                            grown = np.empty((2 * P + 16, 2), np.intp)
+                            grown[:P] = out[:P]
+                            out = grown
+                        # insertion into the ascending run of i's partners
+                        k = P
+                        while k > start and out[k - 1, 1] > j:
+                            out[k, 1] = out[k - 1, 1]
+                            k -= 1
+                        out[k, 1] = j
+                        P += 1
+        for k in range(start, P):
+            out[k, 0] = i
+    return out, P
+
+
+compiled_cell_pairs_kernel = _numba.njit(cache=True)(cell_pairs_kernel) if AVAILABLE else None
+
+
+def cell_pairs(x, cut, box=None, origin=(0.0, 0.0), compiled=True):
+    """Candidate pairs (P, 2), sorted, closer than ``cut`` [m], by the cell-list kernel; None when the
+    cell list does not apply (fewer than 3 cells along a periodic axis: use the tree)."""
+    x = np.ascontiguousarray(x, float)
+    N = len(x)
+    if N < 2:
+        return np.zeros((0, 2), dtype=np.intp)
+    bx = float(box[0]) if box is not None and box[0] else 0.0
+    by = float(box[1]) if box is not None and box[1] else 0.0
+    lo = x.min(axis=0)
+    hi = x.max(axis=0)
+    ext = []
+    for a, L in ((0, bx), (1, by)):
+        if L > 0.0:
+            n = int(L // cut)
+            if n < 3:
+                return None
+            ext.append((float(origin[a]), n, L / n))
+        else:
+            span = float(hi[a] - lo[a])
+            n = max(1, min(int(span // cut), 4 * int(math.sqrt(N)) + 1))
+            ext.append((float(lo[a]), n, max(span / n, cut) * (1.0 + 1e-12)))
+    (x0, ncx, hx), (y0, ncy, hy) = ext
+    if ncx * ncy > 16 * N + 1024:          # a sparse periodic box: the tree needs less memory
+        return None
+    kern = compiled_cell_pairs_kernel if (compiled and AVAILABLE) else cell_pairs_kernel
+    out, P = kern(x, float(cut), x0, y0, ncx, ncy, hx, hy, bx, by, np.empty((8 * N, 2), np.intp))
+    return out[:P].copy()
