@@ -1,6 +1,6 @@
 """Mass and energy budgets of the gas stepper and of the coupled solver (issue 11, "Must show"),
 the steady-jump momentum exchange with parcels, and the fixed parcel ring against the exact
-steady Ergun flow (docs/pic.md, "Edges of a parcel bed" and "Budgets")."""
+steady Ergun flow (docs/pic_gas.md, "Edges of a parcel bed" and "Budgets")."""
 
 import math
 
@@ -254,7 +254,7 @@ def test_fixed_parcel_ring_matches_the_exact_ring():
     stepper's defaults (steady jump, balanced drag, series drag of the bed's edge cells): the cavity
     pressure is within the 2 % the gas-only fixed ring meets (measured -1.3 %; 30 cells -0.54 %,
     40 cells -0.37 %; with the local drag law at the edge -11.8 % at 40 cells, with the first version
-    of the scheme -16.7 %; docs/pic.md)."""
+    of the scheme -16.7 %; docs/pic_gas.md)."""
     err, res = _ring(24)
     assert res.status == 0 and res.n_floor_rho == res.n_floor_p == 0
     assert abs(err) <= fr.TOL, err

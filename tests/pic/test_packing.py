@@ -131,7 +131,7 @@ def _column(bed, dp_far, t_end, R_g=2.87, d_p=1e-4):
     dem = DEMParams(kn=bed.kn, restitution=0.3, mu=0.3, skin=0.2 * bed.r.min())
     # the reference below is the cell balance of the first version of the coupling (local law in
     # every cell, plain faces, cell drag); the coupled defaults (steady, balanced, series edge
-    # drag) change the edge cells on purpose: docs/pic.md, "Edges of a parcel bed"
+    # drag) change the edge cells on purpose: docs/pic_gas.md, "Edges of a parcel bed"
     st = CoupledStepper(gp, pp, dem, p, W, parcel_walls=[(1, y_w, 1.0)], porosity_jump="plain",
                         drag_scheme="cell", edge_drag="local")
     ts = np.linspace(0.6 * t_end, t_end, 9)

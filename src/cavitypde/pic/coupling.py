@@ -41,7 +41,22 @@ whatever dt.  With ``two_way=False`` the gas is an infinite reservoir (K_c/m_c -
 
 Energy: the gas gains -J_jc . v_bar_j with v_bar_j the parcel's mean velocity over the exchange
 (v_j + J_j/(2 M_j)), so the work of the drag on the parcels is taken from the gas and the
-dissipation heats it (q_d = f_d . u_p of eq. 2.3).
+dissipation heats it (q_d = f_d . u_p of eq. 2.3).  After the DEM sub-cycle the gas energy is
+corrected by -J_jc . (v_step - v_bar), v_step the trapezoidal mean velocity of the Verlet sub-steps
+(the contacts and the pressure force change the mean velocity), so that the gas gives exactly the
+work J . v_step the parcels received.
+
+Pressure work: the gas's energy source of the moving solids is the compression work
+-P_step (alpha_new - alpha_old) of the parcels' move (eq. 2.3's P grad(alpha) . u_p is its advective
+part; applied from the deposits it includes the solid phase's dilation and is exact at the edge of a
+parcel's kernel, where u_p drops to 0), plus, per parcel, the grid-scale difference between that
+and the work -F_j . v_step dt of its pressure (and steady-jump) force, deposited where the parcel
+was: gas and parcels exchange the same energy to round-off.  docs/pic_gas.md, "Budgets".
+
+Edges (docs/pic_gas.md, "Edges of a parcel bed"): by default the gas runs with
+``porosity_jump = "steady"`` (the steady-jump momentum source given back to the parcels of each
+face's cells), ``drag_scheme = "balanced"`` (drag-balanced pressure reconstruction around the
+explicit f_d) and the series drag of the bed's edge cells (:func:`edge_beta`).
 """
 
 from __future__ import annotations
@@ -63,7 +78,7 @@ from cavitypde.pic.parcels import ALPHA_D
 __all__ = ["drag_exchange", "edge_beta", "CoupledStepper", "PicResult", "solve", "COUPLED_SCHEME",
            "EDGE_DRAGS"]
 
-#: the coupled stepper's treatment of alpha_g edges (docs/pic.md, "Edges of a parcel bed")
+#: the coupled stepper's treatment of alpha_g edges (docs/pic_gas.md, "Edges of a parcel bed")
 COUPLED_SCHEME = {"porosity_jump": "steady", "drag_scheme": "balanced", "edge_drag": "series"}
 EDGE_DRAGS = ("series", "local")
 
@@ -224,7 +239,7 @@ class CoupledStepper:
         through, the parcels rest on it); the sides of kind ``wall``/``symmetry`` are walls anyway.
     porosity_jump, drag_scheme : str, optional
         The gas's treatment of alpha_g edges (:class:`cavitypde.pic.params.GasParams`), replacing the
-        fields of ``gas``; default :data:`COUPLED_SCHEME` (``steady``, ``balanced``; docs/pic.md).
+        fields of ``gas``; default :data:`COUPLED_SCHEME` (``steady``, ``balanced``, ``series``; docs/pic_gas.md).
         With ``steady`` the steady-jump momentum source of the gas is given back to the parcels of
         the face's cells (momentum exact to round-off).
     edge_drag : str, optional
@@ -444,7 +459,7 @@ class CoupledStepper:
                 self._bud["drag_energy_correction"] += float(np.sum(corr))
             # the compression work of the parcels' move on the gas, -P_step (alpha_new - alpha_old)
             # (eq. 2.3's P grad(alpha) . u_p is the advective part of -P d(alpha)/dt), made the exact
-            # counterpart of the pressure work on each parcel, docs/pic.md "Budgets"
+            # counterpart of the pressure work on each parcel, docs/pic_gas.md "Budgets"
             st_new = stencil(p.x, g)
             a_new, as_new, nclip = gas_fraction(p.x, p.V, g, pp.alpha_g_min, st_new)
             self._pre = (p.x.copy(), st_new, a_new, as_new, nclip)
@@ -513,8 +528,11 @@ class CoupledStepper:
                 - (delta gas_energy + delta parcel_kinetic + delta contact_elastic)
                 - contact_dissipated - outflow_energy - removed_parcel_energy
 
-        The mass residuals are round-off; the energy residual is the discretisation error of the
-        pressure coupling (docs/pic.md, "Budgets").
+        The mass residuals are round-off.  Every exchange of the coupling is exact in energy (drag,
+        pressure force, steady-jump force: what the gas gives is what the parcels gain), so
+        without contacts the energy residual is round-off too; with contacts it is the DEM's
+        integration error of the spring work (second order in the sub-step), docs/pic_gas.md
+        "Budgets".
         """
         s0, s1 = self._start, self._state_totals()
         d = self.grid.depth
