@@ -177,6 +177,34 @@ def drag_exchange(k, rate_p, idx, u_cells, v, m_cells, K_cells, dt, a_rel=None, 
     return coef * (w_eq + (w0 - w_eq) * phi[:, :, None])
 
 
+def exchange_pairs(wt, idx, V, per, rho_p, m_c, u_cells, v, a_gas, a_p, dt, two_way, fixed):
+    """The (N, 9) pair arrays of one coupled step (numpy; the oracle of
+    :mod:`cavitypde.pic._compiled_coupling`).
+
+    ``wt``, ``idx`` (N, 9) the kernel weights and flat cell indices, ``V`` (N,) [m^3], ``per`` (nc,)
+    the cell drag per solid volume beta/alpha_s [kg m^-3 s^-1], ``m_c`` (nc,) gas mass [kg],
+    ``u_cells`` (2, nc) [m/s], ``v`` (N, 2) [m/s], ``a_gas`` (2, nc) and ``a_p`` (N, 2) the non-drag
+    accelerations [m/s^2].  The pair drag per slip is k = S V per[c], K_c its cell sums, the
+    parcel rate k/(S M) = per/rho_p (0 when ``fixed``), a_rel = a_gas[c] - a_p.
+
+    Returns (Jp (N, 9, 2) the pair impulses of :func:`drag_exchange` [N s], J (N, 2) their parcel
+    sums, Fs (2, nc) their cell sums, Ws (nc,) the cell sums of Jp . v_bar [J],
+    v_bar = v + J/(2 M), v when ``fixed``).
+    """
+    nc = len(per)
+    k = wt * V[:, None] * per[idx]
+    fl = idx.ravel()
+    K_c = np.bincount(fl, k.ravel(), nc)
+    rate_p = np.zeros_like(k) if fixed else per[idx] / rho_p
+    a_rel = np.moveaxis(a_gas[:, idx], 0, -1) - a_p[:, None, :]
+    Jp = drag_exchange(k, rate_p, idx, u_cells, v, m_c, K_c, dt, a_rel, two_way)
+    J = Jp.sum(axis=1)
+    Fs = np.stack([np.bincount(fl, Jp[:, :, c].ravel(), nc) for c in (0, 1)])
+    vbar = v if fixed else v + 0.5 * J / (rho_p * V)[:, None]
+    Ws = np.bincount(fl, np.einsum("pkd,pd->pk", Jp, vbar).ravel(), nc)
+    return Jp, J, Fs, Ws
+
+
 @dataclass
 class PicResult(GasHistory):
     """What :func:`solve` returns (arrays in SI units).
@@ -373,29 +401,20 @@ class CoupledStepper:
             if self.edge_drag == "series":
                 beta = edge_beta(beta, alpha, a_s, W[0], slip, pp.d_p, pp.mu_g, self.alpha_pack, gp.bc)
             per = np.where(a_s > 0, beta / np.where(a_s > 0, a_s, 1.0), 0.0).ravel()   # [kg m^-3 s^-1]
-            k = wt * p.V[:, None] * per[idx]                    # pair drag per slip [kg/s]
             fl = idx.ravel()
-            K_c = np.bincount(fl, k.ravel(), nc)
-            rate_p = per[idx] / pp.rho_p                        # k/(S M) [1/s]
             m_c = (self.U[0] * Vc).ravel()
-            if self.fixed:
-                rate_p = np.zeros_like(rate_p)
             a_p = self.parcel_accel() if not self.fixed else np.zeros((n, 2))
-            a_rel = np.moveaxis(self.a_gas[:, idx], 0, -1) - a_p[:, None, :]
-            two_way = pp.two_way
             from cavitypde.pic import _compiled
 
-            kern = _compiled.drag_exchange_loop if _compiled.use_compiled() else drag_exchange
-            Jp = kern(k, rate_p, idx, W[1:3].reshape(2, -1), p.v, m_c, K_c, dt, a_rel, two_way)
-            J = Jp.sum(axis=1)
-            if two_way:
-                f_d = np.empty((2, gp.nx, gp.ny))
-                for c in (0, 1):
-                    f_d[c] = -np.bincount(fl, Jp[:, :, c].ravel(), nc).reshape(gp.nx, gp.ny)
-                f_d /= Vc * dt
-                vbar = p.v if self.fixed else p.v + 0.5 * J / p.M[:, None]
-                work = np.einsum("pkd,pd->pk", Jp, vbar)
-                q_d = -np.bincount(fl, work.ravel(), nc).reshape(gp.nx, gp.ny) / (Vc * dt)
+            kern = exchange_pairs
+            if _compiled.use_compiled():
+                from cavitypde.pic._compiled_coupling import exchange_pairs_loop as kern
+            Jp, J, Fs, Ws = kern(wt, idx, p.V, per, pp.rho_p, m_c, W[1:3].reshape(2, -1), p.v,
+                                 self.a_gas, a_p, dt, pp.two_way, self.fixed)
+            vbar = p.v if self.fixed else p.v + 0.5 * J / p.M[:, None]
+            if pp.two_way:
+                f_d = -Fs.reshape(2, gp.nx, gp.ny) / (Vc * dt)
+                q_d = -Ws.reshape(gp.nx, gp.ny) / (Vc * dt)
         self.gas.set_coupling(u_p=up if pp.two_way else None, f_d=f_d, q_d=q_d)
         Un = self.gas.step(self.U, dt, self.t)
         if not np.all(np.isfinite(Un)):
