@@ -357,6 +357,8 @@ class CoupledStepper:
         bed.restore_contacts(self.dem, keep)
         n = self.p.n
         self.F_contact = self.dem.forces(0.0, (np.zeros((n, 2)), np.zeros(n)))[0]
+        if self.t == 0.0:
+            self._start = self._state_totals()   # the budget starts with the restored springs
 
     def parcel_accel(self):
         """Non-drag acceleration of each parcel from the previous step [m/s^2], (N, 2)."""
@@ -551,7 +553,8 @@ class CoupledStepper:
         pressure force, steady-jump force: what the gas gives is what the parcels gain), so
         without contacts the energy residual is round-off too; with contacts it is the DEM's
         integration error of the spring work (second order in the sub-step), docs/pic_gas.md
-        "Budgets".
+        "Budgets".  With ``ParcelParams.two_way = False`` the gas is a reservoir: the work of the
+        drag and pressure on the parcels is not taken from it and shows in the energy residual.
         """
         s0, s1 = self._start, self._state_totals()
         d = self.grid.depth
