@@ -272,3 +272,33 @@ def test_coupled_edge_options_are_validated():
     st = CoupledStepper(*args)
     assert (st.gp.porosity_jump, st.gp.drag_scheme, st.edge_drag) == ("steady", "balanced", "series")
     assert gp.porosity_jump == "plain"            # the gas parameters themselves are unchanged
+
+
+def test_series_edge_drag_gives_a_smeared_edge_the_sharp_resistance():
+    """A bed filling x < 6 h (3 x 3 parcels per cell, solid fraction 0.6, against a wall), edge on a
+    cell face: the kernel smears the edge over ~3 cells.  At a uniform superficial velocity the
+    resistance sum(beta/alpha^2) h of the series edge equals that of the sharp bed of the same solid
+    content, R_pack (sum a_s h)/a_p, to round-off (it is linear in a_s; measured 4e-15), while the
+    local law loses 10.5 % of it on this 6-cell bed (all in the edge cells, a_s = 0.503 and 0.097)."""
+    from cavitypde.pic.coupling import edge_beta
+    from cavitypde.pic.drag import blended_beta
+    from cavitypde.pic.mapping import Grid, gas_fraction
+
+    n, h, depth = 16, 4e-3, 0.01
+    grid = Grid(n, 4, h, h, bc=("wall", "wall", "periodic", "periodic"), depth=depth)
+    s = h / 3
+    xs, ys = np.arange(s / 2, 6 * h, s), np.arange(s / 2, 4 * h, s)
+    X, Y = np.meshgrid(xs, ys, indexing="ij")
+    x = np.column_stack([X.ravel(), Y.ravel()])
+    V = np.full(len(x), 0.6 * s * s * depth)
+    alpha, a_s, _ = gas_fraction(x, V, grid, 0.2)
+    U, rho, d_p, mu = 0.05, np.full(alpha.shape, 1.18), 2e-4, 1.81e-5
+    slip = U / alpha
+    local = blended_beta(alpha, rho, slip, d_p, mu)
+    series = edge_beta(local, alpha, a_s, rho, slip, d_p, mu, 0.4, grid.bc)
+    Rp = float(blended_beta(0.4, 1.18, U / 0.4, d_p, mu)) / 0.16
+    sharp = Rp * float(a_s[:, 0].sum()) * h / 0.6
+    R = lambda b: float(np.sum(np.where(a_s[:, 0] > 0, b[:, 0] / alpha[:, 0] ** 2, 0.0))) * h
+    assert np.any(series != local)
+    assert R(series) == pytest.approx(sharp, rel=1e-12)
+    assert R(local) < 0.92 * sharp
