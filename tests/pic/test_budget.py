@@ -121,9 +121,14 @@ def test_coupled_budget_contact_free_closes_to_round_off(kw):
     -P_step d(alpha) corrected per parcel to -F_p . v_step dt), so the energy budget closes to
     round-off of the gas energy, 1e-12 (measured 4e-16); mass likewise; the parcel mass exactly."""
     st = _sparse(**kw)
-    res = solve(st, 1e-3)
+    res = solve(st, 1e-3, t_eval=[0.0, 5e-4])
     assert res.status == 0 and res.n_steps > 150 and res.n_removed == 0
     b = st.budget()
+    # tracked in the time series: at each output time, the same closure
+    assert len(res.budget) == len(res.t) == 3 and res.budget[-1] == b
+    assert res.budget[0]["injected_energy"] == 0.0 and res.budget[1]["injected_energy"] > 0
+    for bk in res.budget:
+        assert abs(bk["energy_residual"]) <= 1e-12 * bk["gas_energy"]
     assert b["contact_dissipated"] == 0.0 and b["contact_elastic"] == 0.0
     assert abs(b["mass_residual"]) <= 1e-12 * b["gas_mass"]
     assert b["parcel_mass_residual"] == 0.0

@@ -229,6 +229,8 @@ class PicResult(GasHistory):
         Cell updates in which alpha_g was clipped at ``alpha_g_min``.
     n_steps, n_substeps : int
         Gas steps and DEM sub-steps.
+    budget : list of dict
+        :meth:`CoupledStepper.budget` at each output time (kg, J; mass and energy residuals).
     status : int
         0 reached t_end, 1 stopped by the callback, -1 failure (message: where and when).
     message : str
@@ -244,6 +246,7 @@ class PicResult(GasHistory):
     n_alpha_clip: int = 0
     n_substeps: int = 0
     parcels: object = field(default=None, repr=False)
+    budget: list = field(default=None, repr=False)
 
 
 class CoupledStepper:
@@ -612,7 +615,7 @@ def solve(stepper, t_end, *, t_eval=None, callback=None, progress=None, max_step
 
     require(t_end >= 0 and math.isfinite(t_end), "t_end", "a finite time >= 0 [s]", t_end)
     st = stepper
-    out = {k: [] for k in ("t", "W", "alpha", "x", "v", "mom", "mg", "mp")}
+    out = {k: [] for k in ("t", "W", "alpha", "x", "v", "mom", "mg", "mp", "budget")}
 
     def record(t):
         out["t"].append(t)
@@ -624,6 +627,7 @@ def solve(stepper, t_end, *, t_eval=None, callback=None, progress=None, max_step
         out["mom"].append(mom)
         out["mg"].append(mg)
         out["mp"].append(mp)
+        out["budget"].append(st.budget())
 
     cb = None if callback is None else (lambda t: callback(st, t))
     gp = st.gp
@@ -642,4 +646,5 @@ def solve(stepper, t_end, *, t_eval=None, callback=None, progress=None, max_step
                      parcel_mass=np.array(out["mp"]), removed_mass=st.p.removed_mass,
                      n_removed=st.p.n_removed, n_alpha_clip=st.n_alpha_clip, n_steps=res.n_steps,
                      n_substeps=st.n_substeps, n_floor_rho=st.gas.n_floor_rho,
-                     n_floor_p=st.gas.n_floor_p, status=res.status, message=msg, parcels=st.p)
+                     n_floor_p=st.gas.n_floor_p, status=res.status, message=msg, parcels=st.p,
+                     budget=out["budget"])
