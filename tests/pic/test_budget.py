@@ -251,7 +251,7 @@ def _ring(n, sub=2, d_p=1e-3, ratio=2.0, depth=0.01, **kw):
     pc = fr.extrapolate(*(q[0] for q in samples))
     po = samples[-1][1]
     pex = fr.inertial_cavity_pressure(m, d_p, po)
-    return (pc - pex) / (pex - po), res
+    return (pc - pex) / (pex - po), res, st
 
 
 def test_fixed_parcel_ring_matches_the_exact_ring():
@@ -260,9 +260,13 @@ def test_fixed_parcel_ring_matches_the_exact_ring():
     pressure is within the 2 % the gas-only fixed ring meets (measured -1.3 %; 30 cells -0.54 %,
     40 cells -0.37 %; with the local drag law at the edge -11.8 % at 40 cells, with the first version
     of the scheme -16.7 %; docs/pic_gas.md)."""
-    err, res = _ring(24)
+    err, res, st = _ring(24)
     assert res.status == 0 and res.n_floor_rho == res.n_floor_p == 0
     assert abs(err) <= fr.TOL, err
+    # a fixed bed takes no energy: the gas budget closes by itself (injection, outflow)
+    b = st.budget()
+    assert abs(b["mass_residual"]) <= 1e-12 * b["gas_mass"]
+    assert abs(b["energy_residual"]) <= 1e-12 * b["gas_energy"] and b["parcel_kinetic"] == 0.0
 
 
 def test_coupled_edge_options_are_validated():

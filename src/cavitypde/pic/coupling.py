@@ -270,7 +270,8 @@ class CoupledStepper:
         through, the parcels rest on it); the sides of kind ``wall``/``symmetry`` are walls anyway.
     porosity_jump, drag_scheme : str, optional
         The gas's treatment of alpha_g edges (:class:`cavitypde.pic.params.GasParams`), replacing the
-        fields of ``gas``; default :data:`COUPLED_SCHEME` (``steady``, ``balanced``, ``series``; docs/pic_gas.md).
+        fields of ``gas``; default :data:`COUPLED_SCHEME` (``steady``, ``balanced``, ``series``;
+        docs/pic_gas.md).
         With ``steady`` the steady-jump momentum source of the gas is given back to the parcels of
         the face's cells (momentum exact to round-off).
     edge_drag : str, optional
