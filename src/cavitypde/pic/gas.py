@@ -172,19 +172,27 @@ def steady_jump(W, ratio, gamma, n=1, iterations=4):
     h = gamma / (gamma - 1.0) * p / rho
     q = 0.5 * un * un
     qr = q * ratio * ratio
+    g1 = gamma - 1.0
     th = np.ones_like(rho)
+
+    def residual(th):
+        # one power per evaluation: theta^(gamma-2) = theta^(gamma-1)/theta
+        tg = th ** g1
+        it2 = 1.0 / (th * th)
+        f = h * (tg - 1.0) + qr * it2 - q
+        fp = (g1 * h * tg - 2.0 * qr * it2) / th
+        return f, fp, tg
+
     for _ in range(iterations):
-        f = h * (th ** (gamma - 1.0) - 1.0) + qr / (th * th) - q
-        fp = (gamma - 1.0) * h * th ** (gamma - 2.0) - 2.0 * qr / (th * th * th)
+        f, fp, _tg = residual(th)
         th = th - f / np.where(fp > 0, fp, np.inf)
         th = np.maximum(th, 0.5)
-    f = h * (th ** (gamma - 1.0) - 1.0) + qr / (th * th) - q
-    fp = (gamma - 1.0) * h * th ** (gamma - 2.0) - 2.0 * qr / (th * th * th)
+    f, fp, tg = residual(th)
     ok = (fp > 0) & (np.abs(f) <= 1e-12 * (h + q)) & np.isfinite(th)
     Ws = np.array(W, dtype=float, copy=True)
     Ws[0] = rho * th
     Ws[n] = un * ratio / th
-    Ws[3] = p * th ** gamma
+    Ws[3] = p * (tg * th)
     return Ws, ok
 
 
