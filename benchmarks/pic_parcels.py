@@ -11,8 +11,9 @@ about 4 parcels per gas cell, walls on three sides, open top) with small random 
 with one DEM sub-step per gas step (the gas step is set to the DEM sub-step), for ``--steps`` steps
 after two warm-up steps.  Reported per N:
 
-* parcel-steps/s = N x DEM sub-steps / (wall time less the gas step), the particle phase's throughput;
-* the share of each part of the wall time: mapping (deposition of volume and momentum, alpha_g,
+* parcel-steps/s = N x DEM sub-steps / (wall time less the gas step), the particle phase's throughput,
+  and the same from the median step (robust to other jobs on a shared machine);
+* the share of each part in the median step (medians per part over the steps): mapping (deposition of volume and momentum, alpha_g,
   interpolation of grad P), exchange (the pair drag-exchange kernel), coupling arrays (the rest of
   ``CoupledStepper.step``: the (N, 9) numpy pair arrays of ``coupling.py``), contact search
   (Verlet-list checks and rebuilds), DEM sub-step (contact forces, velocity Verlet, opening/closing,
@@ -109,150 +110,43 @@ def run_size(n, steps):
     T.t.clear()
     st.dem.n_substeps = 0
     b0 = st.dem.nlist.n_builds
-    t0 = time.perf_counter()
-    for _ in range(steps):
-        st.step(dt)
-    wall = time.perf_counter() - t0
-    sub = st.dem.n_substeps
-    t = T.t
-    parts = {"mapping": t["deposit"] + t["interpolate"], "exchange": t["exchange"],
+
+    def parts_of(t, wall):
+        q = {"mapping": t["deposit"] + t["interpolate"], "exchange": t["exchange"],
              "contact search": t["search"], "DEM sub-step": t["substep"] - t["search"],
              "gas step": t["gas step"]}
-    parts["coupling arrays"] = wall - sum(parts.values())   # coupling.py's own numpy work, the rest
-    part_time = wall - parts["gas step"]
-    return {"n": n, "cells": nx * ny, "substeps": sub, "wall_s": wall, "particle_s": part_time,
-            "rate": n * sub / part_time, "rebuilds": st.dem.nlist.n_builds - b0, "pairs":
-            len(st.dem.nlist.pairs), "parts": parts}
+        q["coupling arrays"] = wall - sum(q.values())     # coupling.py's own numpy work
+        return q
 
-
-# ----------------------------------------------------------------------------- reference DEM
-def _bed_and_dem(n):
-    """The benchmark's bed (positions, velocities, radii, masses) and its DEM parameters, and the
-    side walls and floor of the coupled run's domain (width W [m])."""
-    from cavitypde.pic.dem import DEMParams
-
-    p, width, height = packed_bed(n)
-    h = 4e-3
-    nx = max(2, int(math.ceil(width / h)))
-    dp = DEMParams.for_parcels(float(p.M.min()), float(p.r.min()), 0.5, skin=2e-4)
-    return p, dp, nx * h
-
-
-def dem_only(n, steps):
-    """Parcel-steps/s of the DEM alone (contact search, forces, Verlet, events, energy) on the bed,
-    with gravity and the three walls, as in the coupled run but without the gas."""
-    from cavitypde.pic.dem import DEM
-
-    p, dp, W = _bed_and_dem(n)
-    d = DEM(dp, p, walls=[(0, 0.0, 1.0), (0, W, -1.0), (1, 0.0, 1.0)])
-    h = d.dt_max()
-    for _ in range(2):
-        d.substep(h, accel=(0.0, -9.81))
+    rows = []
     t0 = time.perf_counter()
     for _ in range(steps):
-        d.substep(h, accel=(0.0, -9.81))
-    return n * steps / (time.perf_counter() - t0), h
-
-
-_LAMMPS_DRIVER = """
-import sys, time
-from lammps import lammps
-L = lammps(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
-L.file(sys.argv[1])
-L.command("run 2")
-t0 = time.perf_counter()
-L.command("run " + sys.argv[2])
-L.command("variable m equal mass(all)")
-print(time.perf_counter() - t0, L.get_natoms(), L.extract_variable("m"))
-"""
-
-
-def lammps_reference(n, steps, python, workdir):
-    """The same bed and contact law run by LAMMPS (GRANULAR package, ``pair_style
-    gran/hooke/history``: linear spring-dashpot, tangential spring with Coulomb friction; discs in
-    2-D, ``fix nve/sphere disc``, velocity Verlet; walls by ``fix wall/gran``; same dt, same Verlet
-    skin and rebuild criterion, one thread), run by the interpreter ``python`` of a separate venv
-    that has the ``lammps`` wheel.  LAMMPS's dashpot is gamma_n m_eff v_n: gamma_n is set from the
-    lightest pair (ours is per pair; the cost does not depend on it).  Returns parcel-steps/s."""
-    import os
-    import subprocess
-
-    from cavitypde.pic.dem import damping_from_restitution
-
-    p, dp, W = _bed_and_dem(n)
-    d = Path(workdir)
-    d.mkdir(parents=True, exist_ok=True)
-    m_eff = 0.5 * float(p.M.min())
-    gn = float(damping_from_restitution(dp.kn, m_eff, dp.restitution)) / m_eff
-    # LAMMPS takes the density per volume of the sphere of the diameter (also in 2-D): give each
-    # disc our mass M = rho_p V exactly (checked against the total mass LAMMPS reports)
-    rows = [f"{k + 1} 1 {2 * p.r[k]:.17g} {p.M[k] / (4.0 / 3.0 * math.pi * p.r[k] ** 3):.17g} "
-            f"{p.x[k, 0]:.17g} {p.x[k, 1]:.17g} 0" for k in range(p.n)]
-    vel = [f"{k + 1} {p.v[k, 0]:.17g} {p.v[k, 1]:.17g} 0 0 0 0" for k in range(p.n)]
-    top = float(p.x[:, 1].max() + 10 * p.r.max())
-    (d / "bed.data").write_text(
-        f"LAMMPS data: cavitypde benchmark bed\n\n{p.n} atoms\n1 atom types\n\n"
-        f"0 {W:.17g} xlo xhi\n0 {top:.17g} ylo yhi\n-0.01 0.01 zlo zhi\n\nAtoms # sphere\n\n"
-        + "\n".join(rows) + "\n\nVelocities\n\n" + "\n".join(vel) + "\n")
-    law = f"{dp.kn:.17g} {dp.kt:.17g} {gn:.17g} {gn / 3:.17g} {dp.mu} 1"
-    h = dp.dt(m_eff)
-    (d / "in.bed").write_text(f"""units si
-dimension 2
-atom_style sphere
-boundary f f p
-comm_modify vel yes
-read_data {d / 'bed.data'}
-pair_style gran/hooke/history {law}
-pair_coeff * *
-neighbor {dp.skin:.17g} bin
-neigh_modify delay 0 every 1 check yes
-fix 1 all nve/sphere disc
-fix 2 all gravity 9.81 vector 0 -1 0
-fix 3 all wall/gran hooke/history {law} xplane 0 {W:.17g}
-fix 4 all wall/gran hooke/history {law} yplane 0 NULL
-fix 5 all enforce2d
-timestep {h:.17g}
-thermo_style custom step ke
-""")
-    env = dict(os.environ, OMP_NUM_THREADS="1")
-    lib = Path(python).absolute().parent.parent / "lib"
-    env["LD_LIBRARY_PATH"] = f"{lib}:{env.get('LD_LIBRARY_PATH', '')}"
-    run = subprocess.run([python, "-c", _LAMMPS_DRIVER, str(d / "in.bed"), str(steps)], env=env,
-                         capture_output=True, text=True)
-    if run.returncode:
-        raise RuntimeError(f"LAMMPS reference failed: {run.stderr.strip()[-2000:]}")
-    out = run.stdout.split()
-    if int(float(out[1])) != p.n or abs(float(out[2]) / float(p.M.sum()) - 1) > 1e-9:
-        raise RuntimeError(f"LAMMPS reference: {out[1]} atoms of total mass {out[2]} kg, expected "
-                           f"{p.n} of {float(p.M.sum())} kg")
-    return n * steps / float(out[0]), h
-
-
-def machine():
-    import os
-    import platform
-    import subprocess
-
-    model, cores = platform.processor() or "unknown", os.cpu_count()
-    try:
-        out = subprocess.run(["lscpu"], capture_output=True, text=True, check=True).stdout
-        for line in out.splitlines():
-            if line.startswith("Model name:"):
-                model = line.split(":", 1)[1].strip()
-    except (OSError, subprocess.CalledProcessError):
-        pass
-    return model, cores
+        before = dict(T.t)
+        s0 = time.perf_counter()
+        st.step(dt)
+        w = time.perf_counter() - s0
+        rows.append(parts_of(defaultdict(float, {k: T.t[k] - before.get(k, 0.0) for k in list(T.t)}), w))
+    wall = time.perf_counter() - t0
+    sub = st.dem.n_substeps
+    parts = {k: sum(r[k] for r in rows) for k in PARTS}
+    med = {k: float(np.median([r[k] for r in rows])) for k in PARTS}
+    part_time = wall - parts["gas step"]
+    med_particle = float(np.median([sum(r[k] for k in PARTS if k != "gas step") for r in rows]))
+    return {"n": n, "cells": nx * ny, "substeps": sub, "wall_s": wall, "particle_s": part_time,
+            "rate": n * sub / part_time, "rate_median": n * (sub / steps) / med_particle,
+            "rebuilds": st.dem.nlist.n_builds - b0, "pairs": len(st.dem.nlist.pairs), "parts": parts,
+            "median_parts": med}
 
 
 def table(results):
-    lines = ["| N parcels | cells | parcel-steps/s | " + " | ".join(
+    lines = ["| N parcels | cells | parcel-steps/s | median step | " + " | ".join(
         f"{k}{' (not counted)' if k == 'gas step' else ''}" for k in PARTS)
-        + " | Verlet rebuilds / steps |", "|---:|---:|---:|" + "---:|" * len(PARTS) + "---:|"]
+        + " | Verlet rebuilds / steps |", "|---:|---:|---:|---:|" + "---:|" * len(PARTS) + "---:|"]
     for r in results:
-        P = r["parts"]
-        tot = r["wall_s"]
+        P = r["median_parts"]
+        tot = sum(P.values())
         sh = " | ".join(f"{100 * P[k] / tot:.0f} %" for k in PARTS)
-        lines.append(f"| {r['n']:,} | {r['cells']:,} | {r['rate']:.3g} | {sh} | "
+        lines.append(f"| {r['n']:,} | {r['cells']:,} | {r['rate']:.3g} | {r['rate_median']:.3g} | {sh} | "
                      f"{r['rebuilds']} / {r['substeps']} |")
     return "\n".join(lines)
 
@@ -260,7 +154,8 @@ def table(results):
 def growth(results):
     if len(results) < 2:
         return float("nan")
-    c = [r["particle_s"] / r["substeps"] for r in results]
+    # from the median step (robust to the other jobs on a shared machine)
+    c = [r["n"] / r["rate_median"] for r in results]
     return float(np.polyfit(np.log([r["n"] for r in results]), np.log(c), 1)[0])
 
 
@@ -324,7 +219,9 @@ def main(argv=None):
                 f"average {load0:.1f} before, {load1:.1f} after the run), "
                 f"{datetime.date.today().isoformat()}; {cmd}.  A parcel-step is one parcel through one "
                 f"coupled step with one DEM sub-step; parcel-steps/s = N x sub-steps/(wall time less "
-                f"the gas step).  Parts (share of the wall time): mapping = deposition of volume and "
+                f"the gas step); 'median step' is the same from the median step time (less "
+                f"sensitive to the other jobs on the machine).  Parts (share of the median step): "
+                f"mapping = deposition of volume and "
                 f"momentum, alpha_g, interpolation of grad P (`mapping.py`); exchange = the pair drag "
                 f"exchange kernel; coupling arrays = the rest of `CoupledStepper.step` (the numpy "
                 f"(N, 9) pair arrays of `coupling.py`: cell drag shared by volume, non-drag "

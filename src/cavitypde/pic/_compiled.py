@@ -1,13 +1,21 @@
-"""Compiled (numba) forms of the two hot kernels, with the numpy kernels as their oracles.
+"""Compiled (numba) forms of the hot particle kernels, with the numpy formulations as their oracles.
 
-:func:`pair_kernel` (parcel-parcel contacts) and :func:`exchange_kernel` (the drag exchange of each
-parcel-cell pair) are written as plain Python loops, the same arithmetic as
-:func:`cavitypde.pic.dem.contact_forces` and :func:`cavitypde.pic.coupling.drag_exchange` (the numpy
-formulations, which stay the reference: ``tests/pic/test_dem.py`` and ``test_coupling.py`` check that
-they agree to 1e-12).  When numba is importable it is compiled
-with ``@njit(cache=True)``; otherwise :data:`AVAILABLE` is False and the numpy kernel is used (the
-plain-Python loop would be far slower).  ``CAVITYPDE_NO_NUMBA=1`` forces the numpy kernel.
-numba is an optional dependency (``pip install cavitypde[fast]``).
+* :func:`pair_kernel` (parcel-parcel contacts) and :func:`exchange_kernel` (the drag exchange of each
+  parcel-cell pair): the same arithmetic as :func:`cavitypde.pic.dem.contact_forces` and
+  :func:`cavitypde.pic.coupling.drag_exchange` (``tests/pic/test_dem.py``, ``test_coupling.py``);
+* :func:`predict_kernel` and :func:`correct_kernel`: the DEM sub-step fused into two passes (the
+  numpy :meth:`cavitypde.pic.dem.DEM.substep` is the oracle, ``tests/pic/test_pic_kernels.py``);
+* :func:`cell_pairs`: the Verlet-list candidates by a cell list (the same pairs in the same order as
+  the tree of :class:`cavitypde.pic.dem.NeighbourList`);
+* :func:`stencil_kernel`, :func:`deposit_kernel`, :func:`interpolate_kernel`: the grid <-> parcel
+  mapping of :mod:`cavitypde.pic.mapping`, one serial pass over the parcels
+  (``tests/pic/test_mapping.py``).
+
+The kernels are plain Python loops; when numba is importable they are compiled with
+``@njit(cache=True)``, otherwise :data:`AVAILABLE` is False and the numpy formulations are used (the
+plain-Python loops would be far slower; the tests run them as the stand-in).
+``CAVITYPDE_NO_NUMBA=1`` forces the numpy formulations.  numba is an optional dependency
+(``pip install cavitypde[fast]``).
 """
 
 from __future__ import annotations

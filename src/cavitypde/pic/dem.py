@@ -41,6 +41,21 @@ Constants and their sources
 Contact search: :class:`NeighbourList`, scipy's ``cKDTree.query_pairs`` with a Verlet skin (cut-off
 2 r_max + skin), rebuilt only when a parcel has moved more than half the skin since the last build;
 periodic axes via the tree's ``boxsize`` and the minimum-image convention.
+
+Energy account (SI, whole cell width as the masses): :attr:`DEM.dissipated` [J] accumulates the work
+that the normal and tangential dashpots and Coulomb sliding take from the parcels, exactly as the
+Verlet step integrates them (see :meth:`DEM.substep`), and :meth:`DEM.elastic_energy` [J] is the
+energy in the springs of the current contacts, k_n delta^2/2 + k_t xi^2/2 (parcel-parcel and walls).
+KE + elastic + dissipated is then constant up to the integration error of the springs: second order
+in the sub-step for normal contacts, measured 0.9 % of the kinetic energy of a head-on collision at
+t_c/20 for e = 0.1 (``tests/pic/test_dem_energy.py``); frictionless elastic contacts dissipate
+exactly nothing.
+
+Compiled path: with numba installed (and ``CAVITYPDE_NO_NUMBA`` unset), :meth:`DEM.substep` runs two
+fused kernels of :mod:`cavitypde.pic._compiled` (prediction; contact forces of pairs and walls,
+velocity update, opening/closing, energy) and the neighbour list comes from a compiled cell list;
+the numpy formulation here is their oracle (same results to 1e-12, ``tests/pic/test_pic_kernels.py``,
+same pairs in the same order, ``tests/pic/test_dem.py``).
 """
 
 from __future__ import annotations
@@ -651,7 +666,7 @@ class DEM:
 
     def _substep_compiled(self, dt, force, accel):
         """:meth:`substep` by the two fused kernels of :mod:`cavitypde.pic._compiled` (the numpy
-        formulation above is their oracle: ``tests/pic/test_dem_kernels.py``)."""
+        formulation above is their oracle: ``tests/pic/test_pic_kernels.py``)."""
         from cavitypde.pic import _compiled as C
 
         p, prm = self.p, self.params

@@ -22,6 +22,10 @@ adjacent interior cell.  So every deposited quantity is conserved exactly (to ro
 anywhere in the domain, and interpolation with the same weights is the adjoint of deposition: the
 momentum a parcel gives the gas is the momentum the gas gives the parcel.  A parcel outside the domain
 (about to be removed at an open side) is mapped as if on the boundary cell row.
+
+With numba installed (and ``CAVITYPDE_NO_NUMBA`` unset) :func:`stencil`, :func:`deposit` and
+:func:`interpolate` run the loop kernels of :mod:`cavitypde.pic._compiled`, one serial pass over the
+parcels each; the numpy formulations here are their oracles (``tests/pic/test_mapping.py``).
 """
 
 from __future__ import annotations
