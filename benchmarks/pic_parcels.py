@@ -138,6 +138,125 @@ def run_size(n, steps):
             "median_parts": med}
 
 
+# ----------------------------------------------------------------------------- reference DEM
+def _bed_and_dem(n):
+    """The benchmark's bed (positions, velocities, radii, masses) and its DEM parameters, and the
+    side walls and floor of the coupled run's domain (width W [m])."""
+    from cavitypde.pic.dem import DEMParams
+
+    p, width, height = packed_bed(n)
+    h = 4e-3
+    nx = max(2, int(math.ceil(width / h)))
+    dp = DEMParams.for_parcels(float(p.M.min()), float(p.r.min()), 0.5, skin=2e-4)
+    return p, dp, nx * h
+
+
+def dem_only(n, steps):
+    """Parcel-steps/s of the DEM alone (contact search, forces, Verlet, events, energy) on the bed,
+    with gravity and the three walls, as in the coupled run but without the gas."""
+    from cavitypde.pic.dem import DEM
+
+    p, dp, W = _bed_and_dem(n)
+    d = DEM(dp, p, walls=[(0, 0.0, 1.0), (0, W, -1.0), (1, 0.0, 1.0)])
+    h = d.dt_max()
+    for _ in range(2):
+        d.substep(h, accel=(0.0, -9.81))
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        d.substep(h, accel=(0.0, -9.81))
+    return n * steps / (time.perf_counter() - t0), h
+
+
+_LAMMPS_DRIVER = """
+import sys, time
+from lammps import lammps
+L = lammps(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
+L.file(sys.argv[1])
+L.command("run 2")
+t0 = time.perf_counter()
+L.command("run " + sys.argv[2])
+L.command("variable m equal mass(all)")
+print(time.perf_counter() - t0, L.get_natoms(), L.extract_variable("m"))
+"""
+
+
+def lammps_reference(n, steps, python, workdir):
+    """The same bed and contact law run by LAMMPS (GRANULAR package, ``pair_style
+    gran/hooke/history``: linear spring-dashpot, tangential spring with Coulomb friction; discs in
+    2-D, ``fix nve/sphere disc``, velocity Verlet; walls by ``fix wall/gran``; same dt, same Verlet
+    skin and rebuild criterion, one thread), run by the interpreter ``python`` of a separate venv
+    that has the ``lammps`` wheel.  LAMMPS's dashpot is gamma_n m_eff v_n: gamma_n is set from the
+    lightest pair (ours is per pair; the cost does not depend on it).  Returns parcel-steps/s."""
+    import os
+    import subprocess
+
+    from cavitypde.pic.dem import damping_from_restitution
+
+    p, dp, W = _bed_and_dem(n)
+    d = Path(workdir)
+    d.mkdir(parents=True, exist_ok=True)
+    m_eff = 0.5 * float(p.M.min())
+    gn = float(damping_from_restitution(dp.kn, m_eff, dp.restitution)) / m_eff
+    # LAMMPS takes the density per volume of the sphere of the diameter (also in 2-D): give each
+    # disc our mass M = rho_p V exactly (checked against the total mass LAMMPS reports)
+    rows = [f"{k + 1} 1 {2 * p.r[k]:.17g} {p.M[k] / (4.0 / 3.0 * math.pi * p.r[k] ** 3):.17g} "
+            f"{p.x[k, 0]:.17g} {p.x[k, 1]:.17g} 0" for k in range(p.n)]
+    vel = [f"{k + 1} {p.v[k, 0]:.17g} {p.v[k, 1]:.17g} 0 0 0 0" for k in range(p.n)]
+    top = float(p.x[:, 1].max() + 10 * p.r.max())
+    (d / "bed.data").write_text(
+        f"LAMMPS data: cavitypde benchmark bed\n\n{p.n} atoms\n1 atom types\n\n"
+        f"0 {W:.17g} xlo xhi\n0 {top:.17g} ylo yhi\n-0.01 0.01 zlo zhi\n\nAtoms # sphere\n\n"
+        + "\n".join(rows) + "\n\nVelocities\n\n" + "\n".join(vel) + "\n")
+    law = f"{dp.kn:.17g} {dp.kt:.17g} {gn:.17g} {gn / 3:.17g} {dp.mu} 1"
+    h = dp.dt(m_eff)
+    (d / "in.bed").write_text(f"""units si
+dimension 2
+atom_style sphere
+boundary f f p
+comm_modify vel yes
+read_data {d / 'bed.data'}
+pair_style gran/hooke/history {law}
+pair_coeff * *
+neighbor {dp.skin:.17g} bin
+neigh_modify delay 0 every 1 check yes
+fix 1 all nve/sphere disc
+fix 2 all gravity 9.81 vector 0 -1 0
+fix 3 all wall/gran hooke/history {law} xplane 0 {W:.17g}
+fix 4 all wall/gran hooke/history {law} yplane 0 NULL
+fix 5 all enforce2d
+timestep {h:.17g}
+thermo_style custom step ke
+""")
+    env = dict(os.environ, OMP_NUM_THREADS="1")
+    lib = Path(python).absolute().parent.parent / "lib"
+    env["LD_LIBRARY_PATH"] = f"{lib}:{env.get('LD_LIBRARY_PATH', '')}"
+    run = subprocess.run([python, "-c", _LAMMPS_DRIVER, str(d / "in.bed"), str(steps)], env=env,
+                         capture_output=True, text=True)
+    if run.returncode:
+        raise RuntimeError(f"LAMMPS reference failed: {run.stderr.strip()[-2000:]}")
+    out = run.stdout.split()
+    if int(float(out[1])) != p.n or abs(float(out[2]) / float(p.M.sum()) - 1) > 1e-9:
+        raise RuntimeError(f"LAMMPS reference: {out[1]} atoms of total mass {out[2]} kg, expected "
+                           f"{p.n} of {float(p.M.sum())} kg")
+    return n * steps / float(out[0]), h
+
+
+def machine():
+    import os
+    import platform
+    import subprocess
+
+    model, cores = platform.processor() or "unknown", os.cpu_count()
+    try:
+        out = subprocess.run(["lscpu"], capture_output=True, text=True, check=True).stdout
+        for line in out.splitlines():
+            if line.startswith("Model name:"):
+                model = line.split(":", 1)[1].strip()
+    except (OSError, subprocess.CalledProcessError):
+        pass
+    return model, cores
+
+
 def table(results):
     lines = ["| N parcels | cells | parcel-steps/s | median step | " + " | ".join(
         f"{k}{' (not counted)' if k == 'gas step' else ''}" for k in PARTS)

@@ -285,14 +285,19 @@ def correct_kernel(x, v, w, r, M, I, pairs, eta, eta_t, xi, kn, kt, mu, box_x, b
         dist = math.sqrt(ddx * ddx + ddy * ddy)
         rs = r[i] + r[j]
         delta = rs - dist
-        # opening/closing: the overlap at the start of the step
-        ox = x_old[j, 0] - x_old[i, 0]
-        oy = x_old[j, 1] - x_old[i, 1]
-        if box_x > 0.0:
-            ox -= box_x * np.round(ox / box_x)
-        if box_y > 0.0:
-            oy -= box_y * np.round(oy / box_y)
-        del0 = rs - math.sqrt(ox * ox + oy * oy)
+        # opening/closing: the overlap at the start of the step, needed only when it can have the
+        # other sign: |del0 - delta| <= |relative displacement| (+ round-off of x_old = x - dx)
+        bound = abs(dx[j, 0] - dx[i, 0]) + abs(dx[j, 1] - dx[i, 1]) + 1e-9 * rs
+        if abs(delta) > bound:
+            del0 = delta
+        else:
+            ox = x_old[j, 0] - x_old[i, 0]
+            oy = x_old[j, 1] - x_old[i, 1]
+            if box_x > 0.0:
+                ox -= box_x * np.round(ox / box_x)
+            if box_y > 0.0:
+                oy -= box_y * np.round(oy / box_y)
+            del0 = rs - math.sqrt(ox * ox + oy * oy)
         if not delta > 0.0 and xi[k] == 0.0 and not del0 > 0.0:
             xi_out[k] = 0.0
             continue

@@ -505,6 +505,7 @@ class DEM:
         #: energy [J] (whole width) taken from the parcels by the contacts since construction: the
         #: work of the normal and tangential dashpots and of Coulomb sliding (see :meth:`substep`)
         self.dissipated = 0.0
+        self._cache = {}          # per-pair arrays of the compiled path, rebuilt with the pair list
 
     def dt_max(self):
         """The DEM sub-step [s] from the lightest parcel (pair mass M_min/2)."""
@@ -690,21 +691,27 @@ class DEM:
         pairs = nl.pairs
         if self._eta_w is None or len(self._eta_w) != n:
             self._eta_w = damping_from_restitution(prm.kn, p.M, prm.restitution)
-        sq = math.sqrt(prm.kt_ratio / 3.0)
         eta = self._eta if len(pairs) else np.zeros(0)
+        c = self._cache
+        if c.get("eta") is not eta or c.get("eta_w") is not self._eta_w or c.get("src") is not pairs:
+            sq = math.sqrt(prm.kt_ratio / 3.0)
+            c.update(eta=eta, eta_t=eta * sq, eta_w=self._eta_w, eta_tw=self._eta_w * sq, src=pairs,
+                     pairs=np.ascontiguousarray(pairs, np.intp))
+        if c.get("walls") is None:
+            c["walls"] = (np.array([w_[0] for w_ in self.walls], dtype=np.intp),
+                          np.array([w_[1] for w_ in self.walls], dtype=float),
+                          np.array([w_[2] for w_ in self.walls], dtype=float))
+        wa, wp, ws = c["walls"]
         nw = len(self.walls)
-        wa = np.array([w_[0] for w_ in self.walls], dtype=np.intp)
-        wp = np.array([w_[1] for w_ in self.walls], dtype=float)
-        ws = np.array([w_[2] for w_ in self.walls], dtype=float)
         F1, D1, Jev, Ev = (np.zeros((n, 2)) for _ in range(4))
         T1, TD1 = np.zeros(n), np.zeros(n)
         xi_out = np.zeros(len(pairs))
         xiw_out = np.zeros((n, nw))
         xi_in = self.xi if len(self.xi) == len(pairs) else np.zeros(len(pairs))
         plastic, work = C.compiled_correct_kernel(
-            p.x, p.v, p.w, p.r, p.M, p.I, np.ascontiguousarray(pairs, np.intp), eta, eta * sq, xi_in,
+            p.x, p.v, p.w, p.r, p.M, p.I, c["pairs"], eta, c["eta_t"], xi_in,
             float(prm.kn), float(prm.kt), float(prm.mu), bx, by, wa, wp, ws, self._eta_w,
-            self._eta_w * sq, np.ascontiguousarray(self.xi_wall, float), dx, dth, v_pred, w_pred, x_old,
+            c["eta_tw"], np.ascontiguousarray(self.xi_wall, float), dx, dth, v_pred, w_pred, x_old,
             a0, al0, ext, g[0], g[1], float(dt), self.D, self.TD, F1, T1, D1, TD1, xi_out, xiw_out,
             Jev, Ev)
         self.xi, self.xi_wall = xi_out, xiw_out
