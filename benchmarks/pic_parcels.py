@@ -161,10 +161,13 @@ def dem_only(n, steps):
     h = d.dt_max()
     for _ in range(2):
         d.substep(h, accel=(0.0, -9.81))
-    t0 = time.perf_counter()
-    for _ in range(steps):
-        d.substep(h, accel=(0.0, -9.81))
-    return n * steps / (time.perf_counter() - t0), h
+    best = math.inf
+    for _ in range(3):                       # best of 3 runs: the machine is shared
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            d.substep(h, accel=(0.0, -9.81))
+        best = min(best, time.perf_counter() - t0)
+    return n * steps / best, h
 
 
 _LAMMPS_DRIVER = """
@@ -173,10 +176,13 @@ from lammps import lammps
 L = lammps(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
 L.file(sys.argv[1])
 L.command("run 2")
-t0 = time.perf_counter()
-L.command("run " + sys.argv[2])
+best = 1e300
+for _ in range(3):                           # best of 3 runs: the machine is shared
+    t0 = time.perf_counter()
+    L.command("run " + sys.argv[2])
+    best = min(best, time.perf_counter() - t0)
 L.command("variable m equal mass(all)")
-print(time.perf_counter() - t0, L.get_natoms(), L.extract_variable("m"))
+print(best, L.get_natoms(), L.extract_variable("m"))
 """
 
 
@@ -299,6 +305,8 @@ def main(argv=None):
     ap.add_argument("--numpy", action="store_true", help="also run with CAVITYPDE_NO_NUMBA=1")
     ap.add_argument("--reference", metavar="PYTHON",
                     help="interpreter of a venv with the `lammps` wheel: run the DEM side by side")
+    ap.add_argument("--only-reference", action="store_true",
+                    help="skip the coupled runs (prints only, never writes)")
     ap.add_argument("--write", action="store_true")
     a = ap.parse_args(argv)
     from cavitypde.pic import _compiled
@@ -308,7 +316,7 @@ def main(argv=None):
     modes = ["numba"] if _compiled.AVAILABLE else []
     if a.numpy or not modes:
         modes.append("numpy")
-    for mode in modes:
+    for mode in ([] if a.only_reference else modes):
         os.environ["CAVITYPDE_NO_NUMBA"] = "1" if mode == "numpy" else "0"
         print(f"-- {mode}", flush=True)
         runs.append((mode, run_all(a.sizes, a.steps)))
@@ -325,7 +333,7 @@ def main(argv=None):
                 print(f"DEM only, N = {n}: cavitypde {ours:.3g}, LAMMPS {theirs:.3g} parcel-steps/s, "
                       f"ratio {ours / theirs:.2f} (dt = {h:.3g} s)", flush=True)
     load1 = os.getloadavg()[0]
-    if a.write:
+    if a.write and not a.only_reference:
         model, cores = machine()
         ver = ""
         if _compiled.AVAILABLE:
@@ -333,7 +341,8 @@ def main(argv=None):
 
             ver = f"numba {numba.__version__}"
         cmd = (f"`nice python benchmarks/pic_parcels.py --sizes {' '.join(map(str, a.sizes))} "
-               f"--steps {a.steps}{' --numpy' if a.numpy else ''} --write`")
+               f"--steps {a.steps}{' --numpy' if a.numpy else ''}"
+               f"{' --reference .venv-ref/bin/python' if a.reference else ''} --write`")
         body = [f"## pic parcels\n\nMachine: {model}, {cores} cores shared with other jobs (load "
                 f"average {load0:.1f} before, {load1:.1f} after the run), "
                 f"{datetime.date.today().isoformat()}; {cmd}.  A parcel-step is one parcel through one "
@@ -359,8 +368,8 @@ def main(argv=None):
                                 "print(m.version('lammps'))"], capture_output=True, text=True).stdout
             rows = "\n".join(f"| {n:,} | {o:.3g} | {t:.3g} | {o / t:.2f} |" for n, o, t, _ in ref)
             body.append(f"Reference DEM side by side (DEM alone, no gas: the same bed, contact law, "
-                        f"walls, gravity, dt = {ref[0][3]:.3g} s, skin and rebuild rule, {a.steps} "
-                        f"steps after 2, one thread): LAMMPS {v.strip()} (PyPI wheel `lammps`, "
+                        f"walls, gravity, dt = {ref[0][3]:.3g} s, skin and rebuild rule, best of 3 "
+                        f"runs of {a.steps} steps after 2, one thread): LAMMPS {v.strip()} (PyPI wheel `lammps`, "
                         f"GRANULAR package, `pair_style gran/hooke/history`, discs via `fix "
                         f"nve/sphere disc`, `fix wall/gran`) in a separate venv, against "
                         f"`cavitypde.pic.dem.DEM` with the numba kernels.\n\n"
