@@ -310,3 +310,27 @@ def test_cell_list_equals_the_tree(monkeypatch, box):
             cells = _compiled.cell_pairs(x, 2 * r.max() + 0.005, box, compiled=compiled)
             np.testing.assert_array_equal(cells, tree)
     assert _compiled.cell_pairs(x, 0.2, (0.5, 0.0)) is None
+
+
+def test_contact_free_check_keeps_the_histories(monkeypatch):
+    """``contact_free`` (asked by the coupled stepper before sub-cycling) may rebuild the neighbour
+    list; the tangential springs and pair damping follow the new list, so the run is the same as
+    without the check (numpy and compiled paths)."""
+    from cavitypde.pic import _compiled
+
+    box = np.array([0.5, 0.4])
+    for off in ["1"] + (["0"] if _compiled.AVAILABLE else []):
+        monkeypatch.setenv("CAVITYPDE_NO_NUMBA", off)
+        runs = []
+        for ask in (False, True):
+            p = _random_parcels(150, 5, box)
+            d = DEM(DEMParams(kn=50.0, restitution=0.7, mu=0.4, skin=0.005), p, box=tuple(box))
+            h = d.dt_max()
+            for _ in range(40):
+                if ask:
+                    d.contact_free(1e-3)
+                d.substep(h)
+            assert d.nlist.n_builds >= 3 and np.count_nonzero(d.xi) > 10
+            runs.append((p.x.copy(), p.v.copy(), d.xi.copy()))
+        for a, b in zip(*runs):
+            np.testing.assert_array_equal(a, b)

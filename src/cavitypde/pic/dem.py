@@ -517,13 +517,24 @@ class DEM:
         """True if no contact can form while every parcel moves less than ``span`` [m]: the
         neighbour list is empty and no parcel comes within ``span`` of a wall."""
         p = self.p
-        pairs, _ = self.nlist.update(p.x, p.r)
+        pairs = self._update_pairs()
         if len(pairs) or not (span < 0.5 * self.nlist.skin):
             return False
         for axis, pos, sign in self.walls:
             if np.any(sign * (p.x[:, axis] - pos) - p.r <= span):
                 return False
         return True
+
+    def _update_pairs(self):
+        """The neighbour list at the current positions, rebuilt if needed, with the tangential
+        histories and pair damping carried to the new pairs."""
+        p = self.p
+        old_pairs = self.nlist.pairs
+        pairs, rebuilt = self.nlist.update(p.x, p.r)
+        if rebuilt:
+            self.xi = carry_history(old_pairs, self.xi, pairs, p.n)
+            self._eta = self._pair_damping(pairs) if len(pairs) else np.zeros(0)
+        return pairs
 
     def _pair_damping(self, pairs):
         M = self.p.M
@@ -550,11 +561,7 @@ class DEM:
         p, prm = self.p, self.params
         v = p.v if v is None else v
         w = p.w if w is None else w
-        old_pairs = self.nlist.pairs
-        pairs, rebuilt = self.nlist.update(p.x, p.r)
-        if rebuilt:
-            self.xi = carry_history(old_pairs, self.xi, pairs, p.n)
-            self._eta = self._pair_damping(pairs) if len(pairs) else np.zeros(0)
+        pairs = self._update_pairs()
         eta = self._eta
         sq = math.sqrt(prm.kt_ratio / 3.0)     # eta_t/eta_n for the damping ratio of the normal dashpot
         from cavitypde.pic import _compiled
@@ -689,6 +696,8 @@ class DEM:
             self.xi = carry_history(old_pairs, self.xi, pairs, n)
             self._eta = self._pair_damping(pairs) if len(pairs) else np.zeros(0)
         pairs = nl.pairs
+        if self._eta is None or len(self._eta) != len(pairs):       # list set from outside
+            self._eta = self._pair_damping(pairs) if len(pairs) else np.zeros(0)
         if self._eta_w is None or len(self._eta_w) != n:
             self._eta_w = damping_from_restitution(prm.kn, p.M, prm.restitution)
         eta = self._eta if len(pairs) else np.zeros(0)
