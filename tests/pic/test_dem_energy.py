@@ -187,3 +187,23 @@ def test_energy_parts_of_the_loop_kernel_equal_the_numpy_oracle(periodic):
         np.testing.assert_allclose(e1["D"], e0["D"], rtol=0, atol=1e-12 * np.abs(e0["D"]).max())
         np.testing.assert_allclose(e1["TD"], e0["TD"], rtol=0, atol=1e-12 * np.abs(e0["TD"]).max())
         assert e1["plastic"] == pytest.approx(e0["plastic"], rel=1e-12)
+
+
+def test_removing_parcels_keeps_the_account():
+    """Dropping a parcel (as the coupled stepper does at an open side) resets the tangential springs
+    of the remaining pairs; their energy goes to ``dissipated``, so KE + elastic + dissipated changes
+    exactly by what leaves with the dropped parcel (its kinetic energy, it touches nothing)."""
+    p = Parcels.from_radii([[0.0, 0.0], [2 * R - 1e-5, 0.0], [0.5, 0.5]], R, 1.0,
+                           v=[[0.0, 0.3], [0.0, -0.3], [1.0, 0.0]])
+    d = DEM(DEMParams(kn=KN, restitution=0.5, mu=0.5, steps_per_contact=50), p)
+    h = d.dt_max()
+    for _ in range(5):
+        d.substep(h)
+    assert abs(d.xi[0]) > 0                        # the pair sticks with a loaded spring
+    total = p.kinetic_energy() + d.elastic_energy() + d.dissipated
+    gone = 0.5 * p.M[2] * float(np.dot(p.v[2], p.v[2])) + 0.5 * p.I[2] * p.w[2] ** 2
+    keep = np.array([True, True, False])
+    p.keep(keep)
+    d.remove(keep)
+    after = p.kinetic_energy() + d.elastic_energy() + d.dissipated
+    assert after == pytest.approx(total - gone, rel=1e-12)

@@ -543,10 +543,16 @@ class DEM:
         return eta
 
     def remove(self, keep):
-        """Drop parcels where ``keep`` is False (histories follow; the pair list is rebuilt).
+        """Drop parcels where ``keep`` is False (wall histories follow; the pair list is rebuilt
+        and the parcel-parcel tangential springs restart from zero).
 
-        The tangential spring energy of the dropped pairs leaves with them (not counted in
-        :attr:`dissipated`)."""
+        Energy: the springs of pairs with a dropped parcel leave with it; the reset of the springs
+        of pairs of kept parcels destroys their energy, which is added to :attr:`dissipated`."""
+        keep = np.asarray(keep, bool)
+        pairs = self.nlist.pairs
+        if len(pairs) and len(self.xi) == len(pairs):
+            both = keep[pairs[:, 0]] & keep[pairs[:, 1]]
+            self.dissipated += 0.5 * self.params.kt * float(np.dot(self.xi[both], self.xi[both]))
         self.xi_wall = self.xi_wall[keep]
         self.F, self.T = self.F[keep], self.T[keep]
         self.D, self.TD = self.D[keep], self.TD[keep]
