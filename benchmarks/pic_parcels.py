@@ -22,6 +22,13 @@ after two warm-up steps.  Reported per N:
 
 With numba installed the compiled kernels are used (``--numpy`` adds a run with
 ``CAVITYPDE_NO_NUMBA=1``, the numpy formulation, in the same process).
+
+``--reference PYTHON`` runs the DEM alone side by side with LAMMPS (the same bed, contact law, walls,
+gravity, dt, skin and rebuild rule; best of 3 runs each), ``PYTHON`` being the interpreter of a
+separate venv with the PyPI wheels ``lammps`` and ``mpich`` (its MPI library), e.g.::
+
+    python -m venv .venv-ref && .venv-ref/bin/pip install lammps mpich
+    nice .venv/bin/python benchmarks/pic_parcels.py --numpy --reference .venv-ref/bin/python --write
 ``--write`` replaces the ``## pic parcels`` section of ``benchmarks/RESULTS.md`` (other sections kept).
 """
 
