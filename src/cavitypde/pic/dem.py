@@ -41,6 +41,21 @@ Constants and their sources
 Contact search: :class:`NeighbourList`, scipy's ``cKDTree.query_pairs`` with a Verlet skin (cut-off
 2 r_max + skin), rebuilt only when a parcel has moved more than half the skin since the last build;
 periodic axes via the tree's ``boxsize`` and the minimum-image convention.
+
+Energy account (SI, whole cell width as the masses): :attr:`DEM.dissipated` [J] accumulates the work
+that the normal and tangential dashpots and Coulomb sliding take from the parcels, exactly as the
+Verlet step integrates them (see :meth:`DEM.substep`), and :meth:`DEM.elastic_energy` [J] is the
+energy in the springs of the current contacts, k_n delta^2/2 + k_t xi^2/2 (parcel-parcel and walls).
+KE + elastic + dissipated is then constant up to the integration error of the springs: second order
+in the sub-step for normal contacts, measured 0.9 % of the kinetic energy of a head-on collision at
+t_c/20 for e = 0.1 (``tests/pic/test_dem_energy.py``); frictionless elastic contacts dissipate
+exactly nothing.
+
+Compiled path: with numba installed (and ``CAVITYPDE_NO_NUMBA`` unset), :meth:`DEM.substep` runs two
+fused kernels of :mod:`cavitypde.pic._compiled` (prediction; contact forces of pairs and walls,
+velocity update, opening/closing, energy) and the neighbour list comes from a compiled cell list;
+the numpy formulation here is their oracle (same results to 1e-12, ``tests/pic/test_pic_kernels.py``,
+same pairs in the same order, ``tests/pic/test_dem.py``).
 """
 
 from __future__ import annotations
@@ -490,6 +505,7 @@ class DEM:
         #: energy [J] (whole width) taken from the parcels by the contacts since construction: the
         #: work of the normal and tangential dashpots and of Coulomb sliding (see :meth:`substep`)
         self.dissipated = 0.0
+        self._cache = {}          # per-pair arrays of the compiled path, rebuilt with the pair list
 
     def dt_max(self):
         """The DEM sub-step [s] from the lightest parcel (pair mass M_min/2)."""
@@ -501,13 +517,24 @@ class DEM:
         """True if no contact can form while every parcel moves less than ``span`` [m]: the
         neighbour list is empty and no parcel comes within ``span`` of a wall."""
         p = self.p
-        pairs, _ = self.nlist.update(p.x, p.r)
+        pairs = self._update_pairs()
         if len(pairs) or not (span < 0.5 * self.nlist.skin):
             return False
         for axis, pos, sign in self.walls:
             if np.any(sign * (p.x[:, axis] - pos) - p.r <= span):
                 return False
         return True
+
+    def _update_pairs(self):
+        """The neighbour list at the current positions, rebuilt if needed, with the tangential
+        histories and pair damping carried to the new pairs."""
+        p = self.p
+        old_pairs = self.nlist.pairs
+        pairs, rebuilt = self.nlist.update(p.x, p.r)
+        if rebuilt:
+            self.xi = carry_history(old_pairs, self.xi, pairs, p.n)
+            self._eta = self._pair_damping(pairs) if len(pairs) else np.zeros(0)
+        return pairs
 
     def _pair_damping(self, pairs):
         M = self.p.M
@@ -516,10 +543,16 @@ class DEM:
         return eta
 
     def remove(self, keep):
-        """Drop parcels where ``keep`` is False (histories follow; the pair list is rebuilt).
+        """Drop parcels where ``keep`` is False (wall histories follow; the pair list is rebuilt
+        and the parcel-parcel tangential springs restart from zero).
 
-        The tangential spring energy of the dropped pairs leaves with them (not counted in
-        :attr:`dissipated`)."""
+        Energy: the springs of pairs with a dropped parcel leave with it; the reset of the springs
+        of pairs of kept parcels destroys their energy, which is added to :attr:`dissipated`."""
+        keep = np.asarray(keep, bool)
+        pairs = self.nlist.pairs
+        if len(pairs) and len(self.xi) == len(pairs):
+            both = keep[pairs[:, 0]] & keep[pairs[:, 1]]
+            self.dissipated += 0.5 * self.params.kt * float(np.dot(self.xi[both], self.xi[both]))
         self.xi_wall = self.xi_wall[keep]
         self.F, self.T = self.F[keep], self.T[keep]
         self.D, self.TD = self.D[keep], self.TD[keep]
@@ -534,11 +567,7 @@ class DEM:
         p, prm = self.p, self.params
         v = p.v if v is None else v
         w = p.w if w is None else w
-        old_pairs = self.nlist.pairs
-        pairs, rebuilt = self.nlist.update(p.x, p.r)
-        if rebuilt:
-            self.xi = carry_history(old_pairs, self.xi, pairs, p.n)
-            self._eta = self._pair_damping(pairs) if len(pairs) else np.zeros(0)
+        pairs = self._update_pairs()
         eta = self._eta
         sq = math.sqrt(prm.kt_ratio / 3.0)     # eta_t/eta_n for the damping ratio of the normal dashpot
         from cavitypde.pic import _compiled
@@ -651,7 +680,7 @@ class DEM:
 
     def _substep_compiled(self, dt, force, accel):
         """:meth:`substep` by the two fused kernels of :mod:`cavitypde.pic._compiled` (the numpy
-        formulation above is their oracle: ``tests/pic/test_dem_kernels.py``)."""
+        formulation above is their oracle: ``tests/pic/test_pic_kernels.py``)."""
         from cavitypde.pic import _compiled as C
 
         p, prm = self.p, self.params
@@ -673,23 +702,31 @@ class DEM:
             self.xi = carry_history(old_pairs, self.xi, pairs, n)
             self._eta = self._pair_damping(pairs) if len(pairs) else np.zeros(0)
         pairs = nl.pairs
+        if self._eta is None or len(self._eta) != len(pairs):       # list set from outside
+            self._eta = self._pair_damping(pairs) if len(pairs) else np.zeros(0)
         if self._eta_w is None or len(self._eta_w) != n:
             self._eta_w = damping_from_restitution(prm.kn, p.M, prm.restitution)
-        sq = math.sqrt(prm.kt_ratio / 3.0)
         eta = self._eta if len(pairs) else np.zeros(0)
+        c = self._cache
+        if c.get("eta") is not eta or c.get("eta_w") is not self._eta_w or c.get("src") is not pairs:
+            sq = math.sqrt(prm.kt_ratio / 3.0)
+            c.update(eta=eta, eta_t=eta * sq, eta_w=self._eta_w, eta_tw=self._eta_w * sq, src=pairs,
+                     pairs=np.ascontiguousarray(pairs, np.intp))
+        if c.get("walls") is None:
+            c["walls"] = (np.array([w_[0] for w_ in self.walls], dtype=np.intp),
+                          np.array([w_[1] for w_ in self.walls], dtype=float),
+                          np.array([w_[2] for w_ in self.walls], dtype=float))
+        wa, wp, ws = c["walls"]
         nw = len(self.walls)
-        wa = np.array([w_[0] for w_ in self.walls], dtype=np.intp)
-        wp = np.array([w_[1] for w_ in self.walls], dtype=float)
-        ws = np.array([w_[2] for w_ in self.walls], dtype=float)
         F1, D1, Jev, Ev = (np.zeros((n, 2)) for _ in range(4))
         T1, TD1 = np.zeros(n), np.zeros(n)
         xi_out = np.zeros(len(pairs))
         xiw_out = np.zeros((n, nw))
         xi_in = self.xi if len(self.xi) == len(pairs) else np.zeros(len(pairs))
         plastic, work = C.compiled_correct_kernel(
-            p.x, p.v, p.w, p.r, p.M, p.I, np.ascontiguousarray(pairs, np.intp), eta, eta * sq, xi_in,
+            p.x, p.v, p.w, p.r, p.M, p.I, c["pairs"], eta, c["eta_t"], xi_in,
             float(prm.kn), float(prm.kt), float(prm.mu), bx, by, wa, wp, ws, self._eta_w,
-            self._eta_w * sq, np.ascontiguousarray(self.xi_wall, float), dx, dth, v_pred, w_pred, x_old,
+            c["eta_tw"], np.ascontiguousarray(self.xi_wall, float), dx, dth, v_pred, w_pred, x_old,
             a0, al0, ext, g[0], g[1], float(dt), self.D, self.TD, F1, T1, D1, TD1, xi_out, xiw_out,
             Jev, Ev)
         self.xi, self.xi_wall = xi_out, xiw_out
