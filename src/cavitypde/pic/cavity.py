@@ -357,7 +357,9 @@ class PicCavityResult(SolverResult):
     theta : ndarray (n_dir,)
         Directions [rad] (0 down).
     budget : dict of ndarray (n,)
-        Mass (and, with the budget helper's stepper, energy) terms [kg/m, J/m] per unit depth.
+        Mass and energy budget per unit depth, :meth:`cavitypde.pic.coupling.CoupledStepper.budget`
+        divided by the Hele-Shaw width: names ending ``_kg_m`` [kg/m] (masses) and ``_J_m`` [J/m]
+        (energies), among them ``mass_residual_kg_m`` and ``energy_residual_J_m``.
     extrema : dict
         ``P_max_Pa, t_P_max_s, P_min_Pa, t_P_min_s, R_max_m, t_R_max_s`` over every step.
     setup : PicSetup
@@ -496,8 +498,9 @@ class CavityRun:
         self._rows = []
         self._ext = {"P_max_Pa": -math.inf, "t_P_max_s": 0.0, "P_min_Pa": math.inf, "t_P_min_s": 0.0,
                      "R_max_m": -math.inf, "t_R_max_s": 0.0}
-        self._mass0 = self.stepper.totals()[1] / s.parcel.depth
+        self._prev = None
         m = self._measure()
+        self._prev = (0.0, m["rho_c"])
         self._extrema(m)
         if 0.0 in self._marks:
             self._record(m)
@@ -539,19 +542,23 @@ class CavityRun:
         g = self.setup.gas
         snap = {"x_c": g.x_centres(), "y_c": g.y_centres(), "rho": W[0], "u": W[1], "v": W[2], "P": W[3],
                 "alpha_g": st.gas.alpha, "x_p": st.p.x, "v_p": st.p.v, "r_p": st.p.r}
-        m = measure.measure(snap, self.setup.centre, self.setup.n_dir, full=full)
+        prev = getattr(self, "_prev", None)
+        rho_prev, dt_prev = (None, None) if prev is None or prev[0] >= self.t else (prev[1], self.t - prev[0])
+        m = measure.measure(snap, self.setup.centre, self.setup.n_dir, full=full, rho_prev=rho_prev,
+                            dt_prev=dt_prev)
         m["t"] = self.t
         if not full:
             return m
-        mom, mg, mp = st.totals()
         d = self.setup.parcel.depth
-        p = self.setup.params
-        m["gas_mass"] = mg / d
-        m["parcel_mass"] = mp / d
-        m["removed_mass"] = st.p.removed_mass / d
+        if hasattr(st, "budget"):
+            m["budget"] = {k: float(v) / d for k, v in st.budget().items()}
+        else:  # a stepper without the budget counters: the masses it has
+            _, mg, mp = st.totals()
+            m["budget"] = {"gas_mass": mg / d, "parcel_mass": mp / d,
+                           "removed_parcel_mass": st.p.removed_mass / d,
+                           "injected_mass": g.Q_E / g.h_I * min(self.t, g.t_inj),
+                           "injected_energy": g.Q_E * min(self.t, g.t_inj)}
         m["n_removed"] = st.p.n_removed
-        m["injected_mass"] = g.Q_E / g.h_I * min(self.t, g.t_inj)
-        m["injected_energy"] = g.Q_E * min(self.t, g.t_inj)
         return m
 
     def _extrema(self, m):
@@ -599,6 +606,7 @@ class CavityRun:
             taken += 1
             at_mark = last and self.t in self._marks
             m = self._measure(full=at_mark)
+            self._prev = (self.t, m["rho_c"])
             self._extrema(m)
             if self.progress is not None:
                 self.progress.update(self.t)
@@ -636,10 +644,10 @@ class CavityRun:
         col = lambda k: np.array([r[k] for r in rows], float)  # noqa: E731
         s = self.setup
         n = s.n_dir
-        budget = {"gas_mass_kg_m": col("gas_mass"), "injected_mass_kg_m": col("injected_mass"),
-                  "gas_mass_change_kg_m": col("gas_mass") - self._mass0,
-                  "parcel_mass_kg_m": col("parcel_mass"), "removed_parcel_mass_kg_m": col("removed_mass"),
-                  "injected_energy_J_m": col("injected_energy")}
+        budget = {}
+        for k in (rows[0]["budget"] if rows else {}):
+            unit = "_kg_m" if "mass" in k else "_J_m"
+            budget[k + unit] = np.array([r["budget"][k] for r in rows], float)
         ext = dict(self._ext)
         return PicCavityResult(
             t=col("t"), R=col("R_eff"), Rdot=col("Rdot_eff"), P=col("P_c"), u_l=col("u_l"), R_m=col("R_outer"),

@@ -34,12 +34,17 @@ Cavity cells (:func:`cavity_cells`)
 Cavity pressure (:func:`cavity_pressure`)
     Mean P over the cavity cells weighted by their gas volume alpha_g A_cell.
 Leak-off velocity (:func:`leak_off_velocity`)
-    The gas mass flux leaving the set of cavity cells through its boundary faces, each face flux the
-    mean of the superficial mass fluxes alpha_g rho u of its two cells (the same quantity that the
-    finite-volume fluxes carry), divided by the cavity gas density and 2 pi R_eff:
-    u_l = (m_dot_out per unit depth)/(rho_c 2 pi R_eff) [m/s], the superficial velocity of cavity gas
-    through the wall averaged as the per-direction model averages its u(theta) (volume rate
-    sum u_k R_k dtheta over 2 pi R_eff; the symmetric model's leak mass rate is rho_c u_l 2 pi R).
+    The gas mass flux m_dot leaving the set of cavity cells through its boundary faces, each face flux
+    the mean of the superficial mass fluxes alpha_g rho u of its two cells (the quantity the
+    finite-volume fluxes carry).  That set is fixed in the snapshot while the wall moves: the gas that
+    merely follows the expanding wall crosses it too.  The leak-off is the flow through the wall
+    relative to the wall, so the mass balance of the cavity A_c(t) (area A_c, wall speed from the
+    parcels) and of the cell set (area A_s) gives
+    m_leak = m_dot - rho_c dA_c/dt - (A_c - A_s) d rho_c/dt, and
+    u_l = m_leak/(rho_c 2 pi R_eff) [m/s] with dA_c/dt = 2 pi R_eff dR_eff/dt: the superficial velocity
+    of cavity gas through the wall, averaged as the per-direction model averages its u(theta)
+    (volume rate sum u_k R_k dtheta over 2 pi R_eff; the symmetric model's leak volume rate is
+    2 pi R u_l, eq. 3.7).
 """
 
 from __future__ import annotations
@@ -212,11 +217,13 @@ def cavity_pressure(P, alpha_g, cells):
     return float(np.sum(w * P) / np.sum(w))
 
 
-def leak_off_velocity(rho, u, v, alpha_g, cells, dx, dy, rho_c, perimeter):
-    """Superficial velocity [m/s] of the cavity gas leaving the cavity ``cells`` (module docstring).
+def leak_off_velocity(rho, u, v, alpha_g, cells, dx, dy, rho_c, R_eff, Rdot_eff=0.0, rho_dot=0.0, A_c=None):
+    """Superficial velocity [m/s] of the cavity gas through the (moving) cavity wall (module docstring).
 
-    ``rho`` [kg/m^3], ``u``, ``v`` [m/s], ``alpha_g`` [-]: (nx, ny) cell fields; ``dx``, ``dy`` [m]
-    the cell size; ``rho_c`` [kg/m^3] the cavity gas density; ``perimeter`` [m] of the outline.
+    ``rho`` [kg/m^3], ``u``, ``v`` [m/s], ``alpha_g`` [-]: (nx, ny) cell fields; ``cells`` (nx, ny)
+    bool, the cavity cells; ``dx``, ``dy`` [m] the cell size; ``rho_c`` [kg/m^3] the cavity gas
+    density and ``rho_dot`` [kg m^-3 s^-1] its rate; ``R_eff`` [m], ``Rdot_eff`` [m/s] the cavity's
+    effective radius and its rate; ``A_c`` [m^2] the cavity area (default pi R_eff^2).
     Returns (u_l, m_dot) with m_dot [kg m^-1 s^-1] the mass flux per unit depth leaving the cells.
     """
     gx = alpha_g * rho * u                      # superficial mass flux [kg m^-2 s^-1]
@@ -233,20 +240,24 @@ def leak_off_velocity(rho, u, v, alpha_g, cells, dx, dy, rho_c, perimeter):
     # faces on the domain edge: the set touching the edge leaks through it with its own flux
     m += dy * float(np.sum(np.where(c[-1, :], gx[-1, :], 0.0)) - np.sum(np.where(c[0, :], gx[0, :], 0.0)))
     m += dx * float(np.sum(np.where(c[:, -1], gy[:, -1], 0.0)) - np.sum(np.where(c[:, 0], gy[:, 0], 0.0)))
-    if not (perimeter > 0 and rho_c > 0):
+    if not (0 < R_eff < math.inf and rho_c > 0):
         return math.nan, m
-    return m / (rho_c * perimeter), m
+    A_c = math.pi * R_eff**2 if A_c is None else A_c
+    A_s = float(np.count_nonzero(c)) * dx * dy
+    per = 2.0 * math.pi * R_eff
+    m_leak = m - rho_c * per * Rdot_eff - (A_c - A_s) * rho_dot
+    return m_leak / (rho_c * per), m
 
 
-def measure(snap, centre, n_dir, full=True):
+def measure(snap, centre, n_dir, full=True, rho_prev=None, dt_prev=None):
     """All cavity quantities of one snapshot (the dict of :meth:`cavitypde.pic.cavity.CavityRun.snapshot`).
 
     Returns a dict: ``R_dir`` (n_dir,) [m] (empty sectors filled, :func:`fill_empty`), ``Rdot_dir``
     (n_dir,) [m/s] (radial speed of each sector's nearest parcel), ``n_empty`` sectors, ``R_eff`` [m],
     ``Rdot_eff`` [m/s] (d R_eff/dt from the R_k and their speeds), ``P_c`` [Pa], ``rho_c`` [kg/m^3],
     ``n_cells``; with ``full`` also ``R_outer_dir`` (n_dir,) [m], ``R_outer`` [m] (effective, from the
-    outer area), ``u_l`` [m/s], ``m_dot`` [kg m^-1 s^-1], ``perimeter`` [m] (2 pi R_eff, the
-    normaliser of u_l).
+    outer area), ``u_l`` [m/s], ``m_dot`` [kg m^-1 s^-1] (:func:`leak_off_velocity`, with the rate of
+    the cavity gas density (rho_c - ``rho_prev``)/``dt_prev`` from the previous step when given, else 0).
     """
     R_raw, idx = cavity_radii(snap["x_p"], snap["r_p"], centre, n_dir, return_index=True)
     R, n_empty = fill_empty(R_raw)
@@ -268,7 +279,9 @@ def measure(snap, centre, n_dir, full=True):
     R_out = effective_radius(Ro) if np.all(np.isfinite(Ro)) else math.nan
     dx = float(x_c[1] - x_c[0]) if len(x_c) > 1 else 1.0
     dy = float(y_c[1] - y_c[0]) if len(y_c) > 1 else 1.0
-    per = 2.0 * math.pi * R_eff
-    u_l, m_dot = leak_off_velocity(snap["rho"], snap["u"], snap["v"], a, cells, dx, dy, rho_c, per)
-    out.update({"R_outer_dir": Ro, "R_outer": R_out, "u_l": u_l, "m_dot": m_dot, "perimeter": per})
+    Rd = Rdot if math.isfinite(Rdot) else 0.0
+    rho_dot = 0.0 if rho_prev is None or not dt_prev else (rho_c - rho_prev) / dt_prev
+    u_l, m_dot = leak_off_velocity(snap["rho"], snap["u"], snap["v"], a, cells, dx, dy, rho_c, R_eff, Rd,
+                                   rho_dot, outline_area(R) if math.isfinite(R_eff) else None)
+    out.update({"R_outer_dir": Ro, "R_outer": R_out, "u_l": u_l, "m_dot": m_dot})
     return out

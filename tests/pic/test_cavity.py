@@ -1,0 +1,208 @@
+"""The particle solver's cavity set-ups and run object (pic/cavity.py) on a test-sized symmetric case."""
+
+import math
+import pickle
+
+import numpy as np
+import pytest
+
+from cavitypde.errors import CavityInputError
+from cavitypde.params import Params
+from cavitypde.pic.cavity import PRESETS, CavityRun, PicCavityResult, PicSetup, setup_case
+
+#: test-sized symmetric case: a 2 cm disk with S3's Q_E and grains, the injection cut at 0.035 t_c
+#: so that the pressure rise and fall both fit in a run of 0.1 t_c = 1 ms
+CASE = Params(Q_E=5.6e5, R_m0=0.02, d_p=9e-5, geometry="symmetric", t_inj=3.5e-4, n_dir=32, t_end_star=0.1)
+#: the default preset's 4 mm cells and one parcel per cell (~75 parcels: the settling of the template
+#: costs ~ (bed size/parcel size)^3, so this is what fits the test budget)
+KW = dict(cell=4e-3, parcels_per_cell=1.0, n_out=11)
+#: steps before the pickled copy, and the step at which the copy and the run are compared
+N_PICKLE, N_COMPARE = 35, 105
+
+
+@pytest.fixture(scope="module")
+def cache(tmp_path_factory):
+    mp = pytest.MonkeyPatch()
+    mp.setenv("CAVITYPDE_CACHE", str(tmp_path_factory.mktemp("beds")))
+    yield
+    mp.undo()
+
+
+@pytest.fixture(scope="module")
+def setup(cache):
+    return setup_case(CASE, **KW)
+
+
+@pytest.fixture(scope="module")
+def finished(setup):
+    """The whole run, taken in chunks of at most 7 steps, pickled after N_PICKLE steps; its state
+    after N_COMPARE steps is kept (pickled too) for the restart test."""
+    run = CavityRun(setup)
+    first = run.result()
+    copy = at_compare = None
+    while not run.done:
+        for stop, _ in ((N_PICKLE, 0), (N_COMPARE, 1)):
+            if run.n_steps < stop:
+                run.advance(max_steps=min(7, stop - run.n_steps))
+                break
+        else:
+            run.advance(max_steps=7)
+        if copy is None and run.n_steps == N_PICKLE:
+            copy = pickle.dumps(run)
+        if at_compare is None and run.n_steps == N_COMPARE:
+            at_compare = pickle.dumps(run)
+    return run, first, (copy, at_compare)
+
+
+def test_setup_contract(setup):
+    s = setup
+    assert isinstance(s, PicSetup) and "default" in PRESETS and "paper" in PRESETS
+    g = s.gas
+    assert g.bc == ("open",) * 4 and g.Q_E == CASE.Q_E and g.t_inj == CASE.t_inj
+    assert g.r_inj == 4e-3 and g.T_I == pytest.approx(CASE.P0 / (CASE.rho_g0 * g.R_g))
+    assert (g.x_I, g.y_I) == pytest.approx((0.5 * g.lx, 0.5 * g.ly)) and s.centre == (g.x_I, g.y_I)
+    # domain: the closed model's outer ring radius at t_end plus 20 % and 4 cells, each side
+    assert 0.5 * g.lx == pytest.approx(max(s.R_outer_expected, CASE.R_m0) * 1.2 + 4 * 4e-3, abs=4e-3)
+    assert g.dx == pytest.approx(4e-3) and g.nx == g.ny
+    assert s.parcel.gravity == (0.0, 0.0) and s.parcel.d_p == CASE.d_p
+    assert s.t_end == pytest.approx(0.1 * CASE.t_c) and s.t_out[0] == 0.0 and s.t_out[-1] == s.t_end
+    assert CASE.t_inj in s.t_out and len(s.t_out) == 12
+    assert s.to_dict()["gas"]["nx"] == g.nx
+    assert setup_case(CASE, gravity=True, **KW).parcel.gravity == (0.0, -9.81)
+
+
+def test_bed_is_the_clipped_disk_with_an_initial_cavity(finished, setup):
+    """At t = 0 every parcel centre lies within R_m0 of the injection point, no disk reaches inside
+    R0, and the measured cavity starts between R0 and R0 + 2 r_max (the first layer's surfaces)."""
+    run, first, _ = finished
+    snap0 = first
+    rmax = setup.packing.r * (1 + setup.packing.spread)
+    assert first.t[0] == 0.0
+    assert CASE.R0 <= first.R[0] <= CASE.R0 + 2 * rmax
+    assert CASE.R_m0 - 2 * rmax <= first.R_m[0] <= CASE.R_m0 + rmax
+    assert 50 <= run.n_parcels0 <= 1000
+    assert snap0.P[0] == pytest.approx(CASE.P0)
+
+
+def test_physics_of_the_test_cavity(finished, setup):
+    """The cavity grows, the ring thins, R(theta) stays round, P rises during the injection and
+    falls after it."""
+    run, _, _ = finished
+    res = run.result()
+    assert res.status == 0 and res.success, res.message
+    assert res.t[-1] == pytest.approx(setup.t_end)
+    assert res.R[-1] > 1.5 * res.R[0]
+    assert np.all(np.diff(res.R[3:]) > 0)
+    thick = res.R_m - res.R
+    assert thick[-1] < thick[0]
+    # roundness: a sector's nearest parcel may sit one layer deeper than its neighbours' (granular
+    # roughness ~ one parcel diameter 2 r_max) and the sectors are narrower than a parcel
+    rmax = setup.packing.r * (1 + setup.packing.spread)
+    for k in range(len(res.t)):
+        assert np.max(np.abs(res.R_dir[k] - res.R[k])) <= 2 * rmax
+    i_inj = int(np.flatnonzero(np.isclose(res.t, CASE.t_inj))[0])
+    assert res.P[i_inj] > 1.5 * CASE.P0
+    assert res.P[-1] < res.P[i_inj]
+    assert res.extrema["P_max_Pa"] >= res.P.max()
+    assert 0 < res.extrema["t_P_max_s"] <= CASE.t_inj * 1.5
+
+
+def test_columns_are_the_closed_models(finished):
+    run, _, _ = finished
+    res = run.result()
+    assert isinstance(res, PicCavityResult)
+    cols = res.columns()
+    names = ["t_s", "R_cavity_m", "Rdot_cavity_m_s", "P_cavity_Pa", "u_leak_m_s", "R_outer_m", "t_star",
+             "R_star", "P_star", "u_star"]
+    assert list(cols)[:10] == names
+    assert all(np.asarray(v).shape == res.t.shape for v in cols.values())
+    assert cols["t_star"] == pytest.approx(res.t / CASE.t_c)
+    out = res.outline()
+    assert list(out) == ["t_s", "theta_rad", "R_cavity_m", "R_outer_m"]
+    assert out["theta_rad"].size == res.t.size * CASE.n_dir
+    # dR/dt from the parcels agrees with the slope of R(t) between outputs (the wall decelerates
+    # smoothly; a central difference over 2 output intervals is within 30 %)
+    k = len(res.t) // 2
+    slope = (res.R[k + 1] - res.R[k - 1]) / (res.t[k + 1] - res.t[k - 1])
+    assert res.Rdot[k] == pytest.approx(slope, rel=0.3)
+
+
+def test_mass_budget(finished):
+    """Gas in the domain = initial + injected - out through the open sides to 1e-10 of the gas mass;
+    no parcel leaves in this short run, so the parcel mass is constant to round-off; the injected
+    mass is Q_E/h_I min(t, t_inj)."""
+    run, _, _ = finished
+    res = run.result()
+    b = res.budget
+    gas = b["gas_mass_kg_m"]
+    assert np.max(np.abs(b["mass_residual_kg_m"])) <= 1e-10 * gas.max()
+    assert np.max(np.abs(gas - gas[0] - b["injected_mass_kg_m"] + b["outflow_mass_kg_m"])) <= 1e-10 * gas.max()
+    assert b["outflow_mass_kg_m"][-1] > 0
+    assert np.all(b["removed_parcel_mass_kg_m"] == 0.0)
+    assert b["parcel_mass_kg_m"] == pytest.approx(np.full(res.t.size, b["parcel_mass_kg_m"][0]), rel=1e-13)
+    h_I = CASE.h_I
+    assert b["injected_mass_kg_m"] == pytest.approx(CASE.Q_E / h_I * np.minimum(res.t, CASE.t_inj), rel=1e-12)
+    assert b["injected_energy_J_m"][-1] == pytest.approx(CASE.Q_E * CASE.t_inj, rel=1e-12)
+
+
+def test_pickled_run_continues_identically(finished):
+    """A run pickled after N_PICKLE steps and continued one step per call gives, at N_COMPARE steps,
+    the same bytes as the run continued in chunks of 7 (state, time series so far, extrema)."""
+    run, _, (blob, ref_blob) = finished
+    assert blob is not None and ref_blob is not None
+    copy, ref = pickle.loads(blob), pickle.loads(ref_blob)
+    assert copy.progress is None
+    while copy.n_steps < N_COMPARE:
+        copy.advance(max_steps=1)
+    assert copy.t == ref.t
+    a, b = ref.result(), copy.result()
+    for name in ("t", "R", "Rdot", "P", "u_l", "R_m", "R_dir"):
+        assert getattr(a, name).tobytes() == getattr(b, name).tobytes(), name
+    assert a.extrema == b.extrema
+    sa, sb = ref.snapshot(), copy.snapshot()
+    for k in sa:
+        assert np.asarray(sa[k]).tobytes() == np.asarray(sb[k]).tobytes(), k
+    assert pickle.dumps(copy.stepper.U) == pickle.dumps(ref.stepper.U)
+
+
+def test_advance_stops_at_outputs(setup):
+    run = CavityRun(setup)
+    assert run.advance() is True and run.t == pytest.approx(setup.t_out[1])
+    n = run.n_steps
+    assert run.advance(max_steps=1) is False and run.n_steps == n + 1 and not run.done
+    snap = run.snapshot()
+    assert snap["rho"].shape == (setup.gas.nx, setup.gas.ny) and snap["x_p"].shape[1] == 2
+    assert np.array_equal(snap["id_p"], np.arange(run.n_parcels0))
+    run.progress = object()
+    assert pickle.loads(pickle.dumps(run)).progress is None
+
+
+@pytest.mark.parametrize("kw, field", [
+    (dict(cells=3), "cells"), (dict(cells=5000), "cells"), (dict(cells=12.5), "cells"),
+    (dict(preset="huge"), "preset"), (dict(t_end_star=-1.0), "t_end_star"), (dict(n_out=1), "n_out"),
+])
+def test_bad_setup_is_one_line(kw, field):
+    with pytest.raises(CavityInputError) as e:
+        setup_case(CASE, **kw)
+    msg = str(e.value)
+    assert "\n" not in msg and field in msg
+
+
+def test_disk_too_large_for_the_paper_domain():
+    big = CASE.replace(R_m0=0.85)
+    with pytest.raises(CavityInputError) as e:
+        setup_case(big, preset="paper")
+    assert "\n" not in str(e.value) and "R_m0" in str(e.value)
+
+
+def test_failure_keeps_what_was_computed(setup, monkeypatch):
+    """A non-finite state from the stepper ends the run with status -1, a message with where and when,
+    and the rows computed so far."""
+    run = CavityRun(setup)
+    run.advance()
+    monkeypatch.setattr(run.stepper, "step", lambda dt: "gas cell (3, 4)")
+    assert run.advance() is False
+    res = run.result()
+    assert res.status == -1 and not res.success and run.done
+    assert "gas cell (3, 4)" in res.message and "t = " in res.message
+    assert len(res.t) >= 2 and res.t[-1] == run.t
