@@ -206,3 +206,18 @@ def test_failure_keeps_what_was_computed(setup, monkeypatch):
     assert res.status == -1 and not res.success and run.done
     assert "gas cell (3, 4)" in res.message and "t = " in res.message
     assert len(res.t) >= 2 and res.t[-1] == run.t
+
+
+def test_bed_without_injection_stays_at_rest(setup):
+    """The clipped template starts in equilibrium at the run's stiffness (overlaps relaxed): with no
+    injection, gas and parcels stay at rest (without the relaxation the settled overlaps exploded the
+    S4 bed at 1.5 m/s mean speed within 0.1 ms)."""
+    import dataclasses
+
+    quiet = dataclasses.replace(setup, gas=dataclasses.replace(setup.gas, Q_E=0.0))
+    run = CavityRun(quiet)
+    assert 0.99 < run.radius_scale <= 1.0
+    run.advance(max_steps=40)
+    snap = run.snapshot()
+    assert np.max(np.abs(snap["v_p"])) < 1e-9
+    assert np.max(np.abs(snap["u"])) < 1e-9 and np.max(np.abs(snap["P"] - CASE.P0)) < 1e-6 * CASE.P0

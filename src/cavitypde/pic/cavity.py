@@ -106,6 +106,27 @@ def expected_ring(params):
     return float(np.max(res.R_m)), float(np.max(res.Rdot)), float(np.max(res.R_m)), float(np.max(res.R_m))
 
 
+def _relax_overlaps(parcels):
+    """Scale the collision radii of ``parcels`` in place so that no pair overlaps; returns the factor."""
+    from scipy.spatial import cKDTree
+
+    if parcels.n < 2:
+        return 1.0
+    pairs = cKDTree(parcels.x).query_pairs(2.0 * float(parcels.r.max()), output_type="ndarray")
+    if len(pairs) == 0:
+        return 1.0
+    i, j = pairs[:, 0], pairs[:, 1]
+    d = np.hypot(parcels.x[i, 0] - parcels.x[j, 0], parcels.x[i, 1] - parcels.x[j, 1])
+    s = parcels.r[i] + parcels.r[j]
+    eps = float(np.max((s - d) / s))
+    if eps <= 0:
+        return 1.0
+    factor = 1.0 - eps * (1.0 + 1e-9)
+    parcels.r = parcels.r * factor
+    parcels._derive()
+    return factor
+
+
 def _geometry(params):
     if params.geometry is not None:
         return params.geometry
@@ -201,7 +222,7 @@ def _rows_for(height, r):
 
 
 def setup_case(params, *, preset="default", cells=None, gravity=False, t_end_star=None, n_out=None,
-               parcels_per_cell=None, cell=None):
+               parcels_per_cell=None, cell=None, below=None):
     """The particle-solver set-up of case ``params`` (see the module docstring).
 
     Parameters
@@ -220,6 +241,9 @@ def setup_case(params, *, preset="default", cells=None, gravity=False, t_end_sta
     parcels_per_cell, cell : float, optional
         Default preset only: parcels per cell and the cell edge [m] the parcels are sized from
         (defaults :data:`DEFAULT_PARCELS_PER_CELL`, :data:`DEFAULT_CELL`).
+    below : float, optional
+        Buried cases: height of the injection point above the bottom [m] (default the paper's 0.3 m;
+        smaller values make test-sized beds).
 
     Raises
     ------
@@ -246,6 +270,9 @@ def setup_case(params, *, preset="default", cells=None, gravity=False, t_end_sta
                 "0.25 <= parcels_per_cell <= 16", parcels_per_cell)
     if cell is not None:
         require(isinstance(cell, (int, float)) and 1e-4 <= cell <= 0.1, "cell", "1e-4 <= cell <= 0.1 [m]", cell)
+    if below is not None:
+        require(isinstance(below, (int, float)) and 0.005 <= below <= 1.0, "below", "0.005 <= below <= 1 [m]", below)
+    depth_below = BURIED_BELOW if below is None else float(below)
     geometry = _geometry(params)
     t_end = (params.t_end_star if t_end_star is None else float(t_end_star)) * params.t_c
     if t_end_star is not None and t_end_star != params.t_end_star:
@@ -258,12 +285,12 @@ def setup_case(params, *, preset="default", cells=None, gravity=False, t_end_sta
         h = lx / n_cells
         r_mean = _pitch_radius(PAPER_PITCH)
         x_I = 0.5 * lx
-        y_I = 0.5 * ly if geometry == "symmetric" else BURIED_BELOW
+        y_I = 0.5 * ly if geometry == "symmetric" else depth_below
         if geometry == "symmetric":
             require(params.R_m0 + 4 * r_mean <= 0.5 * lx, "R_m0", f"<= {0.5 * lx - 4 * r_mean:.4g} m (the disk must fit "
                     "the paper's 1.6 m domain)", params.R_m0)
         else:
-            require(BURIED_BELOW + params.D_b < ly, "D_b", f"< {ly - BURIED_BELOW:.4g} m (the bed must fit the paper's "
+            require(depth_below + params.D_b < ly, "D_b", f"< {ly - depth_below:.4g} m (the bed must fit the paper's "
                     "1.6 m domain)", params.D_b)
     else:
         h0 = DEFAULT_CELL if cell is None else float(cell)
@@ -280,8 +307,8 @@ def setup_case(params, *, preset="default", cells=None, gravity=False, t_end_sta
             n_cells = int(math.ceil(2 * half_dom / h0)) if cells is None else cells
             lx = n_cells * h0 if cells is None else 2 * half_dom
             h = lx / n_cells
-            x_I, y_I = 0.5 * lx, BURIED_BELOW
-            ly = BURIED_BELOW + params.D_b * (1.0 + BURIED_AIR) + MARGIN_CELLS * h
+            x_I, y_I = 0.5 * lx, depth_below
+            ly = depth_below + params.D_b * (1.0 + BURIED_AIR) + MARGIN_CELLS * h
     nx = n_cells
     ny = n_cells if geometry == "symmetric" else max(1, int(math.ceil(ly / h)))
     ly = ny * h if geometry == "buried" else ly
@@ -304,9 +331,9 @@ def setup_case(params, *, preset="default", cells=None, gravity=False, t_end_sta
         # the template box must be the domain: adjust the radius so tnx pitches fill lx exactly
         r_mean = lx / tnx / (2.1 * (1.0 + SPREAD))
         rmax = r_mean * (1 + SPREAD)
-        tny = _rows_for(BURIED_BELOW + params.D_b + 4 * rmax, r_mean)
-        clip = BURIED_BELOW + params.D_b
-        tcentre = (0.5 * lx, BURIED_BELOW)
+        tny = _rows_for(depth_below + params.D_b + 4 * rmax, r_mean)
+        clip = depth_below + params.D_b
+        tcentre = (0.5 * lx, depth_below)
     require(1 <= tnx <= 2000 and 1 <= tny <= 2000 and tnx * tny <= MAX_PARCELS, "parcels",
             f"a template of at most {MAX_PARCELS} parcels (2000 x 2000 lattice); this set-up needs "
             f"{tnx} x {tny} (coarser parcels or a smaller case)", tnx * tny)
@@ -466,7 +493,7 @@ class CavityRun:
         else:
             if bed.height < s.clip + 2 * float(np.max(bed.r)):
                 raise CavityInputError(f"bed template is {bed.height:.4g} m tall: accepted D_b <= "
-                                       f"{bed.height - BURIED_BELOW:.4g} m")
+                                       f"{bed.height - s.centre[1]:.4g} m")
             keep = bed_mask(bed.x, bed.r, s.clip)
             shift = np.zeros(2)
         # the initial cavity of the closed model, R(0) = R0: parcels whose collision disk reaches
@@ -477,6 +504,13 @@ class CavityRun:
         parcels.keep(keep)
         parcels.removed_mass, parcels.n_removed = 0.0, 0
         parcels.x = parcels.x + shift[None, :]
+        # the settled overlaps are the template's equilibrium under gravity at its soft settling
+        # stiffness (Bed.kn); at the run's stiffness (~1e3 times more) they would be released as an
+        # elastic explosion of the bed (measured: parcels at 1.5 m/s mean, 5.7 m/s max within 0.1 ms
+        # for S4 without injection).  The equilibrium at the run's stiffness is (all but) no overlap:
+        # the collision radii are scaled by (1 - eps), eps the largest overlap/(r_i + r_j) of the
+        # clipped bed, so every contact starts just touching (volumes and masses unchanged).
+        self.radius_scale = _relax_overlaps(parcels)
         self.n_parcels0 = parcels.n
         self._r_order = np.argsort(parcels.r, kind="stable")
         self._r_sorted = parcels.r[self._r_order]
