@@ -3,7 +3,7 @@
 Usage::
 
     nice -n 10 .venv/bin/python benchmarks/pic_cavity.py [--case S4] [--cells N] [--t-end TSTAR]
-        [--paper-steps 100] [--out FILE.json] [--write]
+        [--parcels-per-cell X] [--paper-steps 100] [--out FILE.json] [--columns FILE.csv] [--write]
 
 Runs ``CavityRun(setup_case(case))`` at the default preset to ``--t-end`` (default the case's t_end*)
 and reports
@@ -54,14 +54,14 @@ class Timer:
             self.calls += 1
 
 
-def run_case(case, cells, t_end_star):
+def run_case(case, cells, t_end_star, columns=None, **setup_kw):
     from cavitypde.cases import load_case
     from cavitypde.model import solve
     from cavitypde.pic.cavity import CavityRun, setup_case
 
     p = load_case(case).params
     t0 = time.perf_counter()
-    setup = setup_case(p, cells=cells, t_end_star=t_end_star)
+    setup = setup_case(p, cells=cells, t_end_star=t_end_star, **setup_kw)
     run = CavityRun(setup)
     t_init = time.perf_counter() - t0
     st = run.stepper
@@ -77,6 +77,15 @@ def run_case(case, cells, t_end_star):
               f"P* = {r['P_c'] / p.P0:.3f}  wall {time.perf_counter() - t0:.0f} s", flush=True)
     wall = time.perf_counter() - t0
     res = run.result()
+    if columns:
+        import csv
+
+        cols = res.columns()
+        with open(columns, "w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(list(cols))
+            for row in zip(*cols.values()):
+                w.writerow([repr(float(v)) for v in row])
     model = "symmetric" if setup.geometry == "symmetric" else "asymmetric"
     ode = solve(p.replace(t_end_star=setup.t_end / p.t_c), model)
     table = []
@@ -188,9 +197,12 @@ def main(argv=None):
     ap.add_argument("--t-end", type=float, default=None)
     ap.add_argument("--paper-steps", type=int, default=100)
     ap.add_argument("--out", default=None)
+    ap.add_argument("--columns", default=None, help="write the result's timeseries columns to this CSV")
+    ap.add_argument("--parcels-per-cell", type=float, default=None)
     ap.add_argument("--write", action="store_true")
     a = ap.parse_args(argv)
-    out = run_case(a.case, a.cells, a.t_end)
+    kw = {} if a.parcels_per_cell is None else {"parcels_per_cell": a.parcels_per_cell}
+    out = run_case(a.case, a.cells, a.t_end, columns=a.columns, **kw)
     paper = paper_estimate(out, a.case, a.paper_steps) if a.paper_steps > 0 else None
     out["paper_extrapolated"] = paper
     print(json.dumps(out, indent=1, default=float))

@@ -11,8 +11,8 @@ from cavitypde.params import Params
 from cavitypde.pic.cavity import PRESETS, CavityRun, PicCavityResult, PicSetup, setup_case
 
 #: test-sized symmetric case: a 2 cm disk with S3's Q_E and grains, the injection cut at 0.035 t_c
-#: so that the pressure rise and fall both fit in a run of 0.1 t_c = 1 ms
-CASE = Params(Q_E=5.6e5, R_m0=0.02, d_p=9e-5, geometry="symmetric", t_inj=3.5e-4, n_dir=32, t_end_star=0.1)
+#: so that the pressure rise and fall both fit in a run of 0.08 t_c = 0.8 ms
+CASE = Params(Q_E=5.6e5, R_m0=0.02, d_p=9e-5, geometry="symmetric", t_inj=3.5e-4, n_dir=32, t_end_star=0.08)
 #: the default preset's 4 mm cells and one parcel per cell (~75 parcels: the settling of the template
 #: costs ~ (bed size/parcel size)^3, so this is what fits the test budget)
 KW = dict(cell=4e-3, parcels_per_cell=1.0, n_out=11)
@@ -65,7 +65,7 @@ def test_setup_contract(setup):
     assert 0.5 * g.lx == pytest.approx(max(s.R_outer_expected, CASE.R_m0) * 1.2 + 4 * 4e-3, abs=4e-3)
     assert g.dx == pytest.approx(4e-3) and g.nx == g.ny
     assert s.parcel.gravity == (0.0, 0.0) and s.parcel.d_p == CASE.d_p
-    assert s.t_end == pytest.approx(0.1 * CASE.t_c) and s.t_out[0] == 0.0 and s.t_out[-1] == s.t_end
+    assert s.t_end == pytest.approx(0.08 * CASE.t_c) and s.t_out[0] == 0.0 and s.t_out[-1] == s.t_end
     assert CASE.t_inj in s.t_out and len(s.t_out) == 12
     assert s.to_dict()["gas"]["nx"] == g.nx
     assert setup_case(CASE, gravity=True, **KW).parcel.gravity == (0.0, -9.81)
@@ -221,3 +221,31 @@ def test_bed_without_injection_stays_at_rest(setup):
     snap = run.snapshot()
     assert np.max(np.abs(snap["v_p"])) < 1e-9
     assert np.max(np.abs(snap["u"])) < 1e-9 and np.max(np.abs(snap["P"] - CASE.P0)) < 1e-6 * CASE.P0
+
+
+def test_buried_setup_and_a_few_steps(cache):
+    """Buried bed (section 2.2): walls left/right/bottom, open top, injection `below` above the bottom
+    at mid-width, bed surface D_b above it; the template is the domain's width so its walls are the
+    domain's; the result carries the per-direction model's R_eff columns."""
+    case = Params(Q_E=5.6e5, D_b=0.012, d_p=9e-5, geometry="buried", t_end_star=0.01, n_dir=32)
+    s = setup_case(case, cell=8e-3, parcels_per_cell=1.0, below=0.012, n_out=3)
+    g = s.gas
+    assert g.bc == ("wall", "wall", "wall", "open")
+    assert (g.x_I, g.y_I) == pytest.approx((0.5 * g.lx, 0.012))
+    assert s.packing.width == pytest.approx(g.lx, rel=1e-12)
+    assert s.clip == pytest.approx(0.012 + 0.012)
+    assert g.ly >= 0.012 + 3 * 0.012
+    run = CavityRun(s)
+    snap = run.snapshot()
+    x, r = snap["x_p"], snap["r_p"]
+    assert np.all(x[:, 1] + r <= s.clip + 1e-12)
+    assert np.all(x[:, 0] - r >= -0.02 * r) and np.all(x[:, 0] + r <= g.lx + 0.02 * r)
+    assert len(run.stepper.dem.walls) == 3
+    run.advance(max_steps=15)
+    res = run.result()
+    cols = res.columns()
+    assert "R_eff_m" in cols and "R_eff_star" in cols
+    assert cols["R_eff_star"] == pytest.approx(cols["R_eff_m"] / case.D_b)
+    assert res.status == 0 and not run.done
+    b = run._measure()["budget"]
+    assert abs(b["mass_residual"]) <= 1e-10 * b["gas_mass"]
