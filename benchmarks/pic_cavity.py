@@ -69,13 +69,14 @@ def run_case(case, cells, t_end_star, columns=None, **setup_kw):
               "measure": Timer(run._measure)}
     st.gas.step, st.dem.substep, st._deposit, run._measure = (timers["gas"], timers["dem"], timers["mapping"],
                                                                timers["measure"])
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     while not run.done:
         run.advance()
         r = run._rows[-1]
         print(f"t* = {run.t / p.t_c:.3f}  steps {run.n_steps}  R* = {r['R_eff'] / p.L:.4f}  "
               f"P* = {r['P_c'] / p.P0:.3f}  wall {time.perf_counter() - t0:.0f} s", flush=True)
     wall = time.perf_counter() - t0
+    cpu = time.process_time() - c0
     res = run.result()
     if columns:
         import csv
@@ -101,7 +102,7 @@ def run_case(case, cells, t_end_star, columns=None, **setup_kw):
     shares["coupling_rest"] = 1.0 - sum(shares.values())
     return {"case": case, "cells": setup.gas.nx, "cell_m": setup.gas.dx, "domain_m": setup.gas.lx,
             "parcels": N, "parcel_radius_m": setup.packing.r, "template": [setup.packing.nx, setup.packing.ny],
-            "t_end_star": setup.t_end / p.t_c, "wall_s": wall, "init_s": t_init, "steps": run.n_steps,
+            "t_end_star": setup.t_end / p.t_c, "wall_s": wall, "cpu_s": cpu, "init_s": t_init, "steps": run.n_steps,
             "substeps": n_sub, "parcel_steps_per_s": N * n_sub / wall, "shares": shares,
             "status": res.status, "message": res.message, "peak_P_star_pic": res.peak_P_star,
             "peak_P_star_ode": ode.peak_P_star, "t_peak_star_pic": res.extrema["t_P_max_s"] / p.t_c,
@@ -156,9 +157,9 @@ Default preset: {out['cells']} x {out['cells']} cells of {out['cell_m'] * 1e3:.3
 {out['parcels']} parcels (mean collision radius {out['parcel_radius_m'] * 1e3:.3g} mm, template
 {out['template'][0]} x {out['template'][1]}), to t* = {out['t_end_star']:.3g}:
 
-| wall time | set-up (bed from cache) | gas steps | DEM sub-steps | parcel-steps/s | gas | DEM | mapping | measurement | rest of the coupled step |
-|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|
-| {out['wall_s']:.0f} s | {out['init_s']:.1f} s | {out['steps']} | {out['substeps']} | {out['parcel_steps_per_s']:.3g} | {sh['gas']:.0%} | {sh['dem']:.0%} | {sh['mapping']:.0%} | {sh['measure']:.0%} | {sh['coupling_rest']:.0%} |
+| wall time | CPU time | set-up (bed from cache) | gas steps | DEM sub-steps | parcel-steps/s | gas | DEM | mapping | measurement | rest of the coupled step |
+|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|
+| {out['wall_s']:.0f} s | {out.get('cpu_s', math.nan):.0f} s | {out['init_s']:.1f} s | {out['steps']} | {out['substeps']} | {out['parcel_steps_per_s']:.3g} | {sh['gas']:.0%} | {sh['dem']:.0%} | {sh['mapping']:.0%} | {sh['measure']:.0%} | {sh['coupling_rest']:.0%} |
 
 Paper preset (400 x 400 on 1.6 m, parcels of the 2 mm lattice), **extrapolated** from {paper['timed_steps']}
 timed gas steps of the 400 x 400 grid ({paper['gas_step_s_400x400'] * 1e3:.0f} ms a step) times the
