@@ -1,6 +1,5 @@
 """The particle solver's cavity set-ups and run object (pic/cavity.py) on a test-sized symmetric case."""
 
-import math
 import pickle
 
 import numpy as np

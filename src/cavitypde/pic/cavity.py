@@ -47,7 +47,7 @@ from cavitypde.pic.dem import DEMParams
 from cavitypde.pic.packing import PackingParams
 from cavitypde.pic.params import GasParams
 from cavitypde.pic.parcels import ParcelParams
-from cavitypde.result import STATUS_EVENT, STATUS_FAILED, STATUS_SUCCESS, SolverResult
+from cavitypde.result import STATUS_FAILED, STATUS_SUCCESS, SolverResult
 
 __all__ = ["setup_case", "PicSetup", "CavityRun", "PicCavityResult", "PRESETS", "expected_ring"]
 

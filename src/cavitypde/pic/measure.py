@@ -54,7 +54,7 @@ import math
 import numpy as np
 
 __all__ = ["bin_centres", "direction_angles", "cavity_radii", "radial_speed", "outer_radii", "fill_empty",
-           "outline_area", "effective_radius", "outline_perimeter", "cavity_cells", "cavity_pressure",
+           "outline_area", "effective_radius", "cavity_cells", "cavity_pressure",
            "leak_off_velocity", "measure"]
 
 
@@ -181,14 +181,6 @@ def outline_area(R):
 def effective_radius(R):
     """sqrt(A/pi) [m] of the outline R (n_dir,)."""
     return math.sqrt(outline_area(R) / math.pi)
-
-
-def outline_perimeter(R):
-    """Perimeter [m] of the polygon through the points R_k at theta_k (closed)."""
-    R = np.asarray(R, float)
-    th = bin_centres(R.size)
-    px, py = R * np.sin(th), -R * np.cos(th)
-    return float(np.sum(np.hypot(np.roll(px, -1) - px, np.roll(py, -1) - py)))
 
 
 def cavity_cells(x_c, y_c, centre, R):
