@@ -248,3 +248,17 @@ def test_buried_setup_and_a_few_steps(cache):
     assert res.status == 0 and not run.done
     b = run._measure()["budget"]
     assert abs(b["mass_residual"]) <= 1e-10 * b["gas_mass"]
+
+
+def test_paper_preset():
+    """Section 2.2: 1.6 m x 1.6 m on 400 x 400 cells, injection at (0.8, 0.8) (symmetric) or (0.8, 0.3)
+    (buried); parcels of the 800 x 800 settling lattice on 1.6 m (pitch 2 mm = 2.1 r (1 + spread))."""
+    s = setup_case(CASE, preset="paper")
+    g = s.gas
+    assert (g.nx, g.ny, g.lx, g.ly) == (400, 400, 1.6, 1.6) and g.dx == pytest.approx(4e-3)
+    assert s.centre == pytest.approx((0.8, 0.8))
+    assert 2.1 * s.packing.r * (1 + s.packing.spread) == pytest.approx(1.6 / 800)
+    b = setup_case(Params(Q_E=5.6e4, D_b=0.032, d_p=9e-5, geometry="buried"), preset="paper")
+    assert b.centre == pytest.approx((0.8, 0.3)) and b.gas.bc == ("wall", "wall", "wall", "open")
+    assert b.clip == pytest.approx(0.332) and b.packing.width == pytest.approx(1.6)
+    assert setup_case(CASE, preset="paper", cells=200).gas.nx == 200
