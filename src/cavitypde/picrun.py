@@ -136,10 +136,11 @@ def check_pic_out(out, *, arguments: Mapping, overwrite: bool = False, resume: b
         if meta.get("kind") != KIND:
             raise CavityInputError(f"--resume {s!r}: {CHECKPOINT} is not a checkpoint of a pic cavity run")
         _same_arguments(s, meta.get("arguments"), arguments, "the checkpoint")
-        foreign = sorted(set(os.listdir(p)) - set(PARTIAL_ENTRIES))
+        foreign = sorted(n for n in set(os.listdir(p)) - set(PARTIAL_ENTRIES) if not _part_file(n))
         for sub, prefix in (GAS, PARCELS):
             if (p / sub).is_dir():
-                foreign += [f"{sub}/{n}" for n in sorted(os.listdir(p / sub)) if not _frame_file(n, prefix)]
+                foreign += [f"{sub}/{n}" for n in sorted(os.listdir(p / sub))
+                            if not (_frame_file(n, prefix) or _part_file(n))]
         if foreign:
             raise CavityInputError(f"--resume {s!r} holds files the run did not write ({', '.join(foreign[:3])}): "
                                    "move them away first")
@@ -157,6 +158,11 @@ def check_pic_out(out, *, arguments: Mapping, overwrite: bool = False, resume: b
     what = "is empty" if not os.listdir(p) else f"holds no {CHECKPOINT}"
     raise CavityInputError(f"--resume {s!r} {what}: accepted the folder of an unfinished pic run "
                            f"(with {CHECKPOINT} and {RESUME})")
+
+
+def _part_file(name: str) -> bool:
+    """A temporary file of ours (``.NAME.part``), left by a hard kill while it was written."""
+    return name.startswith(".") and name.endswith(".part")
 
 
 def _frame_file(name: str, prefix: str) -> bool:
@@ -181,6 +187,7 @@ class _Deferred:
     def __init__(self):
         self.pending: list[int] = []
         self.old: dict = {}
+        self.live = False  # True: deliver at once (while nothing resumable exists yet, e.g. the bed settles)
 
     def __enter__(self):
         if threading.current_thread() is threading.main_thread():
@@ -191,6 +198,8 @@ class _Deferred:
 
     def _record(self, signum, frame):
         self.pending.append(signum)
+        if self.live:
+            self.deliver()
 
     def deliver(self) -> None:
         """Raise for the first recorded signal the way its previous handler does (no-op if none)."""
@@ -217,7 +226,7 @@ class _Deferred:
 def run_pic_case(setup, out, *, overwrite: bool = False, resume: bool = False,
                  checkpoint_every: int = DEFAULT_CHECKPOINT_EVERY, progress=None,
                  plot: Callable[[Path, Any], None] | None = None, label: str = "", case=None,
-                 arguments: Mapping | None = None, resume_command: str | None = None, chunk_steps: int = 5,
+                 arguments: Mapping | None = None, resume_command: str | None = None, chunk_steps: int = 1,
                  run_factory: Callable | None = None):
     """Run (or continue) the particle-solver cavity run ``setup`` into folder ``out``.
 
@@ -279,10 +288,12 @@ def run_pic_case(setup, out, *, overwrite: bool = False, resume: bool = False,
         with atomic_dir(out, overwrite=overwrite or resume) as work:
             job.work = work
             try:
+                sig.live = True  # Ctrl-C while the bed is built or the checkpoint is loaded: stop at once
                 if resume:
                     job.resume_from(src)
                 else:
                     job.start(run_factory)
+                sig.live = False
                 result = job.loop(sig)
                 if result.status >= 0 or job.resumed_done:  # a failed run resumed: its results so far
                     job.finish(result, plot, sig)
@@ -292,6 +303,7 @@ def run_pic_case(setup, out, *, overwrite: bool = False, resume: bool = False,
                 else:
                     job.partial(consistent=True, reason=f"solver failure: {result.message}")
             except BaseException as e:  # noqa: BLE001 - re-raised after the partial state is installed
+                sig.live = False
                 if job.run is None or not (work / CHECKPOINT).is_file():
                     raise  # nothing resumable yet: the temporary folder goes, DIR stays as it was
                 exc = e

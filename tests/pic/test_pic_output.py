@@ -372,9 +372,35 @@ def test_solver_failure_keeps_a_resumable_partial_state(tmp_path):
     assert json.loads((f / "summary.json").read_text())["solver"]["status"] == -1
 
 
+def test_hard_kill_leaves_a_resumable_hidden_folder(tmp_path, monkeypatch):
+    """SIGKILL cannot be caught: the working folder ``.B.tmp-*`` as it is at that moment (copied here
+    mid-run, with a half-written frame beside it) is renamed to B by the user and resumed."""
+    import shutil
+
+    _run(tmp_path / "A")
+    real = ToyRun.advance
+
+    def advance(self, max_steps=None):
+        out = real(self, max_steps)
+        if self.n_steps == 15:  # checkpoints at 12, frames at 6, 13: frame 2 is after the checkpoint
+            work, = tmp_path.glob(".B.tmp-*")
+            shutil.copytree(work, tmp_path / "K")
+            (tmp_path / "K" / "gas" / ".gas_0003.vtu.part").write_bytes(b"half")
+        return out
+
+    monkeypatch.setattr(ToyRun, "advance", advance)
+    _run(tmp_path / "B")
+    monkeypatch.setattr(ToyRun, "advance", real)
+    k = tmp_path / "K"
+    assert read_meta(k / CHECKPOINT)["n_steps"] == 12 and (k / "gas" / "gas_0002.vtu").is_file()
+    _run(k, resume=True)
+    assert _files(tmp_path / "A") == _files(k)
+
+
 def test_interrupt_before_the_first_checkpoint_leaves_nothing(tmp_path, monkeypatch):
-    def boom(setup):
-        raise KeyboardInterrupt
+    def boom(setup):  # Ctrl-C while the bed is built: delivered at once, not when the build is over
+        os.kill(os.getpid(), signal.SIGINT)
+        raise AssertionError("the signal was deferred")
 
     with pytest.raises(KeyboardInterrupt):
         run_pic_case(ToySetup(), tmp_path / "B", run_factory=boom)

@@ -85,13 +85,18 @@ def _outline_line(origin, theta, R):
     return pv.lines_from_points(pts)
 
 
-def _add(pl, cloud, bounds, field, title, clim, outline, text):
+#: Colour bar at the right of a single snapshot, along the bottom of a panel's first view.
+_BAR_RIGHT = {"vertical": True, "position_x": 0.84, "position_y": 0.1, "width": 0.06, "height": 0.75}
+_BAR_BOTTOM = {"vertical": False, "position_x": 0.1, "position_y": 0.02, "width": 0.8, "height": 0.08}
+
+
+def _add(pl, cloud, bounds, field, title, clim, outline, text, bar_place=_BAR_RIGHT, show_bar=True):
     name, bar = COLOR_BY[field]
     if cloud.n_points:
         pl.add_mesh(_disks(cloud), scalars=name, cmap="viridis" if field == "speed" else "plasma", clim=clim,
-                    scalar_bar_args={"title": bar, "vertical": True, "position_x": 0.84, "position_y": 0.1,
-                                     "width": 0.06, "height": 0.75, "fmt": "%.4g", "title_font_size": 14,
-                                     "label_font_size": 12, "color": "white", "n_labels": 5})
+                    show_scalar_bar=show_bar,
+                    scalar_bar_args=dict(bar_place, title=bar, fmt="%.4g", title_font_size=14, label_font_size=12,
+                                         color="white", n_labels=5))
     if outline is not None:
         pl.add_mesh(outline, color="white", line_width=2.5)
     if bounds is not None:
@@ -157,12 +162,13 @@ def snapshot_panel(frames: Sequence[tuple], path, *, field: str = "speed", origi
     with quiet_vtk():
         data = [_frame(p, g) for p, g, _ in frames]
         clim = _clim([c for c, _ in data], field)
-        pl = pv.Plotter(off_screen=True, shape=(1, len(frames)), window_size=[size * len(frames), size],
+        pl = pv.Plotter(off_screen=True, shape=(1, len(frames)), window_size=[size * len(frames), size + 60],
                         border=False)
         for k, ((cloud, bounds), (_, _, outline)) in enumerate(zip(data, frames)):
             pl.subplot(0, k)
             line = _outline_line(origin, *outline) if outline is not None else None
-            _add(pl, cloud, bounds, field, COLOR_BY[field][1], clim, line, titles[k] if titles else "")
+            _add(pl, cloud, bounds, field, COLOR_BY[field][1], clim, line, titles[k] if titles else "",
+                 bar_place=_BAR_BOTTOM, show_bar=(k == 0))
         pl.screenshot(str(path))
         pl.close()
     return Path(path)
