@@ -121,6 +121,9 @@ def check_pic_out(out, *, arguments: Mapping, overwrite: bool = False, resume: b
     Anything else is a one-line :class:`~cavitypde.errors.CavityInputError` (exit status 2).
     """
     if not resume:
+        if not overwrite and is_checkpoint(Path(os.fspath(out)) / CHECKPOINT):
+            raise CavityInputError(f"--out {os.fspath(out)!r} holds an unfinished run: continue it with --resume "
+                                   f"(see its {RESUME}) or replace it with --overwrite")
         check_out(out, overwrite)
         return "new"
     s = os.fspath(out)

@@ -97,6 +97,21 @@ def test_finished_run(finished):
     assert len(os.listdir(finished / "gas")) == n_out + 1  # a frame per output time, and series.pvd
 
 
+def test_frames_of_the_real_run_read_back(finished):
+    from cavitypde.io.vtk_pic import read_series
+
+    gas, parcels = read_series(finished / "gas" / "series.pvd"), read_series(finished / "parcels" / "series.pvd")
+    ts = np.loadtxt(finished / "timeseries.csv", delimiter=",", skiprows=1, usecols=(0, 3))
+    assert [t for t, _ in gas] == [t for t, _ in parcels] == ts[:, 0].tolist()  # frames at the output times
+    for (t, g), (_, p), P_c in zip(gas, parcels, ts[:, 1]):
+        assert len(g.cells_dict["quad"]) == 64
+        P = g.cell_data["P_Pa"][0]
+        assert P.min() <= P_c <= P.max()  # the cavity pressure is a mean of cells
+        ids = p.point_data["id"]
+        assert len(np.unique(ids)) == len(ids) == len(p.points)
+        assert np.all(p.point_data["radius_m"] > 0)
+
+
 def test_plots_are_not_blank(finished):
     from matplotlib.image import imread
 
@@ -167,7 +182,7 @@ def test_bad_resume_is_one_line_exit_2(tmp_path, case_file, monkeypatch, capsys)
     _one_line(capsys, "without --out")
     assert _files(b) == before
     assert main(["run", case_file, *ARGS, "--out", str(b)]) == 2  # a new run into it needs --overwrite
-    _one_line(capsys, "--overwrite")
+    _one_line(capsys, "holds an unfinished run: continue it with --resume")
 
 
 @pytest.mark.parametrize("opt", [["--cells", "8"], ["--preset", "paper"], ["--gravity"], ["--checkpoint-every", "5"],
