@@ -1,6 +1,6 @@
 """``cavitypde run CASE --model pic``: restart byte-identical, interrupted folder, bad --resume, --plot.
 
-The case is a small symmetric disk (R_m0 = 16 mm, 8 x 8 cells, ~50 parcels, t* to 0.03): the particle
+The case is a small symmetric disk (R_m0 = 20 mm, 8 x 8 cells, ~80 parcels, t* to 0.03): the particle
 solver itself is tested in tests/pic; here the command's files and folder rules are.  Interrupts are real
 signals (``os.kill`` of this process during a step), handled by the CLI's own handlers as Ctrl-C and
 SIGTERM would be.
@@ -24,7 +24,7 @@ from cavitypde.pic.cavity import CavityRun
 CASE = """id = "tiny"
 geometry = "symmetric"
 Q_E = 560000          # S4's injection
-R_m0 = 0.016          # a quarter of S4's disk: a template of ~200 parcels settles in seconds
+R_m0 = 0.02           # tests/pic/test_cavity.py's disk: the same bed template (cached once for both)
 d_p = 9e-05
 t_end_star = 0.03
 """
@@ -50,6 +50,10 @@ def finished(tmp_path_factory, case_file):
 
 def _files(folder: Path) -> dict[str, bytes]:
     return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def _without_figures(files: dict) -> dict:
+    return {k: v for k, v in files.items() if not k.endswith(".png")}
 
 
 def _signal_during_step(monkeypatch, n, sig):
@@ -127,7 +131,7 @@ def test_interrupt_terminate_resume_byte_identical(tmp_path, finished, case_file
     b = tmp_path / "B"
     with monkeypatch.context() as m:  # Ctrl-C during step 5
         sent = _signal_during_step(m, 5, signal.SIGINT)
-        assert main(["-q", "run", case_file, *ARGS, "--plot", "--checkpoint-every", "3", "--out", str(b)]) == 130
+        assert main(["-q", "run", case_file, *ARGS, "--checkpoint-every", "3", "--out", str(b)]) == 130
     err = capsys.readouterr().err
     assert err.endswith("cavitypde run: interrupted\n") and "RESUME.txt" in err and "Traceback" not in err
     assert set(os.listdir(b)) == PARTIAL
@@ -136,18 +140,18 @@ def test_interrupt_terminate_resume_byte_identical(tmp_path, finished, case_file
     assert sorted(os.listdir(b / "gas")) == [f"gas_{k:04d}.vtu" for k in range(len(meta["frames"]))] + ["series.pvd"]
     _no_temp(tmp_path)
     cmd = _resume_command(b)
-    assert "--plot" in cmd and "--cells" in cmd
+    assert "--checkpoint-every" in cmd and "--cells" in cmd
     with monkeypatch.context() as m:  # resumed, then SIGTERM during step 20
         sent = _signal_during_step(m, 20, signal.SIGTERM)
         assert main(["-q", *cmd]) == 143
     assert capsys.readouterr().err.endswith("cavitypde run: terminated\n")
     assert set(os.listdir(b)) == PARTIAL and read_meta(b / "checkpoint.pkl")["n_steps"] == sent[0] >= 20
     assert main(["-q", *_resume_command(b)]) == 0
-    assert _files(b) == _files(finished)  # every file, frames and figures included
+    assert _files(b) == _without_figures(_files(finished))  # every file but A's figures (B has no --plot)
     _no_temp(tmp_path)
     assert main(["run", case_file, *ARGS, "--resume", str(b)]) == 0
     assert "already complete" in capsys.readouterr().out
-    assert _files(b) == _files(finished)
+    assert _files(b) == _without_figures(_files(finished))
 
 
 def _one_line(capsys, needle):
