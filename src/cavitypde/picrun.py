@@ -478,6 +478,22 @@ def _f(x) -> float | None:
     return v if math.isfinite(v) else None
 
 
+def _critical_time(cols, case) -> dict:
+    """t_cr* measured on the output samples: the first output time from which on |P* - 1| stays below
+    CRITICAL_OVERPRESSURE (None if the last sample is still above it), beside the model's estimate."""
+    from cavitypde.params import CRITICAL_OVERPRESSURE
+
+    t, P = np.asarray(cols.get("t_star", ()), float), np.asarray(cols.get("P_star", ()), float)
+    above = np.flatnonzero(~(np.abs(P - 1.0) < CRITICAL_OVERPRESSURE))
+    measured = None
+    if t.size and not above.size:
+        measured = float(t[0])
+    elif t.size and above[-1] + 1 < t.size:
+        measured = float(t[above[-1] + 1])
+    return {"t_cr_star_measured": measured, "t_cr_star_estimate": case.params.t_cr_star if case is not None else None,
+            "threshold_abs_P_star_minus_1": CRITICAL_OVERPRESSURE, "source": "output samples"}
+
+
 def summary(result, setup, case=None, run=None) -> dict:
     """The ``summary.json`` content of a pic run: like the ODE run's (docs/outputs.md), from the solver's
     result; no wall time (the file of a resumed run is byte-identical)."""
@@ -508,6 +524,7 @@ def summary(result, setup, case=None, run=None) -> dict:
     out["setup"] = setup.to_dict()
     out["solver"] = {"status": int(result.status), "success": bool(result.success), "message": str(result.message),
                      "n_steps": int(run.n_steps) if run is not None else None, "n_output_points": int(n)}
+    out["critical_time"] = _critical_time(cols, case)
     out["final"] = final
     out["extrema"] = ex or {"source": "none: the solver reports no extrema"}
     out["peak_P_star"] = ex.get("P_max_star")

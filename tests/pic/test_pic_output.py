@@ -451,3 +451,16 @@ def test_checkpoint_every_out_of_range(tmp_path):
     with pytest.raises(CavityInputError, match="--checkpoint-every"):
         _run(tmp_path / "A", checkpoint_every=0)
     assert not (tmp_path / "A").exists()
+
+
+@pytest.mark.parametrize("P, expected", [
+    ([1.0, 1.5, 1.2, 1.005, 0.998], 3.0),   # below 0.01 from the 4th sample on
+    ([1.0, 1.5, 1.2, 1.005, 1.02], None),   # above again at the end: not reached
+    ([1.0, 1.001, 0.999, 1.0, 1.0], 0.0),   # never above
+    ([1.0, 1.5, float("nan"), 1.0, 1.0], 3.0),  # a NaN sample counts as above
+])
+def test_critical_time_from_samples(P, expected):
+    from cavitypde.picrun import _critical_time
+
+    got = _critical_time({"t_star": np.arange(5.0), "P_star": np.array(P)}, None)
+    assert got["t_cr_star_measured"] == expected and got["threshold_abs_P_star_minus_1"] == 0.01
