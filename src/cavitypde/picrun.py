@@ -147,6 +147,15 @@ def check_pic_out(out, *, arguments: Mapping, overwrite: bool = False, resume: b
         if foreign:
             raise CavityInputError(f"--resume {s!r} holds files the run did not write ({', '.join(foreign[:3])}): "
                                    "move them away first")
+        frames = meta.get("frames")
+        if not isinstance(frames, list):
+            raise CavityInputError(f"--resume {s!r}: the checkpoint lists no frames (damaged header)")
+        for sub, prefix in (GAS, PARCELS):
+            missing = [f"{sub}/{frame_name(prefix, k)}" for k in range(len(frames))
+                       if not (p / sub / frame_name(prefix, k)).is_file()]
+            if missing:
+                raise CavityInputError(f"--resume {s!r}: {missing[0]} (listed in the checkpoint) is missing: "
+                                       "the folder cannot be continued (start again with --overwrite)")
         return "resume"
     setup_json, summary_json = p / SETUP, p / SUMMARY
     if setup_json.is_file() and summary_json.is_file():

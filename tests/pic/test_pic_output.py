@@ -442,6 +442,12 @@ def test_bad_resume_targets_are_refused_before_anything_runs(tmp_path, monkeypat
         _run(tmp_path / "B", resume=True)
     assert (tmp_path / "B" / "notes.txt").read_text() == "mine"
     os.remove(tmp_path / "B" / "notes.txt")
+    frame = tmp_path / "B" / "parcels" / "parcels_0001.vtu"
+    kept = frame.read_bytes()
+    frame.unlink()
+    with pytest.raises(CavityInputError, match="parcels/parcels_0001.vtu .listed in the checkpoint. is missing"):
+        _run(tmp_path / "B", resume=True)
+    frame.write_bytes(kept)
     _run(tmp_path / "B", resume=True)
     with pytest.raises(CavityInputError, match="finished run was made with other arguments"):
         _run(tmp_path / "B", other, resume=True)
