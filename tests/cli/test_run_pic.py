@@ -199,3 +199,32 @@ def test_bad_pic_values(bad_input):
     bad_input(["run", "S1", "--model", "pic", "--cells", "3"], "cells")
     bad_input(["run", "S1", "--model", "pic", "--preset", "huge"], "preset")
     bad_input(["run", "S1", "--model", "pic", "--checkpoint-every", "0"], "--checkpoint-every")
+
+
+def test_sigterm_from_outside_the_process(tmp_path, case_file, finished):
+    """The real thing: ``kill -TERM`` of a running ``cavitypde run --model pic`` process (after its first
+    checkpoints) leaves the partial state, exit 143; resuming ends with the reference's files."""
+    import subprocess
+    import sys
+    import time
+
+    b = tmp_path / "B"
+    code = "import sys; from cavitypde.cli.main import main; sys.exit(main(sys.argv[1:]))"
+    proc = subprocess.Popen([sys.executable, "-c", code, "-q", "run", case_file, *ARGS, "--checkpoint-every", "4",
+                             "--out", str(b)], stderr=subprocess.PIPE, text=True, cwd=tmp_path)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None:
+        work = list(tmp_path.glob(".B.tmp-*"))
+        if work and (work[0] / "checkpoint.pkl").is_file() and read_meta(work[0] / "checkpoint.pkl")["n_steps"] >= 8:
+            break
+        time.sleep(0.05)
+    assert proc.poll() is None, "the run ended before it could be terminated"
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 143, err
+    assert err.endswith("cavitypde run: terminated\n") and "Traceback" not in err, err
+    assert set(os.listdir(b)) == PARTIAL
+    meta = read_meta(b / "checkpoint.pkl")
+    assert meta["n_steps"] >= 8 and not meta["done"]
+    assert main(["-q", *_resume_command(b)]) == 0
+    assert _files(b) == _without_figures(_files(finished))
