@@ -149,9 +149,11 @@ def test_interrupt_terminate_resume_byte_identical(tmp_path, finished, case_file
     assert main(["-q", *_resume_command(b)]) == 0
     assert _files(b) == _without_figures(_files(finished))  # every file but A's figures (B has no --plot)
     _no_temp(tmp_path)
+    stamps = {p: p.stat().st_mtime_ns for p in b.rglob("*")}
     assert main(["run", case_file, *ARGS, "--resume", str(b)]) == 0
     assert "already complete" in capsys.readouterr().out
-    assert _files(b) == _without_figures(_files(finished))
+    assert {p: p.stat().st_mtime_ns for p in b.rglob("*")} == stamps  # nothing rewritten
+    _no_temp(tmp_path)
 
 
 def _one_line(capsys, needle):
@@ -228,3 +230,29 @@ def test_sigterm_from_outside_the_process(tmp_path, case_file, finished):
     assert meta["n_steps"] >= 8 and not meta["done"]
     assert main(["-q", *_resume_command(b)]) == 0
     assert _files(b) == _without_figures(_files(finished))
+
+
+def test_solver_failure_exit_3_keeps_a_partial_state(tmp_path, case_file, monkeypatch, capsys):
+    """A failure the solver reports (status -1, message where and when) after step 6: exit 3 with one line,
+    DIR holds the partial state; continuing it writes the results so far (status -1, exit 3 again)."""
+    real = CavityRun.advance
+
+    def advance(self, max_steps=None):
+        if self.n_steps >= 6:
+            return self._fail(f"pic.cavity: test failure at t = {self.t:.6g} s after {self.n_steps} steps")
+        return real(self, max_steps)
+
+    monkeypatch.setattr(CavityRun, "advance", advance)
+    b = tmp_path / "B"
+    assert main(["-q", "run", case_file, *ARGS, "--out", str(b)]) == 3
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "solver failure: pic.cavity: test failure at t = " in err, err
+    assert set(os.listdir(b)) == PARTIAL
+    assert "The solver failed: pic.cavity: test failure" in (b / "RESUME.txt").read_text()
+    meta = read_meta(b / "checkpoint.pkl")
+    assert meta["done"] and meta["status"] == -1 and meta["n_steps"] == 6
+    assert main(["-q", *_resume_command(b)]) == 3
+    capsys.readouterr()
+    assert FINAL == set(os.listdir(b))
+    s = json.loads((b / "summary.json").read_text())
+    assert s["solver"]["status"] == -1 and "test failure" in s["solver"]["message"] and s["solver"]["n_steps"] == 6
