@@ -257,8 +257,9 @@ def run_pic_case(setup, out, *, overwrite: bool = False, resume: bool = False,
         SIGINT/SIGTERM and at the end.
     progress : cavitypde.progress.Progress, optional
         Updated with the simulated time [s] (total: ``setup.t_end``).
-    plot : callable, optional
-        ``plot(folder, result)`` writes figures into the finished folder (frames already there).
+    plot : callable or None/False, optional
+        ``plot(folder, result)`` writes figures into the finished folder (frames and csv files already
+        there), e.g. ``lambda f, r: cavitypde.plot.pic.run_figures(f, r, case=case, origin=setup.centre)``.
     label : str
         Name of the run in ``RESUME.txt`` (e.g. ``S4``).
     case : cavitypde.cases.Case, optional
@@ -285,6 +286,9 @@ def run_pic_case(setup, out, *, overwrite: bool = False, resume: bool = False,
     KeyboardInterrupt, SystemExit, or the caller's SIGTERM exception
         After the partial state was installed as ``DIR``.
     """
+    if plot is True or (plot and not callable(plot)):
+        raise TypeError("plot: pass a callable plot(folder, result), e.g. a wrapper of "
+                        "cavitypde.plot.pic.run_figures (this layer does not import cavitypde.plot), or None/False")
     if not (isinstance(checkpoint_every, (int, np.integer)) and 1 <= checkpoint_every <= 10**9):
         raise CavityInputError(f"--checkpoint-every = {checkpoint_every!r} is out of range: accepted an integer "
                                "in [1, 1e9] [coupled steps]")
@@ -417,7 +421,7 @@ class _Job:
                  lambda: write_csv(work / "outline.csv", result.outline()),
                  lambda: write_json(work / SUMMARY, summary(result, self.setup, self.case, self.run)),
                  lambda: write_json(work / SETUP, {"kind": KIND, "arguments": self.arguments})]
-        if plot is not None:
+        if plot:
             steps.append(lambda: plot(work, result))
         for step in steps:
             step()

@@ -453,6 +453,16 @@ def test_bad_resume_targets_are_refused_before_anything_runs(tmp_path, monkeypat
         _run(tmp_path / "B", other, resume=True)
 
 
+def test_plot_callable_gets_the_finished_folder(tmp_path):
+    seen = []
+    _run(tmp_path / "A", plot=lambda folder, res: seen.append((sorted(os.listdir(folder)), res.status)))
+    assert seen == [(sorted(FINAL | {CHECKPOINT, RESUME}), 0)]  # the checkpoint goes only after the figures
+    _run(tmp_path / "B", plot=False)
+    with pytest.raises(TypeError, match="callable"):
+        _run(tmp_path / "C", plot=True)
+    assert not (tmp_path / "C").exists()
+
+
 def test_checkpoint_every_out_of_range(tmp_path):
     with pytest.raises(CavityInputError, match="--checkpoint-every"):
         _run(tmp_path / "A", checkpoint_every=0)
