@@ -112,13 +112,15 @@ def _short(s: str, n: int = 160) -> str:
     return s if len(s) <= n else s[: n - 3] + "..."
 
 
-def check_pic_out(out, *, arguments: Mapping, overwrite: bool = False, resume: bool = False) -> str:
+def check_pic_out(out, *, arguments: Mapping | None, overwrite: bool = False, resume: bool = False) -> str:
     """Check the output folder of a pic run before anything is computed.
 
     Returns ``"new"`` (a new or empty folder, or an existing one replaced with ``overwrite``),
     ``"resume"`` (``resume`` and ``out`` holds a checkpoint of a run with equal ``arguments``) or
     ``"complete"`` (``resume`` and ``out`` holds the finished run of equal arguments: nothing to do).
     Anything else is a one-line :class:`~cavitypde.errors.CavityInputError` (exit status 2).
+    ``arguments=None`` checks everything but the stored arguments (a command calls it so before it
+    builds the set-up, and again with the arguments).
     """
     if not resume:
         if not overwrite and is_checkpoint(Path(os.fspath(out)) / CHECKPOINT):
@@ -132,7 +134,7 @@ def check_pic_out(out, *, arguments: Mapping, overwrite: bool = False, resume: b
         raise CavityInputError(f"--resume {s!r}: no such folder: accepted the folder of an unfinished run "
                                "(it holds checkpoint.pkl and RESUME.txt)")
     check_out(s, True, option="--resume")
-    arguments = _normal(arguments)
+    arguments = None if arguments is None else _normal(arguments)
     ck = p / CHECKPOINT
     if ck.is_file():
         meta = read_meta(ck)
@@ -183,7 +185,7 @@ def _frame_file(name: str, prefix: str) -> bool:
 
 
 def _same_arguments(s, stored, new, what) -> None:
-    if stored != new:
+    if new is not None and stored != new:
         diff = _first_difference(stored, new) if isinstance(stored, dict) else "no stored arguments"
         raise CavityInputError(_short(f"--resume {s!r}: {what} was made with other arguments ({diff}): "
                                       f"give the ones in {RESUME}", 300))

@@ -256,3 +256,17 @@ def test_solver_failure_exit_3_keeps_a_partial_state(tmp_path, case_file, monkey
     assert FINAL == set(os.listdir(b))
     s = json.loads((b / "summary.json").read_text())
     assert s["solver"]["status"] == -1 and "test failure" in s["solver"]["message"] and s["solver"]["n_steps"] == 6
+
+
+def test_bad_out_is_refused_before_the_setup_is_computed(tmp_path, case_file, monkeypatch, capsys):
+    import cavitypde.pic.cavity as cavity
+
+    def no(*a, **k):
+        raise AssertionError("setup_case ran before --out/--resume was checked")
+
+    monkeypatch.setattr(cavity, "setup_case", no)
+    monkeypatch.chdir(tmp_path)
+    assert main(["run", case_file, *ARGS, "--out", "."]) == 2
+    _one_line(capsys, "'.' or '..'")
+    assert main(["run", case_file, *ARGS, "--resume", "missing"]) == 2
+    _one_line(capsys, "no such folder")

@@ -235,11 +235,12 @@ def run_pic(args) -> int:
         raise CavityInputError(f"--checkpoint-every = {every} is out of range: accepted an integer in [1, 1e9] "
                                "[coupled steps]")
     case = case_with_overrides(args.case, args.sets, t_end_star=args.t_end)
+    out = Path(args.resume) if args.resume is not None else Path(args.out or f"out/run-{case.id}-pic")
+    check_pic_out(out, arguments=None, overwrite=args.overwrite, resume=args.resume is not None)  # before computing
     from cavitypde.pic.cavity import setup_case
 
     setup = setup_case(case.params, preset=args.preset or "default", cells=args.cells, gravity=bool(args.gravity),
                        t_end_star=args.t_end)
-    out = Path(args.resume) if args.resume is not None else Path(args.out or f"out/run-{case.id}-pic")
     arguments = run_arguments(setup, case)
     state = check_pic_out(out, arguments=arguments, overwrite=args.overwrite, resume=args.resume is not None)
     if state == "complete":
