@@ -23,7 +23,8 @@ from cavitypde.errors import CavityInputError
 from cavitypde.params import CRITICAL_OVERPRESSURE
 from cavitypde.io.output import atomic_dir, write_csv, write_json
 
-COMMANDS = (("run", "integrate the closed model for a case; writes DIR/timeseries.csv and DIR/summary.json"),)
+COMMANDS = (("run", "integrate the closed model for a case (or run the particle solver: --model pic); writes "
+                    "DIR/timeseries.csv and DIR/summary.json"),)
 
 
 def add_args(name, p):
