@@ -206,7 +206,10 @@ class _Deferred:
     def __enter__(self):
         if threading.current_thread() is threading.main_thread():
             for s in self.SIGNALS:
-                self.old[s] = signal.getsignal(s)
+                h = signal.getsignal(s)
+                if h == signal.SIG_IGN or h is None:  # ignored (nohup, a background job) or not ours: leave it
+                    continue
+                self.old[s] = h
                 signal.signal(s, self._record)
         return self
 

@@ -342,6 +342,20 @@ def test_sigterm_with_default_action_checkpoints_and_exits_143(tmp_path, monkeyp
     assert _files(tmp_path / "A") == _files(tmp_path / "B")
 
 
+def test_an_ignored_signal_stays_ignored(tmp_path, monkeypatch):
+    """SIGINT ignored by the caller (nohup, a background job of a script): the run goes on to the end."""
+    _run(tmp_path / "A")
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        with monkeypatch.context() as m:
+            _interrupt_after(m, 5)
+            res = _run(tmp_path / "B")
+        assert signal.getsignal(signal.SIGINT) == signal.SIG_IGN
+    finally:
+        signal.signal(signal.SIGINT, old)
+    assert res.success and _files(tmp_path / "A") == _files(tmp_path / "B")
+
+
 def test_exception_inside_a_step_falls_back_to_the_last_checkpoint(tmp_path, monkeypatch):
     _run(tmp_path / "A")
     monkeypatch.setattr(ToyRun, "crash_at_step", 14)
