@@ -3,7 +3,7 @@
 Usage::
 
     nice -n 10 .venv/bin/python benchmarks/pic_cavity.py [--case S4] [--cells N] [--t-end TSTAR]
-        [--paper-steps 100] [--out FILE.json] [--write]
+        [--parcels-per-cell X] [--paper-steps 100] [--out FILE.json] [--columns FILE.csv] [--write]
 
 Runs ``CavityRun(setup_case(case))`` at the default preset to ``--t-end`` (default the case's t_end*)
 and reports
@@ -54,14 +54,14 @@ class Timer:
             self.calls += 1
 
 
-def run_case(case, cells, t_end_star):
+def run_case(case, cells, t_end_star, columns=None, **setup_kw):
     from cavitypde.cases import load_case
     from cavitypde.model import solve
     from cavitypde.pic.cavity import CavityRun, setup_case
 
     p = load_case(case).params
     t0 = time.perf_counter()
-    setup = setup_case(p, cells=cells, t_end_star=t_end_star)
+    setup = setup_case(p, cells=cells, t_end_star=t_end_star, **setup_kw)
     run = CavityRun(setup)
     t_init = time.perf_counter() - t0
     st = run.stepper
@@ -69,14 +69,24 @@ def run_case(case, cells, t_end_star):
               "measure": Timer(run._measure)}
     st.gas.step, st.dem.substep, st._deposit, run._measure = (timers["gas"], timers["dem"], timers["mapping"],
                                                                timers["measure"])
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     while not run.done:
         run.advance()
         r = run._rows[-1]
         print(f"t* = {run.t / p.t_c:.3f}  steps {run.n_steps}  R* = {r['R_eff'] / p.L:.4f}  "
               f"P* = {r['P_c'] / p.P0:.3f}  wall {time.perf_counter() - t0:.0f} s", flush=True)
     wall = time.perf_counter() - t0
+    cpu = time.process_time() - c0
     res = run.result()
+    if columns:
+        import csv
+
+        cols = res.columns()
+        with open(columns, "w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(list(cols))
+            for row in zip(*cols.values()):
+                w.writerow([repr(float(v)) for v in row])
     model = "symmetric" if setup.geometry == "symmetric" else "asymmetric"
     ode = solve(p.replace(t_end_star=setup.t_end / p.t_c), model)
     table = []
@@ -92,7 +102,7 @@ def run_case(case, cells, t_end_star):
     shares["coupling_rest"] = 1.0 - sum(shares.values())
     return {"case": case, "cells": setup.gas.nx, "cell_m": setup.gas.dx, "domain_m": setup.gas.lx,
             "parcels": N, "parcel_radius_m": setup.packing.r, "template": [setup.packing.nx, setup.packing.ny],
-            "t_end_star": setup.t_end / p.t_c, "wall_s": wall, "init_s": t_init, "steps": run.n_steps,
+            "t_end_star": setup.t_end / p.t_c, "wall_s": wall, "cpu_s": cpu, "init_s": t_init, "steps": run.n_steps,
             "substeps": n_sub, "parcel_steps_per_s": N * n_sub / wall, "shares": shares,
             "status": res.status, "message": res.message, "peak_P_star_pic": res.peak_P_star,
             "peak_P_star_ode": ode.peak_P_star, "t_peak_star_pic": res.extrema["t_P_max_s"] / p.t_c,
@@ -147,9 +157,9 @@ Default preset: {out['cells']} x {out['cells']} cells of {out['cell_m'] * 1e3:.3
 {out['parcels']} parcels (mean collision radius {out['parcel_radius_m'] * 1e3:.3g} mm, template
 {out['template'][0]} x {out['template'][1]}), to t* = {out['t_end_star']:.3g}:
 
-| wall time | set-up (bed from cache) | gas steps | DEM sub-steps | parcel-steps/s | gas | DEM | mapping | measurement | rest of the coupled step |
-|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|
-| {out['wall_s']:.0f} s | {out['init_s']:.1f} s | {out['steps']} | {out['substeps']} | {out['parcel_steps_per_s']:.3g} | {sh['gas']:.0%} | {sh['dem']:.0%} | {sh['mapping']:.0%} | {sh['measure']:.0%} | {sh['coupling_rest']:.0%} |
+| wall time | CPU time | set-up (bed from cache) | gas steps | DEM sub-steps | parcel-steps/s | gas | DEM | mapping | measurement | rest of the coupled step |
+|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|
+| {out['wall_s']:.0f} s | {out.get('cpu_s', math.nan):.0f} s | {out['init_s']:.1f} s | {out['steps']} | {out['substeps']} | {out['parcel_steps_per_s']:.3g} | {sh['gas']:.0%} | {sh['dem']:.0%} | {sh['mapping']:.0%} | {sh['measure']:.0%} | {sh['coupling_rest']:.0%} |
 
 Paper preset (400 x 400 on 1.6 m, parcels of the 2 mm lattice), **extrapolated** from {paper['timed_steps']}
 timed gas steps of the 400 x 400 grid ({paper['gas_step_s_400x400'] * 1e3:.0f} ms a step) times the
@@ -188,9 +198,12 @@ def main(argv=None):
     ap.add_argument("--t-end", type=float, default=None)
     ap.add_argument("--paper-steps", type=int, default=100)
     ap.add_argument("--out", default=None)
+    ap.add_argument("--columns", default=None, help="write the result's timeseries columns to this CSV")
+    ap.add_argument("--parcels-per-cell", type=float, default=None)
     ap.add_argument("--write", action="store_true")
     a = ap.parse_args(argv)
-    out = run_case(a.case, a.cells, a.t_end)
+    kw = {} if a.parcels_per_cell is None else {"parcels_per_cell": a.parcels_per_cell}
+    out = run_case(a.case, a.cells, a.t_end, columns=a.columns, **kw)
     paper = paper_estimate(out, a.case, a.paper_steps) if a.paper_steps > 0 else None
     out["paper_extrapolated"] = paper
     print(json.dumps(out, indent=1, default=float))
