@@ -395,7 +395,7 @@ class _Job:
             if run.n_steps - self.last_ck >= self.every:
                 self.checkpoint()
             if self.progress is not None:
-                self.progress.update(run.t)
+                self.progress.update(run.t, f"step {run.n_steps}")
         self.at_safe_point = True
         sig.deliver()
         if not self.frames or self.frames[-1] != run.t:  # t_end that is no output time, or a failure
