@@ -11,8 +11,9 @@ about 4 parcels per gas cell, walls on three sides, open top) with small random 
 with one DEM sub-step per gas step (the gas step is set to the DEM sub-step), for ``--steps`` steps
 after two warm-up steps.  Reported per N:
 
-* parcel-steps/s = N x DEM sub-steps / (wall time less the gas step), the particle phase's throughput;
-* the share of each part of the wall time: mapping (deposition of volume and momentum, alpha_g,
+* parcel-steps/s = N x DEM sub-steps / (wall time less the gas step), the particle phase's throughput,
+  and the same from the median step (robust to other jobs on a shared machine);
+* the share of each part in the median step (medians per part over the steps): mapping (deposition of volume and momentum, alpha_g,
   interpolation of grad P), exchange (the pair drag-exchange kernel), coupling arrays (the rest of
   ``CoupledStepper.step``: the (N, 9) numpy pair arrays of ``coupling.py``), contact search
   (Verlet-list checks and rebuilds), DEM sub-step (contact forces, velocity Verlet, opening/closing,
@@ -21,6 +22,13 @@ after two warm-up steps.  Reported per N:
 
 With numba installed the compiled kernels are used (``--numpy`` adds a run with
 ``CAVITYPDE_NO_NUMBA=1``, the numpy formulation, in the same process).
+
+``--reference PYTHON`` runs the DEM alone side by side with LAMMPS (the same bed, contact law, walls,
+gravity, dt, skin and rebuild rule; best of 3 runs each), ``PYTHON`` being the interpreter of a
+separate venv with the PyPI wheels ``lammps`` and ``mpich`` (its MPI library), e.g.::
+
+    python -m venv .venv-ref && .venv-ref/bin/pip install lammps mpich
+    nice .venv/bin/python benchmarks/pic_parcels.py --numpy --reference .venv-ref/bin/python --write
 ``--write`` replaces the ``## pic parcels`` section of ``benchmarks/RESULTS.md`` (other sections kept).
 """
 
@@ -109,20 +117,32 @@ def run_size(n, steps):
     T.t.clear()
     st.dem.n_substeps = 0
     b0 = st.dem.nlist.n_builds
-    t0 = time.perf_counter()
-    for _ in range(steps):
-        st.step(dt)
-    wall = time.perf_counter() - t0
-    sub = st.dem.n_substeps
-    t = T.t
-    parts = {"mapping": t["deposit"] + t["interpolate"], "exchange": t["exchange"],
+
+    def parts_of(t, wall):
+        q = {"mapping": t["deposit"] + t["interpolate"], "exchange": t["exchange"],
              "contact search": t["search"], "DEM sub-step": t["substep"] - t["search"],
              "gas step": t["gas step"]}
-    parts["coupling arrays"] = wall - sum(parts.values())   # coupling.py's own numpy work, the rest
+        q["coupling arrays"] = wall - sum(q.values())     # coupling.py's own numpy work
+        return q
+
+    rows = []
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        before = dict(T.t)
+        s0 = time.perf_counter()
+        st.step(dt)
+        w = time.perf_counter() - s0
+        rows.append(parts_of(defaultdict(float, {k: T.t[k] - before.get(k, 0.0) for k in list(T.t)}), w))
+    wall = time.perf_counter() - t0
+    sub = st.dem.n_substeps
+    parts = {k: sum(r[k] for r in rows) for k in PARTS}
+    med = {k: float(np.median([r[k] for r in rows])) for k in PARTS}
     part_time = wall - parts["gas step"]
+    med_particle = float(np.median([sum(r[k] for k in PARTS if k != "gas step") for r in rows]))
     return {"n": n, "cells": nx * ny, "substeps": sub, "wall_s": wall, "particle_s": part_time,
-            "rate": n * sub / part_time, "rebuilds": st.dem.nlist.n_builds - b0, "pairs":
-            len(st.dem.nlist.pairs), "parts": parts}
+            "rate": n * sub / part_time, "rate_median": n * (sub / steps) / med_particle,
+            "rebuilds": st.dem.nlist.n_builds - b0, "pairs": len(st.dem.nlist.pairs), "parts": parts,
+            "median_parts": med}
 
 
 # ----------------------------------------------------------------------------- reference DEM
@@ -148,10 +168,13 @@ def dem_only(n, steps):
     h = d.dt_max()
     for _ in range(2):
         d.substep(h, accel=(0.0, -9.81))
-    t0 = time.perf_counter()
-    for _ in range(steps):
-        d.substep(h, accel=(0.0, -9.81))
-    return n * steps / (time.perf_counter() - t0), h
+    best = math.inf
+    for _ in range(3):                       # best of 3 runs: the machine is shared
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            d.substep(h, accel=(0.0, -9.81))
+        best = min(best, time.perf_counter() - t0)
+    return n * steps / best, h
 
 
 _LAMMPS_DRIVER = """
@@ -160,10 +183,13 @@ from lammps import lammps
 L = lammps(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
 L.file(sys.argv[1])
 L.command("run 2")
-t0 = time.perf_counter()
-L.command("run " + sys.argv[2])
+best = 1e300
+for _ in range(3):                           # best of 3 runs: the machine is shared
+    t0 = time.perf_counter()
+    L.command("run " + sys.argv[2])
+    best = min(best, time.perf_counter() - t0)
 L.command("variable m equal mass(all)")
-print(time.perf_counter() - t0, L.get_natoms(), L.extract_variable("m"))
+print(best, L.get_natoms(), L.extract_variable("m"))
 """
 
 
@@ -245,14 +271,14 @@ def machine():
 
 
 def table(results):
-    lines = ["| N parcels | cells | parcel-steps/s | " + " | ".join(
+    lines = ["| N parcels | cells | parcel-steps/s | median step | " + " | ".join(
         f"{k}{' (not counted)' if k == 'gas step' else ''}" for k in PARTS)
-        + " | Verlet rebuilds / steps |", "|---:|---:|---:|" + "---:|" * len(PARTS) + "---:|"]
+        + " | Verlet rebuilds / steps |", "|---:|---:|---:|---:|" + "---:|" * len(PARTS) + "---:|"]
     for r in results:
-        P = r["parts"]
-        tot = r["wall_s"]
+        P = r["median_parts"]
+        tot = sum(P.values())
         sh = " | ".join(f"{100 * P[k] / tot:.0f} %" for k in PARTS)
-        lines.append(f"| {r['n']:,} | {r['cells']:,} | {r['rate']:.3g} | {sh} | "
+        lines.append(f"| {r['n']:,} | {r['cells']:,} | {r['rate']:.3g} | {r['rate_median']:.3g} | {sh} | "
                      f"{r['rebuilds']} / {r['substeps']} |")
     return "\n".join(lines)
 
@@ -260,7 +286,8 @@ def table(results):
 def growth(results):
     if len(results) < 2:
         return float("nan")
-    c = [r["particle_s"] / r["substeps"] for r in results]
+    # from the median step (robust to the other jobs on a shared machine)
+    c = [r["n"] / r["rate_median"] for r in results]
     return float(np.polyfit(np.log([r["n"] for r in results]), np.log(c), 1)[0])
 
 
@@ -285,6 +312,8 @@ def main(argv=None):
     ap.add_argument("--numpy", action="store_true", help="also run with CAVITYPDE_NO_NUMBA=1")
     ap.add_argument("--reference", metavar="PYTHON",
                     help="interpreter of a venv with the `lammps` wheel: run the DEM side by side")
+    ap.add_argument("--only-reference", action="store_true",
+                    help="skip the coupled runs (prints only, never writes)")
     ap.add_argument("--write", action="store_true")
     a = ap.parse_args(argv)
     from cavitypde.pic import _compiled
@@ -294,7 +323,7 @@ def main(argv=None):
     modes = ["numba"] if _compiled.AVAILABLE else []
     if a.numpy or not modes:
         modes.append("numpy")
-    for mode in modes:
+    for mode in ([] if a.only_reference else modes):
         os.environ["CAVITYPDE_NO_NUMBA"] = "1" if mode == "numpy" else "0"
         print(f"-- {mode}", flush=True)
         runs.append((mode, run_all(a.sizes, a.steps)))
@@ -311,7 +340,7 @@ def main(argv=None):
                 print(f"DEM only, N = {n}: cavitypde {ours:.3g}, LAMMPS {theirs:.3g} parcel-steps/s, "
                       f"ratio {ours / theirs:.2f} (dt = {h:.3g} s)", flush=True)
     load1 = os.getloadavg()[0]
-    if a.write:
+    if a.write and not a.only_reference:
         model, cores = machine()
         ver = ""
         if _compiled.AVAILABLE:
@@ -319,12 +348,15 @@ def main(argv=None):
 
             ver = f"numba {numba.__version__}"
         cmd = (f"`nice python benchmarks/pic_parcels.py --sizes {' '.join(map(str, a.sizes))} "
-               f"--steps {a.steps}{' --numpy' if a.numpy else ''} --write`")
+               f"--steps {a.steps}{' --numpy' if a.numpy else ''}"
+               f"{' --reference .venv-ref/bin/python' if a.reference else ''} --write`")
         body = [f"## pic parcels\n\nMachine: {model}, {cores} cores shared with other jobs (load "
                 f"average {load0:.1f} before, {load1:.1f} after the run), "
                 f"{datetime.date.today().isoformat()}; {cmd}.  A parcel-step is one parcel through one "
                 f"coupled step with one DEM sub-step; parcel-steps/s = N x sub-steps/(wall time less "
-                f"the gas step).  Parts (share of the wall time): mapping = deposition of volume and "
+                f"the gas step); 'median step' is the same from the median step time (less "
+                f"sensitive to the other jobs on the machine).  Parts (share of the median step): "
+                f"mapping = deposition of volume and "
                 f"momentum, alpha_g, interpolation of grad P (`mapping.py`); exchange = the pair drag "
                 f"exchange kernel; coupling arrays = the rest of `CoupledStepper.step` (the numpy "
                 f"(N, 9) pair arrays of `coupling.py`: cell drag shared by volume, non-drag "
@@ -343,8 +375,8 @@ def main(argv=None):
                                 "print(m.version('lammps'))"], capture_output=True, text=True).stdout
             rows = "\n".join(f"| {n:,} | {o:.3g} | {t:.3g} | {o / t:.2f} |" for n, o, t, _ in ref)
             body.append(f"Reference DEM side by side (DEM alone, no gas: the same bed, contact law, "
-                        f"walls, gravity, dt = {ref[0][3]:.3g} s, skin and rebuild rule, {a.steps} "
-                        f"steps after 2, one thread): LAMMPS {v.strip()} (PyPI wheel `lammps`, "
+                        f"walls, gravity, dt = {ref[0][3]:.3g} s, skin and rebuild rule, best of 3 "
+                        f"runs of {a.steps} steps after 2, one thread): LAMMPS {v.strip()} (PyPI wheel `lammps`, "
                         f"GRANULAR package, `pair_style gran/hooke/history`, discs via `fix "
                         f"nve/sphere disc`, `fix wall/gran`) in a separate venv, against "
                         f"`cavitypde.pic.dem.DEM` with the numba kernels.\n\n"

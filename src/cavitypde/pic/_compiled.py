@@ -1,13 +1,21 @@
-"""Compiled (numba) forms of the two hot kernels, with the numpy kernels as their oracles.
+"""Compiled (numba) forms of the hot particle kernels, with the numpy formulations as their oracles.
 
-:func:`pair_kernel` (parcel-parcel contacts) and :func:`exchange_kernel` (the drag exchange of each
-parcel-cell pair) are written as plain Python loops, the same arithmetic as
-:func:`cavitypde.pic.dem.contact_forces` and :func:`cavitypde.pic.coupling.drag_exchange` (the numpy
-formulations, which stay the reference: ``tests/pic/test_dem.py`` and ``test_coupling.py`` check that
-they agree to 1e-12).  When numba is importable it is compiled
-with ``@njit(cache=True)``; otherwise :data:`AVAILABLE` is False and the numpy kernel is used (the
-plain-Python loop would be far slower).  ``CAVITYPDE_NO_NUMBA=1`` forces the numpy kernel.
-numba is an optional dependency (``pip install cavitypde[fast]``).
+* :func:`pair_kernel` (parcel-parcel contacts) and :func:`exchange_kernel` (the drag exchange of each
+  parcel-cell pair): the same arithmetic as :func:`cavitypde.pic.dem.contact_forces` and
+  :func:`cavitypde.pic.coupling.drag_exchange` (``tests/pic/test_dem.py``, ``test_coupling.py``);
+* :func:`predict_kernel` and :func:`correct_kernel`: the DEM sub-step fused into two passes (the
+  numpy :meth:`cavitypde.pic.dem.DEM.substep` is the oracle, ``tests/pic/test_pic_kernels.py``);
+* :func:`cell_pairs`: the Verlet-list candidates by a cell list (the same pairs in the same order as
+  the tree of :class:`cavitypde.pic.dem.NeighbourList`);
+* :func:`stencil_kernel`, :func:`deposit_kernel`, :func:`interpolate_kernel`: the grid <-> parcel
+  mapping of :mod:`cavitypde.pic.mapping`, one serial pass over the parcels
+  (``tests/pic/test_mapping.py``).
+
+The kernels are plain Python loops; when numba is importable they are compiled with
+``@njit(cache=True)``, otherwise :data:`AVAILABLE` is False and the numpy formulations are used (the
+plain-Python loops would be far slower; the tests run them as the stand-in).
+``CAVITYPDE_NO_NUMBA=1`` forces the numpy formulations.  numba is an optional dependency
+(``pip install cavitypde[fast]``).
 """
 
 from __future__ import annotations
@@ -277,14 +285,19 @@ def correct_kernel(x, v, w, r, M, I, pairs, eta, eta_t, xi, kn, kt, mu, box_x, b
         dist = math.sqrt(ddx * ddx + ddy * ddy)
         rs = r[i] + r[j]
         delta = rs - dist
-        # opening/closing: the overlap at the start of the step
-        ox = x_old[j, 0] - x_old[i, 0]
-        oy = x_old[j, 1] - x_old[i, 1]
-        if box_x > 0.0:
-            ox -= box_x * np.round(ox / box_x)
-        if box_y > 0.0:
-            oy -= box_y * np.round(oy / box_y)
-        del0 = rs - math.sqrt(ox * ox + oy * oy)
+        # opening/closing: the overlap at the start of the step, needed only when it can have the
+        # other sign: |del0 - delta| <= |relative displacement| (+ round-off of x_old = x - dx)
+        bound = abs(dx[j, 0] - dx[i, 0]) + abs(dx[j, 1] - dx[i, 1]) + 1e-9 * rs
+        if abs(delta) > bound:
+            del0 = delta
+        else:
+            ox = x_old[j, 0] - x_old[i, 0]
+            oy = x_old[j, 1] - x_old[i, 1]
+            if box_x > 0.0:
+                ox -= box_x * np.round(ox / box_x)
+            if box_y > 0.0:
+                oy -= box_y * np.round(oy / box_y)
+            del0 = rs - math.sqrt(ox * ox + oy * oy)
         if not delta > 0.0 and xi[k] == 0.0 and not del0 > 0.0:
             xi_out[k] = 0.0
             continue
