@@ -20,6 +20,7 @@ LAYERS = {
     "model": (2, "model"),
     "porous": (3, "porous"), "pic": (3, "pic"),
     "verify": (4, "pipelines"), "drivers": (4, "pipelines"), "validate": (4, "pipelines"),
+    "compare": (4, "pipelines"),
     "plot": (5, "plot"),
     "cli": (6, "cli"),
 }

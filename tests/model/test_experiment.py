@@ -176,7 +176,7 @@ def test_bad_calibration_arguments(gao):
     (["compare", "--model", "symmetric"], "unknown model"),
     (["compare", "--model", "equivalent", "--set", "delta=0"], "delta"),
     (["compare", "--set", "n_dir=4"], "n_dir"),
-    (["compare", "N1"], "not an experiment"),
+    (["compare", "N1", "--t0", "0.01"], "experiment comparison"),  # N1 is a case: compare N1 is the side by side
     (["compare", "nosuch"], "unknown case"),
     (["compare", "--data", "/nonexistent.csv"], "does not exist"),
     (["calibrate", "--fit", "Q"], "cannot fit"),

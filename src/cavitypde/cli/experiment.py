@@ -23,8 +23,8 @@ from cavitypde.io.output import atomic_dir, check_out, read_csv, write_csv, writ
 from cavitypde.model import calibrate as cal
 from cavitypde.validate import errors_json
 
+# ``compare`` is served by cavitypde.cli.compare, which hands an experiment id to run_compare below.
 COMMANDS = (
-    ("compare", "compare the buried-cavity models with a measured R_eff(t) (gao2018: Gao et al. 2018, case N1)"),
     ("calibrate", "least-squares fit of Q_E (and an onset shift t0) to a measured R_eff(t)"),
 )
 MODEL_CHOICES = cal.COMPARE_MODELS + ("both",)

@@ -45,6 +45,7 @@ MODULES = (
     "verify",
     "experiment",
     "porous",
+    "compare",
 )
 
 EXIT_OK, EXIT_FAILED_CHECK, EXIT_INPUT, EXIT_SOLVER = 0, 1, 2, 3
