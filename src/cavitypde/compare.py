@@ -39,7 +39,7 @@ from cavitypde.errors import CavityInputError
 
 __all__ = ["MODEL_CHOICES", "ODE_MODELS", "Series", "Comparison", "default_models", "parse_models",
            "series_from_result", "series_from_columns", "series_from_folder", "experiment_series",
-           "compare_series", "compare_case", "experiment_errors", "onset_shift", "run_ode", "pic_setup", "run_pic",
+           "compare_series", "compare_case", "experiment_errors", "onset_shift", "run_ode", "pic_setup", "run_pic", "ensure_pic",
            "pic_state"]
 
 #: Closed-model runs (solve_case) and what each name means.
@@ -460,15 +460,36 @@ def pic_setup(params, *, preset: str = "default", cells: int | None = None, t_en
     return setup_case(params, preset=preset, cells=cells, t_end_star=t_end_star)
 
 
-def run_pic(setup, out, *, resume: bool = False, progress=None, label: str = "pic"):
+def run_pic(setup, out, *, resume: bool = False, progress=None, label: str = "pic", case=None,
+            resume_command: str | None = None):
     """Run the particle solver's ``setup`` into folder ``out`` (:func:`cavitypde.picrun.run_pic_case`;
-    ``resume=True`` continues an interrupted run there).  Returns the run's result."""
+    ``resume=True`` continues an interrupted run there; ``case`` names it in its summary.json;
+    ``resume_command`` goes into its RESUME.txt).  Returns the run's result."""
     try:
         from cavitypde.picrun import run_pic_case
     except ImportError as exc:
         raise CavityInputError(f"the particle-run pipeline is not available in this install ({exc}): give "
                                "--pic-dir with a finished pic run folder, or leave pic out of --models") from None
-    return run_pic_case(setup, Path(out), resume=resume, progress=progress, label=label)
+    return run_pic_case(setup, Path(out), resume=resume, progress=progress, label=label, case=case,
+                        resume_command=resume_command)
+
+
+def ensure_pic(setup, out, *, progress=None, label: str = "pic", case=None, resume_command: str | None = None) -> str:
+    """Make ``out`` a finished particle run folder: nothing if it is one, continue it (resume) if it was
+    interrupted, run it if it is missing.  A run that fails is resumed once, which writes the results
+    computed up to the failure (status -1 in its summary.json).  Returns the state found
+    (:func:`pic_state`)."""
+    state = pic_state(out)
+    if state == "complete":
+        return state
+    if state == "other":
+        raise CavityInputError(f"{str(out)!r} is neither a finished nor an interrupted particle run: move it away "
+                               "and run the command again")
+    kw = dict(progress=progress, label=label, case=case, resume_command=resume_command)
+    res = run_pic(setup, out, resume=state == "interrupted", **kw)
+    if res is not None and getattr(res, "status", 0) == -1 and pic_state(out) == "interrupted":
+        run_pic(setup, out, resume=True, **kw)
+    return state
 
 
 def compare_case(case, models, *, pic_dir=None, pic_out=None, preset: str = "default", cells: int | None = None,
@@ -511,8 +532,7 @@ def compare_case(case, models, *, pic_dir=None, pic_out=None, preset: str = "def
                 setup = pic_setup(p, preset=preset, cells=cells, t_end_star=p.t_end_star)
                 bar = _bar(p, f"{case.id} pic", progress)
                 try:
-                    run_pic(setup, pic_out, resume=pic_state(pic_out) == "interrupted", progress=bar,
-                            label=f"{case.id} pic")
+                    ensure_pic(setup, pic_out, progress=bar, label=f"{case.id} pic", case=case)
                 finally:
                     if bar is not None:
                         bar.close()

@@ -204,7 +204,7 @@ def fake_pic(monkeypatch):
             raise CavityInputError(f"cells = {cells} is out of range: accepted >= 8")
         return params
 
-    def run(setup_, out, *, resume=False, progress=None, label=""):
+    def run(setup_, out, *, resume=False, progress=None, label="", case=None, resume_command=None):
         calls["pic"].append((label, resume))
         if out.exists():  # an interrupted run: its checkpoint goes, the finished files come
             for f in out.iterdir():
@@ -231,10 +231,10 @@ def test_validate_pic_interrupt_skip_resume(tmp_path, capsys, fake_pic, monkeypa
     bytes; an interrupted particle run (checkpoint) is continued with resume=True."""
     fake = cp.run_pic
 
-    def interrupt_n2(setup_, out, *, resume=False, progress=None, label=""):
+    def interrupt_n2(setup_, out, *, resume=False, progress=None, label="", case=None, resume_command=None):
         if label.startswith("N2"):
             raise KeyboardInterrupt
-        fake(setup_, out, resume=resume, progress=progress, label=label)
+        fake(setup_, out, resume=resume, progress=progress, label=label, case=case)
 
     out = tmp_path / "job"
     argv = ["-q", "validate-pic", "--cases", "S1,N2", "--out", str(out)]

@@ -403,7 +403,7 @@ def run_validate(args) -> int:
                     done_before.append(case.id)
                 else:
                     folder.mkdir(parents=True, exist_ok=True)
-                    comparisons.append(_run_case(folder, case, args, progress=not is_quiet()))
+                    comparisons.append(_run_case(folder, case, args, progress=not is_quiet(), resume_command=cmd))
                     ran.append(case.id)
                 bar.step(note=case.id)
     except KeyboardInterrupt:
@@ -421,20 +421,16 @@ def run_validate(args) -> int:
     return 0
 
 
-def _run_case(folder: Path, case, args, *, progress: bool):
+def _run_case(folder: Path, case, args, *, progress: bool, resume_command: str | None = None):
     """One case of the job: the particle run in folder/pic (resumed if interrupted), the ODE models, the
     comparison installed atomically as folder/compare."""
     models = validate_models(case)
     pic_dir = folder / "pic"
-    state = cp.pic_state(pic_dir)
-    if state == "other":
-        raise CavityInputError(f"{str(pic_dir)!r} is neither a finished nor an interrupted particle run: move it "
-                               "away and run the command again")
-    if state != "complete":
+    if cp.pic_state(pic_dir) != "complete":
         bar = cp._bar(case.params, f"{case.id} pic", progress)
         try:
-            cp.run_pic(cp.pic_setup(case.params, preset=args.preset, cells=args.cells), pic_dir,
-                       resume=state == "interrupted", progress=bar, label=f"{case.id} pic")
+            cp.ensure_pic(cp.pic_setup(case.params, preset=args.preset, cells=args.cells), pic_dir, progress=bar,
+                          label=f"{case.id} pic", case=case, resume_command=resume_command)
         finally:
             if bar is not None:
                 bar.close()

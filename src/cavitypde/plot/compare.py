@@ -35,6 +35,14 @@ def _style(names):
     return {n: dict(color=c, ls=LINESTYLES[i % len(LINESTYLES)]) for i, (n, c) in enumerate(zip(names, cols))}
 
 
+def _no_minor_labels(ax):
+    """Only the decade labels on log axes (minor labels overlap on short ranges)."""
+    from matplotlib.ticker import NullFormatter
+
+    ax.xaxis.set_minor_formatter(NullFormatter())
+    ax.yaxis.set_minor_formatter(NullFormatter())
+
+
 def _line(ax, s, y, st, label, *, absval=False):
     t = s.t_star
     y = np.abs(y) if absval else y
@@ -72,6 +80,7 @@ def series_figure(cmp, path: str | os.PathLike, *, title: str = "", return_fig: 
         if cmp.t_to > cmp.t_from:
             ax.axvspan(cmp.t_from, cmp.t_to, color="0.5", alpha=0.08, lw=0)
         ax.set_xlim(left=1e-3)
+        _no_minor_labels(ax)
     axes[0].legend(fontsize=7, loc="upper left")
     fig.suptitle(title or f"{cmp.case}: solvers side by side (paper fig. 4a-c); shaded: error window "
                           f"t* >= {cmp.t_from:g}", fontsize=10)
@@ -166,6 +175,7 @@ def effective_radius_compare_figure(cmp, path: str | os.PathLike, *, C_R: float 
     ax.set_xlabel(r"$t^* = t Q_E/E_T$")
     ax.set_ylabel(r"$R_{eff}^* = R_{eff}/D_b$")
     ax.grid(True, which="major", alpha=0.3)
+    _no_minor_labels(ax)
     ax.legend(fontsize=7, loc="upper left")
     ax.set_title(title or f"{cmp.case}: effective cavity radius (paper fig. 7)", fontsize=10)
     return save(fig, path, return_fig=return_fig)
@@ -187,6 +197,7 @@ def matrix_figure(comparisons: Sequence, path: str | os.PathLike, *, title: str 
                 _line(ax, s, s.R_star, st[name], LABELS.get(name, name))
         ax.set_title(cmp.case, fontsize=9)
         ax.grid(True, which="major", alpha=0.3)
+        _no_minor_labels(ax)
         ax.tick_params(labelsize=7)
         ax.legend(fontsize=5, loc="upper left")
     for ax in axes.flat[len(comparisons):]:
