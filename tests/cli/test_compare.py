@@ -289,3 +289,19 @@ def test_validate_pic_refuses_a_foreign_folder(tmp_path, capsys, fake_pic):
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "not a validate-pic job folder" in err
     assert sorted(p.name for p in other.iterdir()) == ["notes.txt"] and fake_pic["pic"] == []
+
+
+def test_validate_models_and_job_arguments():
+    import argparse
+
+    from cavitypde.cli import compare as cc
+
+    assert cc.validate_models(load_case("S1")) == ["symmetric", "pic"]
+    assert cc.validate_models(load_case("S1"), transient=True) == ["symmetric", "transient", "pic"]
+    assert cc.validate_models(load_case("N1"), transient=True) == ["asymmetric", "equivalent", "pic", "gao"]
+    assert cc.validate_models(load_case("N3")) == ["asymmetric", "equivalent", "pic"]
+    ns = argparse.Namespace(preset="default", cells=None, with_transient=False)
+    assert cc._job_args(ns) == {"preset": "default", "cells": None}
+    ns.with_transient = True
+    assert cc._job_args(ns)["with_transient"] is True
+    assert cc.parse_cases("S1-S3,N2,S2") == ["S1", "S2", "S3", "N2"]

@@ -69,6 +69,8 @@ def add_args(name, p):
         p.add_argument("--cases", default=DEFAULT_CASES, metavar="LIST",
                        help=f"comma-separated case ids or ranges (default {DEFAULT_CASES})")
         _pic_args(p)
+        p.add_argument("--with-transient", action="store_true",
+                       help="also the transient (buffer) leak-off model on symmetric cases (about 2 min per case)")
         p.add_argument("--out", default="out/validate-pic", metavar="DIR",
                        help="the job folder (default out/validate-pic): new, empty, or an earlier job of the same "
                             "--cells/--preset to continue")
@@ -298,15 +300,18 @@ def parse_cases(text: str) -> list[str]:
     return out
 
 
-def validate_models(case) -> list[str]:
-    """The models of the validation job for a case (the transient leak-off is left to ``compare``)."""
+def validate_models(case, transient: bool = False) -> list[str]:
+    """The models of the validation job for a case (the transient leak-off only with ``transient``)."""
     if case.geometry == "buried":
         return ["asymmetric", "equivalent", "pic"] + (["gao"] if case.id == "N1" else [])
-    return ["symmetric", "pic"]
+    return ["symmetric"] + (["transient"] if transient else []) + ["pic"]
 
 
 def _job_args(args) -> dict:
-    return {"preset": args.preset, "cells": args.cells}
+    job = {"preset": args.preset, "cells": args.cells}
+    if args.with_transient:
+        job["with_transient"] = True
+    return job
 
 
 def _open_job(out: Path, job: dict) -> None:
@@ -335,7 +340,7 @@ def _open_job(out: Path, job: dict) -> None:
 def _show(job) -> str:
     if not isinstance(job, dict):
         return repr(job)
-    return ", ".join(f"--{k} {v}" for k, v in job.items())
+    return ", ".join(f"--{k.replace('_', '-')} {v}" for k, v in job.items())
 
 
 def _write_atomic_json(path: Path, data) -> None:
@@ -392,7 +397,8 @@ def run_validate(args) -> int:
     _open_job(out, job)
     cmd = f"cavitypde validate-pic --cases {args.cases} --out {args.out}" + (
         f" --cells {args.cells}" if args.cells is not None else "") + (
-        f" --preset {args.preset}" if args.preset != "default" else "")
+        f" --preset {args.preset}" if args.preset != "default" else "") + (
+        " --with-transient" if args.with_transient else "")
     comparisons, done_before, ran = [], [], []
     try:
         with Progress(len(cases), "validate-pic", "case", min_interval=0.0) as bar:
@@ -424,7 +430,7 @@ def run_validate(args) -> int:
 def _run_case(folder: Path, case, args, *, progress: bool, resume_command: str | None = None):
     """One case of the job: the particle run in folder/pic (resumed if interrupted), the ODE models, the
     comparison installed atomically as folder/compare."""
-    models = validate_models(case)
+    models = validate_models(case, args.with_transient)
     pic_dir = folder / "pic"
     if cp.pic_state(pic_dir) != "complete":
         bar = cp._bar(case.params, f"{case.id} pic", progress)
