@@ -412,9 +412,12 @@ def run_validate(args) -> int:
                     comparisons.append(_run_case(folder, case, args, progress=not is_quiet(), resume_command=cmd))
                     ran.append(case.id)
                 bar.step(note=case.id)
-    except KeyboardInterrupt:
-        print(f"cavitypde validate-pic: stopped; {len(ran) + len(done_before)} of {len(cases)} cases complete in "
-              f"{out}. Continue with: {cmd}", file=sys.stderr)
+    except BaseException as exc:
+        from cavitypde.cli.main import Terminated
+
+        if isinstance(exc, (KeyboardInterrupt, Terminated)):
+            print(f"cavitypde validate-pic: stopped; {len(ran) + len(done_before)} of {len(cases)} cases complete "
+                  f"in {out}. Continue with: {cmd}", file=sys.stderr)
         raise
     _write_job_tables(out, cases, comparisons, job)
     print(errors_markdown([r for c in comparisons for r in c.errors], "ODE vs particle solver"))

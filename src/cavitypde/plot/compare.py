@@ -175,6 +175,7 @@ def effective_radius_compare_figure(cmp, path: str | os.PathLike, *, C_R: float 
     ax.set_xlabel(r"$t^* = t Q_E/E_T$")
     ax.set_ylabel(r"$R_{eff}^* = R_{eff}/D_b$")
     ax.grid(True, which="major", alpha=0.3)
+    ax.set_xlim(left=1e-3)
     _no_minor_labels(ax)
     ax.legend(fontsize=7, loc="upper left")
     ax.set_title(title or f"{cmp.case}: effective cavity radius (paper fig. 7)", fontsize=10)
