@@ -305,3 +305,20 @@ def test_validate_models_and_job_arguments():
     ns.with_transient = True
     assert cc._job_args(ns)["with_transient"] is True
     assert cc.parse_cases("S1-S3,N2,S2") == ["S1", "S2", "S3", "N2"]
+
+
+def test_particle_api_takes_what_compare_passes():
+    """compare calls setup_case and run_pic_case with these keywords (cavity.md / picli.md contracts);
+    the fakes above stand in for them, so the real signatures are checked here."""
+    import inspect
+
+    from cavitypde.pic.cavity import setup_case
+    from cavitypde.picrun import run_pic_case
+
+    assert {"preset", "cells", "t_end_star"} <= set(inspect.signature(setup_case).parameters)
+    assert {"resume", "progress", "label", "case", "resume_command"} <= set(inspect.signature(run_pic_case).parameters)
+    from cavitypde.errors import CavityInputError
+
+    p = load_case("S4").params
+    with pytest.raises(CavityInputError, match="cells"):
+        cp.pic_setup(p, cells=1)  # the set-up's own one-line range error reaches the CLI unchanged
