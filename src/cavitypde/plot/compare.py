@@ -198,6 +198,7 @@ def matrix_figure(comparisons: Sequence, path: str | os.PathLike, *, title: str 
                 _line(ax, s, s.R_star, st[name], LABELS.get(name, name))
         ax.set_title(cmp.case, fontsize=9)
         ax.grid(True, which="major", alpha=0.3)
+        ax.set_xlim(left=1e-3)
         _no_minor_labels(ax)
         ax.tick_params(labelsize=7)
         ax.legend(fontsize=5, loc="upper left")
