@@ -105,9 +105,10 @@ class GasParams:
         its cell's alpha to the face alpha along the steady isentropic jump (mass flux, entropy and
         total enthalpy kept), with the matching momentum correction, so steady flow through an alpha
         jump costs only its Bernoulli pressure change; ``plain`` uses the reconstructed states as
-        they are (default: the nozzling term is then exactly P_step grad(alpha), which the parcel
-        coupling's exact momentum exchange relies on; ``steady`` adds a momentum source that the
-        coupling would have to give back to the parcels).
+        they are (default of the gas-only solver: the nozzling term is then exactly P_step grad(alpha)).
+        The coupled stepper (:class:`cavitypde.pic.coupling.CoupledStepper`) uses ``steady`` by default
+        and gives the momentum source of the jump back to the parcels, so that the exchange stays
+        exact (docs/pic_gas.md, "Edges of a parcel bed").
     drag_scheme : str
         Treatment of the drag in the gas stepper: ``balanced`` reconstructs the pressure of the
         cells with drag around the slope that balances their drag, -beta (u - u_p)/alpha for the
