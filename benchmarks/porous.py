@@ -109,14 +109,40 @@ def cases_table():
     return rows
 
 
-def bed2d_table(resolutions=(44, 88, 176), laws=("darcy", "ergun-local"), iterative=False):
-    """2-D steady bed solve (circle a = 10 mm at depth 20 mm, default bed 0.8 x 0.4 m, P = 5 P0, d_p = 400 um):
-    SciPy LU (and, with ``iterative``, PCG with FiPy's ILU preconditioner: at 2e4 cells it had not finished
-    one Ergun solve in 10 min on 2026-12-15, so it is off by default); mesh build (cached afterwards) timed
-    apart."""
+def n1_audit_time(solver_name="lu-reuse", t_stars=(0.002, 0.005, 0.01, 0.02, 0.05)):
+    """Wall and CPU time of ``porous.leakoff2d.audit`` for N1 at the times of docs/leakoff2d.md section 5
+    (resolution 32, ergun-ambient), and its rows."""
+    from cavitypde.cases import load_case
+    from cavitypde.porous.leakoff2d import audit
+
+    p = load_case("N1").params
+    t0, c0 = time.perf_counter(), time.process_time()
+    cols = audit(p, t_stars, solver=_bed2d_solver(solver_name))
+    return time.perf_counter() - t0, time.process_time() - c0, cols
+
+
+BED2D_SOLVERS = ("LU", "lu-reuse", "ilu")
+
+
+def _bed2d_solver(name):
+    from cavitypde.porous.problem import SparseSolver, fipy_lu_solver, iterative_solver
+
+    if name == "LU":
+        return fipy_lu_solver()
+    if name == "PCG+ILU":
+        return iterative_solver()
+    return SparseSolver(name)
+
+
+def bed2d_table(resolutions=(44, 88, 176), laws=("darcy", "ergun-local"), solvers=BED2D_SOLVERS):
+    """2-D steady bed solve (circle a = 10 mm at depth 20 mm, default bed 0.8 x 0.4 m, P = 5 P0, d_p = 400 um)
+    with each linear solver: ``LU`` = FiPy's SciPy LU (``problem.fipy_lu_solver``, the old default),
+    ``lu-reuse`` (the default, ``problem.SparseSolver``), ``lu`` (splu per sweep), ``ilu`` (spilu + GMRES),
+    ``PCG+ILU`` (FiPy's PCG with its ILU: at 2e4 cells it had not finished one Ergun solve in 10 min on
+    2026-12-15, so it is not in the default list).  Wall and CPU (process) time of the solve; the mesh
+    build (cached afterwards) timed apart."""
     from cavitypde.porous import bed2d, meshes
     from cavitypde.porous import exact as ex
-    from cavitypde.porous.problem import default_solver, iterative_solver
 
     med = ex.Medium(d_p=4e-4)
     g = bed2d.circle_geometry(0.01, 0.02)
@@ -129,9 +155,17 @@ def bed2d_table(resolutions=(44, 88, 176), laws=("darcy", "ergun-local"), iterat
         md = meshes.read_mesh(path)
         t_read = time.perf_counter() - t0
         for law in laws:
-            for name, mk in (("LU", default_solver), ("PCG+ILU", iterative_solver))[:2 if iterative else 1]:
-                t, s = best(lambda: bed2d.solve_steady(g, 5e5, med, law, mesh=md, solver=mk()), n=1)
-                rows.append((n, md.n_cells, law, name, t, s.sweeps, s.mdot_cavity, t_build, t_read))
+            ref = None
+            for name in solvers:
+                load = os.getloadavg()[0]
+                t0, c0 = time.perf_counter(), time.process_time()
+                s = bed2d.solve_steady(g, 5e5, med, law, mesh=md, solver=_bed2d_solver(name))
+                t, c = time.perf_counter() - t0, time.process_time() - c0
+                lin = s.extra.get("linear_solver") or {}
+                dP = 0.0 if ref is None else float(np.max(np.abs(s.P - ref.P)) / 5e5)
+                ref = ref or s
+                rows.append((n, md.n_cells, law, name, t, c, s.sweeps, lin.get("factorizations", s.sweeps),
+                             lin.get("fallbacks", 0), s.mdot_cavity, dP, load, t_build, t_read))
                 print(rows[-1], flush=True)
     return rows
 
@@ -140,12 +174,25 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--cases", action="store_true")
     ap.add_argument("--bed2d-only", action="store_true", help="only the 2-D bed table")
+    ap.add_argument("--resolutions", type=int, nargs="+", default=[44, 88, 176], help="bed resolutions")
+    ap.add_argument("--solvers", nargs="+", default=list(BED2D_SOLVERS),
+                    help="LU | lu | lu-reuse | ilu | PCG+ILU (the last is very slow)")
+    ap.add_argument("--laws", nargs="+", default=["darcy", "ergun-local"])
+    ap.add_argument("--n1-audit", action="store_true", help="only time the N1 audit (LU and lu-reuse)")
     a = ap.parse_args()
     import fipy
     import numpy
 
+    if a.n1_audit:
+        for name in ("lu-reuse", "LU"):
+            load = os.getloadavg()[0]
+            t, c, cols = n1_audit_time(name)
+            print(f"N1 audit ({name}): wall {t:.1f} s, CPU {c:.1f} s, load {load:.1f}; "
+                  f"cells {cols['n_cells'].tolist()}; model/2-D {np.round(cols['ratio_mdot_model_to_2d'], 3).tolist()}",
+                  flush=True)
+        return
     if a.bed2d_only:
-        _print_bed2d()
+        _print_bed2d(a)
         return
 
     cpu = platform.processor() or platform.machine()
@@ -168,7 +215,7 @@ def main():
     t2, t1, npts = map_time()
     print(f"`leakoff-map` default resolution ({npts} points, 2 FiPy solves each): {t2:.1f} s with 2 workers, "
           f"{t1:.1f} s with 1.")
-    _print_bed2d()
+    _print_bed2d(a)
     if a.cases:
         print("\n| case | R*(1) eq. 3.14 | R*(1) resolved | R*(1) transient | peak P* 3.14 | peak P* resolved | "
               "peak P* transient | transient run [s] | steps |\n|---|---|---|---|---|---|---|---|---|")
@@ -177,13 +224,16 @@ def main():
                   f"{r[7]:.0f} | {r[8]} |")
 
 
-def _print_bed2d():
-    print("\n2-D bed, steady (circle 10 mm at depth 20 mm, bed 0.8 x 0.4 m, P = 5 P0, d_p = 400 um; Picard to "
-          "1e-10; one run; mesh built once by gmsh and cached):\n")
-    print("| resolution | cells | law | linear solver | solve [s] | sweeps | mdot_cavity [kg/m/s] | gmsh build [s] | "
-          "read [s] |\n|---|---|---|---|---|---|---|---|---|")
-    for r in bed2d_table():
-        print(f"| {r[0]} | {r[1]} | {r[2]} | {r[3]} | {r[4]:.2f} | {r[5]} | {r[6]:.6g} | {r[7]:.2f} | {r[8]:.2f} |")
+def _print_bed2d(a):
+    print(f"\n2-D bed, steady (circle 10 mm at depth 20 mm, bed 0.8 x 0.4 m, P = 5 P0, d_p = 400 um; Picard to "
+          f"1e-10; one run; mesh built once by gmsh and cached; {platform.processor() or platform.machine()}, "
+          f"{os.cpu_count()} cores, {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}):\n")
+    print("| resolution | cells | law | linear solver | solve wall [s] | solve CPU [s] | sweeps | LU factorisations | "
+          "fallbacks | mdot_cavity [kg/m/s] | max dP/P_c vs LU | load | gmsh build [s] | read [s] |\n"
+          "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    for r in bed2d_table(tuple(a.resolutions), tuple(a.laws), tuple(a.solvers)):
+        print(f"| {r[0]} | {r[1]} | {r[2]} | {r[3]} | {r[4]:.2f} | {r[5]:.2f} | {r[6]} | {r[7]} | {r[8]} | {r[9]:.6g} | "
+              f"{r[10]:.1e} | {r[11]:.1f} | {r[12]:.2f} | {r[13]:.2f} |")
 
 
 if __name__ == "__main__":

@@ -203,7 +203,8 @@ def _solution(pb, md, geom, P_c, med, law, rep, t=float("inf"), status=None, mes
                        law=law, P_c=P_c, medium=med, mesh=md, geometry=geom, P=P, velocity=vel, face_flux=F,
                        mdot_cavity=float(-np.sum(F[cav])), mdot_surface=float(np.sum(F[surf])),
                        mdot_walls=float(np.sum(F[walls])), theta=th[order], u_l=u_l[order],
-                       face_length=A[cav][order], sweeps=rep.sweeps, change=rep.change, t=t)
+                       face_length=A[cav][order], sweeps=rep.sweeps, change=rep.change, t=t,
+                       extra={"linear_solver": rep.linear} if rep.linear is not None else {})
 
 
 def mesh_for(geom, resolution: int = 64, grading: float = 0.5):

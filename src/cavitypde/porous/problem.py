@@ -44,7 +44,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cavitypde.checks import choice, fail
+from cavitypde.checks import choice, fail, integer, require
 from cavitypde.model.kernels import forchheimer_root
 from cavitypde.result import SolverResult
 
@@ -76,11 +76,13 @@ def import_fipy():
     return fipy
 
 
-def default_solver():
-    """SciPy sparse LU, the explicit default backend (never chosen from sys.argv or the environment).
+def fipy_lu_solver():
+    """FiPy's SciPy LU (``fipy.solvers.scipy.LinearLUSolver``), the default before 2026-12-15, kept as the reference path.
 
     FiPy's default linear tolerance (1e-5 of the initial residual) would stop the Picard loop early
-    with a zero change; the LU solve is asked for a residual of 1e-14 of the right-hand side.
+    with a zero change; the LU solve is asked for a residual of 1e-14 of the right-hand side.  Each solve
+    factorises with FiPy's SuperLU settings (``diag_pivot_thresh`` = the largest diagonal, ``relax=1``,
+    ``panel_size=10``), about twice as slow as SciPy's defaults on the 2-D bed matrices.
     """
     import_fipy()
     from fipy.solvers.scipy import LinearLUSolver
@@ -88,8 +90,21 @@ def default_solver():
     return LinearLUSolver(tolerance=1e-14, criterion="RHS", iterations=10)
 
 
+def default_solver():
+    """The default linear solver: :class:`SparseSolver` ``"lu-reuse"`` (our solve of the matrix FiPy builds).
+
+    It gives the same Picard iterates as :func:`fipy_lu_solver` to the linear tolerance (tested for the
+    three laws on a 5e3-cell bed) and is 2-3x faster on the 2-D bed (``benchmarks/RESULTS.md``).
+    """
+    return SparseSolver("lu-reuse")
+
+
 def iterative_solver(tolerance: float = 1e-12, iterations: int = 2000):
-    """Preconditioned iterative alternative to :func:`default_solver`: SciPy PCG with ILU (symmetric problem)."""
+    """FiPy's preconditioned iterative solver: SciPy PCG with FiPy's ILU preconditioner (symmetric problem).
+
+    Kept for comparison only: it did not finish a 2e4-cell Ergun bed solve in 10 min (2026-12-15);
+    :class:`SparseSolver` ``"ilu"`` is the iterative solver that works.
+    """
     import_fipy()
     from fipy.solvers.scipy import LinearPCGSolver
 
@@ -100,6 +115,159 @@ def iterative_solver(tolerance: float = 1e-12, iterations: int = 2000):
     except ImportError:  # pragma: no cover - older FiPy
         pre = None
     return LinearPCGSolver(tolerance=tolerance, criterion="RHS", iterations=iterations, precon=pre)
+
+
+#: Forcing term of the inexact Picard sweeps with a :class:`SparseSolver`: the linear system of a sweep is
+#: solved to FORCING times the solution change of the previous sweep (relative).
+FORCING = 1e-2
+
+#: Methods of :class:`SparseSolver`.
+SPARSE_METHODS = ("lu", "lu-reuse", "ilu")
+
+
+class SparseSolver:
+    r"""Our own solve, with ``scipy.sparse.linalg``, of the linear system FiPy assembles.
+
+    :class:`GasFlowProblem` asks FiPy for the matrix and right-hand side of each sweep through FiPy's public
+    term API (``eq.cacheMatrix()``, ``eq.cacheRHSvector()``, ``eq.justResidualVector(var, solver=...)`` with
+    FiPy's ``DummySolver``, then ``eq.matrix`` / ``eq.RHSvector``) and hands them to :meth:`solve`.
+
+    Methods
+    -------
+    ``"lu"``
+        ``splu`` with SciPy's defaults (COLAMD column ordering, partial pivoting) for every system.
+    ``"lu-reuse"``
+        The factorisation of an earlier sweep's matrix preconditions the next systems (the Picard matrix
+        changes little between sweeps): iterative refinement ``x <- x + LU^{-1} (b - L x)`` (preconditioned
+        Richardson).  The iteration stops when the estimated error ``|dx|_inf q/(1-q)`` (q the observed
+        contraction of successive corrections) is below ``tolerance |x|_inf``; if q > ``max_contraction``
+        or the iteration count exceeds ``iterations``, the matrix is factorised anew and solved directly
+        (counted in ``stats["refactorizations"]``: the normal way to follow a matrix that changed).
+    ``"ilu"``
+        ``spilu`` (``drop_tol``, ``fill_factor``) of each matrix as preconditioner of ``gmres`` with the
+        initial guess x0, to a residual ``tolerance |b|`` (loosened solves: FORCING times the residual of
+        x0, never looser than that, so each solve improves x0); when GMRES does not converge the system is
+        solved by ``splu`` instead and counted in ``stats["fallbacks"]`` (reported by the Picard message,
+        never silently).
+
+    Every direct solve is followed by iterative refinement to a relative correction below ``tolerance``.
+    ``stats`` counts ``solves``, ``factorizations``, ``refactorizations``, ``inner_iterations`` and
+    ``fallbacks``; :meth:`note` formats them for a result message.
+    """
+
+    def __init__(self, method: str = "lu-reuse", *, tolerance: float = 1e-13, iterations: int = 12,
+                 max_contraction: float = 0.25, drop_tol: float = 1e-4, fill_factor: float = 10.0):
+        choice("method", method, SPARSE_METHODS, what="is unknown")
+        require(isinstance(tolerance, float) and 0 < tolerance < 1e-6, "tolerance", "0 < tolerance < 1e-6", tolerance)
+        integer("iterations", iterations, 1, accepted="an integer >= 1")
+        require(0 < max_contraction < 1, "max_contraction", "0 < max_contraction < 1", max_contraction)
+        self.method, self.tolerance, self.iterations = method, tolerance, iterations
+        self.max_contraction, self.drop_tol, self.fill_factor = max_contraction, drop_tol, fill_factor
+        self._lu = None
+        self.stats = {}
+        self.reset_stats()
+
+    def reset_stats(self) -> None:
+        self.stats = {"solves": 0, "factorizations": 0, "refactorizations": 0, "inner_iterations": 0, "fallbacks": 0}
+
+    def note(self) -> str:
+        s = self.stats
+        out = f"{self.method}: {s['solves']} solves, {s['factorizations']} LU factorisations"
+        if self.method == "lu-reuse":
+            out += f" ({s['refactorizations']} after a slow reuse), {s['inner_iterations']} reuse iterations"
+        if self.method == "ilu":
+            out += f", {s['inner_iterations']} GMRES iterations, {s['fallbacks']} fallbacks to LU"
+        return out
+
+    def _factor(self, L):
+        from scipy.sparse.linalg import splu
+
+        self.stats["factorizations"] += 1
+        self._lu = splu(L.tocsc())
+        return self._lu
+
+    def _refine(self, L, b, x, solve, max_steps, first_ok, target=None):
+        """x <- x + solve(b - L x) until the estimated error |dx| q/(1-q) < tolerance |x|_inf.
+
+        q = |dx_k|/|dx_(k-1)| is the observed contraction; the first correction is accepted alone when
+        below ``first_ok`` tolerance |x| (1 after a direct solve, 1e-3 for a reused factorisation).
+        Returns ``(x, converged, steps)``; not converged when q > max_contraction or after ``max_steps``.
+        """
+        target = self.tolerance if target is None else target
+        d_prev = None
+        for k in range(1, max_steps + 1):
+            dx = solve(b - L @ x)
+            x = x + dx
+            d = float(np.max(np.abs(dx)))
+            ref = target * float(np.max(np.abs(x)))
+            if not np.isfinite(d):
+                return x, False, k
+            if d_prev is None:
+                if d <= first_ok * ref:
+                    return x, True, k
+            else:
+                q = d / d_prev if d_prev > 0 else 0.0
+                if q < 1 and d * q / (1 - q) <= ref:
+                    return x, True, k
+                if q > self.max_contraction:
+                    return x, False, k
+            d_prev = d
+        return x, False, max_steps
+
+    def _direct(self, L, b, x0):
+        lu = self._factor(L)
+        x, ok, _ = self._refine(L, b, lu.solve(b), lu.solve, 5, 1.0)
+        return x
+
+    def solve(self, L, b, x0=None, rtol: float | None = None) -> np.ndarray:
+        """Solve ``L x = b`` (``L`` a SciPy sparse matrix, ``b`` an array; ``x0`` the current iterate).
+
+        ``rtol`` (>= ``tolerance``) loosens the accuracy asked of the iterative methods for this solve
+        (the Picard loop's forcing term); a direct solve is always refined to ``tolerance``.
+        """
+        self.stats["solves"] += 1
+        self._target = self.tolerance if rtol is None else max(self.tolerance, float(rtol))
+        b = np.asarray(b, float)
+        x0 = np.zeros_like(b) if x0 is None else np.asarray(x0, float)
+        # x0 already solves the system (FiPy's LU criterion: residual <= 1e-14 |b|): keep it exactly, so an
+        # exact state (e.g. a uniform P0 field) is not perturbed by rounding
+        if float(np.linalg.norm(b - L @ x0)) <= 1e-14 * float(np.linalg.norm(b)):
+            return x0.copy()
+        if self.method == "lu" or (self.method == "lu-reuse" and (self._lu is None or self._lu.shape != L.shape)):
+            return self._direct(L, b, x0)
+        if self.method == "lu-reuse":
+            x, ok, k = self._refine(L, b, x0.copy(), self._lu.solve, self.iterations, 1e-3, self._target)
+            self.stats["inner_iterations"] += k
+            if ok:
+                return x
+            self.stats["refactorizations"] += 1
+            return self._direct(L, b, x)
+        from scipy.sparse.linalg import LinearOperator, gmres, spilu
+
+        A = L.tocsc()
+        try:
+            ilu = spilu(A, drop_tol=self.drop_tol, fill_factor=self.fill_factor)
+        except RuntimeError:  # singular factor
+            self.stats["fallbacks"] += 1
+            return self._direct(L, b, x0)
+        M = LinearOperator(L.shape, ilu.solve, dtype=float)
+        count = [0]
+
+        def cb(_):
+            count[0] += 1
+
+        # residual target: tolerance |b|; a loosened solve (rtol > tolerance) only to FORCING |b - L x0| (an
+        # inexact-Newton forcing on the current residual, so it always improves on x0)
+        atol = self.tolerance * float(np.linalg.norm(b))
+        if self._target > self.tolerance:
+            atol = max(atol, FORCING * float(np.linalg.norm(b - A @ x0)))
+        x, info = gmres(A, b, x0=x0, M=M, rtol=0.0, atol=atol, restart=50, maxiter=self.iterations,
+                        callback=cb, callback_type="pr_norm")
+        self.stats["inner_iterations"] += count[0]
+        if info != 0 or not np.all(np.isfinite(x)):
+            self.stats["fallbacks"] += 1
+            return self._direct(L, b, x0)
+        return x
 
 
 # ----------------------------------------------------------------------------- pure kernels
@@ -212,6 +380,9 @@ class PicardReport(SolverResult):
         Last relative solution change max|P_new - P_old|/scale [-].
     gamma : ndarray
         Face coefficient Gamma of the last linear solve [kg m^-1 Pa^-1 s^-1 ... per mesh metric].
+    linear : dict or None
+        Counters of a :class:`SparseSolver` over this solve (``solves``, ``factorizations``,
+        ``refactorizations``, ``inner_iterations``, ``fallbacks``); None for a FiPy solver.
     """
 
     status: int
@@ -219,6 +390,7 @@ class PicardReport(SolverResult):
     sweeps: int
     change: float
     gamma: np.ndarray | None = None
+    linear: dict | None = None
 
 
 class GasFlowProblem:
@@ -271,6 +443,20 @@ class GasFlowProblem:
             diff = diff + self.correction.divergence
         self.eq = (fipy.TransientTerm(coeff=med.alpha_g / med.RgT) == diff) if transient else (diff == 0.0)
         self.solver = solver if solver is not None else default_solver()
+        if isinstance(self.solver, SparseSolver):  # our solve of FiPy's matrix: FiPy only assembles
+            from fipy.solvers import DummySolver
+
+            # FiPy assembles the implicit part (the same equation without the explicit correction term,
+            # which would only add a zero matrix); the correction enters the right-hand side as FiPy's
+            # divergence of the face field times the cell volumes, with the sign of its side
+            plain = fipy.DiffusionTerm(coeff=self.gamma)
+            self._eq_implicit = (fipy.TransientTerm(coeff=med.alpha_g / med.RgT) == plain) if transient else (plain == 0.0)
+            self._eq_implicit.cacheMatrix()
+            self._eq_implicit.cacheRHSvector()
+            self._assembler = DummySolver()
+            if self.corrected:
+                self._source = self.correction.divergence
+                self._source_factor = (1.0 if transient else -1.0) * np.asarray(mesh.cellVolumes, float)
         self.grad_scale = 1.0 if grad_scale is None else np.asarray(grad_scale, float)
         self.coeff_scale = 1.0 if coeff_scale is None else np.asarray(coeff_scale, float)
         self.last_gamma = None
@@ -369,30 +555,55 @@ class GasFlowProblem:
     # -- solves ---------------------------------------------------------------------------------
     def picard(self, tol: float, max_sweeps: int, dt: float | None = None, depth: int = 3, x0=None) -> PicardReport:
         """Picard sweeps (coefficient from the iterate, then one linear solve) to a solution change < tol."""
+        own = isinstance(self.solver, SparseSolver)
+        stats0 = dict(self.solver.stats) if own else None
+        scale = self.scale()
+        last = [float("inf")]  # the solution change of the previous sweep (relative to scale)
+
         def sweep(x):
             self.var.setValue(x)
             g = self.face_state()[3]
             self.gamma.setValue(g)
             if self.corrected:
                 self.correction.setValue(self._correction_coefficient(g) * self.normals)
-            if dt is None:
+            if own:  # FiPy assembles L x = b (public term API), SciPy solves it
+                eq = self._eq_implicit
+                eq.justResidualVector(var=self.var, solver=self._assembler, dt=dt)
+                L = eq.matrix.asformat("csr")
+                b = np.asarray(eq.RHSvector, float)
+                if self.corrected:
+                    b = b + self._source_factor * np.asarray(self._source.value, float)
+                # inexact sweeps: each linear system only to FORCING x the last change (never looser
+                # than 1e-3 nor tighter than the solver's tolerance); the fixed point is unchanged
+                rtol = min(1e-3, FORCING * last[0] * scale / max(float(np.max(np.abs(x))), 1e-300))
+                self.var.setValue(self.solver.solve(L, b, x0=x, rtol=rtol))
+            elif dt is None:
                 self.eq.solve(var=self.var, solver=self.solver)
             else:
                 self.eq.solve(var=self.var, dt=dt, solver=self.solver)
-            return np.asarray(self.var.value, float).copy(), g
+            new = np.asarray(self.var.value, float).copy()
+            last[0] = float(np.max(np.abs(new - x))) / scale
+            return new, g
 
         start = np.asarray(self.var.value if x0 is None else x0, float).copy()
-        sweeps, change, g = picard_iterate(start, sweep, tol, max_sweeps, self.scale(), depth,
+        sweeps, change, g = picard_iterate(start, sweep, tol, max_sweeps, scale, depth,
                                            setter=self.var.setValue)
         self.last_gamma = g
+        lin, note = None, ""
+        if own:
+            lin = {k: v - stats0[k] for k, v in self.solver.stats.items()}
+            if lin["fallbacks"]:
+                note = f"; {lin['fallbacks']} of {lin['solves']} {self.solver.method} solves fell back to LU"
         if sweeps == 0:
-            return PicardReport(-1, f"{self.law}: non-finite pressure in a Picard sweep", 0, change, g)
+            return PicardReport(-1, f"{self.law}: non-finite pressure in a Picard sweep{note}", 0, change, g, lin)
         if sweeps < 0:
             return PicardReport(-1, f"{self.law}: Picard sweeps did not reach tol = {tol:g} in {max_sweeps} sweeps "
-                                    f"(change {change:.3g})", -sweeps, change, g)
+                                    f"(change {change:.3g}){note}", -sweeps, change, g, lin)
         if np.any(np.asarray(self.var.value) <= 0):
-            return PicardReport(-1, f"{self.law}: non-positive pressure after {sweeps} sweeps", sweeps, change, g)
-        return PicardReport(0, f"{self.law}: converged in {sweeps} sweeps (change {change:.3g})", sweeps, change, g)
+            return PicardReport(-1, f"{self.law}: non-positive pressure after {sweeps} sweeps{note}", sweeps, change, g,
+                                lin)
+        return PicardReport(0, f"{self.law}: converged in {sweeps} sweeps (change {change:.3g}){note}", sweeps, change,
+                            g, lin)
 
     def update_old(self) -> None:
         """Accept the current state as the old one of the next implicit step."""

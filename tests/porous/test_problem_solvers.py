@@ -1,0 +1,101 @@
+"""The linear solvers of the Picard sweeps (issue 12, performance): our solve of the matrix FiPy builds
+(:class:`cavitypde.porous.problem.SparseSolver`: ``lu``, ``lu-reuse``, ``ilu``) against FiPy's own SciPy LU
+(:func:`cavitypde.porous.problem.fipy_lu_solver`, the reference path).
+
+The fixed point of the Picard sweeps does not depend on the linear solver; every solver solves each
+linear system to a relative accuracy of 1e-13, far below the Picard tolerance.  So on one 5e3-cell bed
+(resolution 44: 4988 cells) the converged pressures of every path must agree with FiPy's LU to the
+Picard tolerance (1e-10 of the scale max(P_c, P0)), for the three momentum laws, with the same mass
+rate through the cavity (to 1e-8 relative: the tolerance times the condition of the flux sum).
+"""
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+from cavitypde.errors import CavityInputError
+from cavitypde.porous import bed2d, meshes
+from cavitypde.porous import exact as ex
+from cavitypde.porous.problem import LAWS, SparseSolver, default_solver, fipy_lu_solver
+
+TOL = 1e-10
+PC = 5e5
+
+
+@pytest.fixture(scope="module")
+def bed():
+    g = bed2d.circle_geometry(0.01, 0.02)
+    md = meshes.read_mesh(meshes.bed_mesh_file(g, 44))
+    assert 4000 < md.n_cells < 6000
+    return g, md
+
+
+@pytest.mark.parametrize("law", LAWS)
+def test_new_paths_agree_with_fipy_lu(bed, law):
+    g, md = bed
+    med = ex.Medium(d_p=4e-4)
+    ref = bed2d.solve_steady(g, PC, med, law, mesh=md, tol=TOL, solver=fipy_lu_solver())
+    assert ref.success and "linear_solver" not in ref.extra
+    for method in ("lu", "lu-reuse", "ilu"):
+        s = bed2d.solve_steady(g, PC, med, law, mesh=md, tol=TOL, solver=SparseSolver(method))
+        assert s.success, (method, s.message)
+        assert np.max(np.abs(s.P - ref.P)) / PC < TOL, method
+        assert abs(s.mdot_cavity / ref.mdot_cavity - 1) < 1e-8, method
+        assert abs(s.mdot_surface / s.mdot_cavity - 1) < 1e-6, method
+        lin = s.extra["linear_solver"]
+        assert lin["solves"] == s.sweeps and lin["fallbacks"] == 0, (method, lin)
+        if method == "lu-reuse":  # the point of the reuse: fewer factorisations than sweeps
+            assert lin["factorizations"] < s.sweeps / 2, lin
+
+
+def test_default_solver_is_the_reuse_path():
+    s = default_solver()
+    assert isinstance(s, SparseSolver) and s.method == "lu-reuse"
+
+
+def _laplacian(n, shift=0.0):
+    main = np.full(n, 2.0 + shift)
+    return sp.diags([-np.ones(n - 1), main, -np.ones(n - 1)], [-1, 0, 1], format="csr")
+
+
+def test_reuse_follows_a_changing_matrix_and_counts():
+    """A reused factorisation of a nearby matrix converges by refinement; a far matrix is refactorised
+    (counted), and every answer is the exact solution to the linear tolerance."""
+    n = 200
+    rng = np.random.default_rng(1)
+    b = rng.random(n)
+    s = SparseSolver("lu-reuse")
+    A0 = _laplacian(n, 0.1)
+    x0 = s.solve(A0, b)
+    assert s.stats["factorizations"] == 1
+    A1 = _laplacian(n, 0.101)  # 1% change of the diagonal shift: reuse converges
+    x1 = s.solve(A1, b, x0=x0)
+    assert s.stats["factorizations"] == 1 and s.stats["inner_iterations"] >= 2
+    assert np.max(np.abs(A1 @ x1 - b)) < 1e-10 * np.max(np.abs(b)) * 1e3
+    assert np.max(np.abs(x1 - sp.linalg.spsolve(A1.tocsc(), b))) < 1e-11 * np.max(np.abs(x1))
+    A2 = _laplacian(n, 10.0)  # far away: contraction too slow, refactorised
+    x2 = s.solve(A2, b, x0=x1)
+    assert s.stats["refactorizations"] == 1 and s.stats["factorizations"] == 2
+    assert np.max(np.abs(x2 - sp.linalg.spsolve(A2.tocsc(), b))) < 1e-11 * np.max(np.abs(x2))
+    assert "2 LU factorisations" in s.note() and "1 after a slow reuse" in s.note()
+
+
+def test_ilu_falls_back_to_lu_counted():
+    """GMRES with a too small iteration budget does not converge: the LU answer, counted as a fallback."""
+    n = 400
+    A = _laplacian(n, 1e-4)
+    b = np.ones(n)
+    s = SparseSolver("ilu", iterations=1, drop_tol=0.5, fill_factor=1.0)
+    x = s.solve(A, b)
+    assert s.stats["fallbacks"] == 1
+    assert np.max(np.abs(x - sp.linalg.spsolve(A.tocsc(), b))) < 1e-11 * np.max(np.abs(x))
+    assert "1 fallbacks to LU" in s.note()
+
+
+@pytest.mark.parametrize("kw, match", [(dict(method="cg"), "method"), (dict(tolerance=1e-3), "tolerance"),
+                                       (dict(iterations=0), "iterations"), (dict(max_contraction=1.5),
+                                                                            "max_contraction")])
+def test_bad_solver_options(kw, match):
+    with pytest.raises(CavityInputError, match=match) as e:
+        SparseSolver(**kw)
+    assert "\n" not in str(e.value)
