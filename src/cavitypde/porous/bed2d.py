@@ -245,8 +245,10 @@ def solve_steady(geom, P_c: float, med: Medium, law: str = "ergun-local", *, res
         Growth of the mesh size with the distance to the cavity (:mod:`cavitypde.porous.meshes`).
     tol, max_sweeps : float, int
         Picard criterion on max|P_new - P_old|/max(P_c, P0), and the sweep budget.
-    solver : fipy solver, optional
-        Linear solver (default SciPy LU).
+    solver : fipy solver or SparseSolver, optional
+        Linear solver (default :func:`cavitypde.porous.problem.default_solver`); with a
+        :class:`~cavitypde.porous.problem.SparseSolver` the result's ``extra["linear_solver"]`` holds its
+        counters over this solve (factorisations, fallbacks...).
     far_field : callable (x, y) -> P [Pa], optional
         Dirichlet values on the walls instead of no flux (verification against an exact solution).
     mesh : MeshData, optional

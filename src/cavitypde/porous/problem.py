@@ -21,7 +21,8 @@ FiPy's face operators -- ``P.arithmeticFaceValue`` (the Dirichlet value on a con
 ``P.faceGrad`` (two-point normal difference, which on a constrained face uses the half-cell to the face
 value; on unstructured meshes a tangential part from the averaged cell gradients, used only in |grad P|)
 -- sets the coefficient in place and solves the linear problem with the solver passed as ``solver=``
-(default SciPy LU).  The sweeps are Anderson-accelerated (:func:`picard_iterate`; the fixed point is
+(default :class:`SparseSolver` ``"lu-reuse"``: FiPy assembles the matrix through its public term API and
+SciPy solves it, one LU factorisation reused over the sweeps; FiPy's own LU is :func:`fipy_lu_solver`).  The sweeps are Anderson-accelerated (:func:`picard_iterate`; the fixed point is
 Picard's) and stop when the *solution* change max|P_new - P_old|/scale < tol.  Transients: implicit
 Euler, Picard sweeps inside each step.
 
@@ -151,8 +152,9 @@ class SparseSolver:
         never silently).
 
     Every direct solve is followed by iterative refinement to a relative correction below ``tolerance``.
-    ``stats`` counts ``solves``, ``factorizations``, ``refactorizations``, ``inner_iterations`` and
-    ``fallbacks``; :meth:`note` formats them for a result message.
+    ``stats`` counts ``solves``, ``factorizations``, ``refactorizations``, ``inner_iterations``,
+    ``fallbacks`` and ``inaccurate`` (direct solves whose refinement did not reach ``tolerance``, an
+    ill-conditioned matrix); :meth:`note` formats them for a result message.
     """
 
     def __init__(self, method: str = "lu-reuse", *, tolerance: float = 1e-13, iterations: int = 12,
@@ -168,7 +170,8 @@ class SparseSolver:
         self.reset_stats()
 
     def reset_stats(self) -> None:
-        self.stats = {"solves": 0, "factorizations": 0, "refactorizations": 0, "inner_iterations": 0, "fallbacks": 0}
+        self.stats = {"solves": 0, "factorizations": 0, "refactorizations": 0, "inner_iterations": 0, "fallbacks": 0,
+                      "inaccurate": 0}
 
     def note(self) -> str:
         s = self.stats
@@ -177,6 +180,8 @@ class SparseSolver:
             out += f" ({s['refactorizations']} after a slow reuse), {s['inner_iterations']} reuse iterations"
         if self.method == "ilu":
             out += f", {s['inner_iterations']} GMRES iterations, {s['fallbacks']} fallbacks to LU"
+        if s["inaccurate"]:
+            out += f", {s['inaccurate']} LU solves not refined to {self.tolerance:g}"
         return out
 
     def _factor(self, L):
@@ -214,9 +219,12 @@ class SparseSolver:
             d_prev = d
         return x, False, max_steps
 
-    def _direct(self, L, b, x0):
+    def _direct(self, L, b):
+        """splu of L, then iterative refinement (5 steps at most; an unrefined answer is counted)."""
         lu = self._factor(L)
         x, ok, _ = self._refine(L, b, lu.solve(b), lu.solve, 5, 1.0)
+        if not ok:
+            self.stats["inaccurate"] += 1
         return x
 
     def solve(self, L, b, x0=None, rtol: float | None = None) -> np.ndarray:
@@ -234,14 +242,14 @@ class SparseSolver:
         if float(np.linalg.norm(b - L @ x0)) <= 1e-14 * float(np.linalg.norm(b)):
             return x0.copy()
         if self.method == "lu" or (self.method == "lu-reuse" and (self._lu is None or self._lu.shape != L.shape)):
-            return self._direct(L, b, x0)
+            return self._direct(L, b)
         if self.method == "lu-reuse":
             x, ok, k = self._refine(L, b, x0.copy(), self._lu.solve, self.iterations, 1e-3, self._target)
             self.stats["inner_iterations"] += k
             if ok:
                 return x
             self.stats["refactorizations"] += 1
-            return self._direct(L, b, x)
+            return self._direct(L, b)
         from scipy.sparse.linalg import LinearOperator, gmres, spilu
 
         A = L.tocsc()
@@ -249,7 +257,7 @@ class SparseSolver:
             ilu = spilu(A, drop_tol=self.drop_tol, fill_factor=self.fill_factor)
         except RuntimeError:  # singular factor
             self.stats["fallbacks"] += 1
-            return self._direct(L, b, x0)
+            return self._direct(L, b)
         M = LinearOperator(L.shape, ilu.solve, dtype=float)
         count = [0]
 
@@ -266,7 +274,7 @@ class SparseSolver:
         self.stats["inner_iterations"] += count[0]
         if info != 0 or not np.all(np.isfinite(x)):
             self.stats["fallbacks"] += 1
-            return self._direct(L, b, x0)
+            return self._direct(L, b)
         return x
 
 
@@ -382,7 +390,7 @@ class PicardReport(SolverResult):
         Face coefficient Gamma of the last linear solve [kg m^-1 Pa^-1 s^-1 ... per mesh metric].
     linear : dict or None
         Counters of a :class:`SparseSolver` over this solve (``solves``, ``factorizations``,
-        ``refactorizations``, ``inner_iterations``, ``fallbacks``); None for a FiPy solver.
+        ``refactorizations``, ``inner_iterations``, ``fallbacks``, ``inaccurate``); None for a FiPy solver.
     """
 
     status: int
@@ -594,6 +602,8 @@ class GasFlowProblem:
             lin = {k: v - stats0[k] for k, v in self.solver.stats.items()}
             if lin["fallbacks"]:
                 note = f"; {lin['fallbacks']} of {lin['solves']} {self.solver.method} solves fell back to LU"
+            if lin["inaccurate"]:
+                note += f"; {lin['inaccurate']} LU solves not refined to {self.solver.tolerance:g}"
         if sweeps == 0:
             return PicardReport(-1, f"{self.law}: non-finite pressure in a Picard sweep{note}", 0, change, g, lin)
         if sweeps < 0:
