@@ -295,6 +295,114 @@ def forchheimer_conductance(G, rho_F, mu, K, c_F):
     return k
 
 
+
+# ----------------------------------------------------------------------------- Newton (2-D steady)
+
+
+def forchheimer_conductance_derivatives(G, rho_F, mu, K, c_F):
+    """k [m^2 Pa^-1 s^-1] and its derivatives dk/dG, dk/drho_F of :func:`forchheimer_conductance`.
+
+    Implicit differentiation of G = (mu/K) u + c_F rho_F u^2 with u = k G:
+    du/dG = 1/D, du/drho_F = -c_F u^2/D, D = mu/K + 2 c_F rho_F u; dk/dG = (du/dG - k)/G (0 at G = 0),
+    dk/drho_F = (du/drho_F)/G.
+    """
+    G = np.abs(np.asarray(G, dtype=float))
+    rho_F = np.broadcast_to(np.asarray(rho_F, dtype=float), G.shape)
+    k = forchheimer_conductance(G, rho_F, mu, K, c_F)
+    u = k * G
+    D = mu / K + 2.0 * c_F * rho_F * u
+    pos = G > 0
+    Gs = np.where(pos, G, 1.0)
+    dk_dG = np.where(pos, (1.0 / D - k) / Gs, 0.0)
+    dk_drho = np.where(pos, -c_F * u * u / D / Gs, -c_F * k * k * 0.0)
+    return k, dk_dG, dk_drho
+
+
+class FaceOperators:
+    r"""FiPy's face operators of a 2-D mesh as sparse matrices (affine in the cell values), for Newton.
+
+    Built from the public mesh geometry (cell and face centres, face normals and areas, cell volumes,
+    ``faceCellIDs``, ``cellFaceIDs``) with FiPy's definitions: the arithmetic face value
+    ``P_A + alpha (P_B - P_A)`` (alpha = |x_f - x_A|/d_AB), the Gauss cell gradient from those face values,
+    the face gradient ``n (P_B - P_A)/d + t (t.(g_A + g_B)/2)`` (d = |x_B - x_A|, or |x_f - x_A| on a
+    boundary face whose "B" value is the face value) and FiPy's least-squares cell gradient (interior
+    neighbours only).  :meth:`GasFlowProblem.newton` checks them against FiPy's own values of the
+    current iterate before using them (a mismatch means Picard, with a note).
+    Each operator is a pair ``(M, m)``: value = M @ P + m, m from the constrained face values.
+    """
+
+    def __init__(self, mesh, constrained, face_value):
+        import scipy.sparse as sp
+
+        nc, nf = mesh.numberOfCells, mesh.numberOfFaces
+        ids = np.ma.filled(mesh.faceCellIDs, -1)
+        A, B = ids[0], ids[1]
+        inner = B >= 0
+        Bx = np.where(inner, B, A)
+        xc = np.asarray(mesh.cellCenters, float)
+        xf = np.asarray(mesh.faceCenters, float)
+        n = np.asarray(mesh.faceNormals, float)
+        area = np.asarray(mesh.scaledFaceAreas, float)
+        vol = np.asarray(mesh.cellVolumes, float)
+        dvec = np.where(inner[None], xc[:, Bx] - xc[:, A], xf - xc[:, A])
+        dAP = np.sqrt(np.sum(dvec * dvec, axis=0))
+        alpha = np.where(inner, np.sqrt(np.sum((xf - xc[:, A]) ** 2, axis=0)) / dAP, 0.0)
+        f = np.arange(nf)
+        c = np.asarray(constrained, bool) & ~inner
+        fv = np.where(c, np.asarray(face_value, float), 0.0)
+        # arithmetic face value
+        rows = np.concatenate([f, f[inner]])
+        cols = np.concatenate([A, B[inner]])
+        vals = np.concatenate([np.where(inner, 1.0 - alpha, np.where(c, 0.0, 1.0)), alpha[inner]])
+        self.Af = sp.csr_matrix((vals, (rows, cols)), shape=(nf, nc))
+        self.af = fv
+        # normal difference N = (P_B* - P_A)/d
+        rows = np.concatenate([f, f[inner]])
+        cols = np.concatenate([A, B[inner]])
+        vals = np.concatenate([np.where(inner | c, -1.0, 0.0) / dAP, 1.0 / dAP[inner]])
+        self.Nf = sp.csr_matrix((vals, (rows, cols)), shape=(nf, nc))
+        self.nf = fv / dAP
+        # oriented incidence (cell i, face f): +1 if i = A, -1 if i = B
+        self.Div = sp.csr_matrix((np.concatenate([np.ones(nf), -np.ones(int(inner.sum()))]),
+                                  (np.concatenate([A, B[inner]]), np.concatenate([f, f[inner]]))), shape=(nc, nf))
+        # Gauss gradient, then the tangential face component T = t.(g_A + g_B)/2
+        t = np.array([-n[1], n[0]])
+        Avg = sp.csr_matrix((np.concatenate([0.5 * np.ones(nf), 0.5 * np.ones(nf)]),
+                             (np.concatenate([f, f]), np.concatenate([A, Bx]))), shape=(nf, nc))
+        Tm, tm = None, 0.0
+        for k in range(2):
+            Gk = sp.diags(1.0 / vol) @ self.Div @ sp.diags(area * n[k])
+            Mk = sp.diags(t[k]) @ Avg @ Gk
+            Tm = Mk @ self.Af if Tm is None else Tm + Mk @ self.Af
+            tm = tm + Mk @ self.af
+        self.Tf, self.tf = Tm.tocsr(), tm
+        # least-squares cell gradient (FiPy's definition, weights d n)
+        dn = dAP * n  # per face, outward from A
+        # the matrix sums over all faces of the cell (boundary faces with the centre-to-face distance), the
+        # right-hand side over the interior neighbours only (FiPy's masked neighbour values)
+        m00 = np.bincount(A, dn[0] ** 2, nc) + np.bincount(B[inner], dn[0, inner] ** 2, nc)
+        m11 = np.bincount(A, dn[1] ** 2, nc) + np.bincount(B[inner], dn[1, inner] ** 2, nc)
+        m01 = np.bincount(A, dn[0] * dn[1], nc) + np.bincount(B[inner], dn[0, inner] * dn[1, inner], nc)
+        det = m00 * m11 - m01 * m01
+        self._lsq_inv = (m11 / det, -m01 / det, m00 / det)
+        fi = f[inner]
+        self._lsq_diff = sp.csr_matrix((np.concatenate([-np.ones(fi.size), np.ones(fi.size)]),
+                                        (np.concatenate([fi, fi]), np.concatenate([A[inner], B[inner]]))), shape=(nf, nc))
+        # vec_i = sum over interior faces of i of d n_out (P_other - P_i) = sum_f (d n_f)(P_B - P_A) for both cells
+        inc = sp.csr_matrix((np.ones(2 * fi.size), (np.concatenate([A[inner], B[inner]]), np.concatenate([fi, fi]))),
+                            shape=(nc, nf))
+        i00, i01, i11 = self._lsq_inv
+        V0 = inc @ sp.diags(dn[0]) @ self._lsq_diff
+        V1 = inc @ sp.diags(dn[1]) @ self._lsq_diff
+        self.lsq = ((sp.diags(i00) @ V0 + sp.diags(i01) @ V1).tocsr(), (sp.diags(i01) @ V0 + sp.diags(i11) @ V1).tocsr())
+        self.A, self.B, self.Bx, self.inner = A, B, Bx, inner
+        self.area, self.t, self.n = area, t, n
+
+    def face_gradient(self, P):
+        """(N, T): normal and tangential face-gradient components [Pa/m]."""
+        return self.Nf @ P + self.nf, self.Tf @ P + self.tf
+
+
 def inertial_density(law: str, P_f, med):
     """rho_F [kg/m^3] at faces for ``law`` (0, local rho = P/(R_g T0), or rho_g0)."""
     if law == "darcy":
@@ -429,7 +537,7 @@ class GasFlowProblem:
                  grad_scale=None, coeff_scale=None):
         fipy = import_fipy()
         choice("law", law, LAWS, what="is unknown")
-        self.mesh, self.med, self.law = mesh, med, law
+        self.mesh, self.med, self.law, self.transient = mesh, med, law, transient
         n = mesh.numberOfCells
         self.var = fipy.CellVariable(mesh=mesh, value=np.broadcast_to(np.asarray(P_init, float), (n,)).copy(),
                                      hasOld=transient)
@@ -614,6 +722,148 @@ class GasFlowProblem:
                                 lin)
         return PicardReport(0, f"{self.law}: converged in {sweeps} sweeps (change {change:.3g}){note}", sweeps, change,
                             g, lin)
+
+    def _newton_setup(self):
+        """Sparse face operators of this mesh and the correction operator S (c_f = Gamma_f (S P + s)_f)."""
+        import scipy.sparse as sp
+
+        constrained = np.zeros(self.mesh.numberOfFaces, dtype=bool)
+        value = np.zeros(self.mesh.numberOfFaces)
+        for k, m in self.masks.items():
+            v = np.asarray(self.values[k].value, float)
+            constrained |= m
+            value = np.where(m, v, value)
+        ops = FaceOperators(self.mesh, constrained, value)
+        nf, nc = self.mesh.numberOfFaces, self.mesh.numberOfCells
+        if self.corrected:
+            f = np.arange(nf)
+            W = sp.csr_matrix((np.concatenate([self._wA, 1.0 - self._wA]), (np.concatenate([f, f]),
+                               np.concatenate([self._A, self._B]))), shape=(nf, nc))
+            act = self._active.astype(float)
+            EA = sp.csr_matrix((np.ones(nf), (f, self._A)), shape=(nf, nc))
+            S = (sp.diags(act * self._skew[0]) @ W @ ops.lsq[0] + sp.diags(act * self._skew[1]) @ W @ ops.lsq[1]
+                 + sp.diags(self._bfac) @ (ops.Af - EA))
+            s = self._bfac * ops.af
+        else:
+            S, s = sp.csr_matrix((nf, nc)), np.zeros(nf)
+        ops.S, ops.s = S.tocsr(), s
+        return ops
+
+    def _newton_check(self, ops) -> float:
+        """Largest relative mismatch of the operators against FiPy's values at the current iterate."""
+        P = np.asarray(self.var.value, float)
+        grad = np.asarray(self.var.faceGrad.value, float)
+        N, T = ops.face_gradient(P)
+        gm = np.sqrt(np.sum(grad * grad, axis=0))
+        ref = max(float(np.max(gm)), 1e-300)
+        err = float(np.max(np.abs(N - np.sum(grad * ops.n, axis=0)))) / ref
+        err = max(err, float(np.max(np.abs(T - np.sum(grad * ops.t, axis=0)))) / ref)
+        Pf = np.asarray(self.var.arithmeticFaceValue.value, float)
+        err = max(err, float(np.max(np.abs(ops.Af @ P + ops.af - Pf))) / float(np.max(np.abs(Pf))))
+        if self.corrected:
+            g = self.face_state()[3]
+            c = self._correction_coefficient(g)
+            cm = g * (ops.S @ P + ops.s)
+            err = max(err, float(np.max(np.abs(c - cm))) / max(float(np.max(np.abs(g * gm))), 1e-300))
+        return err
+
+    def _newton_residual(self, ops, P):
+        """Cell balance r = sum of the outward face fluxes F_f/A_f... and the face quantities of its Jacobian."""
+        med = self.med
+        Pf = ops.Af @ P + ops.af
+        N, T = ops.face_gradient(P)
+        G = np.sqrt(N * N + T * T)
+        rho_F = inertial_density(self.law, Pf, med)
+        k, k_G, k_rho = forchheimer_conductance_derivatives(G, rho_F, med.mu, med.K, med.c_F)
+        rho_f = Pf / med.RgT
+        gam = rho_f * k
+        Z = N + ops.S @ P + ops.s
+        F = -gam * Z * ops.area
+        r = ops.Div @ F
+        return r, (Pf, N, T, G, k, k_G, k_rho, rho_f, gam, Z)
+
+    def _newton_jacobian(self, ops, q):
+        import scipy.sparse as sp
+
+        Pf, N, T, G, k, k_G, k_rho, rho_f, gam, Z = q
+        med = self.med
+        drho_F = 1.0 / med.RgT if self.law == "ergun-local" else 0.0
+        g_Pf = k / med.RgT + rho_f * k_rho * drho_F
+        Gs = np.where(G > 0, G, 1.0)
+        g_G = rho_f * k_G
+        dgam = (sp.diags(g_Pf) @ ops.Af + sp.diags(g_G * N / Gs) @ ops.Nf + sp.diags(g_G * T / Gs) @ ops.Tf)
+        dF = -(sp.diags(ops.area * gam) @ (ops.Nf + ops.S) + sp.diags(ops.area * Z) @ dgam)
+        return (ops.Div @ dF).tocsr()
+
+    def newton(self, tol: float, max_steps: int, x0=None) -> PicardReport:
+        """Steady Newton iteration on the discrete balance of the face fluxes (2-D meshes, no mapped coordinate).
+
+        The residual is the divergence of the conservative face fluxes (:meth:`face_flux`: FiPy's
+        two-point normal difference, its tangential face gradient in |grad P|, the deferred correction
+        made implicit); its Jacobian is exact (:class:`FaceOperators`, checked against FiPy's face values
+        first).  A Newton step that does not reduce max|r| is replaced by a Picard sweep (counted in the
+        message); convergence is judged on the solution change, as in :meth:`picard`.  Falls back to
+        :meth:`picard` (with a note) when the operators do not match FiPy's values.
+        """
+        if self.mesh.dim != 2 or np.ndim(self.grad_scale) or np.ndim(self.coeff_scale) or self.transient:
+            rep = self.picard(tol, max_steps)
+            rep.message += "; newton needs a steady 2-D problem: Picard used"
+            return rep
+        if x0 is not None:
+            self.var.setValue(np.asarray(x0, float))
+        ops = self._newton_setup()
+        mismatch = self._newton_check(ops)
+        if not mismatch < 1e-9:
+            rep = self.picard(tol, max_steps)
+            rep.message += f"; newton operators differ from FiPy's by {mismatch:.2g}: Picard used"
+            return rep
+        own = isinstance(self.solver, SparseSolver)
+        lin = SparseSolver("lu-reuse") if not own else self.solver
+        stats0 = dict(lin.stats)
+        scale = self.scale()
+        P = np.asarray(self.var.value, float).copy()
+        r, q = self._newton_residual(ops, P)
+        rn = float(np.max(np.abs(r)))
+        picard_steps, change, steps = 0, float("inf"), 0
+        for steps in range(1, max_steps + 1):
+            J = self._newton_jacobian(ops, q)
+            dP = lin.solve(J, -r, x0=np.zeros_like(P), rtol=min(1e-3, FORCING * change))
+            Pn = P + dP
+            ok = np.all(np.isfinite(Pn)) and np.all(Pn > 0)
+            if ok:
+                rN, qN = self._newton_residual(ops, Pn)
+                rnN = float(np.max(np.abs(rN)))
+                ok = rnN < rn or float(np.max(np.abs(dP))) / scale < tol
+            if not ok:  # a Picard sweep instead
+                picard_steps += 1
+                rep = self.picard(0.5, 1, depth=0, x0=P)
+                Pn = np.asarray(self.var.value, float).copy()
+                if not np.all(np.isfinite(Pn)):
+                    break
+                rN, qN = self._newton_residual(ops, Pn)
+                rnN = float(np.max(np.abs(rN)))
+            change = float(np.max(np.abs(Pn - P))) / scale
+            P, r, q, rn = Pn, rN, qN, rnN
+            if change < tol:
+                break
+        self.var.setValue(P)
+        g = self.face_state()[3]
+        self.gamma.setValue(g)
+        self.last_gamma = g
+        stats = {kk: v - stats0[kk] for kk, v in lin.stats.items()}
+        note = f"; {picard_steps} Picard sweeps instead of a Newton step" if picard_steps else ""
+        if stats["fallbacks"]:
+            note += f"; {stats['fallbacks']} linear solves fell back to LU"
+        if not np.all(np.isfinite(P)):
+            return PicardReport(-1, f"{self.law}: non-finite pressure in a Newton step{note}", steps, change, g, stats)
+        if not change < tol:
+            return PicardReport(-1, f"{self.law}: Newton did not reach tol = {tol:g} in {max_steps} steps "
+                                    f"(change {change:.3g}){note}", steps, change, g, stats)
+        if np.any(P <= 0):
+            return PicardReport(-1, f"{self.law}: non-positive pressure after {steps} Newton steps{note}", steps,
+                                change, g, stats)
+        return PicardReport(0, f"{self.law}: Newton converged in {steps} steps (change {change:.3g}){note}", steps,
+                            change, g, stats)
 
     def update_old(self) -> None:
         """Accept the current state as the old one of the next implicit step."""
