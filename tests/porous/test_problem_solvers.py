@@ -16,7 +16,8 @@ import scipy.sparse as sp
 from cavitypde.errors import CavityInputError
 from cavitypde.porous import bed2d, meshes
 from cavitypde.porous import exact as ex
-from cavitypde.porous.problem import LAWS, SparseSolver, default_solver, fipy_lu_solver
+from cavitypde.porous.problem import (LAWS, FaceOperators, SparseSolver, default_solver, fipy_lu_solver,
+                                     forchheimer_conductance, forchheimer_conductance_derivatives)
 
 TOL = 1e-10
 PC = 5e5
@@ -99,3 +100,60 @@ def test_bad_solver_options(kw, match):
     with pytest.raises(CavityInputError, match=match) as e:
         SparseSolver(**kw)
     assert "\n" not in str(e.value)
+
+
+@pytest.mark.parametrize("law", LAWS)
+def test_newton_agrees_with_picard(bed, law):
+    """Newton (exact Jacobian of the face-flux balance) converges to Picard's fixed point to the Picard
+    tolerance, in a handful of steps (quadratic convergence: darcy and ergun 5-6 on this bed, against 11-21
+    Picard sweeps), with no Picard replacement step and no operator mismatch."""
+    g, md = bed
+    med = ex.Medium(d_p=4e-4)
+    ref = bed2d.solve_steady(g, PC, med, law, mesh=md, tol=TOL)
+    s = bed2d.solve_steady(g, PC, med, law, mesh=md, tol=TOL, method="newton")
+    assert ref.success and s.success, (ref.message, s.message)
+    assert "Newton converged" in s.message and "Picard" not in s.message, s.message
+    assert np.max(np.abs(s.P - ref.P)) / PC < TOL
+    assert abs(s.mdot_cavity / ref.mdot_cavity - 1) < 1e-8
+    assert abs(s.mdot_surface / s.mdot_cavity - 1) < 1e-6
+    assert s.sweeps <= 8 < ref.sweeps, (s.sweeps, ref.sweeps)
+
+
+def test_face_operators_match_fipy(bed):
+    """The sparse operators of the Newton Jacobian reproduce FiPy's face value, face gradient and
+    least-squares cell gradient of a non-trivial field to rounding."""
+    from cavitypde.porous.problem import import_fipy
+
+    fipy = import_fipy()
+    g, md = bed
+    mesh = md.mesh
+    cav = np.asarray(md.groups["cavity"], bool)
+    x, y = (np.asarray(c, float) for c in mesh.cellCenters)
+    v = fipy.CellVariable(mesh=mesh, value=np.sin(7 * x) * np.cos(5 * y) + x * y)
+    v.constrain(3.0, cav)
+    ops = FaceOperators(mesh, cav, np.full(mesh.numberOfFaces, 3.0))
+    P = np.asarray(v.value, float)
+    grad = np.asarray(v.faceGrad.value, float)
+    N, T = ops.face_gradient(P)
+    ref = np.max(np.abs(grad))
+    assert np.max(np.abs(N - np.sum(grad * ops.n, axis=0))) < 1e-12 * ref
+    assert np.max(np.abs(T - np.sum(grad * ops.t, axis=0))) < 1e-12 * ref
+    assert np.max(np.abs(ops.Af @ P + ops.af - np.asarray(v.arithmeticFaceValue.value))) < 1e-12 * np.max(np.abs(P))
+    lsq = np.asarray(v.leastSquaresGrad.value, float)
+    for k in range(2):
+        assert np.max(np.abs(ops.lsq[k] @ P - lsq[k])) < 1e-11 * np.max(np.abs(lsq))
+
+
+def test_conductance_derivatives_by_differences():
+    """dk/dG and dk/drho_F of the Forchheimer conductance against central differences (relative step
+    1e-6: truncation ~1e-12, rounding ~1e-10 of the derivative)."""
+    med = ex.Medium(d_p=4e-4)
+    G = np.array([1e2, 1e5, 1e7, 3e8])
+    rho = np.array([0.5, 1.2, 3.0, 6.0])
+    _, kG, kr = forchheimer_conductance_derivatives(G, rho, med.mu, med.K, med.c_F)
+    h = 1e-6
+    dG = (forchheimer_conductance(G * (1 + h), rho, med.mu, med.K, med.c_F)
+          - forchheimer_conductance(G * (1 - h), rho, med.mu, med.K, med.c_F)) / (2 * h * G)
+    dr = (forchheimer_conductance(G, rho * (1 + h), med.mu, med.K, med.c_F)
+          - forchheimer_conductance(G, rho * (1 - h), med.mu, med.K, med.c_F)) / (2 * h * rho)
+    assert np.allclose(kG, dG, rtol=1e-6, atol=0) and np.allclose(kr, dr, rtol=1e-6, atol=0)

@@ -226,7 +226,7 @@ def mesh_for(geom, resolution: int = 64, grading: float = 0.5):
 
 def solve_steady(geom, P_c: float, med: Medium, law: str = "ergun-local", *, resolution: int = 64,
                  grading: float = 0.5, tol: float = 1e-10, max_sweeps: int = 300, solver=None,
-                 far_field=None, mesh=None) -> BedSolution:
+                 far_field=None, mesh=None, method: str = "picard") -> BedSolution:
     """Steady 2-D resolved gas flow around the cavity of ``geom`` (Picard, FiPy).
 
     Parameters
@@ -253,15 +253,20 @@ def solve_steady(geom, P_c: float, med: Medium, law: str = "ergun-local", *, res
         Dirichlet values on the walls instead of no flux (verification against an exact solution).
     mesh : MeshData, optional
         A mesh already read for ``geom``.
+    method : {'picard', 'newton'}
+        ``picard`` (default): :meth:`GasFlowProblem.picard`; ``newton``: :meth:`GasFlowProblem.newton`
+        (exact Jacobian, 5-6 steps instead of 11-21 sweeps, same converged field to the tolerance;
+        ``sweeps`` then counts Newton steps and ``solver`` is not used).
 
     Returns
     -------
     BedSolution
     """
     _checks(P_c, med, law, tol, max_sweeps)
+    choice("method", method, ("picard", "newton"), what="is unknown")
     md = mesh if mesh is not None else mesh_for(geom, resolution, grading)
     pb = build_problem(md, geom, float(P_c), med, law, solver=solver, far_field=far_field)
-    rep = pb.picard(tol, max_sweeps)
+    rep = pb.newton(tol, max_sweeps) if method == "newton" else pb.picard(tol, max_sweeps)
     sol = _solution(pb, md, geom, float(P_c), med, law, rep)
     if not rep.success:
         sol.message = f"bed2d.solve_steady ({law}, {md.n_cells} cells): {rep.message}"

@@ -158,8 +158,11 @@ class SparseSolver:
     """
 
     def __init__(self, method: str = "lu-reuse", *, tolerance: float = 1e-13, iterations: int = 12,
-                 max_contraction: float = 0.25, drop_tol: float = 1e-4, fill_factor: float = 10.0):
+                 max_contraction: float = 0.25, drop_tol: float = 1e-4, fill_factor: float = 10.0,
+                 ordering: str = "colamd"):
         choice("method", method, SPARSE_METHODS, what="is unknown")
+        choice("ordering", ordering, ("colamd", "symmetric"), what="is unknown")
+        self.ordering = ordering
         require(isinstance(tolerance, float) and 0 < tolerance < 1e-6, "tolerance", "0 < tolerance < 1e-6", tolerance)
         integer("iterations", iterations, 1, accepted="an integer >= 1")
         require(0 < max_contraction < 1, "max_contraction", "0 < max_contraction < 1", max_contraction)
@@ -188,7 +191,11 @@ class SparseSolver:
         from scipy.sparse.linalg import splu
 
         self.stats["factorizations"] += 1
-        self._lu = splu(L.tocsc())
+        if self.ordering == "symmetric":  # minimum degree on A^T + A, diagonal pivots (refinement follows)
+            self._lu = splu(L.tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                            options=dict(SymmetricMode=True))
+        else:
+            self._lu = splu(L.tocsc())
         return self._lu
 
     def _refine(self, L, b, x, solve, max_steps, first_ok, target=None):
@@ -314,7 +321,7 @@ def forchheimer_conductance_derivatives(G, rho_F, mu, K, c_F):
     pos = G > 0
     Gs = np.where(pos, G, 1.0)
     dk_dG = np.where(pos, (1.0 / D - k) / Gs, 0.0)
-    dk_drho = np.where(pos, -c_F * u * u / D / Gs, -c_F * k * k * 0.0)
+    dk_drho = np.where(pos, -c_F * u * u / D / Gs, 0.0)
     return k, dk_dG, dk_drho
 
 
@@ -791,9 +798,40 @@ class GasFlowProblem:
         g_Pf = k / med.RgT + rho_f * k_rho * drho_F
         Gs = np.where(G > 0, G, 1.0)
         g_G = rho_f * k_G
-        dgam = (sp.diags(g_Pf) @ ops.Af + sp.diags(g_G * N / Gs) @ ops.Nf + sp.diags(g_G * T / Gs) @ ops.Tf)
-        dF = -(sp.diags(ops.area * gam) @ (ops.Nf + ops.S) + sp.diags(ops.area * Z) @ dgam)
-        return (ops.Div @ dF).tocsr()
+        # compact (two-point) part: normal difference, face value; wide part: tangential gradient, correction
+        compact = -(sp.diags(ops.area * gam) @ ops.Nf
+                    + sp.diags(ops.area * Z) @ (sp.diags(g_Pf) @ ops.Af + sp.diags(g_G * N / Gs) @ ops.Nf))
+        wide = -(sp.diags(ops.area * gam) @ ops.S + sp.diags(ops.area * Z * g_G * T / Gs) @ ops.Tf)
+        Jc = (ops.Div @ compact).tocsr()
+        return (Jc + ops.Div @ wide).tocsr(), Jc
+
+    def _newton_solve(self, J, Jc, rhs, rtol, lin):
+        """GMRES on J x = rhs preconditioned by the LU of the compact part Jc (reused while it works)."""
+        from scipy.sparse.linalg import LinearOperator, gmres, splu
+
+        count = [0]
+
+        def cb(_):
+            count[0] += 1
+
+        atol = rtol * float(np.linalg.norm(rhs))
+        for attempt in range(2):
+            if lin.get("lu") is None or attempt == 1:
+                lin["lu"] = splu(Jc.tocsc())
+                lin["factorizations"] += 1
+            M = LinearOperator(J.shape, lin["lu"].solve, dtype=float)
+            count[0] = 0
+            x, info = gmres(J, rhs, M=M, rtol=0.0, atol=atol, restart=60, maxiter=2, callback=cb,
+                            callback_type="pr_norm")
+            lin["inner_iterations"] += count[0]
+            if info == 0 and np.all(np.isfinite(x)):
+                if count[0] > 25:  # slow: a fresh factorisation for the next step
+                    lin["lu"] = None
+                return x
+        lin["fallbacks"] += 1
+        lu = splu(J.tocsc())
+        lin["factorizations"] += 1
+        return lu.solve(rhs)
 
     def newton(self, tol: float, max_steps: int, x0=None) -> PicardReport:
         """Steady Newton iteration on the discrete balance of the face fluxes (2-D meshes, no mapped coordinate).
@@ -817,16 +855,14 @@ class GasFlowProblem:
             rep = self.picard(tol, max_steps)
             rep.message += f"; newton operators differ from FiPy's by {mismatch:.2g}: Picard used"
             return rep
-        own = isinstance(self.solver, SparseSolver)
-        lin = SparseSolver("lu-reuse") if not own else self.solver
-        stats0 = dict(lin.stats)
+        lin = SparseSolver("lu-reuse", ordering="symmetric", max_contraction=0.5, iterations=20)
         scale = self.scale()
         P = np.asarray(self.var.value, float).copy()
         r, q = self._newton_residual(ops, P)
         rn = float(np.max(np.abs(r)))
         picard_steps, change, steps = 0, float("inf"), 0
         for steps in range(1, max_steps + 1):
-            J = self._newton_jacobian(ops, q)
+            J = self._newton_jacobian(ops, q)[0]
             dP = lin.solve(J, -r, x0=np.zeros_like(P), rtol=min(1e-3, FORCING * change))
             Pn = P + dP
             ok = np.all(np.isfinite(Pn)) and np.all(Pn > 0)
@@ -850,7 +886,7 @@ class GasFlowProblem:
         g = self.face_state()[3]
         self.gamma.setValue(g)
         self.last_gamma = g
-        stats = {kk: v - stats0[kk] for kk, v in lin.stats.items()}
+        stats = dict(lin.stats)
         note = f"; {picard_steps} Picard sweeps instead of a Newton step" if picard_steps else ""
         if stats["fallbacks"]:
             note += f"; {stats['fallbacks']} linear solves fell back to LU"
