@@ -139,7 +139,7 @@ def bed2d_table(resolutions=(44, 88, 176), laws=("darcy", "ergun-local"), solver
     with each linear solver: ``LU`` = FiPy's SciPy LU (``problem.fipy_lu_solver``, the old default),
     ``lu-reuse`` (the default, ``problem.SparseSolver``), ``lu`` (splu per sweep), ``ilu`` (spilu + GMRES),
     ``PCG+ILU`` (FiPy's PCG with its ILU: at 2e4 cells it had not finished one Ergun solve in 10 min on
-    2026-12-15, so it is not in the default list).  Wall and CPU (process) time of the solve; the mesh
+    2026-12-15, so it is not in the default list); ``newton`` = ``solve_steady(method="newton")``.  Wall and CPU (process) time of the solve; the mesh
     build (cached afterwards) timed apart."""
     from cavitypde.porous import bed2d, meshes
     from cavitypde.porous import exact as ex
@@ -159,7 +159,10 @@ def bed2d_table(resolutions=(44, 88, 176), laws=("darcy", "ergun-local"), solver
             for name in solvers:
                 load = os.getloadavg()[0]
                 t0, c0 = time.perf_counter(), time.process_time()
-                s = bed2d.solve_steady(g, 5e5, med, law, mesh=md, solver=_bed2d_solver(name))
+                if name == "newton":  # GasFlowProblem.newton (its own symmetric-ordering LU reuse)
+                    s = bed2d.solve_steady(g, 5e5, med, law, mesh=md, method="newton")
+                else:
+                    s = bed2d.solve_steady(g, 5e5, med, law, mesh=md, solver=_bed2d_solver(name))
                 t, c = time.perf_counter() - t0, time.process_time() - c0
                 lin = s.extra.get("linear_solver") or {}
                 dP = 0.0 if ref is None else float(np.max(np.abs(s.P - ref.P)) / 5e5)
@@ -176,7 +179,7 @@ def main():
     ap.add_argument("--bed2d-only", action="store_true", help="only the 2-D bed table")
     ap.add_argument("--resolutions", type=int, nargs="+", default=[44, 88, 176], help="bed resolutions")
     ap.add_argument("--solvers", nargs="+", default=list(BED2D_SOLVERS),
-                    help="LU | lu | lu-reuse | ilu | PCG+ILU (the last is very slow)")
+                    help="LU | lu | lu-reuse | ilu | PCG+ILU (the last is very slow) | newton (Newton, not a linear solver)")
     ap.add_argument("--laws", nargs="+", default=["darcy", "ergun-local"])
     ap.add_argument("--n1-audit", action="store_true", help="only time the N1 audit (LU and lu-reuse)")
     a = ap.parse_args()
