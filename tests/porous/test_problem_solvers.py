@@ -157,3 +157,17 @@ def test_conductance_derivatives_by_differences():
     dr = (forchheimer_conductance(G, rho * (1 + h), med.mu, med.K, med.c_F)
           - forchheimer_conductance(G, rho * (1 - h), med.mu, med.K, med.c_F)) / (2 * h * rho)
     assert np.allclose(kG, dG, rtol=1e-6, atol=0) and np.allclose(kr, dr, rtol=1e-6, atol=0)
+
+
+def test_newton_outside_its_scope_uses_picard_with_a_note():
+    """On a 1-D mesh Newton is not defined: the solve is Picard's, and the message says so."""
+    from cavitypde.porous.problem import GasFlowProblem, import_fipy
+
+    fipy = import_fipy()
+    med = ex.Medium(d_p=4e-4)
+    mesh = fipy.Grid1D(nx=40, dx=1e-3)
+    faces = np.asarray(mesh.faceCenters[0], float)
+    dirichlet = {"in": (faces < 1e-9, 3 * med.P0), "out": (faces > 0.04 - 1e-9, med.P0)}
+    pb = GasFlowProblem(mesh, med, "ergun-local", dirichlet, med.P0)
+    rep = pb.newton(1e-10, 100)
+    assert rep.success and "newton needs a steady 2-D problem: Picard used" in rep.message, rep.message

@@ -775,7 +775,8 @@ class GasFlowProblem:
         return err
 
     def _newton_residual(self, ops, P):
-        """Cell balance r = sum of the outward face fluxes F_f/A_f... and the face quantities of its Jacobian."""
+        """Cell balance r_i = sum of the outward face fluxes F_f of cell i [kg m^-1 s^-1], and the face
+        quantities its Jacobian needs."""
         med = self.med
         Pf = ops.Af @ P + ops.af
         N, T = ops.face_gradient(P)
@@ -790,6 +791,7 @@ class GasFlowProblem:
         return r, (Pf, N, T, G, k, k_G, k_rho, rho_f, gam, Z)
 
     def _newton_jacobian(self, ops, q):
+        """dr/dP (sparse, cells x cells) at the state ``q`` of :meth:`_newton_residual`."""
         import scipy.sparse as sp
 
         Pf, N, T, G, k, k_G, k_rho, rho_f, gam, Z = q
@@ -802,36 +804,7 @@ class GasFlowProblem:
         compact = -(sp.diags(ops.area * gam) @ ops.Nf
                     + sp.diags(ops.area * Z) @ (sp.diags(g_Pf) @ ops.Af + sp.diags(g_G * N / Gs) @ ops.Nf))
         wide = -(sp.diags(ops.area * gam) @ ops.S + sp.diags(ops.area * Z * g_G * T / Gs) @ ops.Tf)
-        Jc = (ops.Div @ compact).tocsr()
-        return (Jc + ops.Div @ wide).tocsr(), Jc
-
-    def _newton_solve(self, J, Jc, rhs, rtol, lin):
-        """GMRES on J x = rhs preconditioned by the LU of the compact part Jc (reused while it works)."""
-        from scipy.sparse.linalg import LinearOperator, gmres, splu
-
-        count = [0]
-
-        def cb(_):
-            count[0] += 1
-
-        atol = rtol * float(np.linalg.norm(rhs))
-        for attempt in range(2):
-            if lin.get("lu") is None or attempt == 1:
-                lin["lu"] = splu(Jc.tocsc())
-                lin["factorizations"] += 1
-            M = LinearOperator(J.shape, lin["lu"].solve, dtype=float)
-            count[0] = 0
-            x, info = gmres(J, rhs, M=M, rtol=0.0, atol=atol, restart=60, maxiter=2, callback=cb,
-                            callback_type="pr_norm")
-            lin["inner_iterations"] += count[0]
-            if info == 0 and np.all(np.isfinite(x)):
-                if count[0] > 25:  # slow: a fresh factorisation for the next step
-                    lin["lu"] = None
-                return x
-        lin["fallbacks"] += 1
-        lu = splu(J.tocsc())
-        lin["factorizations"] += 1
-        return lu.solve(rhs)
+        return (ops.Div @ compact + ops.Div @ wide).tocsr()
 
     def newton(self, tol: float, max_steps: int, x0=None) -> PicardReport:
         """Steady Newton iteration on the discrete balance of the face fluxes (2-D meshes, no mapped coordinate).
@@ -862,7 +835,7 @@ class GasFlowProblem:
         rn = float(np.max(np.abs(r)))
         picard_steps, change, steps = 0, float("inf"), 0
         for steps in range(1, max_steps + 1):
-            J = self._newton_jacobian(ops, q)[0]
+            J = self._newton_jacobian(ops, q)
             dP = lin.solve(J, -r, x0=np.zeros_like(P), rtol=min(1e-3, FORCING * change))
             Pn = P + dP
             ok = np.all(np.isfinite(Pn)) and np.all(Pn > 0)
