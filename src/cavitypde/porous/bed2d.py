@@ -203,7 +203,8 @@ def _solution(pb, md, geom, P_c, med, law, rep, t=float("inf"), status=None, mes
                        law=law, P_c=P_c, medium=med, mesh=md, geometry=geom, P=P, velocity=vel, face_flux=F,
                        mdot_cavity=float(-np.sum(F[cav])), mdot_surface=float(np.sum(F[surf])),
                        mdot_walls=float(np.sum(F[walls])), theta=th[order], u_l=u_l[order],
-                       face_length=A[cav][order], sweeps=rep.sweeps, change=rep.change, t=t)
+                       face_length=A[cav][order], sweeps=rep.sweeps, change=rep.change, t=t,
+                       extra={"linear_solver": rep.linear} if rep.linear is not None else {})
 
 
 def mesh_for(geom, resolution: int = 64, grading: float = 0.5):
@@ -225,7 +226,7 @@ def mesh_for(geom, resolution: int = 64, grading: float = 0.5):
 
 def solve_steady(geom, P_c: float, med: Medium, law: str = "ergun-local", *, resolution: int = 64,
                  grading: float = 0.5, tol: float = 1e-10, max_sweeps: int = 300, solver=None,
-                 far_field=None, mesh=None) -> BedSolution:
+                 far_field=None, mesh=None, method: str = "picard") -> BedSolution:
     """Steady 2-D resolved gas flow around the cavity of ``geom`` (Picard, FiPy).
 
     Parameters
@@ -244,21 +245,28 @@ def solve_steady(geom, P_c: float, med: Medium, law: str = "ergun-local", *, res
         Growth of the mesh size with the distance to the cavity (:mod:`cavitypde.porous.meshes`).
     tol, max_sweeps : float, int
         Picard criterion on max|P_new - P_old|/max(P_c, P0), and the sweep budget.
-    solver : fipy solver, optional
-        Linear solver (default SciPy LU).
+    solver : fipy solver or SparseSolver, optional
+        Linear solver (default :func:`cavitypde.porous.problem.default_solver`); with a
+        :class:`~cavitypde.porous.problem.SparseSolver` the result's ``extra["linear_solver"]`` holds its
+        counters over this solve (factorisations, fallbacks...).
     far_field : callable (x, y) -> P [Pa], optional
         Dirichlet values on the walls instead of no flux (verification against an exact solution).
     mesh : MeshData, optional
         A mesh already read for ``geom``.
+    method : {'picard', 'newton'}
+        ``picard`` (default): :meth:`GasFlowProblem.picard`; ``newton``: :meth:`GasFlowProblem.newton`
+        (exact Jacobian, 5-6 steps instead of 11-21 sweeps, same converged field to the tolerance;
+        ``sweeps`` then counts Newton steps and ``solver`` is not used).
 
     Returns
     -------
     BedSolution
     """
     _checks(P_c, med, law, tol, max_sweeps)
+    choice("method", method, ("picard", "newton"), what="is unknown")
     md = mesh if mesh is not None else mesh_for(geom, resolution, grading)
     pb = build_problem(md, geom, float(P_c), med, law, solver=solver, far_field=far_field)
-    rep = pb.picard(tol, max_sweeps)
+    rep = pb.newton(tol, max_sweeps) if method == "newton" else pb.picard(tol, max_sweeps)
     sol = _solution(pb, md, geom, float(P_c), med, law, rep)
     if not rep.success:
         sol.message = f"bed2d.solve_steady ({law}, {md.n_cells} cells): {rep.message}"

@@ -21,7 +21,8 @@ FiPy's face operators -- ``P.arithmeticFaceValue`` (the Dirichlet value on a con
 ``P.faceGrad`` (two-point normal difference, which on a constrained face uses the half-cell to the face
 value; on unstructured meshes a tangential part from the averaged cell gradients, used only in |grad P|)
 -- sets the coefficient in place and solves the linear problem with the solver passed as ``solver=``
-(default SciPy LU).  The sweeps are Anderson-accelerated (:func:`picard_iterate`; the fixed point is
+(default :class:`SparseSolver` ``"lu-reuse"``: FiPy assembles the matrix through its public term API and
+SciPy solves it, one LU factorisation reused over the sweeps; FiPy's own LU is :func:`fipy_lu_solver`).  The sweeps are Anderson-accelerated (:func:`picard_iterate`; the fixed point is
 Picard's) and stop when the *solution* change max|P_new - P_old|/scale < tol.  Transients: implicit
 Euler, Picard sweeps inside each step.
 
@@ -44,7 +45,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cavitypde.checks import choice, fail
+from cavitypde.checks import choice, fail, integer, require
 from cavitypde.model.kernels import forchheimer_root
 from cavitypde.result import SolverResult
 
@@ -76,11 +77,13 @@ def import_fipy():
     return fipy
 
 
-def default_solver():
-    """SciPy sparse LU, the explicit default backend (never chosen from sys.argv or the environment).
+def fipy_lu_solver():
+    """FiPy's SciPy LU (``fipy.solvers.scipy.LinearLUSolver``), the default before 2026-12-15, kept as the reference path.
 
     FiPy's default linear tolerance (1e-5 of the initial residual) would stop the Picard loop early
-    with a zero change; the LU solve is asked for a residual of 1e-14 of the right-hand side.
+    with a zero change; the LU solve is asked for a residual of 1e-14 of the right-hand side.  Each solve
+    factorises with FiPy's SuperLU settings (``diag_pivot_thresh`` = the largest diagonal, ``relax=1``,
+    ``panel_size=10``), about twice as slow as SciPy's defaults on the 2-D bed matrices.
     """
     import_fipy()
     from fipy.solvers.scipy import LinearLUSolver
@@ -88,8 +91,21 @@ def default_solver():
     return LinearLUSolver(tolerance=1e-14, criterion="RHS", iterations=10)
 
 
+def default_solver():
+    """The default linear solver: :class:`SparseSolver` ``"lu-reuse"`` (our solve of the matrix FiPy builds).
+
+    It gives the same Picard iterates as :func:`fipy_lu_solver` to the linear tolerance (tested for the
+    three laws on a 5e3-cell bed) and is 2-3x faster on the 2-D bed (``benchmarks/RESULTS.md``).
+    """
+    return SparseSolver("lu-reuse")
+
+
 def iterative_solver(tolerance: float = 1e-12, iterations: int = 2000):
-    """Preconditioned iterative alternative to :func:`default_solver`: SciPy PCG with ILU (symmetric problem)."""
+    """FiPy's preconditioned iterative solver: SciPy PCG with FiPy's ILU preconditioner (symmetric problem).
+
+    Kept for comparison only: it did not finish a 2e4-cell Ergun bed solve in 10 min (2026-12-15);
+    :class:`SparseSolver` ``"ilu"`` is the iterative solver that works.
+    """
     import_fipy()
     from fipy.solvers.scipy import LinearPCGSolver
 
@@ -100,6 +116,173 @@ def iterative_solver(tolerance: float = 1e-12, iterations: int = 2000):
     except ImportError:  # pragma: no cover - older FiPy
         pre = None
     return LinearPCGSolver(tolerance=tolerance, criterion="RHS", iterations=iterations, precon=pre)
+
+
+#: Forcing term of the inexact Picard sweeps with a :class:`SparseSolver`: the linear system of a sweep is
+#: solved to FORCING times the solution change of the previous sweep (relative).
+FORCING = 1e-2
+
+#: Methods of :class:`SparseSolver`.
+SPARSE_METHODS = ("lu", "lu-reuse", "ilu")
+
+
+class SparseSolver:
+    r"""Our own solve, with ``scipy.sparse.linalg``, of the linear system FiPy assembles.
+
+    :class:`GasFlowProblem` asks FiPy for the matrix and right-hand side of each sweep through FiPy's public
+    term API (``eq.cacheMatrix()``, ``eq.cacheRHSvector()``, ``eq.justResidualVector(var, solver=...)`` with
+    FiPy's ``DummySolver``, then ``eq.matrix`` / ``eq.RHSvector``) and hands them to :meth:`solve`.
+
+    Methods
+    -------
+    ``"lu"``
+        ``splu`` with SciPy's defaults (COLAMD column ordering, partial pivoting) for every system.
+    ``"lu-reuse"``
+        The factorisation of an earlier sweep's matrix preconditions the next systems (the Picard matrix
+        changes little between sweeps): iterative refinement ``x <- x + LU^{-1} (b - L x)`` (preconditioned
+        Richardson).  The iteration stops when the estimated error ``|dx|_inf q/(1-q)`` (q the observed
+        contraction of successive corrections) is below ``tolerance |x|_inf``; if q > ``max_contraction``
+        or the iteration count exceeds ``iterations``, the matrix is factorised anew and solved directly
+        (counted in ``stats["refactorizations"]``: the normal way to follow a matrix that changed).
+    ``"ilu"``
+        ``spilu`` (``drop_tol``, ``fill_factor``) of each matrix as preconditioner of ``gmres`` with the
+        initial guess x0, to a residual ``tolerance |b|`` (loosened solves: FORCING times the residual of
+        x0, never looser than that, so each solve improves x0); when GMRES does not converge the system is
+        solved by ``splu`` instead and counted in ``stats["fallbacks"]`` (reported by the Picard message,
+        never silently).
+
+    Every direct solve is followed by iterative refinement to a relative correction below ``tolerance``.
+    ``stats`` counts ``solves``, ``factorizations``, ``refactorizations``, ``inner_iterations``,
+    ``fallbacks`` and ``inaccurate`` (direct solves whose refinement did not reach ``tolerance``, an
+    ill-conditioned matrix); :meth:`note` formats them for a result message.
+    """
+
+    def __init__(self, method: str = "lu-reuse", *, tolerance: float = 1e-13, iterations: int = 12,
+                 max_contraction: float = 0.25, drop_tol: float = 1e-4, fill_factor: float = 10.0,
+                 ordering: str = "colamd"):
+        choice("method", method, SPARSE_METHODS, what="is unknown")
+        choice("ordering", ordering, ("colamd", "symmetric"), what="is unknown")
+        self.ordering = ordering
+        require(isinstance(tolerance, float) and 0 < tolerance < 1e-6, "tolerance", "0 < tolerance < 1e-6", tolerance)
+        integer("iterations", iterations, 1, accepted="an integer >= 1")
+        require(0 < max_contraction < 1, "max_contraction", "0 < max_contraction < 1", max_contraction)
+        self.method, self.tolerance, self.iterations = method, tolerance, iterations
+        self.max_contraction, self.drop_tol, self.fill_factor = max_contraction, drop_tol, fill_factor
+        self._lu = None
+        self.stats = {}
+        self.reset_stats()
+
+    def reset_stats(self) -> None:
+        self.stats = {"solves": 0, "factorizations": 0, "refactorizations": 0, "inner_iterations": 0, "fallbacks": 0,
+                      "inaccurate": 0}
+
+    def note(self) -> str:
+        s = self.stats
+        out = f"{self.method}: {s['solves']} solves, {s['factorizations']} LU factorisations"
+        if self.method == "lu-reuse":
+            out += f" ({s['refactorizations']} after a slow reuse), {s['inner_iterations']} reuse iterations"
+        if self.method == "ilu":
+            out += f", {s['inner_iterations']} GMRES iterations, {s['fallbacks']} fallbacks to LU"
+        if s["inaccurate"]:
+            out += f", {s['inaccurate']} LU solves not refined to {self.tolerance:g}"
+        return out
+
+    def _factor(self, L):
+        from scipy.sparse.linalg import splu
+
+        self.stats["factorizations"] += 1
+        if self.ordering == "symmetric":  # minimum degree on A^T + A, diagonal pivots (refinement follows)
+            self._lu = splu(L.tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                            options=dict(SymmetricMode=True))
+        else:
+            self._lu = splu(L.tocsc())
+        return self._lu
+
+    def _refine(self, L, b, x, solve, max_steps, first_ok, target=None):
+        """x <- x + solve(b - L x) until the estimated error |dx| q/(1-q) < tolerance |x|_inf.
+
+        q = |dx_k|/|dx_(k-1)| is the observed contraction; the first correction is accepted alone when
+        below ``first_ok`` tolerance |x| (1 after a direct solve, 1e-3 for a reused factorisation).
+        Returns ``(x, converged, steps)``; not converged when q > max_contraction or after ``max_steps``.
+        """
+        target = self.tolerance if target is None else target
+        d_prev = None
+        for k in range(1, max_steps + 1):
+            dx = solve(b - L @ x)
+            x = x + dx
+            d = float(np.max(np.abs(dx)))
+            ref = target * float(np.max(np.abs(x)))
+            if not np.isfinite(d):
+                return x, False, k
+            if d_prev is None:
+                if d <= first_ok * ref:
+                    return x, True, k
+            else:
+                q = d / d_prev if d_prev > 0 else 0.0
+                if q < 1 and d * q / (1 - q) <= ref:
+                    return x, True, k
+                if q > self.max_contraction:
+                    return x, False, k
+            d_prev = d
+        return x, False, max_steps
+
+    def _direct(self, L, b):
+        """splu of L, then iterative refinement (5 steps at most; an unrefined answer is counted)."""
+        lu = self._factor(L)
+        x, ok, _ = self._refine(L, b, lu.solve(b), lu.solve, 5, 1.0)
+        if not ok:
+            self.stats["inaccurate"] += 1
+        return x
+
+    def solve(self, L, b, x0=None, rtol: float | None = None) -> np.ndarray:
+        """Solve ``L x = b`` (``L`` a SciPy sparse matrix, ``b`` an array; ``x0`` the current iterate).
+
+        ``rtol`` (>= ``tolerance``) loosens the accuracy asked of the iterative methods for this solve
+        (the Picard loop's forcing term); a direct solve is always refined to ``tolerance``.
+        """
+        self.stats["solves"] += 1
+        self._target = self.tolerance if rtol is None else max(self.tolerance, float(rtol))
+        b = np.asarray(b, float)
+        x0 = np.zeros_like(b) if x0 is None else np.asarray(x0, float)
+        # x0 already solves the system (FiPy's LU criterion: residual <= 1e-14 |b|): keep it exactly, so an
+        # exact state (e.g. a uniform P0 field) is not perturbed by rounding
+        if float(np.linalg.norm(b - L @ x0)) <= 1e-14 * float(np.linalg.norm(b)):
+            return x0.copy()
+        if self.method == "lu" or (self.method == "lu-reuse" and (self._lu is None or self._lu.shape != L.shape)):
+            return self._direct(L, b)
+        if self.method == "lu-reuse":
+            x, ok, k = self._refine(L, b, x0.copy(), self._lu.solve, self.iterations, 1e-3, self._target)
+            self.stats["inner_iterations"] += k
+            if ok:
+                return x
+            self.stats["refactorizations"] += 1
+            return self._direct(L, b)
+        from scipy.sparse.linalg import LinearOperator, gmres, spilu
+
+        A = L.tocsc()
+        try:
+            ilu = spilu(A, drop_tol=self.drop_tol, fill_factor=self.fill_factor)
+        except RuntimeError:  # singular factor
+            self.stats["fallbacks"] += 1
+            return self._direct(L, b)
+        M = LinearOperator(L.shape, ilu.solve, dtype=float)
+        count = [0]
+
+        def cb(_):
+            count[0] += 1
+
+        # residual target: tolerance |b|; a loosened solve (rtol > tolerance) only to FORCING |b - L x0| (an
+        # inexact-Newton forcing on the current residual, so it always improves on x0)
+        atol = self.tolerance * float(np.linalg.norm(b))
+        if self._target > self.tolerance:
+            atol = max(atol, FORCING * float(np.linalg.norm(b - A @ x0)))
+        x, info = gmres(A, b, x0=x0, M=M, rtol=0.0, atol=atol, restart=50, maxiter=self.iterations,
+                        callback=cb, callback_type="pr_norm")
+        self.stats["inner_iterations"] += count[0]
+        if info != 0 or not np.all(np.isfinite(x)):
+            self.stats["fallbacks"] += 1
+            return self._direct(L, b)
+        return x
 
 
 # ----------------------------------------------------------------------------- pure kernels
@@ -117,6 +300,114 @@ def forchheimer_conductance(G, rho_F, mu, K, c_F):
     with np.errstate(invalid="ignore", divide="ignore"):
         k = np.where(S > 0, a * forchheimer_root(S, b) / np.where(S > 0, S, 1.0), a)
     return k
+
+
+
+# ----------------------------------------------------------------------------- Newton (2-D steady)
+
+
+def forchheimer_conductance_derivatives(G, rho_F, mu, K, c_F):
+    """k [m^2 Pa^-1 s^-1] and its derivatives dk/dG, dk/drho_F of :func:`forchheimer_conductance`.
+
+    Implicit differentiation of G = (mu/K) u + c_F rho_F u^2 with u = k G:
+    du/dG = 1/D, du/drho_F = -c_F u^2/D, D = mu/K + 2 c_F rho_F u; dk/dG = (du/dG - k)/G (0 at G = 0),
+    dk/drho_F = (du/drho_F)/G.
+    """
+    G = np.abs(np.asarray(G, dtype=float))
+    rho_F = np.broadcast_to(np.asarray(rho_F, dtype=float), G.shape)
+    k = forchheimer_conductance(G, rho_F, mu, K, c_F)
+    u = k * G
+    D = mu / K + 2.0 * c_F * rho_F * u
+    pos = G > 0
+    Gs = np.where(pos, G, 1.0)
+    dk_dG = np.where(pos, (1.0 / D - k) / Gs, 0.0)
+    dk_drho = np.where(pos, -c_F * u * u / D / Gs, 0.0)
+    return k, dk_dG, dk_drho
+
+
+class FaceOperators:
+    r"""FiPy's face operators of a 2-D mesh as sparse matrices (affine in the cell values), for Newton.
+
+    Built from the public mesh geometry (cell and face centres, face normals and areas, cell volumes,
+    ``faceCellIDs``, ``cellFaceIDs``) with FiPy's definitions: the arithmetic face value
+    ``P_A + alpha (P_B - P_A)`` (alpha = |x_f - x_A|/d_AB), the Gauss cell gradient from those face values,
+    the face gradient ``n (P_B - P_A)/d + t (t.(g_A + g_B)/2)`` (d = |x_B - x_A|, or |x_f - x_A| on a
+    boundary face whose "B" value is the face value) and FiPy's least-squares cell gradient (interior
+    neighbours only).  :meth:`GasFlowProblem.newton` checks them against FiPy's own values of the
+    current iterate before using them (a mismatch means Picard, with a note).
+    Each operator is a pair ``(M, m)``: value = M @ P + m, m from the constrained face values.
+    """
+
+    def __init__(self, mesh, constrained, face_value):
+        import scipy.sparse as sp
+
+        nc, nf = mesh.numberOfCells, mesh.numberOfFaces
+        ids = np.ma.filled(mesh.faceCellIDs, -1)
+        A, B = ids[0], ids[1]
+        inner = B >= 0
+        Bx = np.where(inner, B, A)
+        xc = np.asarray(mesh.cellCenters, float)
+        xf = np.asarray(mesh.faceCenters, float)
+        n = np.asarray(mesh.faceNormals, float)
+        area = np.asarray(mesh.scaledFaceAreas, float)
+        vol = np.asarray(mesh.cellVolumes, float)
+        dvec = np.where(inner[None], xc[:, Bx] - xc[:, A], xf - xc[:, A])
+        dAP = np.sqrt(np.sum(dvec * dvec, axis=0))
+        alpha = np.where(inner, np.sqrt(np.sum((xf - xc[:, A]) ** 2, axis=0)) / dAP, 0.0)
+        f = np.arange(nf)
+        c = np.asarray(constrained, bool) & ~inner
+        fv = np.where(c, np.asarray(face_value, float), 0.0)
+        # arithmetic face value
+        rows = np.concatenate([f, f[inner]])
+        cols = np.concatenate([A, B[inner]])
+        vals = np.concatenate([np.where(inner, 1.0 - alpha, np.where(c, 0.0, 1.0)), alpha[inner]])
+        self.Af = sp.csr_matrix((vals, (rows, cols)), shape=(nf, nc))
+        self.af = fv
+        # normal difference N = (P_B* - P_A)/d
+        rows = np.concatenate([f, f[inner]])
+        cols = np.concatenate([A, B[inner]])
+        vals = np.concatenate([np.where(inner | c, -1.0, 0.0) / dAP, 1.0 / dAP[inner]])
+        self.Nf = sp.csr_matrix((vals, (rows, cols)), shape=(nf, nc))
+        self.nf = fv / dAP
+        # oriented incidence (cell i, face f): +1 if i = A, -1 if i = B
+        self.Div = sp.csr_matrix((np.concatenate([np.ones(nf), -np.ones(int(inner.sum()))]),
+                                  (np.concatenate([A, B[inner]]), np.concatenate([f, f[inner]]))), shape=(nc, nf))
+        # Gauss gradient, then the tangential face component T = t.(g_A + g_B)/2
+        t = np.array([-n[1], n[0]])
+        Avg = sp.csr_matrix((np.concatenate([0.5 * np.ones(nf), 0.5 * np.ones(nf)]),
+                             (np.concatenate([f, f]), np.concatenate([A, Bx]))), shape=(nf, nc))
+        Tm, tm = None, 0.0
+        for k in range(2):
+            Gk = sp.diags(1.0 / vol) @ self.Div @ sp.diags(area * n[k])
+            Mk = sp.diags(t[k]) @ Avg @ Gk
+            Tm = Mk @ self.Af if Tm is None else Tm + Mk @ self.Af
+            tm = tm + Mk @ self.af
+        self.Tf, self.tf = Tm.tocsr(), tm
+        # least-squares cell gradient (FiPy's definition, weights d n)
+        dn = dAP * n  # per face, outward from A
+        # the matrix sums over all faces of the cell (boundary faces with the centre-to-face distance), the
+        # right-hand side over the interior neighbours only (FiPy's masked neighbour values)
+        m00 = np.bincount(A, dn[0] ** 2, nc) + np.bincount(B[inner], dn[0, inner] ** 2, nc)
+        m11 = np.bincount(A, dn[1] ** 2, nc) + np.bincount(B[inner], dn[1, inner] ** 2, nc)
+        m01 = np.bincount(A, dn[0] * dn[1], nc) + np.bincount(B[inner], dn[0, inner] * dn[1, inner], nc)
+        det = m00 * m11 - m01 * m01
+        self._lsq_inv = (m11 / det, -m01 / det, m00 / det)
+        fi = f[inner]
+        self._lsq_diff = sp.csr_matrix((np.concatenate([-np.ones(fi.size), np.ones(fi.size)]),
+                                        (np.concatenate([fi, fi]), np.concatenate([A[inner], B[inner]]))), shape=(nf, nc))
+        # vec_i = sum over interior faces of i of d n_out (P_other - P_i) = sum_f (d n_f)(P_B - P_A) for both cells
+        inc = sp.csr_matrix((np.ones(2 * fi.size), (np.concatenate([A[inner], B[inner]]), np.concatenate([fi, fi]))),
+                            shape=(nc, nf))
+        i00, i01, i11 = self._lsq_inv
+        V0 = inc @ sp.diags(dn[0]) @ self._lsq_diff
+        V1 = inc @ sp.diags(dn[1]) @ self._lsq_diff
+        self.lsq = ((sp.diags(i00) @ V0 + sp.diags(i01) @ V1).tocsr(), (sp.diags(i01) @ V0 + sp.diags(i11) @ V1).tocsr())
+        self.A, self.B, self.Bx, self.inner = A, B, Bx, inner
+        self.area, self.t, self.n = area, t, n
+
+    def face_gradient(self, P):
+        """(N, T): normal and tangential face-gradient components [Pa/m]."""
+        return self.Nf @ P + self.nf, self.Tf @ P + self.tf
 
 
 def inertial_density(law: str, P_f, med):
@@ -212,6 +503,9 @@ class PicardReport(SolverResult):
         Last relative solution change max|P_new - P_old|/scale [-].
     gamma : ndarray
         Face coefficient Gamma of the last linear solve [kg m^-1 Pa^-1 s^-1 ... per mesh metric].
+    linear : dict or None
+        Counters of a :class:`SparseSolver` over this solve (``solves``, ``factorizations``,
+        ``refactorizations``, ``inner_iterations``, ``fallbacks``, ``inaccurate``); None for a FiPy solver.
     """
 
     status: int
@@ -219,6 +513,7 @@ class PicardReport(SolverResult):
     sweeps: int
     change: float
     gamma: np.ndarray | None = None
+    linear: dict | None = None
 
 
 class GasFlowProblem:
@@ -249,7 +544,7 @@ class GasFlowProblem:
                  grad_scale=None, coeff_scale=None):
         fipy = import_fipy()
         choice("law", law, LAWS, what="is unknown")
-        self.mesh, self.med, self.law = mesh, med, law
+        self.mesh, self.med, self.law, self.transient = mesh, med, law, transient
         n = mesh.numberOfCells
         self.var = fipy.CellVariable(mesh=mesh, value=np.broadcast_to(np.asarray(P_init, float), (n,)).copy(),
                                      hasOld=transient)
@@ -271,6 +566,20 @@ class GasFlowProblem:
             diff = diff + self.correction.divergence
         self.eq = (fipy.TransientTerm(coeff=med.alpha_g / med.RgT) == diff) if transient else (diff == 0.0)
         self.solver = solver if solver is not None else default_solver()
+        if isinstance(self.solver, SparseSolver):  # our solve of FiPy's matrix: FiPy only assembles
+            from fipy.solvers import DummySolver
+
+            # FiPy assembles the implicit part (the same equation without the explicit correction term,
+            # which would only add a zero matrix); the correction enters the right-hand side as FiPy's
+            # divergence of the face field times the cell volumes, with the sign of its side
+            plain = fipy.DiffusionTerm(coeff=self.gamma)
+            self._eq_implicit = (fipy.TransientTerm(coeff=med.alpha_g / med.RgT) == plain) if transient else (plain == 0.0)
+            self._eq_implicit.cacheMatrix()
+            self._eq_implicit.cacheRHSvector()
+            self._assembler = DummySolver()
+            if self.corrected:
+                self._source = self.correction.divergence
+                self._source_factor = (1.0 if transient else -1.0) * np.asarray(mesh.cellVolumes, float)
         self.grad_scale = 1.0 if grad_scale is None else np.asarray(grad_scale, float)
         self.coeff_scale = 1.0 if coeff_scale is None else np.asarray(coeff_scale, float)
         self.last_gamma = None
@@ -369,30 +678,201 @@ class GasFlowProblem:
     # -- solves ---------------------------------------------------------------------------------
     def picard(self, tol: float, max_sweeps: int, dt: float | None = None, depth: int = 3, x0=None) -> PicardReport:
         """Picard sweeps (coefficient from the iterate, then one linear solve) to a solution change < tol."""
+        own = isinstance(self.solver, SparseSolver)
+        stats0 = dict(self.solver.stats) if own else None
+        scale = self.scale()
+        last = [float("inf")]  # the solution change of the previous sweep (relative to scale)
+
         def sweep(x):
             self.var.setValue(x)
             g = self.face_state()[3]
             self.gamma.setValue(g)
             if self.corrected:
                 self.correction.setValue(self._correction_coefficient(g) * self.normals)
-            if dt is None:
+            if own:  # FiPy assembles L x = b (public term API), SciPy solves it
+                eq = self._eq_implicit
+                eq.justResidualVector(var=self.var, solver=self._assembler, dt=dt)
+                L = eq.matrix.asformat("csr")
+                b = np.asarray(eq.RHSvector, float)
+                if self.corrected:
+                    b = b + self._source_factor * np.asarray(self._source.value, float)
+                # inexact sweeps: each linear system only to FORCING x the last change (never looser
+                # than 1e-3 nor tighter than the solver's tolerance); the fixed point is unchanged
+                rtol = min(1e-3, FORCING * last[0] * scale / max(float(np.max(np.abs(x))), 1e-300))
+                self.var.setValue(self.solver.solve(L, b, x0=x, rtol=rtol))
+            elif dt is None:
                 self.eq.solve(var=self.var, solver=self.solver)
             else:
                 self.eq.solve(var=self.var, dt=dt, solver=self.solver)
-            return np.asarray(self.var.value, float).copy(), g
+            new = np.asarray(self.var.value, float).copy()
+            last[0] = float(np.max(np.abs(new - x))) / scale
+            return new, g
 
         start = np.asarray(self.var.value if x0 is None else x0, float).copy()
-        sweeps, change, g = picard_iterate(start, sweep, tol, max_sweeps, self.scale(), depth,
+        sweeps, change, g = picard_iterate(start, sweep, tol, max_sweeps, scale, depth,
                                            setter=self.var.setValue)
         self.last_gamma = g
+        lin, note = None, ""
+        if own:
+            lin = {k: v - stats0[k] for k, v in self.solver.stats.items()}
+            if lin["fallbacks"]:
+                note = f"; {lin['fallbacks']} of {lin['solves']} {self.solver.method} solves fell back to LU"
+            if lin["inaccurate"]:
+                note += f"; {lin['inaccurate']} LU solves not refined to {self.solver.tolerance:g}"
         if sweeps == 0:
-            return PicardReport(-1, f"{self.law}: non-finite pressure in a Picard sweep", 0, change, g)
+            return PicardReport(-1, f"{self.law}: non-finite pressure in a Picard sweep{note}", 0, change, g, lin)
         if sweeps < 0:
             return PicardReport(-1, f"{self.law}: Picard sweeps did not reach tol = {tol:g} in {max_sweeps} sweeps "
-                                    f"(change {change:.3g})", -sweeps, change, g)
+                                    f"(change {change:.3g}){note}", -sweeps, change, g, lin)
         if np.any(np.asarray(self.var.value) <= 0):
-            return PicardReport(-1, f"{self.law}: non-positive pressure after {sweeps} sweeps", sweeps, change, g)
-        return PicardReport(0, f"{self.law}: converged in {sweeps} sweeps (change {change:.3g})", sweeps, change, g)
+            return PicardReport(-1, f"{self.law}: non-positive pressure after {sweeps} sweeps{note}", sweeps, change, g,
+                                lin)
+        return PicardReport(0, f"{self.law}: converged in {sweeps} sweeps (change {change:.3g}){note}", sweeps, change,
+                            g, lin)
+
+    def _newton_setup(self):
+        """Sparse face operators of this mesh and the correction operator S (c_f = Gamma_f (S P + s)_f)."""
+        import scipy.sparse as sp
+
+        constrained = np.zeros(self.mesh.numberOfFaces, dtype=bool)
+        value = np.zeros(self.mesh.numberOfFaces)
+        for k, m in self.masks.items():
+            v = np.asarray(self.values[k].value, float)
+            constrained |= m
+            value = np.where(m, v, value)
+        ops = FaceOperators(self.mesh, constrained, value)
+        nf, nc = self.mesh.numberOfFaces, self.mesh.numberOfCells
+        if self.corrected:
+            f = np.arange(nf)
+            W = sp.csr_matrix((np.concatenate([self._wA, 1.0 - self._wA]), (np.concatenate([f, f]),
+                               np.concatenate([self._A, self._B]))), shape=(nf, nc))
+            act = self._active.astype(float)
+            EA = sp.csr_matrix((np.ones(nf), (f, self._A)), shape=(nf, nc))
+            S = (sp.diags(act * self._skew[0]) @ W @ ops.lsq[0] + sp.diags(act * self._skew[1]) @ W @ ops.lsq[1]
+                 + sp.diags(self._bfac) @ (ops.Af - EA))
+            s = self._bfac * ops.af
+        else:
+            S, s = sp.csr_matrix((nf, nc)), np.zeros(nf)
+        ops.S, ops.s = S.tocsr(), s
+        return ops
+
+    def _newton_check(self, ops) -> float:
+        """Largest relative mismatch of the operators against FiPy's values at the current iterate."""
+        P = np.asarray(self.var.value, float)
+        grad = np.asarray(self.var.faceGrad.value, float)
+        N, T = ops.face_gradient(P)
+        gm = np.sqrt(np.sum(grad * grad, axis=0))
+        ref = max(float(np.max(gm)), 1e-300)
+        err = float(np.max(np.abs(N - np.sum(grad * ops.n, axis=0)))) / ref
+        err = max(err, float(np.max(np.abs(T - np.sum(grad * ops.t, axis=0)))) / ref)
+        Pf = np.asarray(self.var.arithmeticFaceValue.value, float)
+        err = max(err, float(np.max(np.abs(ops.Af @ P + ops.af - Pf))) / float(np.max(np.abs(Pf))))
+        if self.corrected:
+            g = self.face_state()[3]
+            c = self._correction_coefficient(g)
+            cm = g * (ops.S @ P + ops.s)
+            err = max(err, float(np.max(np.abs(c - cm))) / max(float(np.max(np.abs(g * gm))), 1e-300))
+        return err
+
+    def _newton_residual(self, ops, P):
+        """Cell balance r_i = sum of the outward face fluxes F_f of cell i [kg m^-1 s^-1], and the face
+        quantities its Jacobian needs."""
+        med = self.med
+        Pf = ops.Af @ P + ops.af
+        N, T = ops.face_gradient(P)
+        G = np.sqrt(N * N + T * T)
+        rho_F = inertial_density(self.law, Pf, med)
+        k, k_G, k_rho = forchheimer_conductance_derivatives(G, rho_F, med.mu, med.K, med.c_F)
+        rho_f = Pf / med.RgT
+        gam = rho_f * k
+        Z = N + ops.S @ P + ops.s
+        F = -gam * Z * ops.area
+        r = ops.Div @ F
+        return r, (Pf, N, T, G, k, k_G, k_rho, rho_f, gam, Z)
+
+    def _newton_jacobian(self, ops, q):
+        """dr/dP (sparse, cells x cells) at the state ``q`` of :meth:`_newton_residual`."""
+        import scipy.sparse as sp
+
+        Pf, N, T, G, k, k_G, k_rho, rho_f, gam, Z = q
+        med = self.med
+        drho_F = 1.0 / med.RgT if self.law == "ergun-local" else 0.0
+        g_Pf = k / med.RgT + rho_f * k_rho * drho_F
+        Gs = np.where(G > 0, G, 1.0)
+        g_G = rho_f * k_G
+        # compact (two-point) part: normal difference, face value; wide part: tangential gradient, correction
+        compact = -(sp.diags(ops.area * gam) @ ops.Nf
+                    + sp.diags(ops.area * Z) @ (sp.diags(g_Pf) @ ops.Af + sp.diags(g_G * N / Gs) @ ops.Nf))
+        wide = -(sp.diags(ops.area * gam) @ ops.S + sp.diags(ops.area * Z * g_G * T / Gs) @ ops.Tf)
+        return (ops.Div @ compact + ops.Div @ wide).tocsr()
+
+    def newton(self, tol: float, max_steps: int, x0=None) -> PicardReport:
+        """Steady Newton iteration on the discrete balance of the face fluxes (2-D meshes, no mapped coordinate).
+
+        The residual is the divergence of the conservative face fluxes (:meth:`face_flux`: FiPy's
+        two-point normal difference, its tangential face gradient in |grad P|, the deferred correction
+        made implicit); its Jacobian is exact (:class:`FaceOperators`, checked against FiPy's face values
+        first).  A Newton step that does not reduce max|r| is replaced by a Picard sweep (counted in the
+        message); convergence is judged on the solution change, as in :meth:`picard`.  Falls back to
+        :meth:`picard` (with a note) when the operators do not match FiPy's values.
+        """
+        if self.mesh.dim != 2 or np.ndim(self.grad_scale) or np.ndim(self.coeff_scale) or self.transient:
+            rep = self.picard(tol, max_steps)
+            rep.message += "; newton needs a steady 2-D problem: Picard used"
+            return rep
+        if x0 is not None:
+            self.var.setValue(np.asarray(x0, float))
+        ops = self._newton_setup()
+        mismatch = self._newton_check(ops)
+        if not mismatch < 1e-9:
+            rep = self.picard(tol, max_steps)
+            rep.message += f"; newton operators differ from FiPy's by {mismatch:.2g}: Picard used"
+            return rep
+        lin = SparseSolver("lu-reuse", ordering="symmetric", max_contraction=0.5, iterations=20)
+        scale = self.scale()
+        P = np.asarray(self.var.value, float).copy()
+        r, q = self._newton_residual(ops, P)
+        rn = float(np.max(np.abs(r)))
+        picard_steps, change, steps = 0, float("inf"), 0
+        for steps in range(1, max_steps + 1):
+            J = self._newton_jacobian(ops, q)
+            dP = lin.solve(J, -r, x0=np.zeros_like(P), rtol=min(1e-3, FORCING * change))
+            Pn = P + dP
+            ok = np.all(np.isfinite(Pn)) and np.all(Pn > 0)
+            if ok:
+                rN, qN = self._newton_residual(ops, Pn)
+                rnN = float(np.max(np.abs(rN)))
+                ok = rnN < rn or float(np.max(np.abs(dP))) / scale < tol
+            if not ok:  # a Picard sweep instead
+                picard_steps += 1
+                rep = self.picard(0.5, 1, depth=0, x0=P)
+                Pn = np.asarray(self.var.value, float).copy()
+                if not np.all(np.isfinite(Pn)):
+                    break
+                rN, qN = self._newton_residual(ops, Pn)
+                rnN = float(np.max(np.abs(rN)))
+            change = float(np.max(np.abs(Pn - P))) / scale
+            P, r, q, rn = Pn, rN, qN, rnN
+            if change < tol:
+                break
+        self.var.setValue(P)
+        g = self.face_state()[3]
+        self.gamma.setValue(g)
+        self.last_gamma = g
+        stats = dict(lin.stats)
+        note = f"; {picard_steps} Picard sweeps instead of a Newton step" if picard_steps else ""
+        if stats["fallbacks"]:
+            note += f"; {stats['fallbacks']} linear solves fell back to LU"
+        if not np.all(np.isfinite(P)):
+            return PicardReport(-1, f"{self.law}: non-finite pressure in a Newton step{note}", steps, change, g, stats)
+        if not change < tol:
+            return PicardReport(-1, f"{self.law}: Newton did not reach tol = {tol:g} in {max_steps} steps "
+                                    f"(change {change:.3g}){note}", steps, change, g, stats)
+        if np.any(P <= 0):
+            return PicardReport(-1, f"{self.law}: non-positive pressure after {steps} Newton steps{note}", steps,
+                                change, g, stats)
+        return PicardReport(0, f"{self.law}: Newton converged in {steps} steps (change {change:.3g}){note}", steps,
+                            change, g, stats)
 
     def update_old(self) -> None:
         """Accept the current state as the old one of the next implicit step."""
