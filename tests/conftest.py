@@ -5,7 +5,16 @@ import os
 os.environ.setdefault("MPLBACKEND", "Agg")
 os.environ.setdefault("PYVISTA_OFF_SCREEN", "true")
 
+import signal
+
 import pytest
+
+# A shell that starts a job in the background (`make test &`, nohup, some CI runners) starts it with
+# SIGINT ignored, and Python then never turns Ctrl-C into KeyboardInterrupt.  The interrupt tests
+# need the interactive behaviour, in this process and in the subprocesses it starts (an ignored
+# signal is inherited across exec, a handler is not), so restore it here.
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 @pytest.fixture
