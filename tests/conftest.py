@@ -17,6 +17,20 @@ if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
     signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
+@pytest.fixture(scope="session", autouse=True)
+def _cavitypde_cache(tmp_path_factory):
+    """Bed templates and gmsh meshes of the whole run go into one session folder (built once, shared
+    by every test that needs them), never into the user's cache."""
+    folder = tmp_path_factory.mktemp("cavitypde-cache")
+    old = os.environ.get("CAVITYPDE_CACHE")
+    os.environ["CAVITYPDE_CACHE"] = str(folder)
+    yield folder
+    if old is None:
+        os.environ.pop("CAVITYPDE_CACHE", None)
+    else:
+        os.environ["CAVITYPDE_CACHE"] = old
+
+
 @pytest.fixture
 def bad_input(tmp_path, capsys):
     """Check a CLI call fails as bad input must: exit 2, one stderr line naming ``needle``, nothing written.

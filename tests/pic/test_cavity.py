@@ -20,11 +20,10 @@ N_PICKLE, N_COMPARE = 35, 105
 
 
 @pytest.fixture(scope="module")
-def cache(tmp_path_factory):
-    mp = pytest.MonkeyPatch()
-    mp.setenv("CAVITYPDE_CACHE", str(tmp_path_factory.mktemp("beds")))
-    yield
-    mp.undo()
+def cache(_cavitypde_cache):
+    """The session's cache folder (tests/conftest.py): the template is settled once for the run and
+    shared with tests/cli/test_run_pic.py, which uses the same disk."""
+    return _cavitypde_cache
 
 
 @pytest.fixture(scope="module")

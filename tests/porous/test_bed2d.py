@@ -106,12 +106,12 @@ def test_ring_mesh_reproduces_radial_solutions(law):
     assert abs(rad.m / m_ex - 1) < 1.5e-3 and abs(ms[-1] / rad.m - 1) < 2.5e-3
 
 
-def test_mesh_cache_reused(_mesh_cache):
+def test_cavitypde_cache_reused(_cavitypde_cache):
     g = meshes.BedGeometry(width=0.4, height=0.2, depth=0.02, radius=0.01)
     p1 = meshes.bed_mesh_file(g, 16)
     t1 = p1.stat().st_mtime_ns
     p2 = meshes.bed_mesh_file(g, 16)
-    assert p1 == p2 and p2.stat().st_mtime_ns == t1 and str(p1).startswith(str(_mesh_cache))
+    assert p1 == p2 and p2.stat().st_mtime_ns == t1 and str(p1).startswith(str(_cavitypde_cache))
     assert meshes.bed_mesh_file(g, 24) != p1  # the resolution is part of the key
     md = meshes.read_mesh(p1)
     assert set(md.groups) == {"cavity", "surface", "walls"}
