@@ -51,7 +51,7 @@ import numpy as np
 from cavitypde import __version__
 from cavitypde.errors import CavityInputError
 from cavitypde.io.checkpoint import is_checkpoint, read_checkpoint, read_meta, write_checkpoint
-from cavitypde.io.output import atomic_dir, check_out, jsonable, write_csv, write_json
+from cavitypde.io.output import atomic_dir, check_out, finite_or_none as _f, jsonable, write_csv, write_json
 from cavitypde.io.vtk_pic import GAS, PARCELS, frame_name, write_frame, write_pvd
 
 __all__ = ["run_pic_case", "check_pic_out", "run_arguments", "CHECKPOINT", "RESUME", "KIND",
@@ -488,12 +488,6 @@ def _remove(path: Path) -> None:
 
 
 # --------------------------------------------------------------------------- summary.json
-def _f(x) -> float | None:
-    try:
-        v = float(x)
-    except (TypeError, ValueError):
-        return None
-    return v if math.isfinite(v) else None
 
 
 def _critical_time(cols, case) -> dict:

@@ -21,7 +21,7 @@ from cavitypde.cli.common import add_out_args, add_set_arg, case_with_overrides,
 from cavitypde.drivers import MODEL_NAMES, model_for, solve_case
 from cavitypde.errors import CavityInputError
 from cavitypde.params import CRITICAL_OVERPRESSURE
-from cavitypde.io.output import atomic_dir, write_csv, write_json
+from cavitypde.io.output import atomic_dir, finite_or_none as _f, write_csv, write_json
 
 COMMANDS = (("run", "integrate the closed model for a case (or run the particle solver: --model pic); writes "
                     "DIR/timeseries.csv and DIR/summary.json"),)
@@ -49,12 +49,6 @@ def add_args(name, p):
                         "the files end byte-identical to an uninterrupted run's")
 
 
-def _f(x) -> float | None:
-    try:
-        v = float(x)
-    except (TypeError, ValueError):
-        return None
-    return v if math.isfinite(v) else None
 
 
 def final_state(res) -> dict | None:

@@ -366,6 +366,15 @@ def merge_entries(folder: str | os.PathLike, entries: Sequence[str], overwrite: 
 
 
 # --------------------------------------------------------------------------- writers
+def finite_or_none(x) -> float | None:
+    """``float(x)`` if it is a finite number, else None (JSON has no NaN or inf: summaries write null)."""
+    try:
+        v = float(x)
+    except (TypeError, ValueError):
+        return None
+    return v if math.isfinite(v) else None
+
+
 def jsonable(obj):
     """``obj`` with numpy scalars/arrays made plain and non-finite floats made ``None``."""
     if isinstance(obj, dict):
