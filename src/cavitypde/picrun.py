@@ -38,7 +38,6 @@ Nothing here imports :mod:`cavitypde.plot` or :mod:`cavitypde.cli` (layers): fig
 from __future__ import annotations
 
 import json
-import math
 import os
 import shutil
 import signal
