@@ -31,6 +31,26 @@ except ImportError:  # pragma: no cover - exercised by the fallback test through
     _numba = None
 
 
+def _spring(delta, vn, vt, xi0, dxi, kn, eta_n, kt, eta_t, mu):
+    """The linear spring-dashpot + Coulomb law of one contact (:func:`cavitypde.pic.dem._pair_law`):
+    normal force Fn, tangential force Ft, new tangential displacement xin, the dissipative parts
+    Fd (normal dashpot) and Ftd (tangential force less its spring) and the spring energy that
+    sliding removed [J]."""
+    Fn = kn * delta - eta_n * vn
+    xin = xi0 + dxi
+    Ft = -kt * xin - eta_t * vt
+    cap = mu * max(Fn, 0.0)
+    if abs(Ft) > cap:
+        Ft = math.copysign(cap, Ft)
+        if kt > 0.0:
+            xin = -(Ft + eta_t * vt) / kt
+        else:
+            xin = 0.0
+    Fd = -eta_n * vn
+    Ftd = Ft + kt * xin
+    return Fn, Ft, xin, Fd, Ftd, kt * 0.5 * (xi0 + xin) * (xi0 + dxi - xin)
+
+
 def pair_kernel(x, v, w, r, pairs, kn, eta, mu, kt, eta_t, xi, dt, box_x, box_y, ddx, dth, use_disp,
                 F, T, xi_out, D, TD, plastic):
     """Accumulate the contact forces F (N, 2) and torques T (N,) of ``pairs`` (P, 2) in place and
@@ -67,17 +87,7 @@ def pair_kernel(x, v, w, r, pairs, kn, eta, mu, kt, eta_t, xi, dt, box_x, box_y,
             plastic[0] += kt * 0.5 * xi[k] * (xi[k] + dxi)
             continue
         vn = dvx * nx + dvy * ny
-        Fn = kn * delta - eta[k] * vn
-        xi0 = xi[k]
-        xin = xi0 + dxi
-        Ft = -kt * xin - eta_t[k] * vt
-        cap = mu * max(Fn, 0.0)
-        if abs(Ft) > cap:
-            Ft = math.copysign(cap, Ft) if Ft != 0.0 else 0.0
-            if kt > 0.0:
-                xin = -(Ft + eta_t[k] * vt) / kt
-            else:
-                xin = 0.0
+        Fn, Ft, xin, Fd, Ftd, dpl = _spring(delta, vn, vt, xi[k], dxi, kn, eta[k], kt, eta_t[k], mu)
         xi_out[k] = xin
         fx = Fn * nx + Ft * tx
         fy = Fn * ny + Ft * ty
@@ -87,8 +97,6 @@ def pair_kernel(x, v, w, r, pairs, kn, eta, mu, kt, eta_t, xi, dt, box_x, box_y,
         F[i, 1] -= fy
         T[i] -= r[i] * Ft
         T[j] -= r[j] * Ft
-        Fd = -eta[k] * vn
-        Ftd = Ft + kt * xin
         dx_ = Fd * nx + Ftd * tx
         dy_ = Fd * ny + Ftd * ty
         D[j, 0] += dx_
@@ -97,7 +105,7 @@ def pair_kernel(x, v, w, r, pairs, kn, eta, mu, kt, eta_t, xi, dt, box_x, box_y,
         D[i, 1] -= dy_
         TD[i] -= r[i] * Ftd
         TD[j] -= r[j] * Ftd
-        plastic[0] += kt * 0.5 * (xi0 + xin) * (xi0 + dxi - xin)
+        plastic[0] += dpl
 
 
 def exchange_kernel(k, rate_p, idx, ux, uy, v, m_cells, K_cells, dt, arx, ary, two_way, J):
@@ -127,6 +135,8 @@ def exchange_kernel(k, rate_p, idx, ux, uy, v, m_cells, K_cells, dt, arx, ary, t
 
 
 AVAILABLE = _numba is not None
+if AVAILABLE:
+    _spring = _numba.njit(cache=True)(_spring)
 compiled_pair_kernel = _numba.njit(cache=True)(pair_kernel) if AVAILABLE else None
 compiled_exchange_kernel = _numba.njit(cache=True)(exchange_kernel) if AVAILABLE else None
 
@@ -326,17 +336,7 @@ def correct_kernel(x, v, w, r, M, I, pairs, eta, eta_t, xi, kn, kt, mu, box_x, b
             plastic += kt * 0.5 * xi[k] * (xi[k] + dxi)
             continue
         vn = dvx * nx + dvy * ny
-        Fn = kn * delta - eta[k] * vn
-        xi0 = xi[k]
-        xin = xi0 + dxi
-        Ft = -kt * xin - eta_t[k] * vt
-        cap = mu * max(Fn, 0.0)
-        if abs(Ft) > cap:
-            Ft = math.copysign(cap, Ft)
-            if kt > 0.0:
-                xin = -(Ft + eta_t[k] * vt) / kt
-            else:
-                xin = 0.0
+        Fn, Ft, xin, Fd, Ftd, dpl = _spring(delta, vn, vt, xi[k], dxi, kn, eta[k], kt, eta_t[k], mu)
         xi_out[k] = xin
         fx = Fn * nx + Ft * tx
         fy = Fn * ny + Ft * ty
@@ -346,8 +346,6 @@ def correct_kernel(x, v, w, r, M, I, pairs, eta, eta_t, xi, kn, kt, mu, box_x, b
         F1[i, 1] -= fy
         T1[i] -= r[i] * Ft
         T1[j] -= r[j] * Ft
-        Fd = -eta[k] * vn
-        Ftd = Ft + kt * xin
         gx_ = Fd * nx + Ftd * tx
         gy_ = Fd * ny + Ftd * ty
         D1[j, 0] += gx_
@@ -356,7 +354,7 @@ def correct_kernel(x, v, w, r, M, I, pairs, eta, eta_t, xi, kn, kt, mu, box_x, b
         D1[i, 1] -= gy_
         TD1[i] -= r[i] * Ftd
         TD1[j] -= r[j] * Ftd
-        plastic += kt * 0.5 * (xi0 + xin) * (xi0 + dxi - xin)
+        plastic += dpl
     for q in range(wall_axis.shape[0]):
         ax_ = wall_axis[q]
         pos = wall_pos[q]
@@ -385,26 +383,15 @@ def correct_kernel(x, v, w, r, M, I, pairs, eta, eta_t, xi, kn, kt, mu, box_x, b
                 continue
             vn = v_pred[p, 0] * nx + v_pred[p, 1] * ny
             vt = v_pred[p, 0] * tx + v_pred[p, 1] * ty - w_pred[p] * r[p]
-            Fn = kn * delta - eta_w[p] * vn
-            xin = x0 + dxi
-            Ft = -kt * xin - eta_tw[p] * vt
-            cap = mu * max(Fn, 0.0)
-            if abs(Ft) > cap:
-                Ft = math.copysign(cap, Ft)
-                if kt > 0.0:
-                    xin = -(Ft + eta_tw[p] * vt) / kt
-                else:
-                    xin = 0.0
+            Fn, Ft, xin, Fd, Ftd, dpl = _spring(delta, vn, vt, x0, dxi, kn, eta_w[p], kt, eta_tw[p], mu)
             xi_wall_out[p, q] = xin
             F1[p, 0] += Fn * nx + Ft * tx
             F1[p, 1] += Fn * ny + Ft * ty
             T1[p] -= r[p] * Ft
-            Fd = -eta_w[p] * vn
-            Ftd = Ft + kt * xin
             D1[p, 0] += Fd * nx + Ftd * tx
             D1[p, 1] += Fd * ny + Ftd * ty
             TD1[p] -= r[p] * Ftd
-            plastic += kt * 0.5 * (x0 + xin) * (x0 + dxi - xin)
+            plastic += dpl
     hh = 0.5 * dt
     work = 0.0
     for p in range(N):
