@@ -108,6 +108,23 @@ def pair_kernel(x, v, w, r, pairs, kn, eta, mu, kt, eta_t, xi, dt, box_x, box_y,
         plastic[0] += dpl
 
 
+def _relax(lam, dt, coef, w0x, w0y, arx, ary):
+    """Impulse (Jx, Jy) [N s] of one parcel-cell pair over ``dt`` (:func:`cavitypde.pic.coupling.drag_exchange`):
+    the slip w0 relaxes at the rate ``lam`` [1/s] towards a_rel/lam, ``coef`` = k dt [kg]."""
+    x = lam * dt
+    if x > 1e-12:
+        phi = -math.expm1(-x) / x
+    else:
+        phi = 1.0 - 0.5 * x
+    if lam > 0:
+        ex = arx / lam
+        ey = ary / lam
+    else:
+        ex = 0.0
+        ey = 0.0
+    return coef * (ex + (w0x - ex) * phi), coef * (ey + (w0y - ey) * phi)
+
+
 def exchange_kernel(k, rate_p, idx, ux, uy, v, m_cells, K_cells, dt, arx, ary, two_way, J):
     """Pair impulses J (N, 9, 2) of :func:`cavitypde.pic.coupling.drag_exchange`, by loops."""
     for p in range(k.shape[0]):
@@ -116,27 +133,14 @@ def exchange_kernel(k, rate_p, idx, ux, uy, v, m_cells, K_cells, dt, arx, ary, t
             lam = rate_p[p, s]
             if two_way:
                 lam += K_cells[c] / m_cells[c]
-            x = lam * dt
-            if x > 1e-12:
-                phi = -math.expm1(-x) / x
-            else:
-                phi = 1.0 - 0.5 * x
-            coef = k[p, s] * dt
-            w0x = ux[c] - v[p, 0]
-            w0y = uy[c] - v[p, 1]
-            if lam > 0:
-                ex = arx[p, s] / lam
-                ey = ary[p, s] / lam
-            else:
-                ex = 0.0
-                ey = 0.0
-            J[p, s, 0] = coef * (ex + (w0x - ex) * phi)
-            J[p, s, 1] = coef * (ey + (w0y - ey) * phi)
+            J[p, s, 0], J[p, s, 1] = _relax(lam, dt, k[p, s] * dt, ux[c] - v[p, 0], uy[c] - v[p, 1],
+                                            arx[p, s], ary[p, s])
 
 
 AVAILABLE = _numba is not None
 if AVAILABLE:
     _spring = _numba.njit(cache=True)(_spring)
+    _relax = _numba.njit(cache=True)(_relax)
 compiled_pair_kernel = _numba.njit(cache=True)(pair_kernel) if AVAILABLE else None
 compiled_exchange_kernel = _numba.njit(cache=True)(exchange_kernel) if AVAILABLE else None
 

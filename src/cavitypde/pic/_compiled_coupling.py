@@ -12,11 +12,9 @@ form to 1e-12.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
-from cavitypde.pic._compiled import AVAILABLE, _numba
+from cavitypde.pic._compiled import AVAILABLE, _numba, _relax
 
 __all__ = ["AVAILABLE", "pairs_kernel", "exchange_pairs_loop"]
 
@@ -40,22 +38,8 @@ def pairs_kernel(wt, idx, V, per, rho_p, m_c, ux, uy, v, agx, agy, ap, dt, two_w
             lam = 0.0 if fixed else per[c] / rho_p
             if two_way:
                 lam += K[c] / m_c[c]
-            x = lam * dt
-            if x > 1e-12:
-                phi = -math.expm1(-x) / x
-            else:
-                phi = 1.0 - 0.5 * x
-            coef = kk * dt
-            w0x = ux[c] - v[p, 0]
-            w0y = uy[c] - v[p, 1]
-            if lam > 0:
-                ex = (agx[c] - ap[p, 0]) / lam
-                ey = (agy[c] - ap[p, 1]) / lam
-            else:
-                ex = 0.0
-                ey = 0.0
-            a = coef * (ex + (w0x - ex) * phi)
-            b = coef * (ey + (w0y - ey) * phi)
+            a, b = _relax(lam, dt, kk * dt, ux[c] - v[p, 0], uy[c] - v[p, 1],
+                          agx[c] - ap[p, 0], agy[c] - ap[p, 1])
             Jp[p, s, 0] = a
             Jp[p, s, 1] = b
             jx += a
