@@ -325,6 +325,20 @@ def forchheimer_conductance_derivatives(G, rho_F, mu, K, c_F):
     return k, dk_dG, dk_drho
 
 
+def face_cells(mesh):
+    """The two cells of every face and the centres, from FiPy's public mesh geometry.
+
+    Returns (A, B, interior, Bx, xc, xf): cell ids A (nf,) and B (nf,) (-1 on a boundary face),
+    ``interior`` = B >= 0, Bx = B with A on boundary faces, cell centres xc (dim, nc) [m] and face
+    centres xf (dim, nf) [m].
+    """
+    ids = np.ma.filled(mesh.faceCellIDs, -1)
+    A, B = ids[0], ids[1]
+    interior = B >= 0
+    return A, B, interior, np.where(interior, B, A), np.asarray(mesh.cellCenters, float), \
+        np.asarray(mesh.faceCenters, float)
+
+
 class FaceOperators:
     r"""FiPy's face operators of a 2-D mesh as sparse matrices (affine in the cell values), for Newton.
 
@@ -342,12 +356,7 @@ class FaceOperators:
         import scipy.sparse as sp
 
         nc, nf = mesh.numberOfCells, mesh.numberOfFaces
-        ids = np.ma.filled(mesh.faceCellIDs, -1)
-        A, B = ids[0], ids[1]
-        inner = B >= 0
-        Bx = np.where(inner, B, A)
-        xc = np.asarray(mesh.cellCenters, float)
-        xf = np.asarray(mesh.faceCenters, float)
+        A, B, inner, Bx, xc, xf = face_cells(mesh)
         n = np.asarray(mesh.faceNormals, float)
         area = np.asarray(mesh.scaledFaceAreas, float)
         vol = np.asarray(mesh.cellVolumes, float)
@@ -599,12 +608,7 @@ class GasFlowProblem:
         self.corrected = False
         if mesh.dim < 2:
             return
-        ids = np.ma.filled(mesh.faceCellIDs, -1)
-        A, B = ids[0], ids[1]
-        interior = B >= 0
-        Bx = np.where(interior, B, A)
-        xc = np.asarray(mesh.cellCenters, float)
-        xf = np.asarray(mesh.faceCenters, float)
+        A, B, interior, Bx, xc, xf = face_cells(mesh)
         d = np.where(interior[None], xc[:, Bx] - xc[:, A], xf - xc[:, A])
         dA = np.sqrt(np.sum((xf - xc[:, A]) ** 2, axis=0))
         dB = np.sqrt(np.sum((xf - xc[:, Bx]) ** 2, axis=0))
