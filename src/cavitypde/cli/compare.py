@@ -86,8 +86,11 @@ def _pic_args(p):
 def _check_pic_args(args):
     if args.preset not in PRESETS:
         raise CavityInputError(f"--preset {args.preset!r}: accepted {' | '.join(PRESETS)}")
-    if args.cells is not None and args.cells < 1:
-        raise CavityInputError(f"--cells = {args.cells} is out of range: accepted an integer >= 1")
+    from cavitypde.pic.cavity import CELLS_RANGE
+
+    lo, hi = CELLS_RANGE
+    if args.cells is not None and not lo <= args.cells <= hi:
+        raise CavityInputError(f"--cells = {args.cells} is out of range: accepted an integer in [{lo}, {hi}]")
 
 
 # ----------------------------------------------------------------------------- dispatch

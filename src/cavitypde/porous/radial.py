@@ -21,7 +21,8 @@ uniform or geometrically graded towards the cavity (``grading`` = ratio of neigh
 outward), solved by the mesh-agnostic :class:`cavitypde.porous.problem.GasFlowProblem`: the face law
 from FiPy's face operators (``arithmeticFaceValue``, ``faceGrad``; on this mesh the two-point values,
 including the half-cells at the two Dirichlet faces), an explicit FaceVariable coefficient updated in
-place per Picard sweep, the linear solver passed as ``solver=`` (default SciPy LU), Anderson-accelerated
+place per Picard sweep, the linear solver passed as ``solver=`` (default
+:func:`cavitypde.porous.problem.default_solver`: one SciPy LU factorisation reused across sweeps), Anderson-accelerated
 sweeps stopped when max|P_new - P_old| / max(P_c, P0) < tol.  Transient problems use implicit Euler
 steps with Picard sweeps inside each step.
 
