@@ -54,11 +54,11 @@ class Progress:
         Where to write (default ``sys.stderr``).
     min_interval : float
         Minimum wall time [s] between two plain lines when the stream is not a terminal; the first and
-        the last report are always written.
+        the last report are always written (default 10 s: a 30-min run logs ~180 lines).
     """
 
     def __init__(self, total: float, label: str = "", unit: str = "", *, enabled: bool = True,
-                 stream=None, min_interval: float = 2.0):
+                 stream=None, min_interval: float = 10.0):
         self.total = float(total) if total and total > 0 else 1.0
         self.label = label
         self.unit = unit
