@@ -33,7 +33,7 @@ def vtu(tmp_path_factory):
 @pytest.mark.parametrize("name, unit", [("P_Pa", "Pa"), ("u_leak_m_s", "m/s"), ("rho_kg_m3", "kg/m^3"),
                                         ("R_cavity_m", "m"), ("t_s", "s"), ("T_K", "K"), ("Re_star", "-"),
                                         ("P", "Pa"), ("rho", "kg/m^3"), ("alpha_g", "-"), ("mu_g_Pa_s", "Pa s"),
-                                        ("K_KC_m2", "m^2"), ("weird", "?"), ("m", "?")])
+                                        ("K_KC_m2", "m^2"), ("id", "-"), ("weird", "?"), ("m", "?")])
 def test_unit_of(name, unit):
     assert show.unit_of(name) == unit
 

@@ -32,7 +32,8 @@ UNIT_SUFFIXES = (
 )
 #: Units of the plain names our older files use.
 UNIT_NAMES = {"P": "Pa", "p": "Pa", "rho": "kg/m^3", "rho_g": "kg/m^3", "u": "m/s", "velocity": "m/s",
-              "T": "K", "alpha_g": "-", "alpha_p": "-", "Re_star": "-", "rho_s": "kg/m^3"}
+              "T": "K", "alpha_g": "-", "alpha_p": "-", "Re_star": "-", "rho_s": "kg/m^3",
+              "id": "-"}   # the parcel identity of the particle solver's point clouds (io/vtk_pic.py)
 
 
 def unit_of(name: str) -> str:
