@@ -190,22 +190,12 @@ def test_disk_on_an_incline(mu, rolls):
         assert alpha_fit == pytest.approx(-2 * mu * g * math.cos(th) / R, rel=1e-2)
 
 
-def _random_parcels(n, seed, box):
-    rng = np.random.default_rng(seed)
-    x = rng.uniform(0, 1, (n, 2)) * box
-    r = rng.uniform(0.8, 1.2, n) * 0.02
-    p = Parcels.from_radii(x, r, 1.0)
-    p.v[:] = rng.normal(0, 0.1, (n, 2))
-    p.w[:] = rng.normal(0, 1.0, n)
-    return p
-
-
 @pytest.mark.parametrize("periodic", [False, True])
-def test_neighbour_list_finds_every_contact(periodic):
+def test_neighbour_list_finds_every_contact(periodic, random_parcels):
     """Forces from the Verlet list equal the forces over all pairs (brute force), also across
     periodic edges; the list is rebuilt only after a parcel moved more than half the skin."""
     box = np.array([0.5, 0.4])
-    p = _random_parcels(200, 3, box)
+    p = random_parcels(200, 3, box)
     bx = tuple(box) if periodic else None
     nl = NeighbourList(skin=0.01, box=bx)
     pairs = nl.build(p.x, p.r)
@@ -228,9 +218,9 @@ def test_neighbour_list_finds_every_contact(periodic):
     assert np.all(F1.sum(axis=0) == pytest.approx(0.0, abs=1e-12))   # action = reaction
 
 
-def test_dem_run_conserves_momentum_periodic():
+def test_dem_run_conserves_momentum_periodic(random_parcels):
     box = np.array([0.5, 0.4])
-    p = _random_parcels(150, 5, box)
+    p = random_parcels(150, 5, box)
     d = DEM(DEMParams(kn=50.0, restitution=0.7, mu=0.4, skin=0.005), p, box=tuple(box))
     m0 = p.momentum()
     d.run(0.5)
@@ -240,14 +230,15 @@ def test_dem_run_conserves_momentum_periodic():
 
 
 @pytest.mark.parametrize("periodic", [False, True])
-def test_loop_kernels_equal_the_numpy_oracle(periodic):
+def test_loop_kernels_equal_the_numpy_oracle(periodic, random_parcels):
     """The loop kernel (numba-compiled when numba is installed, and always as plain Python) gives the
     numpy kernel's forces, torques and tangential springs to 1e-12, with friction, sliding contacts,
-    tangential history and displacements, across periodic edges."""
+    tangential history and displacements, across periodic edges; and the energy account's parts (the
+    dissipative force and torque parts D, TD and the spring energy removed by sliding or opening)."""
     from cavitypde.pic import _compiled
 
     box = np.array([0.5, 0.4])
-    p = _random_parcels(300, 11, box)
+    p = random_parcels(300, 11, box)
     bx = tuple(box) if periodic else None
     pairs = NeighbourList(skin=0.01, box=bx).build(p.x, p.r)
     rng = np.random.default_rng(12)
@@ -255,25 +246,31 @@ def test_loop_kernels_equal_the_numpy_oracle(periodic):
     xi = rng.normal(0, 1e-3, len(pairs))
     disp = (rng.normal(0, 1e-4, (p.n, 2)), rng.normal(0, 1e-2, p.n))
     kw = dict(kt=20.0, eta_t=eta / 3, xi=xi, dt=1e-3, box=bx, disp=disp)
-    F0, T0, x0 = contact_forces(p.x, p.v, p.w, p.r, pairs, 60.0, eta, 0.2, **kw)
+    e0 = {}
+    F0, T0, x0 = contact_forces(p.x, p.v, p.w, p.r, pairs, 60.0, eta, 0.2, energy=e0, **kw)
     assert np.count_nonzero(x0) > 20 and np.count_nonzero(np.abs(T0) > 0) > 20
+    assert e0["plastic"] > 0 and np.abs(e0["D"]).max() > 0
     runs = [False] + ([True] if _compiled.AVAILABLE else [])
     for compiled in runs:
+        e1 = {}
         F1, T1, x1 = _compiled.contact_forces_loop(p.x, p.v, p.w, p.r, pairs, 60.0, eta, 0.2,
-                                                   compiled=compiled, **kw)
+                                                   compiled=compiled, energy=e1, **kw)
         scale = np.abs(F0).max()
         np.testing.assert_allclose(F1, F0, rtol=0, atol=1e-12 * scale)
         np.testing.assert_allclose(T1, T0, rtol=0, atol=1e-12 * np.abs(T0).max())
         np.testing.assert_allclose(x1, x0, rtol=0, atol=1e-12 * np.abs(x0).max())
+        np.testing.assert_allclose(e1["D"], e0["D"], rtol=0, atol=1e-12 * np.abs(e0["D"]).max())
+        np.testing.assert_allclose(e1["TD"], e0["TD"], rtol=0, atol=1e-12 * np.abs(e0["TD"]).max())
+        assert e1["plastic"] == pytest.approx(e0["plastic"], rel=1e-12)
 
 
-def test_dem_runs_the_same_without_numba(monkeypatch):
+def test_dem_runs_the_same_without_numba(monkeypatch, random_parcels):
     """Forcing the numpy kernel (numba absent or CAVITYPDE_NO_NUMBA=1) gives the same DEM run."""
     from cavitypde.pic import _compiled
 
     def run():
         box = np.array([0.5, 0.4])
-        p = _random_parcels(150, 5, box)
+        p = random_parcels(150, 5, box)
         d = DEM(DEMParams(kn=50.0, restitution=0.7, mu=0.4, skin=0.005), p, box=tuple(box))
         d.run(0.2)
         return p
@@ -312,7 +309,7 @@ def test_cell_list_equals_the_tree(monkeypatch, box):
     assert _compiled.cell_pairs(x, 0.2, (0.5, 0.0)) is None
 
 
-def test_contact_free_check_keeps_the_histories(monkeypatch):
+def test_contact_free_check_keeps_the_histories(monkeypatch, random_parcels):
     """``contact_free`` (asked by the coupled stepper before sub-cycling) may rebuild the neighbour
     list; the tangential springs and pair damping follow the new list, so the run is the same as
     without the check (numpy and compiled paths)."""
@@ -323,7 +320,7 @@ def test_contact_free_check_keeps_the_histories(monkeypatch):
         monkeypatch.setenv("CAVITYPDE_NO_NUMBA", off)
         runs = []
         for ask in (False, True):
-            p = _random_parcels(150, 5, box)
+            p = random_parcels(150, 5, box)
             d = DEM(DEMParams(kn=50.0, restitution=0.7, mu=0.4, skin=0.005), p, box=tuple(box))
             h = d.dt_max()
             for _ in range(40):

@@ -124,18 +124,8 @@ def test_sliding_disk_dissipates_mu_n_times_the_slip():
     assert total == pytest.approx(ke0 + e_el0, rel=1e-4)
 
 
-def _random_parcels(n, seed, box):
-    rng = np.random.default_rng(seed)
-    x = rng.uniform(0, 1, (n, 2)) * box
-    r = rng.uniform(0.8, 1.2, n) * 0.02
-    p = Parcels.from_radii(x, r, 1.0)
-    p.v[:] = rng.normal(0, 0.1, (n, 2))
-    p.w[:] = rng.normal(0, 1.0, n)
-    return p
-
-
 @pytest.mark.parametrize("mu, kt_ratio", [(0.4, 0.0), (0.0, 1.0 / 3.0), (10.0, 1.0 / 3.0)])
-def test_many_body_balance_closes_to_the_step_order(mu, kt_ratio):
+def test_many_body_balance_closes_to_the_step_order(mu, kt_ratio, random_parcels):
     """80 parcels (e = 0.7) released with random velocities, spins and overlaps: contacts open and
     close many times and the neighbour list is rebuilt; KE + elastic + dissipated stays at its
     initial value with an error that falls with the sub-step: normal dashpots only (k_t = 0), a
@@ -147,7 +137,7 @@ def test_many_body_balance_closes_to_the_step_order(mu, kt_ratio):
     box = np.array([0.5, 0.4])
     res = []
     for spc in (20, 40, 80):
-        p = _random_parcels(80, 5, box)
+        p = random_parcels(80, 5, box)
         p.x = 0.25 * box + 0.5 * p.x
         d = DEM(DEMParams(kn=50.0, restitution=0.7, mu=mu, kt_ratio=kt_ratio, skin=0.005,
                           steps_per_contact=spc), p)
@@ -158,35 +148,6 @@ def test_many_body_balance_closes_to_the_step_order(mu, kt_ratio):
     order = math.log(res[0] / res[2], 2) / 2
     assert order >= 1.5, res
     assert res[0] < 0.5 * (math.pi / 20) ** 2, res
-
-
-@pytest.mark.parametrize("periodic", [False, True])
-def test_energy_parts_of_the_loop_kernel_equal_the_numpy_oracle(periodic):
-    """The dissipative force and torque parts and the removed spring energy of the loop kernel
-    (compiled and plain Python) equal the numpy kernel's to 1e-12, with sliding, sticking and
-    opening contacts (random springs and displacements)."""
-    from cavitypde.pic import _compiled
-    from cavitypde.pic.dem import NeighbourList, contact_forces
-
-    box = np.array([0.5, 0.4])
-    p = _random_parcels(300, 11, box)
-    bx = tuple(box) if periodic else None
-    pairs = NeighbourList(skin=0.01, box=bx).build(p.x, p.r)
-    rng = np.random.default_rng(12)
-    eta = rng.uniform(0.1, 0.5, len(pairs))
-    xi = rng.normal(0, 1e-3, len(pairs))
-    disp = (rng.normal(0, 1e-4, (p.n, 2)), rng.normal(0, 1e-2, p.n))
-    kw = dict(kt=20.0, eta_t=eta / 3, xi=xi, dt=1e-3, box=bx, disp=disp)
-    e0 = {}
-    contact_forces(p.x, p.v, p.w, p.r, pairs, 60.0, eta, 0.2, energy=e0, **kw)
-    assert e0["plastic"] > 0 and np.abs(e0["D"]).max() > 0
-    for compiled in [False] + ([True] if _compiled.AVAILABLE else []):
-        e1 = {}
-        _compiled.contact_forces_loop(p.x, p.v, p.w, p.r, pairs, 60.0, eta, 0.2, compiled=compiled,
-                                      energy=e1, **kw)
-        np.testing.assert_allclose(e1["D"], e0["D"], rtol=0, atol=1e-12 * np.abs(e0["D"]).max())
-        np.testing.assert_allclose(e1["TD"], e0["TD"], rtol=0, atol=1e-12 * np.abs(e0["TD"]).max())
-        assert e1["plastic"] == pytest.approx(e0["plastic"], rel=1e-12)
 
 
 def test_removing_parcels_keeps_the_account():
