@@ -47,25 +47,11 @@ def _one_line(capsys, needle):
     return lines[0]
 
 
-def _no_temp(folder):
-    left = [p.name for p in folder.rglob(".*tmp-*")] + [p.name for p in folder.rglob(".*probe-*")]
-    assert not left, left
-
-
-@pytest.fixture
-def work(tmp_path, monkeypatch):
-    w = tmp_path / "work"
-    w.mkdir()
-    (w / "mine.txt").write_text("user data")
-    monkeypatch.chdir(w)
-    return w
-
-
 @pytest.mark.parametrize("cmd", sorted(COMPUTE))
 @pytest.mark.parametrize("kind, needle", [
     ("nonempty", "not empty"), ("file", "existing file"), ("dot", "'.' or '..'"), ("symlink", "symbolic link"),
 ])
-def test_out_checked_before_computing(work, capsys, monkeypatch, cmd, kind, needle):
+def test_out_checked_before_computing(work, capsys, monkeypatch, cmd, kind, needle, no_temp):
     argv, mod, attr = COMPUTE[cmd]
     monkeypatch.setattr(__import__(mod, fromlist=[attr]), attr, _trap)
     (work / "res").mkdir()
@@ -77,7 +63,7 @@ def test_out_checked_before_computing(work, capsys, monkeypatch, cmd, kind, need
     _one_line(capsys, needle)
     assert (work / "res" / "keep.txt").read_text() == "user result"
     assert (work / "mine.txt").read_text() == "user data"
-    _no_temp(work)
+    no_temp(work)
 
 
 @pytest.mark.parametrize("cmd", ["leakoff", "leakoff2d", "compare", "calibrate", "leakoff-audit", "verify"])
@@ -111,7 +97,7 @@ def test_probe_sees_read_only_file_system(work, monkeypatch):
     assert not (work / "new").exists()
 
 
-def test_tmp_creation_failure_is_input_error(work, monkeypatch):
+def test_tmp_creation_failure_is_input_error(work, monkeypatch, no_temp):
     """A parent that changes between the check and the install: one line, not an internal error."""
     calls = []
     real = output.tempfile.mkdtemp
@@ -126,15 +112,15 @@ def test_tmp_creation_failure_is_input_error(work, monkeypatch):
     with pytest.raises(CavityInputError, match="No space left"):
         with output.atomic_dir("new"):
             pass
-    _no_temp(work)
+    no_temp(work)
 
 
-def test_leakoff_overwrite_replaces_only_when_complete(work, capsys):
+def test_leakoff_overwrite_replaces_only_when_complete(work, capsys, no_temp):
     (work / "res").mkdir()
     (work / "res" / "old.txt").write_text("old")
     assert main(LEAK + ["--out", "res", "--overwrite"]) == 0
     assert sorted(p.name for p in (work / "res").iterdir()) == ["leakoff.json", "ring.vtu"]
-    _no_temp(work)
+    no_temp(work)
     assert main(LEAK + ["--out", "res"]) == 2  # and without the flag a second run is refused
     _one_line(capsys, "not empty")
 

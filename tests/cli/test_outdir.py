@@ -22,44 +22,28 @@ def _one_line_error(capsys, needle):
     return err
 
 
-def _no_temp(folder):
-    left = [p.name for p in folder.rglob(".*tmp-*")] + [p.name for p in folder.rglob(".*old-*")]
-    assert not left, left
-
-
-@pytest.fixture
-def in_tmp(tmp_path, monkeypatch):
-    """Work inside tmp_path/work with a user file beside it and in it."""
-    work = tmp_path / "work"
-    work.mkdir()
-    (work / "mine.txt").write_text("user data")
-    (tmp_path / "sibling.txt").write_text("sibling data")
-    monkeypatch.chdir(work)
-    return work
-
-
 @pytest.mark.parametrize("target, needle", [
     (".", "'.' or '..'"), ("..", "'.' or '..'"), ("", "empty"), ("./", "'.' or '..'"), ("sub/..", "'.' or '..'"),
     ("sub/.", "'.' or '..'"),
 ])
-def test_dot_targets_refused_before_computing(in_tmp, capsys, target, needle):
+def test_dot_targets_refused_before_computing(work, capsys, target, needle):
     assert main(["run", "S1", "--out", target, "--overwrite"]) == 2
     _one_line_error(capsys, needle)
-    assert (in_tmp / "mine.txt").read_text() == "user data"
-    assert (in_tmp.parent / "sibling.txt").read_text() == "sibling data"
-    assert sorted(p.name for p in in_tmp.iterdir()) == ["mine.txt"]
+    assert (work / "mine.txt").read_text() == "user data"
+    assert (work.parent / "sibling.txt").read_text() == "sibling data"
+    assert sorted(p.name for p in work.iterdir()) == ["mine.txt"]
 
 
-def test_ancestor_of_working_folder_refused(in_tmp, capsys):
-    assert main(["run", "S1", "--out", str(in_tmp.parent), "--overwrite"]) == 2
+def test_ancestor_of_working_folder_refused(work, capsys):
+    assert main(["run", "S1", "--out", str(work.parent), "--overwrite"]) == 2
     _one_line_error(capsys, "ancestor")
-    assert main(["run", "S1", "--out", str(in_tmp), "--overwrite"]) == 2
+    assert main(["run", "S1", "--out", str(work), "--overwrite"]) == 2
     _one_line_error(capsys, "working folder")
-    assert (in_tmp / "mine.txt").read_text() == "user data"
+    assert (work / "mine.txt").read_text() == "user data"
 
 
-def test_existing_nonempty_folder_refused_without_overwrite(in_tmp, capsys):
-    d = in_tmp / "res"
+def test_existing_nonempty_folder_refused_without_overwrite(work, capsys):
+    d = work / "res"
     d.mkdir()
     (d / "keep.txt").write_text("keep")
     assert main(["run", "S1", "--out", "res"]) == 2
@@ -68,8 +52,8 @@ def test_existing_nonempty_folder_refused_without_overwrite(in_tmp, capsys):
 
 
 @pytest.mark.parametrize("exchange", [True, False], ids=["renameat2", "two-renames"])
-def test_overwrite_replaces_only_when_complete(in_tmp, capsys, monkeypatch, exchange):
-    d = in_tmp / "res"
+def test_overwrite_replaces_only_when_complete(work, capsys, monkeypatch, exchange, no_temp):
+    d = work / "res"
     d.mkdir()
     (d / "keep.txt").write_text("old run")
     real, used = output._exchange, []
@@ -77,58 +61,58 @@ def test_overwrite_replaces_only_when_complete(in_tmp, capsys, monkeypatch, exch
     assert main(["-q", "run", "S1", "--out", "res", "--overwrite", "--t-end", "0.05"]) == 0
     assert sorted(p.name for p in d.iterdir()) == ["summary.json", "timeseries.csv"]
     assert used == [1]
-    _no_temp(in_tmp)
+    no_temp(work)
 
 
-def test_empty_existing_folder_accepted(in_tmp):
-    (in_tmp / "empty").mkdir()
+def test_empty_existing_folder_accepted(work):
+    (work / "empty").mkdir()
     assert main(["run", "S1", "--out", "empty", "--t-end", "0.05"]) == 0
-    assert (in_tmp / "empty" / "summary.json").is_file()
+    assert (work / "empty" / "summary.json").is_file()
 
 
-def test_existing_file_refused(in_tmp, capsys):
+def test_existing_file_refused(work, capsys):
     assert main(["run", "S1", "--out", "mine.txt", "--overwrite"]) == 2
     _one_line_error(capsys, "existing file")
-    assert (in_tmp / "mine.txt").read_text() == "user data"
+    assert (work / "mine.txt").read_text() == "user data"
 
 
-def test_symlink_refused(in_tmp, capsys):
-    (in_tmp / "real").mkdir()
-    (in_tmp / "real" / "x.txt").write_text("x")
-    (in_tmp / "link").symlink_to(in_tmp / "real")
+def test_symlink_refused(work, capsys):
+    (work / "real").mkdir()
+    (work / "real" / "x.txt").write_text("x")
+    (work / "link").symlink_to(work / "real")
     assert main(["run", "S1", "--out", "link", "--overwrite"]) == 2
     _one_line_error(capsys, "symbolic link")
-    assert (in_tmp / "real" / "x.txt").read_text() == "x"
+    assert (work / "real" / "x.txt").read_text() == "x"
 
 
-def test_parent_is_a_file_refused(in_tmp, capsys):
+def test_parent_is_a_file_refused(work, capsys):
     assert main(["run", "S1", "--out", "mine.txt/sub"]) == 2
     _one_line_error(capsys, "is a file")
 
 
-def test_unwritable_parent_refused(in_tmp, capsys, monkeypatch):
+def test_unwritable_parent_refused(work, capsys, monkeypatch):
     # we may run as root (who can write anywhere), so the permission answer is simulated
     real = os.access
-    monkeypatch.setattr(output.os, "access", lambda p, mode: False if str(p) == str(in_tmp) else real(p, mode))
+    monkeypatch.setattr(output.os, "access", lambda p, mode: False if str(p) == str(work) else real(p, mode))
     assert main(["run", "S1", "--out", "new/deeper"]) == 2
     _one_line_error(capsys, "not writable")
-    assert not (in_tmp / "new").exists()
+    assert not (work / "new").exists()
 
 
-def test_nested_new_folder_gets_the_umask(in_tmp):
+def test_nested_new_folder_gets_the_umask(work):
     old = os.umask(0o022)
     try:
         assert main(["run", "S1", "--out", "a/b/c", "--t-end", "0.05"]) == 0
     finally:
         os.umask(old)
     for d in ("a", "a/b", "a/b/c"):
-        assert stat.S_IMODE((in_tmp / d).stat().st_mode) == 0o755, d
+        assert stat.S_IMODE((work / d).stat().st_mode) == 0o755, d
 
 
 @pytest.mark.parametrize("exchange", [True, False], ids=["renameat2", "two-renames"])
-def test_crash_mid_write_keeps_old_folder(in_tmp, capsys, monkeypatch, exchange):
+def test_crash_mid_write_keeps_old_folder(work, capsys, monkeypatch, exchange, no_temp):
     """A writer that raises half-way (an internal error, exit 3): the old folder is intact, no temp left."""
-    d = in_tmp / "res"
+    d = work / "res"
     d.mkdir()
     (d / "keep.txt").write_text("old run")
     import cavitypde.cli.run as run_mod
@@ -145,11 +129,11 @@ def test_crash_mid_write_keeps_old_folder(in_tmp, capsys, monkeypatch, exchange)
     assert main(["-q", "run", "S1", "--out", "res", "--overwrite", "--t-end", "0.05"]) == 3
     _one_line_error(capsys, "internal error: RuntimeError: disk on fire")
     assert sorted(p.name for p in d.iterdir()) == ["keep.txt"]
-    _no_temp(in_tmp)
+    no_temp(work)
 
 
-def test_interrupt_mid_write_keeps_old_folder(in_tmp, capsys, monkeypatch):
-    d = in_tmp / "res"
+def test_interrupt_mid_write_keeps_old_folder(work, capsys, monkeypatch, no_temp):
+    d = work / "res"
     d.mkdir()
     (d / "keep.txt").write_text("old run")
     import cavitypde.cli.run as run_mod
@@ -161,7 +145,7 @@ def test_interrupt_mid_write_keeps_old_folder(in_tmp, capsys, monkeypatch):
     assert main(["-q", "run", "S1", "--out", "res", "--overwrite", "--t-end", "0.05"]) == 130
     assert capsys.readouterr().err == "cavitypde run: interrupted\n"
     assert sorted(p.name for p in d.iterdir()) == ["keep.txt"]
-    _no_temp(in_tmp)
+    no_temp(work)
 
 
 @pytest.mark.parametrize("exchange", [True, False], ids=["renameat2", "two-renames"])
