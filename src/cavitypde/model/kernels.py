@@ -16,7 +16,8 @@ function               equation
 =====================  ================================================================================
 ``outer_radius``       ring area conserved: ``R_m = sqrt(R^2 + ring2)``
 ``log_ratio``          ``ln(R_m/R) = (1/2) log1p(ring2/R^2)`` (accurate for thin rings)
-``radius_acceleration`` eq. 3.4 (3.16 per direction) solved for R''
+``radius_acceleration`` eq. 3.4 (3.16 per direction) solved for R'' (``n``: a ring velocity profile (R/r)^n)
+``ring_profile_factors`` the ring inertia factor of the profile (R/r)^n (ln(R_m/R) for n = 1)
 ``pressure_rate``      eq. 3.7 (adiabatic, k = 1), 3.9 (isothermal, k = gamma), 3.19 (per direction)
 ``darcy_velocity``     eq. 3.13
 ``reynolds_star``      Re* = rho |u| d_p / (mu (1 - alpha_g))
@@ -38,7 +39,7 @@ import numpy as np
 
 from cavitypde.constants import BETA
 
-__all__ = ["outer_radius", "log_ratio", "radius_acceleration", "radius_acceleration_jac", "pressure_rate", "darcy_velocity",
+__all__ = ["outer_radius", "log_ratio", "radius_acceleration", "radius_acceleration_jac", "ring_profile_factors", "pressure_rate", "darcy_velocity",
            "reynolds_star", "inertial_coefficient", "average_velocity_factor", "forchheimer_root",
            "forchheimer_root_derivatives", "ergun_velocity", "ergun_317_velocity", "SymmetricCoefficients",
            "symmetric_leak", "symmetric_rhs", "symmetric_rhs_jac", "BETA"]
@@ -69,16 +70,41 @@ def log_ratio(R, ring2):
 
 
 # ----------------------------------------------------------------------------- cavity equations
-def radius_acceleration(R, V, P, P0, drive, ring2):
+def radius_acceleration(R, V, P, P0, drive, ring2, n=1.0):
     """R'' from eq. 3.4 (and 3.16 per direction), with R_m^2 = R^2 + ring2::
 
         (R R'' + R'^2) ln(R_m/R) + (1/2) R'^2 ((R/R_m)^2 - 1) = drive (P - P0)
 
     ``drive = 1/rho_s`` [m^3/kg] for the dimensional equation (R [m], V = R' [m/s], P [Pa]), or
     ``Pi1`` with ``P0 = 1`` for the dimensionless one (3.20).  ``1 - (R/R_m)^2 = ring2/R_m^2``.
+
+    ``n`` (a float, default 1: the paper's) is the exponent of an assumed ring velocity profile
+    ``u(r) = R' (R/r)^n``, a diagnostic of the ring's inertia (``docs/model.md``, "Ring inertia");
+    n = 1 is the incompressible ring of 3.4 and evaluates exactly the expression above.  For n != 1
+    Lagrange's equation of the kinetic energy ``(1/2) I(R) R'^2``, ``I = 2 pi rho_s R^2 g``,
+    ``g = ((R_m/R)^(2-2n) - 1)/(2-2n)``, with the generalised force ``2 pi R (P - P0)``::
+
+        R g R'' + (1/2) R'^2 (2 n g + (R/R_m)^(2n) - 1) = drive (P - P0)
+
+    (n = 0: a rigid shell of the ring's mass, ``pi rho_s ring2 R'' = 2 pi R (P - P0)``).
     """
     VV = V * V
-    return (drive * (P - P0) + 0.5 * VV * ring2 / (R * R + ring2)) / (R * log_ratio(R, ring2)) - VV / R
+    if n == 1.0:
+        return (drive * (P - P0) + 0.5 * VV * ring2 / (R * R + ring2)) / (R * log_ratio(R, ring2)) - VV / R
+    g, w = ring_profile_factors(R, ring2, n)
+    return (drive * (P - P0) + 0.5 * VV * w) / (R * g) - n * VV / R
+
+
+def ring_profile_factors(R, ring2, n):
+    """(g, w) of the ring velocity profile ``u(r) = R' (R/r)^n`` on R <= r <= R_m [-]:
+    ``g = int_R^R_m (R/r)^(2n) r dr / R^2 = ((R_m/R)^(2-2n) - 1)/(2-2n)`` (ln(R_m/R) at n = 1), so
+    the ring's kinetic energy is ``pi rho_s R^2 g R'^2``, and ``w = 1 - (R/R_m)^(2n)``.
+    Evaluated with expm1 of ``ln(R_m/R)`` (:func:`log_ratio`), accurate for thin rings; n a float."""
+    lnr = log_ratio(R, ring2)
+    a = 2.0 - 2.0 * n
+    expm1 = math.expm1 if isinstance(lnr, float) else np.expm1
+    g = lnr if a == 0.0 else expm1(a * lnr) / a
+    return g, -expm1(-2.0 * n * lnr)
 
 
 def radius_acceleration_jac(R, V, P, P0, drive, ring2):
@@ -214,15 +240,16 @@ def _density_factor(P, c: SymmetricCoefficients):
     return 1.0 + c.local * (abs(P) / c.P0 - 1.0)
 
 
-def symmetric_rhs(R, V, P, q, c: SymmetricCoefficients, u=None):
+def symmetric_rhs(R, V, P, q, c: SymmetricCoefficients, u=None, n=1.0):
     """(R', V', P') of the symmetric system; ``q`` = Q(t)/Q_E (1 or 0).
 
-    ``u`` replaces the closed-form leak-off (a resolved ring flow, already in the units of R/t).
+    ``u`` replaces the closed-form leak-off (a resolved ring flow, already in the units of R/t);
+    ``n`` the ring velocity-profile exponent of :func:`radius_acceleration` (default 1, the paper's).
     """
     Rm = outer_radius(R, c.ring2)
     if u is None:
         u = symmetric_leak(R, Rm, log_ratio(R, c.ring2), P, c)[2]
-    acc = radius_acceleration(R, V, P, c.P0, c.drive, c.ring2)
+    acc = radius_acceleration(R, V, P, c.P0, c.drive, c.ring2, n)
     dP = pressure_rate(P, math.pi * R * R, 2.0 * math.pi * R * (V + u), q * c.source, c.gamma, c.k)
     return V, acc, dP
 

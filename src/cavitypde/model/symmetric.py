@@ -121,9 +121,10 @@ def output_times(t_end: float, n: int, extra=()) -> np.ndarray:
     return np.unique(np.concatenate([[0.0], grid, [t_end], [e for e in extra if 0 < e < t_end]]))
 
 
-def system(p: Params, formulation: str, leak: Callable | None):
+def system(p: Params, formulation: str, leak: Callable | None, ring_exponent: float = 1.0):
     """(make_fun, make_jac, y0, atol scale, tscale, observe) of one formulation, as
-    :func:`cavitypde.model.segments.integrate` takes them (make_jac None with a leak_velocity)."""
+    :func:`cavitypde.model.segments.integrate` takes them (make_jac None with a leak_velocity or a
+    ring exponent other than 1)."""
     c = coefficients(p, formulation)
     L, tc, P0 = p.L, p.t_c, p.P0
     dimless = formulation == "dimensionless"
@@ -136,13 +137,14 @@ def system(p: Params, formulation: str, leak: Callable | None):
         ul = leak
         observe = lambda Y: (Y[0], Y[2])
     ring2 = c.ring2
+    n = float(ring_exponent)
 
     def make_fun(q):
         if ul is None:
-            return lambda t, y: kernels.symmetric_rhs(float(y[0]), float(y[1]), float(y[2]), q, c)
+            return lambda t, y: kernels.symmetric_rhs(float(y[0]), float(y[1]), float(y[2]), q, c, n=n)
         return lambda t, y: kernels.symmetric_rhs(float(y[0]), float(y[1]), float(y[2]), q, c,
                                                   u=float(ul(float(y[0]), kernels.outer_radius(float(y[0]), ring2),
-                                                             float(y[2]))))
+                                                             float(y[2]))), n=n)
 
     def make_jac(q):
         def jac(t, y):
@@ -150,7 +152,7 @@ def system(p: Params, formulation: str, leak: Callable | None):
             return np.array([[0.0, 1.0, 0.0], [J21, J22, J23], [J31, J32, J33]])
         return jac
 
-    return make_fun, (make_jac if ul is None else None), y0, scale, tscale, observe
+    return make_fun, (make_jac if ul is None and n == 1.0 else None), y0, scale, tscale, observe
 
 
 _ZERO_GUARD = Event("nonphysical", lambda t, y: min(y[0], y[2]), failure=True,
@@ -172,7 +174,7 @@ def check_leak_options(p: Params, leak_velocity: Callable | None) -> None:
 
 
 def solve(p: Params, *, formulation: str = "dimensional", model: str = "symmetric",
-          leak_velocity: Callable | None = None, progress=None) -> CavityResult:
+          leak_velocity: Callable | None = None, progress=None, ring_exponent: float = 1.0) -> CavityResult:
     """Integrate the symmetric model from t = 0 to ``t_end_star * t_c``.
 
     Parameters
@@ -186,6 +188,12 @@ def solve(p: Params, *, formulation: str = "dimensional", model: str = "symmetri
         ``p.leak == 'resolved'``, refused otherwise.
     progress : cavitypde.progress.Progress, optional
         Updated with the simulated time [s] after every accepted step.
+    ring_exponent : float
+        A diagnostic, not part of the paper's model: the exponent n of an assumed ring velocity
+        profile u(r) = R' (R/r)^n in the radius equation (:func:`cavitypde.model.kernels.radius_acceleration`;
+        ``docs/model.md``, "Ring inertia"), 0 <= n <= 3.  The default 1 is eq. 3.4.  With n != 1 the
+        result's ``energy_budget()`` kinetic term is still 3.4's (n = 1), and the Jacobian is by
+        finite differences.
 
     Returns
     -------
@@ -197,7 +205,10 @@ def solve(p: Params, *, formulation: str = "dimensional", model: str = "symmetri
     if formulation not in FORMULATIONS:
         raise CavityInputError(f"formulation = {formulation!r}: accepted {' | '.join(FORMULATIONS)}")
     check_leak_options(p, leak_velocity)
-    make_fun, make_jac, y0, scale, tscale, observe = system(p, formulation, leak_velocity)
+    if not (isinstance(ring_exponent, (int, float)) and not isinstance(ring_exponent, bool)
+            and 0.0 <= ring_exponent <= 3.0):
+        raise CavityInputError(f"ring_exponent = {ring_exponent!r}: accepted a number 0 <= n <= 3 (1: eq. 3.4)")
+    make_fun, make_jac, y0, scale, tscale, observe = system(p, formulation, leak_velocity, ring_exponent)
     t_end = p.t_end_star * p.t_c
     t_out = output_times(t_end, p.n_out, extra=(p.t_injection,))
     tr = integrate(make_fun, y0, t_end=t_end / tscale, t_inj=p.t_injection / tscale, t_out=t_out / tscale,
