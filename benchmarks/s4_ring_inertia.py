@@ -4,6 +4,7 @@ Usage::
 
     nice -n 10 .venv/bin/python benchmarks/s4_ring_inertia.py [--case S4] [--pic DIR] [--n-list 1,M,0]
     nice -n 10 .venv/bin/python benchmarks/s4_ring_inertia.py --restitution 0.5,0.9,0.99 [--pic DIR]
+    .venv/bin/python benchmarks/s4_ring_inertia.py --val VALDIR [--n-list 1,0.62]
 
 **Ring inertia** (default mode).  The closed model's radius equation 3.4 assumes the incompressible
 ring's potential flow, u(r) = R' R/r.  With a general profile u(r) = R' (R/r)^n the ring's kinetic
@@ -15,14 +16,19 @@ a rigid shell (the ring's whole mass moving at R').
 
 1. The particle run: ``CavityRun(setup_case(S4))`` (default preset) to t* = 1, or read back from
    ``--pic DIR`` (the files this script writes there: ``timeseries.csv``, the run's columns, and
-   ``profile.csv``).  At every output time the parcels' radial velocity v_r = v.(x - x_I)/|x - x_I|
+   ``parcels.npz``, the parcels at every output time; the profile table goes to ``profile_binsB.csv``).  At every output time the parcels' radial velocity v_r = v.(x - x_I)/|x - x_I|
    is averaged in ``--bins`` equal radial bins across the ring (from the cavity radius R_eff to the
    ring's effective outer radius; bins with < 3 parcels dropped), and ``ln v_r = ln A - n ln r`` is
    fitted by least squares over the bins with v_r > 0 (``n_fit``).  A second, independent estimate:
    ``n_energy``, the n whose inertia gives the parcels' radial kinetic energy sum (1/2) M v_r^2 at the
    measured R_eff, dR_eff/dt (with the particle bed's own mass per area in place of rho_s).
-2. The closed model with n = 1, the fitted n (mean of n_fit over t* in [0.05, 0.5]), and n = 0; R*
-   and its error against the particle run at t* = 0.1 ... 1.
+2. The closed model with n = 1, the fitted n (mean of n_fit over t* in [0.1, 0.5]; earlier the cavity
+   is under two cells), the energy n (same window) and n = 0; R* and its error against the particle run
+   at t* = 0.1 ... 1; and a sweep of n: the error at t* = 0.3, 0.5, 1.
+
+**Other cases** (``--val DIR``): the closed model with n = 1, the ``--n-list`` exponents and the case's
+own fitted n (from the run's VTK parcel frames, ``parcels/*.pvd``, read with meshio) against the particle
+run of every case of a ``cavitypde validate-pic`` job folder (``DIR/CASE/pic/``).
 
 **Restitution** (``--restitution E1,E2,...``): S4 to t* = 0.3 (``setup_case(S4, t_end_star=0.3)``, the
 friction study's set-up of docs/pic.md) with the DEM restitution replaced
@@ -43,11 +49,11 @@ from pathlib import Path
 import numpy as np
 
 T_TABLE = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0)
-FIT_WINDOW = (0.05, 0.5)
+FIT_WINDOW = (0.1, 0.5)   # before t* = 0.1 the cavity spans < 2 cells and < 4 parcel radii (docs/pic.md)
 
 
 # ----------------------------------------------------------------------------- the profile
-def radial_profile(x, v, M, centre, R_in, R_out, bins):
+def radial_profile(x, v, M, centre, R_in, R_out, bins):  # M unused: bin means are per parcel
     """Bin-mean radial velocity of the parcels between R_in and R_out [m].
 
     Returns (r_mid [m], v_r [m/s], count) of the bins with at least 3 parcels."""
@@ -91,39 +97,20 @@ def energy_exponent(g_target, R, ring2):
     return float(brentq(f, 0.0, 3.0, xtol=1e-10))
 
 
-def run_pic(params, out: Path, bins: int):
-    """The particle run with the profile at every output time; writes timeseries.csv, profile.csv."""
+def run_pic(params, out: Path):
+    """The particle run; writes timeseries.csv (the run's columns) and parcels.npz (t_star, parcel
+    positions and velocities at every output time, masses, centre, depth)."""
     from cavitypde.io.output import write_csv
     from cavitypde.pic.cavity import CavityRun, setup_case
 
     setup = setup_case(params)
     t0 = time.perf_counter()
     run = CavityRun(setup)
-    st = run.stepper
-    d = setup.parcel.depth
-    ring2 = params.R_m0 ** 2 - params.R0 ** 2
-    rows = []
+    frames = []
 
     def record():
-        rs = run.result()
-        c = rs.columns()
-        R, V, Ro = c["R_cavity_m"][-1], c["Rdot_cavity_m_s"][-1], c["R_outer_m"][-1]
         snap = run.snapshot()
-        M = st.p.M
-        prof = radial_profile(snap["x_p"], snap["v_p"], M, setup.centre, R, Ro, bins)
-        n_fit, n_se = fit_exponent(prof[:, 0], prof[:, 1]) if len(prof) else (math.nan, math.nan)
-        dx = snap["x_p"] - np.asarray(setup.centre)[None, :]
-        rr = np.hypot(dx[:, 0], dx[:, 1])
-        vr = np.sum(snap["v_p"] * dx, axis=1) / rr
-        ke_r = 0.5 * float(np.sum(M * vr * vr)) / d
-        ke = 0.5 * float(np.sum(M * np.sum(snap["v_p"] ** 2, axis=1))) / d
-        rho_bed = float(np.sum(M)) / d / (math.pi * ring2)
-        g_eff = ke_r / (math.pi * rho_bed * R * R * V * V) if V > 0 else math.nan
-        n_en = energy_exponent(g_eff, R, ring2) if math.isfinite(g_eff) else math.nan
-        ratio = prof[0, 1] / prof[-1, 1] if len(prof) >= 2 and prof[-1, 1] > 0 else math.nan
-        rows.append({"t_star": run.t / params.t_c, "R_eff_m": R, "Rdot_m_s": V, "R_outer_m": Ro, "n_fit": n_fit,
-                     "n_fit_se": n_se, "n_energy": n_en, "v_inner_over_outer": ratio, "ke_radial_J_m": ke_r,
-                     "ke_J_m": ke, "rho_bed_kg_m3": rho_bed, "bins": len(prof)})
+        frames.append((run.t / params.t_c, snap["x_p"], snap["v_p"], run.stepper.p.M.copy()))
 
     record()
     while not run.done:
@@ -133,10 +120,41 @@ def run_pic(params, out: Path, bins: int):
     res = run.result()
     out.mkdir(parents=True, exist_ok=True)
     write_csv(out / "timeseries.csv", res.columns())
-    write_csv(out / "profile.csv", {k: np.array([r[k] for r in rows]) for k in rows[0]})
-    (out / "run.txt").write_text(f"{params.name if hasattr(params, 'name') else ''} status {res.status} "
-                                 f"wall {wall:.1f} s steps {run.n_steps} parcels {run.n_parcels0}\n")
+    if len({len(f[3]) for f in frames}) != 1:
+        raise RuntimeError("parcels left the domain: the frames have different sizes")
+    np.savez_compressed(out / "parcels.npz", t_star=np.array([f[0] for f in frames]),
+                        x=np.array([f[1] for f in frames]), v=np.array([f[2] for f in frames]), M=frames[0][3],
+                        centre=np.asarray(setup.centre), depth=setup.parcel.depth)
+    (out / "run.txt").write_text(f"status {res.status} wall {wall:.1f} s steps {run.n_steps} parcels {run.n_parcels0} "
+                                 f"load {os.getloadavg()[0]:.2f} {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}\n")
     print(f"particle run: {wall:.1f} s wall, {run.n_steps} coupled steps, {run.n_parcels0} parcels -> {out}")
+
+
+def profile_table(params, ts, frames, bins):
+    """Per output time: the fitted exponent, the energy exponent and the profile's shape."""
+    ring2 = params.R_m0 ** 2 - params.R0 ** 2
+    d = float(frames["depth"])
+    M = frames["M"]
+    c = frames["centre"]
+    rho_bed = float(np.sum(M)) / d / (math.pi * ring2)
+    rows = []
+    for k, t in enumerate(frames["t_star"]):
+        j = int(np.argmin(abs(ts["t_star"] - t)))
+        R, V, Ro = ts["R_cavity_m"][j], ts["Rdot_cavity_m_s"][j], ts["R_outer_m"][j]
+        x, v = frames["x"][k], frames["v"][k]
+        prof = radial_profile(x, v, M, c, R, Ro, bins)
+        n_fit, n_se = fit_exponent(prof[:, 0], prof[:, 1]) if len(prof) else (math.nan, math.nan)
+        dx = x - c[None, :]
+        vr = np.sum(v * dx, axis=1) / np.hypot(dx[:, 0], dx[:, 1])
+        ke_r = 0.5 * float(np.sum(M * vr * vr)) / d
+        ke = 0.5 * float(np.sum(M * np.sum(v * v, axis=1))) / d
+        g_eff = ke_r / (math.pi * rho_bed * R * R * V * V) if V > 0 else math.nan
+        n_en = energy_exponent(g_eff, R, ring2) if math.isfinite(g_eff) else math.nan
+        ratio = prof[0, 1] / prof[-1, 1] if len(prof) >= 2 and prof[-1, 1] > 0 else math.nan
+        rows.append({"t_star": t, "R_eff_m": R, "Rdot_m_s": V, "R_outer_m": Ro, "n_fit": n_fit, "n_fit_se": n_se,
+                     "n_energy": n_en, "v_inner_over_outer": ratio, "ke_radial_J_m": ke_r, "ke_J_m": ke,
+                     "rho_bed_kg_m3": rho_bed, "bins": len(prof)})
+    return {k: np.array([r[k] for r in rows]) for k in rows[0]}
 
 
 def read_csv(path: Path) -> dict:
@@ -156,11 +174,16 @@ def closed_R_star(params, n, t_star):
 
 # ----------------------------------------------------------------------------- modes
 def ring_inertia(args, params):
+    from cavitypde.io.output import write_csv
+
     out = Path(args.pic)
-    if not (out / "profile.csv").exists():
-        run_pic(params, out, args.bins)
+    if not (out / "parcels.npz").exists():
+        run_pic(params, out)
     ts = read_csv(out / "timeseries.csv")
-    prof = read_csv(out / "profile.csv")
+    with np.load(out / "parcels.npz") as z:
+        frames = {k: z[k] for k in z.files}
+    prof = profile_table(params, ts, frames, args.bins)
+    write_csv(out / f"profile_bins{args.bins}.csv", prof)
     t_pic, R_pic = ts["t_star"], ts["R_star"]
     print("\nPIC radial velocity profile u(r) ~ r^-n across the ring (bins from R_eff to R_outer)")
     print("| t* | R_eff [mm] | dR/dt [m/s] | n_fit (+- se) | n_energy | v_inner/v_outer | KE_r / KE |")
@@ -171,6 +194,9 @@ def ring_inertia(args, params):
                   f"{prof['n_fit'][k]:.3f} +- {prof['n_fit_se'][k]:.3f} | {prof['n_energy'][k]:.3f} | "
                   f"{prof['v_inner_over_outer'][k]:.2f} | {prof['ke_radial_J_m'][k] / prof['ke_J_m'][k]:.3f} |")
     w = (prof["t_star"] >= FIT_WINDOW[0] - 1e-9) & (prof["t_star"] <= FIT_WINDOW[1] + 1e-9) & np.isfinite(prof["n_fit"])
+    late = (prof["t_star"] >= FIT_WINDOW[0] - 1e-9) & np.isfinite(prof["n_fit"])
+    print(f"\nmean n_fit over t* in [{FIT_WINDOW[0]}, 1]: {np.mean(prof['n_fit'][late]):.3f}; "
+          f"mean n_energy {np.nanmean(prof['n_energy'][late]):.3f}")
     n_meas = float(np.mean(prof["n_fit"][w]))
     n_en = float(np.nanmean(prof["n_energy"][w]))
     print(f"\nmean n_fit over t* in [{FIT_WINDOW[0]}, {FIT_WINDOW[1]}]: {n_meas:.3f} "
@@ -187,6 +213,14 @@ def ring_inertia(args, params):
     for k, tk in enumerate(t):
         cells = " | ".join(f"{model[n][k]:.4f} ({(Rp[k] - model[n][k]) / model[n][k]:+.1%})" for n in ns)
         print(f"| {tk:.1f} | {Rp[k]:.4f} | {cells} |")
+    print("\nsweep of n: (pic - model)/model at t* = 0.3 / 0.5 / 1")
+    print("| n | 0.3 | 0.5 | 1 |")
+    print("|---:|---:|---:|---:|")
+    ts3 = np.array([0.3, 0.5, 1.0])
+    Rp3 = np.interp(ts3, t_pic, R_pic)
+    for n in (1.0, 0.9, 0.8, 0.75, 0.7, 0.65, 0.6, 0.55, 0.5):
+        m = closed_R_star(params, n, ts3)
+        print(f"| {n:.2f} | " + " | ".join(f"{(a - b) / b:+.1%}" for a, b in zip(Rp3, m)) + " |")
     g03 = np.argmin(abs(t - 0.3))
     e1 = (Rp[g03] - model[1.0][g03]) / model[1.0][g03]
     for n in ns[1:]:
@@ -227,6 +261,56 @@ def restitution(args, params):
               " | ".join(f"{rows[e][k]:.4f} ({(rows[e][k] - model[k]) / model[k]:+.1%})" for e in es) + " |")
 
 
+def vtk_exponents(params, folder: Path, ts, bins):
+    """n_fit of every parcel frame of a particle run folder (``parcels/parcels.pvd``, meshio), t* [t_c]."""
+    import xml.etree.ElementTree as ET
+
+    import meshio
+
+    from cavitypde.pic.cavity import setup_case
+
+    pvd = next((folder / "parcels").glob("*.pvd"))
+    centre = np.asarray(setup_case(params).centre)
+    out = []
+    for ds in ET.parse(pvd).getroot().iter("DataSet"):
+        t = float(ds.get("timestep")) / params.t_c
+        if t < FIT_WINDOW[0] - 1e-9:
+            continue
+        m = meshio.read(pvd.parent / ds.get("file"))
+        j = int(np.argmin(abs(ts["t_star"] - t)))
+        x, v = m.points[:, :2], m.point_data["velocity_m_s"][:, :2]
+        prof = radial_profile(x, v, None, centre, ts["R_cavity_m"][j], ts["R_outer_m"][j], bins)
+        out.append((t, fit_exponent(prof[:, 0], prof[:, 1])[0] if len(prof) else math.nan))
+    return np.array(out)
+
+
+def other_cases(args):
+    """The closed model with n = 1, the given n and each case's own fitted n against the particle runs
+    of a validate-pic job (the exponent fitted from the run's VTK parcel frames, t* in FIT_WINDOW)."""
+    from cavitypde.cases import load_case
+
+    ns = [float(x) for x in args.n_list.split(",")] if args.n_list else [1.0, 0.62]
+    t = np.array([0.1, 0.3, 0.5, 1.0])
+    root = Path(args.val)
+    print(f"\n(pic - model)/model at t* = {' / '.join(f'{x:g}' for x in t)}; n_own: the case's fitted exponent, "
+          f"mean over t* in [{FIT_WINDOW[0]}, {FIT_WINDOW[1]}] ({args.bins} bins)")
+    print("| case | R_m0 [mm] | d_p [mm] | " + " | ".join(f"n = {n:g}" for n in ns) + " | n_own | n = n_own |")
+    print("|---|---:|---:|" + "---|" * len(ns) + "---:|---|")
+    for case in sorted(p.name for p in root.iterdir() if (p / "pic" / "timeseries.csv").exists()):
+        params = load_case(case).params
+        ts = read_csv(root / case / "pic" / "timeseries.csv")
+        Rp = np.interp(t, ts["t_star"], ts["R_star"])
+        nt = vtk_exponents(params, root / case / "pic", ts, args.bins)
+        w = (nt[:, 0] <= FIT_WINDOW[1] + 1e-9) & np.isfinite(nt[:, 1])
+        n_own = float(np.mean(nt[w, 1]))
+        cells = []
+        for n in ns + [n_own]:
+            m = closed_R_star(params, n, t)
+            cells.append(" / ".join(f"{(a - b) / b:+.1%}" for a, b in zip(Rp, m)))
+        print(f"| {case} | {1e3 * params.R_m0:g} | {1e3 * params.d_p:g} | " + " | ".join(cells[:-1]) +
+              f" | {n_own:.3f} (t* = 1: {nt[-1, 1]:.2f}) | {cells[-1]} |", flush=True)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--case", default="S4")
@@ -236,12 +320,16 @@ def main(argv=None):
     ap.add_argument("--n-list", default=None, help="exponents to compare, M = the fitted mean, E = the energy one "
                     "(default 1,M,E,0)")
     ap.add_argument("--restitution", default=None, help="comma-separated restitution coefficients: run that study")
+    ap.add_argument("--val", default=None, help="a validate-pic job folder: the closed model with the exponents of "
+                    "--n-list (default 1,0.62) against each case's particle run (no particle run is made)")
     args = ap.parse_args(argv)
     from cavitypde.cases import load_case
 
     params = load_case(args.case).params
     print(f"{args.case}: load {os.getloadavg()[0]:.2f}, {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}")
-    if args.restitution:
+    if args.val:
+        other_cases(args)
+    elif args.restitution:
         restitution(args, params)
     else:
         if args.pic is None:
