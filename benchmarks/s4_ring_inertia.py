@@ -110,7 +110,7 @@ def run_pic(params, out: Path):
 
     def record():
         snap = run.snapshot()
-        frames.append((run.t / params.t_c, snap["x_p"], snap["v_p"], run.stepper.p.M.copy()))
+        frames.append((run.t / params.t_c, snap["x_p"], snap["v_p"], run.stepper.p.M.copy(), snap["P"]))
 
     record()
     while not run.done:
@@ -124,7 +124,8 @@ def run_pic(params, out: Path):
         raise RuntimeError("parcels left the domain: the frames have different sizes")
     np.savez_compressed(out / "parcels.npz", t_star=np.array([f[0] for f in frames]),
                         x=np.array([f[1] for f in frames]), v=np.array([f[2] for f in frames]), M=frames[0][3],
-                        centre=np.asarray(setup.centre), depth=setup.parcel.depth)
+                        centre=np.asarray(setup.centre), depth=setup.parcel.depth,
+                        P=np.array([f[4] for f in frames]), x_c=setup.gas.x_centres(), y_c=setup.gas.y_centres())
     (out / "run.txt").write_text(f"status {res.status} wall {wall:.1f} s steps {run.n_steps} parcels {run.n_parcels0} "
                                  f"load {os.getloadavg()[0]:.2f} {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}\n")
     print(f"particle run: {wall:.1f} s wall, {run.n_steps} coupled steps, {run.n_parcels0} parcels -> {out}")
@@ -155,6 +156,47 @@ def profile_table(params, ts, frames, bins):
                      "n_energy": n_en, "v_inner_over_outer": ratio, "ke_radial_J_m": ke_r, "ke_J_m": ke,
                      "rho_bed_kg_m3": rho_bed, "bins": len(prof)})
     return {k: np.array([r[k] for r in rows]) for k in rows[0]}
+
+
+def force_factors(params, ts, frames, ns, cell):
+    """Where the gas pushes the ring: per output time, the generalised force of the particle run's own
+    gas pressure on the profile (R/r)^n relative to the wall force, for each n of ``ns``::
+
+        phi_n = int_R^R_o (-dp/dr) (r/R)^(1-n) dr / (p(R) - p(R_o))
+
+    (p(r) the angular mean of the cell pressures in rings one cell wide; phi = 1: the pressure drop is
+    at the cavity wall, as the closed-model force 2 pi R (P - P0) assumes for n != 1), and the same
+    factor of the closed model's steady leak-off profile p^2 linear in ln r (Darcy), phi_D, which is the
+    other bound: the whole drop spread through the ring."""
+    xc, yc, c = frames["x_c"], frames["y_c"], frames["centre"]
+    X, Y = np.meshgrid(xc, yc, indexing="ij")
+    rc = np.hypot(X - c[0], Y - c[1])
+    out = []
+    xg, wg = np.polynomial.legendre.leggauss(32)
+    xg, wg = 0.5 * (xg + 1.0), 0.5 * wg
+    for k, t in enumerate(frames["t_star"]):
+        j = int(np.argmin(abs(ts["t_star"] - t)))
+        R, Ro = ts["R_cavity_m"][j], ts["R_outer_m"][j]
+        P = frames["P"][k]
+        edges = np.arange(R, Ro + 0.5 * cell, cell)
+        if len(edges) < 3:
+            continue
+        pr = np.array([np.mean(P[(rc >= a) & (rc < b)]) if np.any((rc >= a) & (rc < b)) else np.nan
+                       for a, b in zip(edges[:-1], edges[1:])])
+        if np.any(~np.isfinite(pr)):
+            continue
+        r_f = edges[1:-1]                 # the faces between the rings
+        drop = pr[:-1] - pr[1:]
+        total = pr[0] - pr[-1]
+        row = {"t_star": t, "R_eff_m": R, "dp_ring_over_dp_cavity": total / (ts["P_cavity_Pa"][j] - params.P0)}
+        Pc, P0 = ts["P_cavity_Pa"][j], params.P0
+        L = math.log(Ro / R)
+        pp = np.sqrt(Pc * Pc - (Pc * Pc - P0 * P0) * xg)
+        for n in ns:
+            row[f"phi_{n:g}"] = float(np.sum(drop * (r_f / R) ** (1.0 - n)) / total)
+            row[f"phiD_{n:g}"] = float(0.5 * (Pc + P0) * np.sum(wg * np.exp((1.0 - n) * L * xg) / pp))
+        out.append(row)
+    return out
 
 
 def read_csv(path: Path) -> dict:
@@ -213,6 +255,16 @@ def ring_inertia(args, params):
     for k, tk in enumerate(t):
         cells = " | ".join(f"{model[n][k]:.4f} ({(Rp[k] - model[n][k]) / model[n][k]:+.1%})" for n in ns)
         print(f"| {tk:.1f} | {Rp[k]:.4f} | {cells} |")
+    if "P" in frames:
+        ff = force_factors(params, ts, frames, (0.625, 0.7), float(frames["x_c"][1] - frames["x_c"][0]))
+        print("\nwhere the gas pushes the ring: generalised force of the run's pressure field on the profile "
+              "(R/r)^n over the wall force (1: all the drop at the wall; phi_D: the closed model's steady Darcy profile)")
+        print("| t* | R_eff [mm] | ring drop / cavity overpressure | phi n=0.625 | phi_D n=0.625 | phi n=0.7 | phi_D n=0.7 |")
+        print("|---:|---:|---:|---:|---:|---:|---:|")
+        for r in ff:
+            if any(abs(r["t_star"] - s) < 1e-6 for s in (0.1, 0.2, 0.3, 0.5, 0.7, 1.0)):
+                print(f"| {r['t_star']:.2f} | {1e3 * r['R_eff_m']:.1f} | {r['dp_ring_over_dp_cavity']:.2f} | "
+                      f"{r['phi_0.625']:.3f} | {r['phiD_0.625']:.3f} | {r['phi_0.7']:.3f} | {r['phiD_0.7']:.3f} |")
     print("\nsweep of n: (pic - model)/model at t* = 0.3 / 0.5 / 1")
     print("| n | 0.3 | 0.5 | 1 |")
     print("|---:|---:|---:|---:|")

@@ -2,10 +2,13 @@
 
 ``kernels.radius_acceleration(..., n)`` is Lagrange's equation of the kinetic energy
 T = (1/2) rho_s int_R^R_m u(r)^2 2 pi r dr with the generalised force 2 pi R (P - P0); n = 1 is eq. 3.4.
+The gas force is the cavity pressure on the wall (``force='wall'``) or the steady Darcy pressure drop
+spread through the ring (``'darcy'``, :func:`kernels.ring_force`).
 Checked here: the default is the paper's (bit for bit) and the general formula tends to it as n -> 1;
-the inertia factor against quadrature of its defining integral; the kinetic-energy theorem
-(work of the pressure = change of T, T by quadrature) along integrated trajectories; the closed energy
-budget of the whole model without leak-off; the dimensionless solve; bad input.
+the inertia factor and the spread force against quadrature of their defining integrals; the
+kinetic-energy theorem (work of the gas force = change of T, T by quadrature) along integrated
+trajectories; the closed energy budget of the whole model without leak-off; the dimensionless solve;
+bad input.
 """
 
 from __future__ import annotations
@@ -72,18 +75,41 @@ def test_inertia_factor_is_its_integral(n):
     assert math.pi * RHO_S * 0.01**2 * g0 == pytest.approx(0.5 * math.pi * RHO_S * 0.004, rel=1e-14)
 
 
-@pytest.mark.parametrize("n", [0.0, 0.5, 0.7, 1.0, 1.5])
-def test_pressure_work_equals_kinetic_energy_change(n):
-    """d T/dt = 2 pi R R' (P - P0) along the model's own trajectory (Ergun leak-off, injection on):
-    the radius equation is Lagrange's equation of T.  The work is integrated as a fourth state."""
+def darcy_force_quad(R, ring2, P, P0, n):
+    """R^(n-1) int_R^R_m (-dp/dr) r^(1-n) dr with p^2 = P^2 - (P^2 - P0^2) ln(r/R)/ln(R_m/R), by quadrature in r."""
+    L = math.log(math.sqrt(R * R + ring2) / R)
+    p = lambda r: math.sqrt(P * P - (P * P - P0 * P0) * math.log(r / R) / L)
+    val, _ = quad(lambda r: (P * P - P0 * P0) / (2 * L * r * p(r)) * (r / R) ** (1 - n), R, R * math.exp(L),
+                  epsabs=0.0, epsrel=1e-13, limit=400)
+    return val
+
+
+@pytest.mark.parametrize("n", [0.0, 0.6, 1.0, 1.5])
+def test_spread_force_is_its_integral(n):
+    for R, ring2 in ((2e-3, 0.064**2), (0.03, 0.064**2)):
+        for P in (8e5, 1.5e5, 0.7e5):   # strong, weak overpressure, suction
+            F = kernels.ring_force(R, ring2, P, 1e5, n)
+            assert F == pytest.approx(darcy_force_quad(R, ring2, P, 1e5, n), rel=1e-12)
+            if n == 1.0:
+                assert F == pytest.approx(P - 1e5, rel=1e-14)
+    assert kernels.ring_force(0.01, 0.004, 1e5, 1e5, 0.5) == 0.0
+
+
+@pytest.mark.parametrize("n,force", [(0.0, "wall"), (0.5, "wall"), (0.7, "wall"), (1.0, "wall"), (1.5, "wall"),
+                                     (0.0, "darcy"), (0.6, "darcy")])
+def test_pressure_work_equals_kinetic_energy_change(n, force):
+    """d T/dt = 2 pi R R' F along the model's own trajectory (Ergun leak-off, injection on), F = P - P0
+    (wall) or the spread Darcy force: the radius equation is Lagrange's equation of T.
+    The work is integrated as a fourth state."""
     p = load_case("S4").params
     c = symmetric.coefficients(p)
 
     def f(t, y):
         R, V, P, _ = y
         q = 1.0 if t <= p.t_injection else 0.0
-        dR, dV, dP = kernels.symmetric_rhs(R, V, P, q, c, n=n)
-        return [dR, dV, dP, 2 * math.pi * R * V * (P - p.P0)]
+        dR, dV, dP = kernels.symmetric_rhs(R, V, P, q, c, n=n, force=force)
+        F = P - p.P0 if force == "wall" else kernels.ring_force(R, c.ring2, P, p.P0, n)   # = quadrature: tested above
+        return [dR, dV, dP, 2 * math.pi * R * V * F]
 
     t_end = 0.6 * p.t_c
     sol = solve_ivp(f, (0.0, t_end), [p.R0, 0.0, p.P0, 0.0], method="DOP853", rtol=1e-11, atol=[1e-15, 1e-12, 1e-6, 1e-12],
@@ -108,6 +134,16 @@ def test_wrong_kinetic_energy_breaks_the_theorem():
     sol = solve_ivp(f, (0.0, 0.3 * p.t_c), [p.R0, 0.0, p.P0, 0.0], method="DOP853", rtol=1e-10, atol=1e-12)
     R, V, _, W = sol.y[:, -1]
     assert abs(kinetic_quad(R, V, c.ring2, 0.9) - W) > 1e-2 * W
+
+
+def test_spread_force_drives_harder_than_the_wall_force():
+    """For n < 1 the outer ring moves faster and the spread pressure drop does more work: a larger cavity."""
+    p = load_case("S4").params
+    Rw, Rd = (np.interp(0.3 * p.t_c, r.t, r.R) for r in (symmetric.solve(p, ring_exponent=0.6, ring_force=f)
+                                                         for f in ("wall", "darcy")))
+    assert Rd > 1.2 * Rw
+    a, b = symmetric.solve(p), symmetric.solve(p, ring_exponent=1.0, ring_force="darcy")
+    assert np.array_equal(a.R, b.R)
 
 
 @pytest.mark.parametrize("n", [0.0, 0.7])
@@ -150,3 +186,9 @@ def test_bad_ring_exponent_is_one_line(bad):
     with pytest.raises(CavityInputError) as e:
         symmetric.solve(load_case("S4").params, ring_exponent=bad)
     assert "ring_exponent" in str(e.value) and "\n" not in str(e.value)
+
+
+def test_bad_ring_force_is_one_line():
+    with pytest.raises(CavityInputError) as e:
+        symmetric.solve(load_case("S4").params, ring_exponent=0.5, ring_force="gas")
+    assert "ring_force" in str(e.value) and "wall | darcy" in str(e.value) and "\n" not in str(e.value)

@@ -18,6 +18,7 @@ function               equation
 ``log_ratio``          ``ln(R_m/R) = (1/2) log1p(ring2/R^2)`` (accurate for thin rings)
 ``radius_acceleration`` eq. 3.4 (3.16 per direction) solved for R'' (``n``: a ring velocity profile (R/r)^n)
 ``ring_profile_factors`` the ring inertia factor of the profile (R/r)^n (ln(R_m/R) for n = 1)
+``ring_force``         the steady Darcy pressure profile's force on the profile (R/r)^n (P - P0 for n = 1)
 ``pressure_rate``      eq. 3.7 (adiabatic, k = 1), 3.9 (isothermal, k = gamma), 3.19 (per direction)
 ``darcy_velocity``     eq. 3.13
 ``reynolds_star``      Re* = rho |u| d_p / (mu (1 - alpha_g))
@@ -39,7 +40,7 @@ import numpy as np
 
 from cavitypde.constants import BETA
 
-__all__ = ["outer_radius", "log_ratio", "radius_acceleration", "radius_acceleration_jac", "ring_profile_factors", "pressure_rate", "darcy_velocity",
+__all__ = ["outer_radius", "log_ratio", "radius_acceleration", "radius_acceleration_jac", "ring_profile_factors", "ring_force", "pressure_rate", "darcy_velocity",
            "reynolds_star", "inertial_coefficient", "average_velocity_factor", "forchheimer_root",
            "forchheimer_root_derivatives", "ergun_velocity", "ergun_317_velocity", "SymmetricCoefficients",
            "symmetric_leak", "symmetric_rhs", "symmetric_rhs_jac", "BETA"]
@@ -70,7 +71,7 @@ def log_ratio(R, ring2):
 
 
 # ----------------------------------------------------------------------------- cavity equations
-def radius_acceleration(R, V, P, P0, drive, ring2, n=1.0):
+def radius_acceleration(R, V, P, P0, drive, ring2, n=1.0, force="wall"):
     """R'' from eq. 3.4 (and 3.16 per direction), with R_m^2 = R^2 + ring2::
 
         (R R'' + R'^2) ln(R_m/R) + (1/2) R'^2 ((R/R_m)^2 - 1) = drive (P - P0)
@@ -80,19 +81,50 @@ def radius_acceleration(R, V, P, P0, drive, ring2, n=1.0):
 
     ``n`` (a float, default 1: the paper's) is the exponent of an assumed ring velocity profile
     ``u(r) = R' (R/r)^n``, a diagnostic of the ring's inertia (``docs/model.md``, "Ring inertia");
-    n = 1 is the incompressible ring of 3.4 and evaluates exactly the expression above.  For n != 1
-    Lagrange's equation of the kinetic energy ``(1/2) I(R) R'^2``, ``I = 2 pi rho_s R^2 g``,
-    ``g = ((R_m/R)^(2-2n) - 1)/(2-2n)``, with the generalised force ``2 pi R (P - P0)``::
+    n = 1 is the incompressible ring of 3.4 and evaluates exactly the expression above, whatever
+    ``force``.  For n != 1 Lagrange's equation of the kinetic energy ``(1/2) I(R) R'^2``,
+    ``I = 2 pi rho_s R^2 g``, ``g = ((R_m/R)^(2-2n) - 1)/(2-2n)``, with the generalised force
+    ``2 pi R F`` of the gas on the ring::
 
-        R g R'' + (1/2) R'^2 (2 n g + (R/R_m)^(2n) - 1) = drive (P - P0)
+        R g R'' + (1/2) R'^2 (2 n g + (R/R_m)^(2n) - 1) = drive F
 
-    (n = 0: a rigid shell of the ring's mass, ``pi rho_s ring2 R'' = 2 pi R (P - P0)``).
+    ``force = 'wall'``: F = P - P0, the pressure acting on the cavity wall only (an impermeable ring);
+    ``'darcy'``: the pressure drop spread through the ring as the steady Darcy leak-off of 3.13 spreads
+    it (``p^2`` linear in ``ln r``), ``F = R^(n-1) int_R^R_m (-dp/dr) r^(1-n) dr``
+    (:func:`ring_force`).  Both are P - P0 at n = 1.  (n = 0, wall: a rigid shell of the ring's mass,
+    ``pi rho_s ring2 R'' = 2 pi R (P - P0)``.)
     """
     VV = V * V
     if n == 1.0:
         return (drive * (P - P0) + 0.5 * VV * ring2 / (R * R + ring2)) / (R * log_ratio(R, ring2)) - VV / R
     g, w = ring_profile_factors(R, ring2, n)
-    return (drive * (P - P0) + 0.5 * VV * w) / (R * g) - n * VV / R
+    if force == "wall":
+        F = P - P0
+    elif force == "darcy":
+        F = ring_force(R, ring2, P, P0, n)
+    else:
+        raise ValueError(f"force = {force!r}: accepted 'wall' | 'darcy'")
+    return (drive * F + 0.5 * VV * w) / (R * g) - n * VV / R
+
+
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(24)
+_GL_X, _GL_W = 0.5 * (_GL_X + 1.0), 0.5 * _GL_W
+
+
+def ring_force(R, ring2, P, P0, n):
+    """F [Pa] of the steady Darcy pressure profile on the ring velocity profile (R/r)^n::
+
+        F = R^(n-1) int_R^R_m (-dp/dr) r^(1-n) dr,   p(r)^2 = P^2 - (P^2 - P0^2) ln(r/R)/ln(R_m/R)
+
+    (the virtual work of the pressure gradient over the ring per 2 pi R dR; P - P0 at n = 1).
+    Substituting p for r: ``F = int_P0^P exp((1-n) ln(R_m/R) (P^2 - p^2)/(P^2 - P0^2)) dp``, a smooth
+    integrand, by 24-point Gauss-Legendre with ``p = P0 + (P - P0) xi`` and
+    ``(P^2 - p^2)/(P^2 - P0^2) = (1 - xi)(P + p)/(P + P0)`` (no cancellation at P -> P0).  Scalars."""
+    lnr = log_ratio(R, ring2)
+    dP = P - P0
+    p = P0 + dP * _GL_X
+    expo = (1.0 - n) * lnr * (1.0 - _GL_X) * (P + p) / (P + P0)
+    return float(dP * np.dot(_GL_W, np.exp(expo)))
 
 
 def ring_profile_factors(R, ring2, n):
@@ -240,16 +272,17 @@ def _density_factor(P, c: SymmetricCoefficients):
     return 1.0 + c.local * (abs(P) / c.P0 - 1.0)
 
 
-def symmetric_rhs(R, V, P, q, c: SymmetricCoefficients, u=None, n=1.0):
+def symmetric_rhs(R, V, P, q, c: SymmetricCoefficients, u=None, n=1.0, force="wall"):
     """(R', V', P') of the symmetric system; ``q`` = Q(t)/Q_E (1 or 0).
 
     ``u`` replaces the closed-form leak-off (a resolved ring flow, already in the units of R/t);
-    ``n`` the ring velocity-profile exponent of :func:`radius_acceleration` (default 1, the paper's).
+    ``n``, ``force``: the ring velocity-profile exponent and the gas force of :func:`radius_acceleration`
+    (default 1, the paper's; ``force`` matters only for n != 1).
     """
     Rm = outer_radius(R, c.ring2)
     if u is None:
         u = symmetric_leak(R, Rm, log_ratio(R, c.ring2), P, c)[2]
-    acc = radius_acceleration(R, V, P, c.P0, c.drive, c.ring2, n)
+    acc = radius_acceleration(R, V, P, c.P0, c.drive, c.ring2, n, force)
     dP = pressure_rate(P, math.pi * R * R, 2.0 * math.pi * R * (V + u), q * c.source, c.gamma, c.k)
     return V, acc, dP
 

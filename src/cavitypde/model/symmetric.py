@@ -121,7 +121,8 @@ def output_times(t_end: float, n: int, extra=()) -> np.ndarray:
     return np.unique(np.concatenate([[0.0], grid, [t_end], [e for e in extra if 0 < e < t_end]]))
 
 
-def system(p: Params, formulation: str, leak: Callable | None, ring_exponent: float = 1.0):
+def system(p: Params, formulation: str, leak: Callable | None, ring_exponent: float = 1.0,
+           ring_force: str = "wall"):
     """(make_fun, make_jac, y0, atol scale, tscale, observe) of one formulation, as
     :func:`cavitypde.model.segments.integrate` takes them (make_jac None with a leak_velocity or a
     ring exponent other than 1)."""
@@ -141,10 +142,11 @@ def system(p: Params, formulation: str, leak: Callable | None, ring_exponent: fl
 
     def make_fun(q):
         if ul is None:
-            return lambda t, y: kernels.symmetric_rhs(float(y[0]), float(y[1]), float(y[2]), q, c, n=n)
+            return lambda t, y: kernels.symmetric_rhs(float(y[0]), float(y[1]), float(y[2]), q, c, n=n,
+                                                      force=ring_force)
         return lambda t, y: kernels.symmetric_rhs(float(y[0]), float(y[1]), float(y[2]), q, c,
                                                   u=float(ul(float(y[0]), kernels.outer_radius(float(y[0]), ring2),
-                                                             float(y[2]))), n=n)
+                                                             float(y[2]))), n=n, force=ring_force)
 
     def make_jac(q):
         def jac(t, y):
@@ -174,7 +176,8 @@ def check_leak_options(p: Params, leak_velocity: Callable | None) -> None:
 
 
 def solve(p: Params, *, formulation: str = "dimensional", model: str = "symmetric",
-          leak_velocity: Callable | None = None, progress=None, ring_exponent: float = 1.0) -> CavityResult:
+          leak_velocity: Callable | None = None, progress=None, ring_exponent: float = 1.0,
+          ring_force: str = "wall") -> CavityResult:
     """Integrate the symmetric model from t = 0 to ``t_end_star * t_c``.
 
     Parameters
@@ -194,6 +197,9 @@ def solve(p: Params, *, formulation: str = "dimensional", model: str = "symmetri
         ``docs/model.md``, "Ring inertia"), 0 <= n <= 3.  The default 1 is eq. 3.4.  With n != 1 the
         result's ``energy_budget()`` kinetic term is still 3.4's (n = 1), and the Jacobian is by
         finite differences.
+    ring_force : {'wall', 'darcy'}
+        With ``ring_exponent`` != 1: the gas force on the ring, the cavity pressure on its wall
+        (``wall``) or the steady Darcy pressure drop spread through it (``darcy``); no effect at n = 1.
 
     Returns
     -------
@@ -208,7 +214,9 @@ def solve(p: Params, *, formulation: str = "dimensional", model: str = "symmetri
     if not (isinstance(ring_exponent, (int, float)) and not isinstance(ring_exponent, bool)
             and 0.0 <= ring_exponent <= 3.0):
         raise CavityInputError(f"ring_exponent = {ring_exponent!r}: accepted a number 0 <= n <= 3 (1: eq. 3.4)")
-    make_fun, make_jac, y0, scale, tscale, observe = system(p, formulation, leak_velocity, ring_exponent)
+    if ring_force not in ("wall", "darcy"):
+        raise CavityInputError(f"ring_force = {ring_force!r}: accepted wall | darcy")
+    make_fun, make_jac, y0, scale, tscale, observe = system(p, formulation, leak_velocity, ring_exponent, ring_force)
     t_end = p.t_end_star * p.t_c
     t_out = output_times(t_end, p.n_out, extra=(p.t_injection,))
     tr = integrate(make_fun, y0, t_end=t_end / tscale, t_inj=p.t_injection / tscale, t_out=t_out / tscale,
