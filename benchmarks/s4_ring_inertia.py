@@ -188,6 +188,8 @@ def force_factors(params, ts, frames, ns, cell):
         r_f = edges[1:-1]                 # the faces between the rings
         drop = pr[:-1] - pr[1:]
         total = pr[0] - pr[-1]
+        if not total > 0:
+            continue
         row = {"t_star": t, "R_eff_m": R, "dp_ring_over_dp_cavity": total / (ts["P_cavity_Pa"][j] - params.P0)}
         Pc, P0 = ts["P_cavity_Pa"][j], params.P0
         L = math.log(Ro / R)
@@ -205,10 +207,10 @@ def read_csv(path: Path) -> dict:
     return {k: np.array([float(r[k]) if r[k] not in ("", "nan") else math.nan for r in rows]) for k in rows[0]}
 
 
-def closed_R_star(params, n, t_star):
+def closed_R_star(params, n, t_star, force="wall"):
     from cavitypde.model import symmetric
 
-    r = symmetric.solve(params, ring_exponent=float(n))
+    r = symmetric.solve(params, ring_exponent=float(n), ring_force=force)
     if r.status != 0:
         raise RuntimeError(f"closed model n = {n}: {r.message}")
     return np.interp(t_star, r.t / params.t_c, r.R / params.L)
@@ -244,16 +246,18 @@ def ring_inertia(args, params):
     print(f"\nmean n_fit over t* in [{FIT_WINDOW[0]}, {FIT_WINDOW[1]}]: {n_meas:.3f} "
           f"(min {np.min(prof['n_fit'][w]):.3f}, max {np.max(prof['n_fit'][w]):.3f}); mean n_energy {n_en:.3f}")
     ns = [1.0, round(n_meas, 3), round(n_en, 3), 0.0] if args.n_list is None else \
-        [n_meas if s == "M" else (n_en if s == "E" else float(s)) for s in args.n_list.split(",")]
+        [round(n_meas, 3) if s == "M" else (round(n_en, 3) if s == "E" else float(s)) for s in args.n_list.split(",")]
     t = np.array(T_TABLE)
     Rp = np.interp(t, t_pic, R_pic)
-    model = {n: closed_R_star(params, n, t) for n in ns}
-    head = " | ".join(f"R* n={n:g} (err)" for n in ns)
-    print(f"\nR*(t*): particle run and the closed model with u(r) = R' (R/r)^n; err = (pic - model)/model")
+    combos = [(n, f) for n in ns for f in (("wall",) if n == 1.0 else ("wall", "darcy"))]
+    model = {nf: closed_R_star(params, nf[0], t, nf[1]) for nf in combos}
+    head = " | ".join(f"n={n:g} {f}" for n, f in combos)
+    print(f"\nR*(t*): particle run and the closed model with u(r) = R' (R/r)^n, gas force on the wall or spread "
+          f"(darcy); err = (pic - model)/model")
     print(f"| t* | R* PIC | {head} |")
-    print("|---:|---:|" + "---:|" * len(ns))
+    print("|---:|---:|" + "---:|" * len(combos))
     for k, tk in enumerate(t):
-        cells = " | ".join(f"{model[n][k]:.4f} ({(Rp[k] - model[n][k]) / model[n][k]:+.1%})" for n in ns)
+        cells = " | ".join(f"{model[nf][k]:.4f} ({(Rp[k] - model[nf][k]) / model[nf][k]:+.1%})" for nf in combos)
         print(f"| {tk:.1f} | {Rp[k]:.4f} | {cells} |")
     if "P" in frames:
         ff = force_factors(params, ts, frames, (0.625, 0.7), float(frames["x_c"][1] - frames["x_c"][0]))
@@ -265,20 +269,23 @@ def ring_inertia(args, params):
             if any(abs(r["t_star"] - s) < 1e-6 for s in (0.1, 0.2, 0.3, 0.5, 0.7, 1.0)):
                 print(f"| {r['t_star']:.2f} | {1e3 * r['R_eff_m']:.1f} | {r['dp_ring_over_dp_cavity']:.2f} | "
                       f"{r['phi_0.625']:.3f} | {r['phiD_0.625']:.3f} | {r['phi_0.7']:.3f} | {r['phiD_0.7']:.3f} |")
-    print("\nsweep of n: (pic - model)/model at t* = 0.3 / 0.5 / 1")
-    print("| n | 0.3 | 0.5 | 1 |")
-    print("|---:|---:|---:|---:|")
+    print("\nsweep of n: (pic - model)/model at t* = 0.3 / 0.5 / 1, force on the wall | spread (darcy)")
+    print("| n | wall | darcy |")
+    print("|---:|---:|---:|")
     ts3 = np.array([0.3, 0.5, 1.0])
     Rp3 = np.interp(ts3, t_pic, R_pic)
-    for n in (1.0, 0.9, 0.8, 0.75, 0.7, 0.65, 0.6, 0.55, 0.5):
-        m = closed_R_star(params, n, ts3)
-        print(f"| {n:.2f} | " + " | ".join(f"{(a - b) / b:+.1%}" for a, b in zip(Rp3, m)) + " |")
+    for n in (1.0, 0.9, 0.8, 0.75, 0.7, 0.65, 0.6, 0.55, 0.5, 0.3, 0.0):
+        cells = []
+        for f in ("wall", "darcy"):
+            m = closed_R_star(params, n, ts3, f)
+            cells.append(" / ".join(f"{(a - b) / b:+.1%}" for a, b in zip(Rp3, m)))
+        print(f"| {n:.2f} | " + " | ".join(cells) + " |")
     g03 = np.argmin(abs(t - 0.3))
-    e1 = (Rp[g03] - model[1.0][g03]) / model[1.0][g03]
-    for n in ns[1:]:
-        en = (Rp[g03] - model[n][g03]) / model[n][g03]
-        print(f"t* = 0.3: gap {e1:+.1%} with n = 1, {en:+.1%} with n = {n:g}: "
-              f"n = {n:g} explains {1 - en / e1:.0%} of it")
+    e1 = (Rp[g03] - model[(1.0, "wall")][g03]) / model[(1.0, "wall")][g03]
+    for nf in combos[1:]:
+        en = (Rp[g03] - model[nf][g03]) / model[nf][g03]
+        print(f"t* = 0.3: gap {e1:+.1%} with n = 1, {en:+.1%} with n = {nf[0]:g} ({nf[1]}): "
+              f"explains {1 - en / e1:.0%} of it")
 
 
 def restitution(args, params):
@@ -346,8 +353,9 @@ def other_cases(args):
     root = Path(args.val)
     print(f"\n(pic - model)/model at t* = {' / '.join(f'{x:g}' for x in t)}; n_own: the case's fitted exponent, "
           f"mean over t* in [{FIT_WINDOW[0]}, {FIT_WINDOW[1]}] ({args.bins} bins)")
-    print("| case | R_m0 [mm] | d_p [mm] | " + " | ".join(f"n = {n:g}" for n in ns) + " | n_own | n = n_own |")
-    print("|---|---:|---:|" + "---|" * len(ns) + "---:|---|")
+    print("| case | R_m0 [mm] | d_p [mm] | " + " | ".join(f"n = {n:g}, wall" for n in ns) +
+          " | n_own | n_own, wall | n_own, darcy |")
+    print("|---|---:|---:|" + "---|" * len(ns) + "---:|---|---|")
     for case in sorted(p.name for p in root.iterdir() if (p / "pic" / "timeseries.csv").exists()):
         params = load_case(case).params
         ts = read_csv(root / case / "pic" / "timeseries.csv")
@@ -356,11 +364,11 @@ def other_cases(args):
         w = (nt[:, 0] <= FIT_WINDOW[1] + 1e-9) & np.isfinite(nt[:, 1])
         n_own = float(np.mean(nt[w, 1]))
         cells = []
-        for n in ns + [n_own]:
-            m = closed_R_star(params, n, t)
+        for n, f in [(n, "wall") for n in ns] + [(n_own, "wall"), (n_own, "darcy")]:
+            m = closed_R_star(params, n, t, f)
             cells.append(" / ".join(f"{(a - b) / b:+.1%}" for a, b in zip(Rp, m)))
-        print(f"| {case} | {1e3 * params.R_m0:g} | {1e3 * params.d_p:g} | " + " | ".join(cells[:-1]) +
-              f" | {n_own:.3f} (t* = 1: {nt[-1, 1]:.2f}) | {cells[-1]} |", flush=True)
+        print(f"| {case} | {1e3 * params.R_m0:g} | {1e3 * params.d_p:g} | " + " | ".join(cells[:-2]) +
+              f" | {n_own:.3f} (t* = 1: {nt[-1, 1]:.2f}) | {cells[-2]} | {cells[-1]} |", flush=True)
 
 
 def main(argv=None):
