@@ -9,22 +9,26 @@ Usage::
 **Ring inertia** (default mode).  The closed model's radius equation 3.4 assumes the incompressible
 ring's potential flow, u(r) = R' R/r.  With a general profile u(r) = R' (R/r)^n the ring's kinetic
 energy is ``(1/2) I(R) R'^2``, ``I = 2 pi rho_s R^2 g_n(R_m/R)``, and Lagrange's equation
-``d/dt(I R') - (1/2) I'(R) R'^2 = 2 pi R (P - P0)`` replaces 3.4
-(:func:`cavitypde.model.kernels.radius_acceleration` with ``n``; ``symmetric.solve(p,
-ring_exponent=n)``); pressure (3.7) and leak-off (3.14) are the model's own.  n = 1 is the paper's, n = 0
-a rigid shell (the ring's whole mass moving at R').
+``d/dt(I R') - (1/2) I'(R) R'^2 = 2 pi R F`` replaces 3.4
+(:func:`cavitypde.model.kernels.radius_acceleration` with ``n``, ``force``; ``symmetric.solve(p,
+ring_exponent=n, ring_force=...)``); pressure (3.7) and leak-off (3.14) are the model's own.  The gas
+force F is the cavity pressure on the wall (``wall``, F = P - P0) or the steady Darcy pressure drop spread
+through the ring (``darcy``); n = 1 is the paper's whatever the force, n = 0 a rigid shell.
 
 1. The particle run: ``CavityRun(setup_case(S4))`` (default preset) to t* = 1, or read back from
    ``--pic DIR`` (the files this script writes there: ``timeseries.csv``, the run's columns, and
-   ``parcels.npz``, the parcels at every output time; the profile table goes to ``profile_binsB.csv``).  At every output time the parcels' radial velocity v_r = v.(x - x_I)/|x - x_I|
+   ``parcels.npz``, the parcels and the gas pressure at every output time; the profile table goes to
+   ``profile_binsB.csv``).  At every output time the parcels' radial velocity v_r = v.(x - x_I)/|x - x_I|
    is averaged in ``--bins`` equal radial bins across the ring (from the cavity radius R_eff to the
    ring's effective outer radius; bins with < 3 parcels dropped), and ``ln v_r = ln A - n ln r`` is
    fitted by least squares over the bins with v_r > 0 (``n_fit``).  A second, independent estimate:
    ``n_energy``, the n whose inertia gives the parcels' radial kinetic energy sum (1/2) M v_r^2 at the
    measured R_eff, dR_eff/dt (with the particle bed's own mass per area in place of rho_s).
-2. The closed model with n = 1, the fitted n (mean of n_fit over t* in [0.1, 0.5]; earlier the cavity
-   is under two cells), the energy n (same window) and n = 0; R* and its error against the particle run
-   at t* = 0.1 ... 1; and a sweep of n: the error at t* = 0.3, 0.5, 1.
+2. Where the particle run's gas pushes the ring (:func:`force_factors`): the generalised force of its
+   pressure field on the profile over the wall force, against the same factor of the Darcy profile.
+3. The closed model with n = 1, the fitted n (mean of n_fit over t* in [0.1, 0.5]; earlier the cavity
+   is under two cells), the energy n (same window) and n = 0, each with both forces; R* and its error
+   against the particle run at t* = 0.1 ... 1; and a sweep of n: the error at t* = 0.3, 0.5, 1.
 
 **Other cases** (``--val DIR``): the closed model with n = 1, the ``--n-list`` exponents and the case's
 own fitted n (from the run's VTK parcel frames, ``parcels/*.pvd``, read with meshio) against the particle
@@ -53,7 +57,7 @@ FIT_WINDOW = (0.1, 0.5)   # before t* = 0.1 the cavity spans < 2 cells and < 4 p
 
 
 # ----------------------------------------------------------------------------- the profile
-def radial_profile(x, v, M, centre, R_in, R_out, bins):  # M unused: bin means are per parcel
+def radial_profile(x, v, centre, R_in, R_out, bins):
     """Bin-mean radial velocity of the parcels between R_in and R_out [m].
 
     Returns (r_mid [m], v_r [m/s], count) of the bins with at least 3 parcels."""
@@ -143,7 +147,7 @@ def profile_table(params, ts, frames, bins):
         j = int(np.argmin(abs(ts["t_star"] - t)))
         R, V, Ro = ts["R_cavity_m"][j], ts["Rdot_cavity_m_s"][j], ts["R_outer_m"][j]
         x, v = frames["x"][k], frames["v"][k]
-        prof = radial_profile(x, v, M, c, R, Ro, bins)
+        prof = radial_profile(x, v, c, R, Ro, bins)
         n_fit, n_se = fit_exponent(prof[:, 0], prof[:, 1]) if len(prof) else (math.nan, math.nan)
         dx = x - c[None, :]
         vr = np.sum(v * dx, axis=1) / np.hypot(dx[:, 0], dx[:, 1])
@@ -338,7 +342,7 @@ def vtk_exponents(params, folder: Path, ts, bins):
         m = meshio.read(pvd.parent / ds.get("file"))
         j = int(np.argmin(abs(ts["t_star"] - t)))
         x, v = m.points[:, :2], m.point_data["velocity_m_s"][:, :2]
-        prof = radial_profile(x, v, None, centre, ts["R_cavity_m"][j], ts["R_outer_m"][j], bins)
+        prof = radial_profile(x, v, centre, ts["R_cavity_m"][j], ts["R_outer_m"][j], bins)
         out.append((t, fit_exponent(prof[:, 0], prof[:, 1])[0] if len(prof) else math.nan))
     return np.array(out)
 
