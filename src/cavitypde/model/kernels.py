@@ -40,7 +40,8 @@ import numpy as np
 
 from cavitypde.constants import BETA
 
-__all__ = ["outer_radius", "log_ratio", "radius_acceleration", "radius_acceleration_jac", "ring_profile_factors", "ring_force", "pressure_rate", "darcy_velocity",
+__all__ = ["outer_radius", "log_ratio", "radius_acceleration", "radius_acceleration_jac", "ring_profile_factors",
+           "ring_force", "pressure_rate", "darcy_velocity",
            "reynolds_star", "inertial_coefficient", "average_velocity_factor", "forchheimer_root",
            "forchheimer_root_derivatives", "ergun_velocity", "ergun_317_velocity", "SymmetricCoefficients",
            "symmetric_leak", "symmetric_rhs", "symmetric_rhs_jac", "BETA"]
