@@ -347,6 +347,38 @@ def vtk_exponents(params, folder: Path, ts, bins):
     return np.array(out)
 
 
+def vtk_force_factors(params, folder: Path, ts, n):
+    """phi and phi_D (:func:`force_factors`) at t* = 0.2, 0.3, 0.5 from the run's VTK gas frames."""
+    import xml.etree.ElementTree as ET
+
+    import meshio
+
+    from cavitypde.pic.cavity import setup_case
+
+    setup = setup_case(params)
+    pvd = next((folder / "gas").glob("*.pvd"))
+    frames = {"t_star": [], "P": [], "x_c": setup.gas.x_centres(), "y_c": setup.gas.y_centres(),
+              "centre": np.asarray(setup.centre)}
+    nx, ny = setup.gas.nx, setup.gas.ny
+    for ds in ET.parse(pvd).getroot().iter("DataSet"):
+        t = float(ds.get("timestep")) / params.t_c
+        if not any(abs(t - s) < 1e-6 for s in (0.2, 0.3, 0.5)):
+            continue
+        m = meshio.read(pvd.parent / ds.get("file"))
+        q = m.cells[0].data
+        cx = m.points[q, 0].mean(axis=1)
+        cy = m.points[q, 1].mean(axis=1)
+        P = np.full((nx, ny), np.nan)
+        i = np.clip(np.round((cx - setup.gas.x0) / setup.gas.dx - 0.5).astype(int), 0, nx - 1)
+        j = np.clip(np.round((cy - setup.gas.y0) / setup.gas.dy - 0.5).astype(int), 0, ny - 1)
+        P[i, j] = m.cell_data["P_Pa"][0]
+        frames["t_star"].append(t)
+        frames["P"].append(P)
+    frames["t_star"] = np.array(frames["t_star"])
+    cell = float(frames["x_c"][1] - frames["x_c"][0])
+    return force_factors(params, ts, frames, (n,), cell)
+
+
 def other_cases(args):
     """The closed model with n = 1, the given n and each case's own fitted n against the particle runs
     of a validate-pic job (the exponent fitted from the run's VTK parcel frames, t* in FIT_WINDOW)."""
@@ -360,6 +392,7 @@ def other_cases(args):
     print("| case | R_m0 [mm] | d_p [mm] | " + " | ".join(f"n = {n:g}, wall" for n in ns) +
           " | n_own | n_own, wall | n_own, darcy |")
     print("|---|---:|---:|" + "---|" * len(ns) + "---:|---|---|")
+    phis = []
     for case in sorted(p.name for p in root.iterdir() if (p / "pic" / "timeseries.csv").exists()):
         params = load_case(case).params
         ts = read_csv(root / case / "pic" / "timeseries.csv")
@@ -373,6 +406,15 @@ def other_cases(args):
             cells.append(" / ".join(f"{(a - b) / b:+.1%}" for a, b in zip(Rp, m)))
         print(f"| {case} | {1e3 * params.R_m0:g} | {1e3 * params.d_p:g} | " + " | ".join(cells[:-2]) +
               f" | {n_own:.3f} (t* = 1: {nt[-1, 1]:.2f}) | {cells[-2]} | {cells[-1]} |", flush=True)
+        ff = vtk_force_factors(params, root / case / "pic", ts, round(n_own, 3))
+        phis.append((case, round(n_own, 3), ff))
+    print("\nwhere the gas pushes the ring (phi: the run's pressure field; phi_D: the Darcy profile; n = n_own)")
+    print("| case | n | t* = 0.2: phi / phi_D | 0.3 | 0.5 |")
+    print("|---|---:|---|---|---|")
+    for case, n, ff in phis:
+        cells = [f"{r[f'phi_{n:g}']:.3f} / {r[f'phiD_{n:g}']:.3f}" for r in ff] if len(ff) == 3 else \
+            ["n/a (ring under 3 cells thick, or no overpressure)"] * 3
+        print(f"| {case} | {n:g} | " + " | ".join(cells) + " |")
 
 
 def main(argv=None):
