@@ -69,6 +69,7 @@ import numpy as np
 
 from cavitypde.checks import require
 from cavitypde.errors import CavityInputError
+from cavitypde.pic import _compiled, _compiled_gas
 from cavitypde.pic.boundary import REFLECTING, close_faces, face_alpha, fill_ghosts, pad_alpha
 from cavitypde.pic.params import GasParams
 from cavitypde.pic.reconstruct import muscl_faces
@@ -334,6 +335,13 @@ class GasStepper:
         #: off and applies the compression work -P d(alpha) of the moving parcels itself)
         self.nozzling_energy = True
         self.E_rhs = self.E_step = None
+        #: which form of the right-hand side runs: None (the compiled loops when
+        #: :func:`cavitypde.pic._compiled.use_compiled`, else numpy), ``"numpy"`` (the oracle),
+        #: ``"compiled"`` or ``"loops"`` (the plain-Python loops of :mod:`cavitypde.pic._compiled_gas`)
+        self.kernel = None
+        self._bc_codes = np.array([_compiled_gas.BC_CODES[b] for b in params.bc], dtype=np.int64)
+        self._far_arr = np.array(self.far, dtype=float).reshape(4, 2)
+        self._jump_packed = None
         self.reset_budget()
         self.set_coupling(alpha_g=np.ones((nx, ny)) if alpha_g is None else alpha_g,
                           u_p=u_p, f_d=f_d, q_d=q_d, beta=beta, alpha_faces=alpha_faces)
@@ -387,6 +395,7 @@ class GasStepper:
             self.cfl_x = np.maximum(self.afx[1:], self.afx[:-1]) / (a * self.params.dx)
             self.cfl_y = np.maximum(self.afy[:, 1:], self.afy[:, :-1]) / (a * self.params.dy)
             self._jumps = self._jump_faces(a)
+            self._jump_packed = None
         for name, val, shape in (("u_p", u_p, (2, nx, ny)), ("f_d", f_d, (2, nx, ny)),
                                  ("q_d", q_d, (nx, ny))):
             if val is not None and np.shape(val) != shape:
@@ -508,14 +517,11 @@ class GasStepper:
         g = p.gamma
         Wp = self.Wp
         W = Wp[:, 2:-2, 2:-2]
-        primitive(U, self.alpha, g, out=W)
-        fill_ghosts(Wp, p.bc, self.far, g, self.active)
-        R = np.zeros_like(U)
-        P = W[3]
-        Fx = Fy = None
-        Dx = Dy = None
-        dsrc = None
+        loops = self._loops()
         bal = self.beta is not None and p.drag_scheme == "balanced"
+        if loops is None or bal:
+            primitive(U, self.alpha, g, out=W)
+        P = W[3]
         # drag-balanced pressure slope per axis [Pa/m]: from beta and/or the explicit f_d
         slopes = None
         if p.drag_scheme == "balanced" and (self.beta is not None or self.f_d is not None):
@@ -527,6 +533,128 @@ class GasStepper:
                 slopes = [-b * (W[1] - up[0]) / self.alpha, -b * (W[2] - up[1]) / self.alpha]
             if self.f_d is not None:
                 slopes = [slopes[0] + self.f_d[0] / self.alpha, slopes[1] + self.f_d[1] / self.alpha]
+        if loops is not None:
+            R, Fx, Fy, Dx, Dy, dsrc = self._flux_loops(loops[0], U, slopes)
+        else:
+            R, Fx, Fy, Dx, Dy, dsrc = self._flux_numpy(U, slopes)
+        acc = self._rhs_acc
+        acc[:] = 0.0
+        # what leaves through each side per unit depth and time: mass [kg m^-1 s^-1] (acc[0:4]) and
+        # energy [W/m] (acc[4:8]), sides xlo, xhi, ylo, yhi, from the boundary faces' fluxes
+        for k, row in ((0, 0), (3, 4)):
+            if Fx is not None:
+                acc[row] = -float(np.sum(Fx[k, 0])) * p.dy
+                acc[row + 1] = float(np.sum(Fx[k, -1])) * p.dy
+            if Fy is not None:
+                acc[row + 2] = -float(np.sum(Fy[k, :, 0])) * p.dx
+                acc[row + 3] = float(np.sum(Fy[k, :, -1])) * p.dx
+        noz = 0.0
+        if self.u_p is not None:
+            if Fx is not None:
+                noz = self.dax * self.u_p[0]
+            if Fy is not None:
+                noz = noz + self.day * self.u_p[1]
+        area = p.dx * p.dy
+        ex = 0.0                                   # energy given to the gas by the particles [W/m]
+        if self.u_p is not None and self.nozzling_energy:
+            noz = P * noz
+            R[3] += noz
+            ex += float(np.sum(noz))
+        if bal:
+            ex += self._face_drag(R, U, b, up, Fx, Fy)
+        self.D_rhs = dsrc
+        self.E_rhs = None
+        if dsrc is not None and self.solid_jump_force:
+            self.E_rhs = self._solid_side(Dx, Dy, loops)
+        if self.f_d is not None:
+            R[1:3] += self.f_d
+        if self.q_d is not None:
+            R[3] += self.q_d
+            ex += float(np.sum(self.q_d))
+        acc[10] = ex * area
+        if inject is None:
+            inject = t < p.t_inj
+        if p.Q_E > 0 and inject:
+            b = self.inj_box
+            R[0][b] += self.inj_mass_w
+            R[3][b] += self.inj_energy_w
+            acc[8] = self._inj_rates[0]
+            acc[9] = self._inj_rates[1]
+        return R
+
+    def _loops(self):
+        """The (flux, solid side, floors) loop kernels of :mod:`cavitypde.pic._compiled_gas` for the
+        current :attr:`kernel` setting, or None for the numpy formulation."""
+        mode = self.kernel
+        if mode is None:
+            mode = "compiled" if _compiled.use_compiled() else "numpy"
+        if mode == "numpy":
+            return None
+        if mode not in ("compiled", "loops"):
+            raise CavityInputError(f"kernel is {mode!r}: accepted None, 'numpy', 'compiled', 'loops'")
+        return _compiled_gas.kernels(compiled=(mode == "compiled"))
+
+    def _flux_loops(self, kern, U, slopes):
+        """The flux part of :meth:`rhs` by the loop kernel (same results as :meth:`_flux_numpy`)."""
+        p = self.params
+        nx, ny = self.shape
+        ax, ay = self.active
+        if self._jump_packed is None:
+            packed = []
+            for axis in (0, 1):
+                jf = self._jumps[axis]
+                if jf is None:
+                    packed.append(None)
+                else:
+                    aL, aR, rL, rR, mL, mR = jf
+                    packed.append((np.ascontiguousarray(np.stack([aL, aR, rL, rR]), dtype=float),
+                                   np.ascontiguousarray(np.stack([mL, mR]), dtype=np.bool_)))
+            self._jump_packed = packed
+        d2 = np.zeros((1, 1))
+        d3 = np.zeros((4, 1, 1))
+        db = np.zeros((2, 1, 1), dtype=np.bool_)
+        jx, jy = self._jump_packed
+        Fx = np.empty((4, nx + 1, ny)) if ax else None
+        Fy = np.empty((4, nx, ny + 1)) if ay else None
+        DxL, DxR = (np.empty((nx + 1, ny)), np.empty((nx + 1, ny))) if jx is not None else (d2, d2)
+        DyL, DyR = (np.empty((nx, ny + 1)), np.empty((nx, ny + 1))) if jy is not None else (d2, d2)
+        has_j = jx is not None or jy is not None
+        dsrc = np.zeros((2, nx, ny)) if has_j else np.zeros((2, 1, 1))
+        has_bal = slopes is not None
+        if has_bal:
+            slx = np.ascontiguousarray(np.broadcast_to(slopes[0], self.shape), dtype=float)
+            sly = np.ascontiguousarray(np.broadcast_to(slopes[1], self.shape), dtype=float)
+        else:
+            slx = sly = d2
+        R = np.empty((4, nx, ny))
+        kern(np.ascontiguousarray(U, dtype=float), np.ascontiguousarray(self.alpha), self.Wp,
+             float(p.gamma), float(p.dx), float(p.dy), _compiled_gas.LIMITER_CODES[p.limiter],
+             self._bc_codes, self._far_arr, bool(ax), bool(ay),
+             np.ascontiguousarray(self.afx), np.ascontiguousarray(self.afy),
+             has_bal, slx, sly,
+             jx is not None, d3 if jx is None else jx[0], db if jx is None else jx[1],
+             jy is not None, d3 if jy is None else jy[0], db if jy is None else jy[1],
+             R, d3 if Fx is None else Fx, d3 if Fy is None else Fy, DxL, DxR, DyL, DyR, dsrc)
+        Dx = (DxL, DxR) if jx is not None else None
+        Dy = (DyL, DyR) if jy is not None else None
+        return R, Fx, Fy, Dx, Dy, (dsrc if has_j else None)
+
+    def _flux_numpy(self, U, slopes):
+        """The flux part of :meth:`rhs` (numpy, the oracle): ghosts, face states, alpha-weighted HLLC
+        fluxes, the well-balanced flux divergence R and the steady-jump source.
+
+        Returns (R, Fx, Fy, Dx, Dy, dsrc): Fx (4, nx + 1, ny), Fy (4, nx, ny + 1) or None for an
+        inactive axis; Dx, Dy the (left, right) jump corrections or None; ``dsrc`` (2, nx, ny) or None.
+        """
+        p = self.params
+        g = p.gamma
+        Wp = self.Wp
+        fill_ghosts(Wp, p.bc, self.far, g, self.active)
+        R = np.zeros_like(U)
+        P = Wp[3, 2:-2, 2:-2]
+        Fx = Fy = None
+        Dx = Dy = None
+        dsrc = None
         if self.active[0]:
             WL, WR = muscl_faces(Wp[:, :, 2:-2], 0, p.limiter)
             if slopes is not None:
@@ -551,18 +679,6 @@ class GasStepper:
             close_faces(Fx, np.zeros((4, 1, 1)), p.bc[:2] + ("open", "open"))
         elif Fy is not None:
             close_faces(np.zeros((4, 1, 1)), Fy, ("open", "open") + p.bc[2:])
-        acc = self._rhs_acc
-        acc[:] = 0.0
-        # what leaves through each side per unit depth and time: mass [kg m^-1 s^-1] (acc[0:4]) and
-        # energy [W/m] (acc[4:8]), sides xlo, xhi, ylo, yhi, from the boundary faces' fluxes
-        for k, row in ((0, 0), (3, 4)):
-            if Fx is not None:
-                acc[row] = -float(np.sum(Fx[k, 0])) * p.dy
-                acc[row + 1] = float(np.sum(Fx[k, -1])) * p.dy
-            if Fy is not None:
-                acc[row + 2] = -float(np.sum(Fy[k, :, 0])) * p.dx
-                acc[row + 3] = float(np.sum(Fy[k, :, -1])) * p.dx
-        noz = 0.0
         if Fx is not None:
             idx = 1.0 / p.dx
             for k in (0, 2, 3):
@@ -575,8 +691,6 @@ class GasStepper:
             R *= idx
             if Dx is not None:
                 R[1] += dsrc[0]
-            if self.u_p is not None:
-                noz = self.dax * self.u_p[0]
         if Fy is not None:
             idy = 1.0 / p.dy
             for k in (0, 1, 3):
@@ -587,37 +701,9 @@ class GasStepper:
                     dsrc = np.zeros((2,) + self.shape)
                 dsrc[1] = idy * (Dy[0][:, 1:] - Dy[1][:, :-1])
                 R[2] += dsrc[1]
-            if self.u_p is not None:
-                noz = noz + self.day * self.u_p[1]
-        area = p.dx * p.dy
-        ex = 0.0                                   # energy given to the gas by the particles [W/m]
-        if self.u_p is not None and self.nozzling_energy:
-            noz = P * noz
-            R[3] += noz
-            ex += float(np.sum(noz))
-        if bal:
-            ex += self._face_drag(R, U, b, up, Fx, Fy)
-        self.D_rhs = dsrc
-        self.E_rhs = None
-        if dsrc is not None and self.solid_jump_force:
-            self.E_rhs = self._solid_side(Dx, Dy)
-        if self.f_d is not None:
-            R[1:3] += self.f_d
-        if self.q_d is not None:
-            R[3] += self.q_d
-            ex += float(np.sum(self.q_d))
-        acc[10] = ex * area
-        if inject is None:
-            inject = t < p.t_inj
-        if p.Q_E > 0 and inject:
-            b = self.inj_box
-            R[0][b] += self.inj_mass_w
-            R[3][b] += self.inj_energy_w
-            acc[8] = self._inj_rates[0]
-            acc[9] = self._inj_rates[1]
-        return R
+        return R, Fx, Fy, Dx, Dy, dsrc
 
-    def _solid_side(self, Dx, Dy):
+    def _solid_side(self, Dx, Dy, loops=None):
         r"""The steady-jump momentum source reassigned to the solid side of each face, (2, nx, ny)
         [N/m^3].
 
@@ -627,11 +713,19 @@ class GasStepper:
         solid fractions 1 - alpha (a face with a jump has alpha_L != alpha_R, so at least one is
         > 0), so that the particles of those cells can take -T back (momentum exchange exact to
         round-off) whatever the deposited alpha of the neighbour.  The sum over the cells equals
-        that of ``D_rhs`` to round-off.
+        that of ``D_rhs`` to round-off.  ``loops``: the kernels of :meth:`_loops` (None: numpy).
         """
         p = self.params
-        s = 1.0 - self.alpha
         E = np.zeros((2,) + self.shape)
+        if loops is not None:
+            d2 = np.zeros((1, 1))
+            DxL, DxR = (d2, d2) if Dx is None else Dx
+            DyL, DyR = (d2, d2) if Dy is None else Dy
+            loops[1](np.ascontiguousarray(self.alpha), DxL, DxR, DyL, DyR, Dx is not None,
+                     Dy is not None, p.bc[0] == "periodic", p.bc[2] == "periodic", float(p.dx),
+                     float(p.dy), E)
+            return E
+        s = 1.0 - self.alpha
         for axis, D in ((0, Dx), (1, Dy)):
             if D is None:
                 continue
@@ -751,6 +845,16 @@ class GasStepper:
 
     def _floors(self, U, weight):
         p = self.params
+        loops = self._loops()
+        if loops is not None and U.flags.c_contiguous and U.dtype == np.float64:
+            out = np.zeros(4)
+            loops[2](U, np.ascontiguousarray(self.alpha), float(p.rho_floor), float(p.p_floor),
+                     float(p.gamma), out)
+            self._post[0] += weight * out[1]
+            self._post[1] += weight * out[3]
+            self.n_floor_rho += int(out[0])
+            self.n_floor_p += int(out[2])
+            return
         lo = U[0] < self.alpha * p.rho_floor
         n = int(np.count_nonzero(lo))
         if n:

@@ -1,0 +1,491 @@
+"""Compiled (numba) form of the gas right-hand side, with the numpy formulation as its oracle.
+
+:meth:`cavitypde.pic.gas.GasStepper.rhs` (numpy) recovers the primitive state, fills the ghost cells
+(:func:`cavitypde.pic.boundary.fill_ghosts`), reconstructs the face states (MUSCL,
+:func:`cavitypde.pic.reconstruct.muscl_faces`; the drag-balanced pressure of
+``GasStepper._balanced_pressure``), carries them along the steady porosity jump
+(``GasStepper._jump_correction``, :func:`cavitypde.pic.gas.steady_jump`), evaluates the HLLC flux
+(:func:`cavitypde.pic.riemann.hllc_flux`) weighted by the face alpha, closes the wall faces
+(:func:`cavitypde.pic.boundary.close_faces`) and assembles the well-balanced flux divergence.
+:func:`flux_kernel` does the same arithmetic (same formulas, same order of the floating-point
+operations, the same Newton iterations) in three plain loops: the cells (primitive recovery and
+ghosts), the x faces (one fused pass: reconstruction, balanced pressure, jump, flux), the y faces,
+then one pass over the cells for the divergence.  :func:`solid_side_kernel` is
+``GasStepper._solid_side`` and :func:`floors_kernel` the positivity floors of ``GasStepper._floors``.
+
+The kernels are plain Python; when numba is importable they are compiled with ``@njit(cache=True)``
+(``compiled_*``).  The gas stepper uses them when :func:`cavitypde.pic._compiled.use_compiled` is
+true (``CAVITYPDE_NO_NUMBA=1`` forces numpy), otherwise the numpy formulation, which stays the oracle:
+``tests/pic/test_compiled_gas.py`` checks the loops (compiled when numba is installed, else the plain
+Python loops) against it to 1e-12 relative.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from cavitypde.pic._compiled import AVAILABLE, _numba
+
+__all__ = ["AVAILABLE", "BC_CODES", "LIMITER_CODES", "flux_kernel", "solid_side_kernel",
+           "floors_kernel", "kernels"]
+
+#: boundary kinds as the kernels see them
+OPEN, REFLECT, PERIODIC = 0, 1, 2
+BC_CODES = {"open": OPEN, "wall": REFLECT, "symmetry": REFLECT, "periodic": PERIODIC}
+LIMITER_CODES = {"minmod": 0, "vanleer": 1, "mc": 2}
+
+
+def _limit(dL, dR, lim):
+    """One limited slope (:func:`cavitypde.pic.reconstruct.limited_slope`)."""
+    if lim == 0:
+        s = min(dL, dR)
+        t = max(dL, dR)
+        t = min(t, 0.0)
+        return max(s, t)
+    if lim == 1:
+        den = abs(dL) + abs(dR)
+        if den > 0:
+            return (dL * abs(dR) + abs(dL) * dR) / den
+        return 0.0
+    sgn = 0.0
+    if dL > 0:
+        sgn += 1.0
+    elif dL < 0:
+        sgn -= 1.0
+    if dR > 0:
+        sgn += 1.0
+    elif dR < 0:
+        sgn -= 1.0
+    s = min(min(2.0 * abs(dL), 2.0 * abs(dR)), 0.5 * abs(dL + dR))
+    return s * (0.5 * sgn)
+
+
+def _open_ghost(rho, un_in, ut, p, rho_f, p_f, gamma, outward):
+    """Ghost state (rho, u_n, u_t, P) of an open side (``boundary._open_state``); ``un_in`` is the
+    normal velocity of the first interior cell in the grid's sense."""
+    un = un_in * outward
+    c = math.sqrt(gamma * p / rho)
+    Z = rho * c
+    pb = 0.5 * (p + p_f) + 0.5 * Z * un
+    ub = 0.5 * (p - p_f) / Z + 0.5 * un
+    if abs(un) >= c or pb <= 0.0:
+        return rho, un_in, ut, p
+    pb_safe = max(pb, 1e-300)
+    if ub > 0.0:
+        return rho * (pb_safe / p) ** (1.0 / gamma), ub * outward, ut, pb
+    return rho_f * (pb_safe / p_f) ** (1.0 / gamma), ub * outward, 0.0, pb
+
+
+def _steady_jump(rho, un, p, ratio, gamma, iterations):
+    """One state along the steady isentropic jump (:func:`cavitypde.pic.gas.steady_jump`): returns
+    (rho*, u_n*, P*, ok)."""
+    h = gamma / (gamma - 1.0) * p / rho
+    q = 0.5 * un * un
+    qr = q * ratio * ratio
+    g1 = gamma - 1.0
+    th = 1.0
+    f = 0.0
+    fp = 0.0
+    tg = 1.0
+    for it in range(iterations + 1):
+        tg = th ** g1
+        it2 = 1.0 / (th * th)
+        f = h * (tg - 1.0) + qr * it2 - q
+        fp = (g1 * h * tg - 2.0 * qr * it2) / th
+        if it == iterations:
+            break
+        th = th - f / (fp if fp > 0 else math.inf)
+        if th < 0.5:
+            th = 0.5
+    ok = fp > 0 and abs(f) <= 1e-12 * (h + q) and math.isfinite(th)
+    return rho * th, un * ratio / th, p * (tg * th), ok
+
+
+def _hllc(rL, uL, vL, pL, rR, uR, vR, pR, ga):
+    """HLLC flux (mass, normal momentum, tangential momentum, energy) of one face
+    (:func:`cavitypde.pic.riemann.hllc_flux`); u normal, v tangential."""
+    cL = math.sqrt(pL / rL * ga)
+    cR = math.sqrt(pR / rR * ga)
+    SL = min(uL - cL, uR - cR)
+    SR = max(uL + cL, uR + cR)
+    aL = (SL - uL) * rL
+    aR = (SR - uR) * rR
+    Ss = (pR - pL + aL * uL - aR * uR) / (aL - aR)
+    if Ss >= 0.0:
+        r, un, ut, p, aK, SK, s = rL, uL, vL, pL, aL, SL, min(SL, 0.0)
+    else:
+        r, un, ut, p, aK, SK, s = rR, uR, vR, pR, aR, SR, max(SR, 0.0)
+    m = r * un
+    fac = aK / (SK - Ss)
+    f0 = (fac - r) * s + m
+    fn = (fac * Ss - m) * s + p + m * un
+    ft = ut * f0
+    E = (un * un + ut * ut) * (0.5 * r) + p / (ga - 1.0)
+    q = ((((p / aK + Ss) * (Ss - un)) + E / r) * fac - E) * s
+    f3 = (E + p) * un + q
+    return f0, fn, ft, f3
+
+
+def _slope_h(sl, k, j, n, h, lo, hi, axis):
+    """The balanced slope times the cell size of padded cell ``k`` (0..n+3) along ``axis`` on line
+    ``j``, with the ghost rules of ``GasStepper._balanced_pressure`` (wrapped, negated, 0)."""
+    if k < 2:
+        if lo == PERIODIC:
+            c = n + k - 2
+        elif lo == REFLECT:
+            c = 1 - k
+            return -(sl[c, j] * h if axis == 0 else sl[j, c] * h)
+        else:
+            return 0.0
+    elif k > n + 1:
+        if hi == PERIODIC:
+            c = k - n - 2
+        elif hi == REFLECT:
+            c = 2 * n + 1 - k
+            return -(sl[c, j] * h if axis == 0 else sl[j, c] * h)
+        else:
+            return 0.0
+    else:
+        c = k - 2
+    return sl[c, j] * h if axis == 0 else sl[j, c] * h
+
+
+def _fill_ghosts(Wp, nx, ny, bc, far, gamma, act_x, act_y):
+    """Ghost layers of ``Wp`` (4, nx + 4, ny + 4) in place (:func:`cavitypde.pic.boundary.fill_ghosts`)."""
+    if act_x:
+        for j in range(2, ny + 2):
+            for side in range(2):
+                kind = bc[side]
+                if kind == PERIODIC:
+                    for c in range(4):
+                        if side == 0:
+                            Wp[c, 0, j] = Wp[c, nx, j]
+                            Wp[c, 1, j] = Wp[c, nx + 1, j]
+                        else:
+                            Wp[c, nx + 2, j] = Wp[c, 2, j]
+                            Wp[c, nx + 3, j] = Wp[c, 3, j]
+                elif kind == REFLECT:
+                    g0, g1, i0, i1 = (1, 0, 2, 3) if side == 0 else (nx + 2, nx + 3, nx + 1, nx)
+                    for c in range(4):
+                        Wp[c, g0, j] = Wp[c, i0, j]
+                        Wp[c, g1, j] = Wp[c, i1, j]
+                    Wp[1, g0, j] *= -1.0
+                    Wp[1, g1, j] *= -1.0
+                else:
+                    i0 = 2 if side == 0 else nx + 1
+                    outward = -1.0 if side == 0 else 1.0
+                    r, un, ut, p = _open_ghost(Wp[0, i0, j], Wp[1, i0, j], Wp[2, i0, j], Wp[3, i0, j],
+                                               far[side, 0], far[side, 1], gamma, outward)
+                    for g in ((0, 1) if side == 0 else (nx + 2, nx + 3)):
+                        Wp[0, g, j] = r
+                        Wp[1, g, j] = un
+                        Wp[2, g, j] = ut
+                        Wp[3, g, j] = p
+    if act_y:
+        for i in range(2, nx + 2):
+            for side in range(2):
+                kind = bc[2 + side]
+                if kind == PERIODIC:
+                    for c in range(4):
+                        if side == 0:
+                            Wp[c, i, 0] = Wp[c, i, ny]
+                            Wp[c, i, 1] = Wp[c, i, ny + 1]
+                        else:
+                            Wp[c, i, ny + 2] = Wp[c, i, 2]
+                            Wp[c, i, ny + 3] = Wp[c, i, 3]
+                elif kind == REFLECT:
+                    g0, g1, i0, i1 = (1, 0, 2, 3) if side == 0 else (ny + 2, ny + 3, ny + 1, ny)
+                    for c in range(4):
+                        Wp[c, i, g0] = Wp[c, i, i0]
+                        Wp[c, i, g1] = Wp[c, i, i1]
+                    Wp[2, i, g0] *= -1.0
+                    Wp[2, i, g1] *= -1.0
+                else:
+                    i0 = 2 if side == 0 else ny + 1
+                    outward = -1.0 if side == 0 else 1.0
+                    r, un, ut, p = _open_ghost(Wp[0, i, i0], Wp[2, i, i0], Wp[1, i, i0], Wp[3, i, i0],
+                                               far[2 + side, 0], far[2 + side, 1], gamma, outward)
+                    for g in ((0, 1) if side == 0 else (ny + 2, ny + 3)):
+                        Wp[0, i, g] = r
+                        Wp[2, i, g] = un
+                        Wp[1, i, g] = ut
+                        Wp[3, i, g] = p
+
+
+def _faces(Wp, axis, n, m, lim, gamma, bc_lo, bc_hi, h, af, has_bal, sl, has_jump, jr, jm, P, F, DL, DR):
+    """All faces normal to ``axis`` (n + 1 per line, m lines): reconstruction, balanced pressure,
+    steady jump and the alpha-weighted HLLC flux into F (4, faces), corrections into DL, DR."""
+    wl = np.empty(4)
+    wr = np.empty(4)
+    for f in range(n + 1):
+        for j in range(m):
+            # the four padded cells f .. f + 3 of the stencil along the axis
+            for c in range(4):
+                if axis == 0:
+                    w0 = Wp[c, f, j + 2]
+                    w1 = Wp[c, f + 1, j + 2]
+                    w2 = Wp[c, f + 2, j + 2]
+                    w3 = Wp[c, f + 3, j + 2]
+                else:
+                    w0 = Wp[c, j + 2, f]
+                    w1 = Wp[c, j + 2, f + 1]
+                    w2 = Wp[c, j + 2, f + 2]
+                    w3 = Wp[c, j + 2, f + 3]
+                d0 = w1 - w0
+                d1 = w2 - w1
+                d2 = w3 - w2
+                wl[c] = w1 + _limit(d0, d1, lim) * 0.5
+                wr[c] = w2 - _limit(d1, d2, lim) * 0.5
+                if c == 3 and has_bal:
+                    s0 = _slope_h(sl, f, j, n, h, bc_lo, bc_hi, axis)
+                    s1 = _slope_h(sl, f + 1, j, n, h, bc_lo, bc_hi, axis)
+                    s2 = _slope_h(sl, f + 2, j, n, h, bc_lo, bc_hi, axis)
+                    s3 = _slope_h(sl, f + 3, j, n, h, bc_lo, bc_hi, axis)
+                    if s1 != 0 or s2 != 0:
+                        q0 = d0 - 0.5 * (s1 + s0)
+                        q1 = d1 - 0.5 * (s2 + s1)
+                        q2 = w3 - w2 - 0.5 * (s3 + s2)
+                        g1 = 0.0
+                        if q0 * q1 > 0:
+                            g1 = math.copysign(min(abs(q0), abs(q1)), q0)
+                        g2 = 0.0
+                        if q1 * q2 > 0:
+                            g2 = math.copysign(min(abs(q1), abs(q2)), q1)
+                        lo = min(w1, w2)
+                        hi = max(w1, w2)
+                        pl = w1 + 0.5 * (s1 + g1)
+                        pr = w2 - 0.5 * (s2 + g2)
+                        wl[3] = min(max(pl, lo), hi)
+                        wr[3] = min(max(pr, lo), hi)
+            nn = 1 + axis
+            tt = 2 - axis
+            if axis == 0:
+                a_f = af[f, j]
+            else:
+                a_f = af[j, f]
+            dl = 0.0
+            dr = 0.0
+            if has_jump:
+                for side in range(2):
+                    if axis == 0:
+                        on = jm[side, f, j]
+                    else:
+                        on = jm[side, j, f]
+                    if not on:
+                        continue
+                    w = wl if side == 0 else wr
+                    if axis == 0:
+                        a_c = jr[side, f, j]
+                        ratio = jr[2 + side, f, j]
+                    else:
+                        a_c = jr[side, j, f]
+                        ratio = jr[2 + side, j, f]
+                    # the cell's pressure: left cell f - 1 (right cell f), clamped at the ends
+                    k = (f - 1 if f > 0 else 0) if side == 0 else (f if f < n else n - 1)
+                    Pc = P[k, j] if axis == 0 else P[j, k]
+                    pi0 = w[0] * w[nn] * w[nn] + w[3]
+                    rs, us, ps, ok = _steady_jump(w[0], w[nn], w[3], ratio, gamma, 4)
+                    if ok:
+                        pis = rs * us * us + ps
+                        d = a_f * (pis - Pc) - a_c * (pi0 - Pc)
+                        w[0] = rs
+                        w[nn] = us
+                        w[3] = ps
+                    else:
+                        d = 0.0
+                    if side == 0:
+                        dl = d
+                    else:
+                        dr = d
+                if axis == 0:
+                    DL[f, j] = dl
+                    DR[f, j] = dr
+                else:
+                    DL[j, f] = dl
+                    DR[j, f] = dr
+            f0, fn, ft, f3 = _hllc(wl[0], wl[nn], wl[tt], wl[3], wr[0], wr[nn], wr[tt], wr[3], gamma)
+            f0 *= a_f
+            fn *= a_f
+            ft *= a_f
+            f3 *= a_f
+            if (f == 0 and bc_lo == REFLECT) or (f == n and bc_hi == REFLECT):
+                f0 = 0.0
+                ft = 0.0
+                f3 = 0.0
+            if axis == 0:
+                F[0, f, j] = f0
+                F[nn, f, j] = fn
+                F[tt, f, j] = ft
+                F[3, f, j] = f3
+            else:
+                F[0, j, f] = f0
+                F[nn, j, f] = fn
+                F[tt, j, f] = ft
+                F[3, j, f] = f3
+
+
+def flux_kernel(U, alpha, Wp, gamma, dx, dy, lim, bc, far, act_x, act_y, afx, afy,
+                has_bal, slx, sly, has_jx, jrx, jmx, has_jy, jry, jmy,
+                R, Fx, Fy, DxL, DxR, DyL, DyR, dsrc):
+    """Flux part of ``GasStepper.rhs``: fills Wp (primitive with ghosts), the alpha-weighted face
+    fluxes Fx (4, nx + 1, ny), Fy (4, nx, ny + 1), the jump corrections DxL, DxR, DyL, DyR, their
+    source ``dsrc`` (2, nx, ny) [N/m^3] and R (4, nx, ny), the flux divergence with the
+    well-balanced nozzling and the jump source.  ``bc`` (4,) codes :data:`BC_CODES`, ``far`` (4, 2)
+    (rho_far, p_far) per side, ``jr*`` (4, faces) = (alpha_L, alpha_R, ratio_L, ratio_R),
+    ``jm*`` (2, faces) the masks; ``sl*`` (nx, ny) the balanced pressure slopes [Pa/m]."""
+    nx = U.shape[1]
+    ny = U.shape[2]
+    g1 = gamma - 1.0
+    for i in range(nx):
+        for j in range(ny):
+            a = alpha[i, j]
+            r = U[0, i, j] / a
+            u = U[1, i, j] / U[0, i, j]
+            v = U[2, i, j] / U[0, i, j]
+            Wp[0, i + 2, j + 2] = r
+            Wp[1, i + 2, j + 2] = u
+            Wp[2, i + 2, j + 2] = v
+            Wp[3, i + 2, j + 2] = g1 * (U[3, i, j] / a - 0.5 * r * (u * u + v * v))
+    _fill_ghosts(Wp, nx, ny, bc, far, gamma, act_x, act_y)
+    P = Wp[3, 2:nx + 2, 2:ny + 2]
+    if act_x:
+        _faces(Wp, 0, nx, ny, lim, gamma, bc[0], bc[1], dx, afx, has_bal, slx, has_jx, jrx, jmx, P,
+               Fx, DxL, DxR)
+    if act_y:
+        _faces(Wp, 1, ny, nx, lim, gamma, bc[2], bc[3], dy, afy, has_bal, sly, has_jy, jry, jmy, P,
+               Fy, DyL, DyR)
+    idx = 1.0 / dx
+    idy = 1.0 / dy
+    for i in range(nx):
+        for j in range(ny):
+            p = P[i, j]
+            r0 = 0.0
+            r1 = 0.0
+            r2 = 0.0
+            r3 = 0.0
+            if act_x:
+                r0 = (Fx[0, i, j] - Fx[0, i + 1, j]) * idx
+                r1 = ((Fx[1, i, j] - afx[i, j] * p) - (Fx[1, i + 1, j] - afx[i + 1, j] * p)) * idx
+                r2 = (Fx[2, i, j] - Fx[2, i + 1, j]) * idx
+                r3 = (Fx[3, i, j] - Fx[3, i + 1, j]) * idx
+                if has_jx:
+                    d = idx * (DxL[i + 1, j] - DxR[i, j])
+                    dsrc[0, i, j] = d
+                    r1 += d
+            if act_y:
+                r0 += idy * (Fy[0, i, j] - Fy[0, i, j + 1])
+                r1 += idy * (Fy[1, i, j] - Fy[1, i, j + 1])
+                r3 += idy * (Fy[3, i, j] - Fy[3, i, j + 1])
+                r2 += idy * ((Fy[2, i, j] - afy[i, j] * p) - (Fy[2, i, j + 1] - afy[i, j + 1] * p))
+                if has_jy:
+                    d = idy * (DyL[i, j + 1] - DyR[i, j])
+                    dsrc[1, i, j] = d
+                    r2 += d
+            R[0, i, j] = r0
+            R[1, i, j] = r1
+            R[2, i, j] = r2
+            R[3, i, j] = r3
+
+
+def _share(T, sL, sR, fL, fR):
+    tot = sL + sR
+    if tot > 0:
+        return T * sL / tot, T * sR / tot
+    return fL, fR
+
+
+def solid_side_kernel(alpha, DxL, DxR, DyL, DyR, has_x, has_y, per_x, per_y, dx, dy, E):
+    """``GasStepper._solid_side``: the jump corrections shared among the two cells of each face in
+    proportion to their solid fractions, into E (2, nx, ny) [N/m^3] (zeroed by the caller)."""
+    nx = alpha.shape[0]
+    ny = alpha.shape[1]
+    if has_x:
+        for j in range(ny):
+            for f in range(1, nx):
+                T = DxL[f, j] - DxR[f, j]
+                a, b = _share(T, 1.0 - alpha[f - 1, j], 1.0 - alpha[f, j], DxL[f, j], -DxR[f, j])
+                E[0, f - 1, j] += a
+                E[0, f, j] += b
+            if per_x:
+                a, b = _share(DxL[nx, j] - DxR[0, j], 1.0 - alpha[nx - 1, j], 1.0 - alpha[0, j],
+                              DxL[nx, j], -DxR[0, j])
+                E[0, nx - 1, j] += a
+                E[0, 0, j] += b
+            else:
+                E[0, 0, j] -= DxR[0, j]
+                E[0, nx - 1, j] += DxL[nx, j]
+            for i in range(nx):
+                E[0, i, j] /= dx
+    if has_y:
+        for i in range(nx):
+            for f in range(1, ny):
+                T = DyL[i, f] - DyR[i, f]
+                a, b = _share(T, 1.0 - alpha[i, f - 1], 1.0 - alpha[i, f], DyL[i, f], -DyR[i, f])
+                E[1, i, f - 1] += a
+                E[1, i, f] += b
+            if per_y:
+                a, b = _share(DyL[i, ny] - DyR[i, 0], 1.0 - alpha[i, ny - 1], 1.0 - alpha[i, 0],
+                              DyL[i, ny], -DyR[i, 0])
+                E[1, i, ny - 1] += a
+                E[1, i, 0] += b
+            else:
+                E[1, i, 0] -= DyR[i, 0]
+                E[1, i, ny - 1] += DyL[i, ny]
+            for j in range(ny):
+                E[1, i, j] /= dy
+
+
+def floors_kernel(U, alpha, rho_floor, p_floor, gamma, out):
+    """The positivity floors of ``GasStepper._floors`` on U (4, nx, ny) in place; ``out`` (4,) gets
+    (resets of rho, added mass per cell area, resets of P, added energy per cell area)."""
+    nx = U.shape[1]
+    ny = U.shape[2]
+    nr = 0
+    npf = 0
+    dm = 0.0
+    de = 0.0
+    for i in range(nx):
+        for j in range(ny):
+            lo = alpha[i, j] * rho_floor
+            if U[0, i, j] < lo:
+                dm += lo - U[0, i, j]
+                U[0, i, j] = lo
+                nr += 1
+    for i in range(nx):
+        for j in range(ny):
+            ke = 0.5 * (U[1, i, j] ** 2 + U[2, i, j] ** 2) / U[0, i, j]
+            emin = alpha[i, j] * p_floor / (gamma - 1.0)
+            if U[3, i, j] - ke < emin:
+                new = ke + emin
+                de += new - U[3, i, j]
+                U[3, i, j] = new
+                npf += 1
+    out[0] = nr
+    out[1] = dm
+    out[2] = npf
+    out[3] = de
+
+
+if AVAILABLE:
+    _jit = _numba.njit(cache=True)
+    _limit = _jit(_limit)
+    _open_ghost = _jit(_open_ghost)
+    _steady_jump = _jit(_steady_jump)
+    _hllc = _jit(_hllc)
+    _slope_h = _jit(_slope_h)
+    _fill_ghosts = _jit(_fill_ghosts)
+    _faces = _jit(_faces)
+    _share = _jit(_share)
+compiled_flux_kernel = _numba.njit(cache=True)(flux_kernel) if AVAILABLE else None
+compiled_solid_side_kernel = _numba.njit(cache=True)(solid_side_kernel) if AVAILABLE else None
+compiled_floors_kernel = _numba.njit(cache=True)(floors_kernel) if AVAILABLE else None
+
+
+def kernels(compiled=True):
+    """(flux, solid side, floors) kernels: compiled when ``compiled`` and numba is available, else
+    the plain Python loops."""
+    if compiled and AVAILABLE:
+        return compiled_flux_kernel, compiled_solid_side_kernel, compiled_floors_kernel
+    return flux_kernel, solid_side_kernel, floors_kernel
