@@ -65,6 +65,8 @@ def pair(params, **coupling):
 
 
 def compare_rhs(sn, sl, U, t=0.0):
+    dn, dl = sn.max_dt(U), sl.max_dt(U)
+    assert abs(dl - dn) <= RTOL * dn, "max_dt"
     Rn = sn.rhs(U, t)
     Rl = sl.rhs(U, t)
     assert_close(Rl, Rn, "rhs")

@@ -29,7 +29,7 @@ import numpy as np
 from cavitypde.pic._compiled import AVAILABLE, _numba
 
 __all__ = ["AVAILABLE", "BC_CODES", "LIMITER_CODES", "flux_kernel", "solid_side_kernel",
-           "floors_kernel", "kernels"]
+           "floors_kernel", "max_rate_kernel", "kernels"]
 
 #: boundary kinds as the kernels see them
 OPEN, REFLECT, PERIODIC = 0, 1, 2
@@ -214,116 +214,169 @@ def _fill_ghosts(Wp, nx, ny, bc, far, gamma, act_x, act_y):
                         Wp[3, i, g] = p
 
 
+def _recon_line(Wp, axis, o, n_in, lim, B):
+    """MUSCL face values (:func:`cavitypde.pic.reconstruct.muscl_faces`) of the faces of line ``o``
+    into B (8, n_in): B[0:4] the low side (rho, u_n, u_t, P), B[4:8] the high side.  Axis 0: line o
+    is the face index f, the faces along it j = 0..ny-1 between padded cells (f + 1, f + 2, j + 2);
+    axis 1: line o is the cell row i, faces f = 0..ny between padded cells (i + 2, f + 1, f + 2)."""
+    for c in range(4):
+        k = c
+        if axis == 1 and c == 1:
+            k = 2
+        elif axis == 1 and c == 2:
+            k = 1
+        if axis == 0:
+            for q in range(n_in):
+                w0 = Wp[k, o, q + 2]
+                w1 = Wp[k, o + 1, q + 2]
+                w2 = Wp[k, o + 2, q + 2]
+                w3 = Wp[k, o + 3, q + 2]
+                d1 = w2 - w1
+                B[c, q] = w1 + _limit(w1 - w0, d1, lim) * 0.5
+                B[4 + c, q] = w2 - _limit(d1, w3 - w2, lim) * 0.5
+        else:
+            for q in range(n_in):
+                w0 = Wp[k, o + 2, q]
+                w1 = Wp[k, o + 2, q + 1]
+                w2 = Wp[k, o + 2, q + 2]
+                w3 = Wp[k, o + 2, q + 3]
+                d1 = w2 - w1
+                B[c, q] = w1 + _limit(w1 - w0, d1, lim) * 0.5
+                B[4 + c, q] = w2 - _limit(d1, w3 - w2, lim) * 0.5
+
+
+def _balanced(Wp, f, j, axis, n, h, sl, lo, hi, pl, pr):
+    """Drag-balanced pressure face values (``GasStepper._balanced_pressure``) of face ``f`` on line
+    ``j``; returns (pl, pr) unchanged where neither cell has a balanced slope."""
+    s1 = _slope_h(sl, f + 1, j, n, h, lo, hi, axis)
+    s2 = _slope_h(sl, f + 2, j, n, h, lo, hi, axis)
+    if s1 == 0 and s2 == 0:
+        return pl, pr
+    s0 = _slope_h(sl, f, j, n, h, lo, hi, axis)
+    s3 = _slope_h(sl, f + 3, j, n, h, lo, hi, axis)
+    if axis == 0:
+        w0 = Wp[3, f, j + 2]
+        w1 = Wp[3, f + 1, j + 2]
+        w2 = Wp[3, f + 2, j + 2]
+        w3 = Wp[3, f + 3, j + 2]
+    else:
+        w0 = Wp[3, j + 2, f]
+        w1 = Wp[3, j + 2, f + 1]
+        w2 = Wp[3, j + 2, f + 2]
+        w3 = Wp[3, j + 2, f + 3]
+    q0 = w1 - w0 - 0.5 * (s1 + s0)
+    q1 = w2 - w1 - 0.5 * (s2 + s1)
+    q2 = w3 - w2 - 0.5 * (s3 + s2)
+    g1 = 0.0
+    if q0 * q1 > 0:
+        g1 = math.copysign(min(abs(q0), abs(q1)), q0)
+    g2 = 0.0
+    if q1 * q2 > 0:
+        g2 = math.copysign(min(abs(q1), abs(q2)), q1)
+    pmin = min(w1, w2)
+    pmax = max(w1, w2)
+    pl = min(max(w1 + 0.5 * (s1 + g1), pmin), pmax)
+    pr = min(max(w2 - 0.5 * (s2 + g2), pmin), pmax)
+    return pl, pr
+
+
+def _jump_side(r, un, p, a_f, a_c, ratio, Pc, gamma):
+    """One face state carried along the steady jump and its momentum correction
+    (``GasStepper._jump_correction``): returns (rho, u_n, P, D); the state unchanged and D = 0 where
+    :func:`_steady_jump` fails."""
+    pi0 = r * un * un + p
+    rs, us, ps, ok = _steady_jump(r, un, p, ratio, gamma, 4)
+    if ok:
+        pis = rs * us * us + ps
+        return rs, us, ps, a_f * (pis - Pc) - a_c * (pi0 - Pc)
+    return r, un, p, 0.0
+
+
 def _faces(Wp, axis, n, m, lim, gamma, bc_lo, bc_hi, h, af, has_bal, sl, has_jump, jr, jm, P, F, DL, DR):
     """All faces normal to ``axis`` (n + 1 per line, m lines): reconstruction, balanced pressure,
-    steady jump and the alpha-weighted HLLC flux into F (4, faces), corrections into DL, DR."""
-    wl = np.empty(4)
-    wr = np.empty(4)
-    for f in range(n + 1):
-        for j in range(m):
-            # the four padded cells f .. f + 3 of the stencil along the axis
-            for c in range(4):
+    steady jump and the alpha-weighted HLLC flux into F (4, faces), corrections into DL, DR.
+
+    One line at a time in simple passes over a line buffer (they vectorise): axis 0 runs over the
+    face index f with the faces j = 0..m-1 of the line contiguous in memory, axis 1 over the cell rows.
+    """
+    nn = 1 + axis
+    tt = 2 - axis
+    n_out = n + 1 if axis == 0 else m
+    n_in = m if axis == 0 else n + 1
+    B = np.empty((8, n_in))
+    for o in range(n_out):
+        _recon_line(Wp, axis, o, n_in, lim, B)
+        if has_bal:
+            for q in range(n_in):
+                f = o if axis == 0 else q
+                j = q if axis == 0 else o
+                B[3, q], B[7, q] = _balanced(Wp, f, j, axis, n, h, sl, bc_lo, bc_hi, B[3, q], B[7, q])
+        if has_jump:
+            for q in range(n_in):
+                f = o if axis == 0 else q
+                j = q if axis == 0 else o
                 if axis == 0:
-                    w0 = Wp[c, f, j + 2]
-                    w1 = Wp[c, f + 1, j + 2]
-                    w2 = Wp[c, f + 2, j + 2]
-                    w3 = Wp[c, f + 3, j + 2]
+                    a_f = af[f, j]
+                    onl = jm[0, f, j]
+                    onr = jm[1, f, j]
                 else:
-                    w0 = Wp[c, j + 2, f]
-                    w1 = Wp[c, j + 2, f + 1]
-                    w2 = Wp[c, j + 2, f + 2]
-                    w3 = Wp[c, j + 2, f + 3]
-                d0 = w1 - w0
-                d1 = w2 - w1
-                d2 = w3 - w2
-                wl[c] = w1 + _limit(d0, d1, lim) * 0.5
-                wr[c] = w2 - _limit(d1, d2, lim) * 0.5
-                if c == 3 and has_bal:
-                    s0 = _slope_h(sl, f, j, n, h, bc_lo, bc_hi, axis)
-                    s1 = _slope_h(sl, f + 1, j, n, h, bc_lo, bc_hi, axis)
-                    s2 = _slope_h(sl, f + 2, j, n, h, bc_lo, bc_hi, axis)
-                    s3 = _slope_h(sl, f + 3, j, n, h, bc_lo, bc_hi, axis)
-                    if s1 != 0 or s2 != 0:
-                        q0 = d0 - 0.5 * (s1 + s0)
-                        q1 = d1 - 0.5 * (s2 + s1)
-                        q2 = w3 - w2 - 0.5 * (s3 + s2)
-                        g1 = 0.0
-                        if q0 * q1 > 0:
-                            g1 = math.copysign(min(abs(q0), abs(q1)), q0)
-                        g2 = 0.0
-                        if q1 * q2 > 0:
-                            g2 = math.copysign(min(abs(q1), abs(q2)), q1)
-                        lo = min(w1, w2)
-                        hi = max(w1, w2)
-                        pl = w1 + 0.5 * (s1 + g1)
-                        pr = w2 - 0.5 * (s2 + g2)
-                        wl[3] = min(max(pl, lo), hi)
-                        wr[3] = min(max(pr, lo), hi)
-            nn = 1 + axis
-            tt = 2 - axis
-            if axis == 0:
-                a_f = af[f, j]
-            else:
-                a_f = af[j, f]
-            dl = 0.0
-            dr = 0.0
-            if has_jump:
-                for side in range(2):
+                    a_f = af[j, f]
+                    onl = jm[0, j, f]
+                    onr = jm[1, j, f]
+                dl = 0.0
+                dr = 0.0
+                if onl:
+                    # the left cell f - 1 (clamped at the low end)
+                    k = f - 1 if f > 0 else 0
                     if axis == 0:
-                        on = jm[side, f, j]
+                        ac, ratio, Pc = jr[0, f, j], jr[2, f, j], P[k, j]
                     else:
-                        on = jm[side, j, f]
-                    if not on:
-                        continue
-                    w = wl if side == 0 else wr
+                        ac, ratio, Pc = jr[0, j, f], jr[2, j, f], P[j, k]
+                    B[0, q], B[1, q], B[3, q], dl = _jump_side(B[0, q], B[1, q], B[3, q], a_f, ac,
+                                                               ratio, Pc, gamma)
+                if onr:
+                    k = f if f < n else n - 1
                     if axis == 0:
-                        a_c = jr[side, f, j]
-                        ratio = jr[2 + side, f, j]
+                        ac, ratio, Pc = jr[1, f, j], jr[3, f, j], P[k, j]
                     else:
-                        a_c = jr[side, j, f]
-                        ratio = jr[2 + side, j, f]
-                    # the cell's pressure: left cell f - 1 (right cell f), clamped at the ends
-                    k = (f - 1 if f > 0 else 0) if side == 0 else (f if f < n else n - 1)
-                    Pc = P[k, j] if axis == 0 else P[j, k]
-                    pi0 = w[0] * w[nn] * w[nn] + w[3]
-                    rs, us, ps, ok = _steady_jump(w[0], w[nn], w[3], ratio, gamma, 4)
-                    if ok:
-                        pis = rs * us * us + ps
-                        d = a_f * (pis - Pc) - a_c * (pi0 - Pc)
-                        w[0] = rs
-                        w[nn] = us
-                        w[3] = ps
-                    else:
-                        d = 0.0
-                    if side == 0:
-                        dl = d
-                    else:
-                        dr = d
+                        ac, ratio, Pc = jr[1, j, f], jr[3, j, f], P[j, k]
+                    B[4, q], B[5, q], B[7, q], dr = _jump_side(B[4, q], B[5, q], B[7, q], a_f, ac,
+                                                               ratio, Pc, gamma)
                 if axis == 0:
                     DL[f, j] = dl
                     DR[f, j] = dr
                 else:
                     DL[j, f] = dl
                     DR[j, f] = dr
-            f0, fn, ft, f3 = _hllc(wl[0], wl[nn], wl[tt], wl[3], wr[0], wr[nn], wr[tt], wr[3], gamma)
-            f0 *= a_f
-            fn *= a_f
-            ft *= a_f
-            f3 *= a_f
-            if (f == 0 and bc_lo == REFLECT) or (f == n and bc_hi == REFLECT):
-                f0 = 0.0
-                ft = 0.0
-                f3 = 0.0
-            if axis == 0:
-                F[0, f, j] = f0
-                F[nn, f, j] = fn
-                F[tt, f, j] = ft
-                F[3, f, j] = f3
-            else:
-                F[0, j, f] = f0
-                F[nn, j, f] = fn
-                F[tt, j, f] = ft
-                F[3, j, f] = f3
+        if axis == 0:
+            for q in range(n_in):
+                f0, fn, ft, f3 = _hllc(B[0, q], B[1, q], B[2, q], B[3, q],
+                                       B[4, q], B[5, q], B[6, q], B[7, q], gamma)
+                a_f = af[o, q]
+                F[0, o, q] = f0 * a_f
+                F[1, o, q] = fn * a_f
+                F[2, o, q] = ft * a_f
+                F[3, o, q] = f3 * a_f
+        else:
+            for q in range(n_in):
+                f0, fn, ft, f3 = _hllc(B[0, q], B[1, q], B[2, q], B[3, q],
+                                       B[4, q], B[5, q], B[6, q], B[7, q], gamma)
+                a_f = af[o, q]
+                F[0, o, q] = f0 * a_f
+                F[2, o, q] = fn * a_f
+                F[1, o, q] = ft * a_f
+                F[3, o, q] = f3 * a_f
+    # walls and symmetry planes: no mass, energy or tangential momentum through the face
+    for side in range(2):
+        if (bc_lo if side == 0 else bc_hi) != REFLECT:
+            continue
+        f = 0 if side == 0 else n
+        for j in range(m):
+            for c in (0, tt, 3):
+                if axis == 0:
+                    F[c, f, j] = 0.0
+                else:
+                    F[c, j, f] = 0.0
 
 
 def flux_kernel(U, alpha, Wp, gamma, dx, dy, lim, bc, far, act_x, act_y, afx, afy,
@@ -437,6 +490,34 @@ def solid_side_kernel(alpha, DxL, DxR, DyL, DyR, has_x, has_y, per_x, per_y, dx,
                 E[1, i, j] /= dy
 
 
+def max_rate_kernel(U, alpha, gamma, cfl_x, cfl_y, act_x, act_y):
+    """max over the cells of ((|u| + c) cfl_x + (|v| + c) cfl_y) [1/s] (``GasStepper.max_dt``);
+    NaN if any cell's rate is NaN."""
+    nx = U.shape[1]
+    ny = U.shape[2]
+    g1 = gamma - 1.0
+    rmax = 0.0
+    bad = False
+    for i in range(nx):
+        for j in range(ny):
+            a = alpha[i, j]
+            r = U[0, i, j] / a
+            u = U[1, i, j] / U[0, i, j]
+            v = U[2, i, j] / U[0, i, j]
+            p = g1 * (U[3, i, j] / a - 0.5 * r * (u * u + v * v))
+            c = math.sqrt(gamma * p / r) if gamma * p / r >= 0 else math.nan
+            rate = 0.0
+            if act_x:
+                rate = (abs(u) + c) * cfl_x[i, j]
+            if act_y:
+                rate = rate + (abs(v) + c) * cfl_y[i, j]
+            if rate > rmax:
+                rmax = rate
+            elif not rate == rate:
+                bad = True
+    return math.nan if bad else rmax
+
+
 def floors_kernel(U, alpha, rho_floor, p_floor, gamma, out):
     """The positivity floors of ``GasStepper._floors`` on U (4, nx, ny) in place; ``out`` (4,) gets
     (resets of rho, added mass per cell area, resets of P, added energy per cell area)."""
@@ -469,23 +550,28 @@ def floors_kernel(U, alpha, rho_floor, p_floor, gamma, out):
 
 
 if AVAILABLE:
-    _jit = _numba.njit(cache=True)
+    _jit = _numba.njit(cache=True, error_model="numpy")
     _limit = _jit(_limit)
     _open_ghost = _jit(_open_ghost)
     _steady_jump = _jit(_steady_jump)
     _hllc = _jit(_hllc)
     _slope_h = _jit(_slope_h)
+    _recon_line = _jit(_recon_line)
+    _balanced = _jit(_balanced)
+    _jump_side = _jit(_jump_side)
     _fill_ghosts = _jit(_fill_ghosts)
     _faces = _jit(_faces)
     _share = _jit(_share)
-compiled_flux_kernel = _numba.njit(cache=True)(flux_kernel) if AVAILABLE else None
-compiled_solid_side_kernel = _numba.njit(cache=True)(solid_side_kernel) if AVAILABLE else None
-compiled_floors_kernel = _numba.njit(cache=True)(floors_kernel) if AVAILABLE else None
+compiled_flux_kernel = _numba.njit(cache=True, error_model="numpy")(flux_kernel) if AVAILABLE else None
+compiled_solid_side_kernel = _numba.njit(cache=True, error_model="numpy")(solid_side_kernel) if AVAILABLE else None
+compiled_max_rate_kernel = _numba.njit(cache=True, error_model="numpy")(max_rate_kernel) if AVAILABLE else None
+compiled_floors_kernel = _numba.njit(cache=True, error_model="numpy")(floors_kernel) if AVAILABLE else None
 
 
 def kernels(compiled=True):
-    """(flux, solid side, floors) kernels: compiled when ``compiled`` and numba is available, else
-    the plain Python loops."""
+    """(flux, solid side, floors, max rate) kernels: compiled when ``compiled`` and numba is
+    available, else the plain Python loops."""
     if compiled and AVAILABLE:
-        return compiled_flux_kernel, compiled_solid_side_kernel, compiled_floors_kernel
-    return flux_kernel, solid_side_kernel, floors_kernel
+        return (compiled_flux_kernel, compiled_solid_side_kernel, compiled_floors_kernel,
+                compiled_max_rate_kernel)
+    return flux_kernel, solid_side_kernel, floors_kernel, max_rate_kernel

@@ -494,6 +494,15 @@ class GasStepper:
         usual dt = CFL / max((|u|+c)/dx + (|v|+c)/dy) is recovered.
         """
         p = self.params
+        loops = self._loops()
+        if loops is not None:
+            rmax = loops[3](np.ascontiguousarray(U, dtype=float), np.ascontiguousarray(self.alpha),
+                            float(p.gamma), np.ascontiguousarray(self.cfl_x),
+                            np.ascontiguousarray(self.cfl_y), bool(self.active[0]),
+                            bool(self.active[1]))
+            if not math.isfinite(rmax) or rmax <= 0:
+                return math.inf if rmax == 0 else math.nan
+            return p.cfl / rmax
         W = self.primitive(U)
         c = np.sqrt(p.gamma * W[3] / W[0])
         rate = 0.0
@@ -583,7 +592,7 @@ class GasStepper:
         return R
 
     def _loops(self):
-        """The (flux, solid side, floors) loop kernels of :mod:`cavitypde.pic._compiled_gas` for the
+        """The (flux, solid side, floors, max rate) loop kernels of :mod:`cavitypde.pic._compiled_gas` for the
         current :attr:`kernel` setting, or None for the numpy formulation."""
         mode = self.kernel
         if mode is None:
