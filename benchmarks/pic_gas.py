@@ -4,6 +4,7 @@ Usage::
 
     .venv/bin/pip install pyro-hydro        # benchmark-only extra ("bench" in pyproject.toml)
     .venv/bin/python benchmarks/pic_gas.py [--sizes 200 400 800] [--write]
+    .venv/bin/python benchmarks/pic_gas.py --compiled [--write]   # numpy vs compiled gas step
 
 Measures, in one run:
 
@@ -16,7 +17,12 @@ Measures, in one run:
   of it that the gas step achieves for the bytes it must move: 160 B per cell per step (SSP-RK2: each
   of the two stages reads and writes the 4 conserved doubles, the second one also reads U^n).
 
-``--write`` replaces the ``## pic_gas`` section of ``benchmarks/RESULTS.md`` (other sections kept).
+``--compiled`` instead times one gas step with the numpy right-hand side and with the compiled loops
+(:mod:`cavitypde.pic._compiled_gas`, numba) at 67^2, 117 x 103 and 400^2 cells, on the gas step of a
+coupled cavity run (a synthetic bed, :func:`bed_stepper`) and on the Sedov problem.
+
+``--write`` replaces the ``## pic_gas`` section of ``benchmarks/RESULTS.md`` (other sections kept; with
+``--compiled`` only its ``### Compiled gas step`` part).
 """
 
 from __future__ import annotations
@@ -117,6 +123,111 @@ def pyro(n, steps, reps=3):
     return n * n * steps / best
 
 
+def bed_stepper(nx, ny, kernel, cell=4.0e-3):
+    """The gas step of a coupled cavity run, synthetic: 4 mm cells, a granular ring (alpha_g 0.4
+    between 0.1 and 0.35 of the domain, edge cells by their covered fraction), a radial flow through
+    it, the series edge drag as f_d, q_d, parcel velocities u_p, S4's injection, steady jumps,
+    balanced drag, the solid-side jump force and no nozzling energy (as ``CoupledStepper`` runs it).
+    Returns (stepper, U)."""
+    from cavitypde.pic import drag
+    from cavitypde.pic.coupling import edge_beta
+    from cavitypde.pic.gas import GasStepper, conserved
+    from cavitypde.pic.params import GasParams
+
+    lx, ly = nx * cell, ny * cell
+    pr = GasParams(nx=nx, ny=ny, lx=lx, ly=ly, Q_E=5.6e5, t_inj=0.01, porosity_jump="steady",
+                   drag_scheme="balanced")
+    x = pr.x_centres()[:, None] - 0.5 * lx
+    y = pr.y_centres()[None, :] - 0.5 * ly
+    r = np.hypot(x, y)
+    L = min(lx, ly)
+    cover = np.clip((r - 0.1 * L) / cell + 0.5, 0, 1) * np.clip((0.35 * L - r) / cell + 0.5, 0, 1)
+    alpha = 1.0 - 0.6 * cover
+    rng = np.random.default_rng(0)
+    W = np.zeros((4, nx, ny))
+    W[0] = pr.rho_far[0] * (1 + 0.05 * rng.random((nx, ny)))
+    W[3] = pr.p_far[0] * (1 + 0.2 * np.exp(-(r / (0.2 * L)) ** 2))
+    ur = 2.0 * np.minimum(1.0, 0.1 * L / np.maximum(r, 1e-9))
+    W[1], W[2] = ur * x / np.maximum(r, 1e-9), ur * y / np.maximum(r, 1e-9)
+    up = 0.1 * W[1:3] * (cover > 0)
+    a_s = 1.0 - alpha
+    slip = np.hypot(W[1] - up[0], W[2] - up[1])
+    beta = drag.blended_beta(alpha, W[0], slip, 2e-3, 1.8e-5)
+    beta = np.where(a_s > 0, edge_beta(beta, alpha, a_s, W[0], slip, 2e-3, 1.8e-5, 0.4, pr.bc), 0.0)
+    f_d = -beta * (W[1:3] - up)
+    st = GasStepper(pr, alpha_g=alpha, u_p=up, f_d=f_d, q_d=f_d[0] * up[0] + f_d[1] * up[1])
+    st.solid_jump_force = True
+    st.nozzling_energy = False
+    st.kernel = kernel
+    return st, conserved(W, alpha, pr.gamma)
+
+
+def sedov_stepper(nx, ny, kernel):
+    """The 2-D Sedov problem of :func:`ours` on an nx x ny grid of the unit square's cell size."""
+    from cavitypde.pic.gas import GasStepper, conserved
+    from cavitypde.pic.params import GasParams
+
+    n = max(nx, ny)
+    pr = GasParams(nx=nx, ny=ny, lx=nx / n, ly=ny / n, bc="open", p_far=1e-5, rho_far=1.0, cfl=0.5)
+    st = GasStepper(pr)
+    st.kernel = kernel
+    W = sedov_state(n)[:, (n - nx) // 2:(n - nx) // 2 + nx, (n - ny) // 2:(n - ny) // 2 + ny]
+    return st, conserved(np.ascontiguousarray(W), st.alpha, pr.gamma)
+
+
+def step_time(make, nx, ny, kernel, reps=3, budget=1.0):
+    """CPU seconds of one gas step (max_dt + SSP-RK2 step), best of ``reps`` runs of k steps
+    (k sized to about ``budget`` seconds of the numpy form); compilation excluded."""
+    st, U = make(nx, ny, kernel)
+    t = 0.0
+    U = st.step(U, st.max_dt(U), t)                # warm-up (numba compiles or loads its cache)
+    k = max(2, int(budget / (2.2e-6 * nx * ny)) // (4 if kernel == "compiled" else 1))
+    best = math.inf
+    for _ in range(reps):
+        Ur = U
+        t0 = time.process_time()
+        for _ in range(k):
+            Ur = st.step(Ur, st.max_dt(Ur), t)
+        best = min(best, (time.process_time() - t0) / k)
+    assert np.all(np.isfinite(Ur))
+    return best
+
+
+def compiled_rows(grids):
+    """(set-up, nx, ny, numpy s/step, compiled s/step) for each grid and set-up."""
+    rows = []
+    for name, make in (("bed", bed_stepper), ("sedov", sedov_stepper)):
+        for nx, ny in grids:
+            a = step_time(make, nx, ny, "numpy")
+            b = step_time(make, nx, ny, "compiled")
+            rows.append((name, nx, ny, a, b))
+            print(f"{name} {nx} x {ny}: numpy {a * 1e3:.2f} ms, compiled {b * 1e3:.2f} ms, "
+                  f"{a / b:.1f}x", flush=True)
+    return rows
+
+
+def compiled_section(rows, model, cores, load):
+    date = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+    import numba
+
+    lines = ["### Compiled gas step (`--compiled`)", "",
+             f"`benchmarks/pic_gas.py --compiled` on {model}, {cores} cores, {date}; numpy "
+             f"{np.__version__}, numba {numba.__version__}; load average before / after "
+             f"{load[0]:.1f} / {load[1]:.1f} (the 2 cores are shared: CPU times, best of 3).",
+             "CPU time of one gas step (max_dt + SSP-RK2 step, 2 right-hand sides) with the numpy",
+             "right-hand side and with the compiled loops of `pic/_compiled_gas.py` (serial).",
+             "`bed`: the gas step of a coupled cavity run (4 mm cells, a granular ring with alpha_g",
+             "edges, steady jumps, balanced drag, series edge drag as f_d, q_d, u_p, injection, the",
+             "solid-side jump force); `sedov`: the gas-only Sedov problem of the table above.", "",
+             "| set-up | grid | numpy [ms/step] | compiled [ms/step] | speed-up | compiled [cells/s] |",
+             "|---|---|---|---|---|---|"]
+    for name, nx, ny, a, b in rows:
+        lines.append(f"| {name} | {nx} x {ny} | {a * 1e3:.2f} | {b * 1e3:.2f} | {a / b:.1f}x "
+                     f"| {nx * ny / b:.3g} |")
+    lines.append("")
+    return "\n".join(lines)
+
+
 def section(rows, bw, model, cores):
     date = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
     lines = ["## pic_gas", "",
@@ -144,13 +255,39 @@ def write_section(text, path):
     path.write_text(new)
 
 
+def write_subsection(text, path):
+    """Replace (or append) the ``### Compiled gas step`` part at the end of ``## pic_gas``."""
+    path = Path(path)
+    old = path.read_text()
+    sec = re.compile(r"^## pic_gas\n.*?(?=^## |\Z)", re.S | re.M)
+    m = sec.search(old)
+    if m is None:
+        path.write_text(old.rstrip("\n") + "\n\n## pic_gas\n\n" + text)
+        return
+    body = m.group(0)
+    sub = re.compile(r"^### Compiled gas step.*?(?=^## |^### |\Z)", re.S | re.M)
+    body = sub.sub(lambda _: text + "\n", body) if sub.search(body) else body.rstrip("\n") + "\n\n" + text + "\n"
+    path.write_text(old[:m.start()] + body + old[m.end():])
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", type=int, nargs="+", default=[200, 400, 800])
     ap.add_argument("--write", action="store_true", help="update benchmarks/RESULTS.md")
     ap.add_argument("--no-pyro", action="store_true", help="skip pyro2")
+    ap.add_argument("--compiled", action="store_true",
+                    help="only the numpy vs compiled gas step at 67^2, 117 x 103 and 400^2")
     args = ap.parse_args(argv)
     model, cores = machine()
+    if args.compiled:
+        load0 = os.getloadavg()[0]
+        rows = compiled_rows([(67, 67), (117, 103), (400, 400)])
+        text = compiled_section(rows, model, cores, (load0, os.getloadavg()[0]))
+        print()
+        print(text)
+        if args.write:
+            write_subsection(text, Path(__file__).with_name("RESULTS.md"))
+        return 0
     bw = bandwidth()
     print(f"{model}, {cores} cores; copy bandwidth {bw / 1e9:.2f} GB/s")
     rows = []

@@ -246,6 +246,9 @@ def test_kernel_setting_and_env(monkeypatch):
     assert st._loops() is None
     monkeypatch.delenv("CAVITYPDE_NO_NUMBA")
     assert (st._loops() is not None) == _compiled_gas.AVAILABLE
+    monkeypatch.setenv("CAVITYPDE_GAS_NUMPY", "1")           # the gas alone on numpy
+    assert st._loops() is None
+    monkeypatch.delenv("CAVITYPDE_GAS_NUMPY")
     st.kernel = "loops"
     assert st._loops()[0] is _compiled_gas.flux_kernel
     st.kernel = "fast"

@@ -63,6 +63,7 @@ conserved ``U``; vector fields (u_p, f_d) are (2, nx, ny).
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -336,8 +337,9 @@ class GasStepper:
         self.nozzling_energy = True
         self.E_rhs = self.E_step = None
         #: which form of the right-hand side runs: None (the compiled loops when
-        #: :func:`cavitypde.pic._compiled.use_compiled`, else numpy), ``"numpy"`` (the oracle),
-        #: ``"compiled"`` or ``"loops"`` (the plain-Python loops of :mod:`cavitypde.pic._compiled_gas`)
+        #: :func:`cavitypde.pic._compiled.use_compiled` and ``CAVITYPDE_GAS_NUMPY`` is unset, else
+        #: numpy), ``"numpy"`` (the oracle), ``"compiled"`` or ``"loops"`` (the plain-Python loops of
+        #: :mod:`cavitypde.pic._compiled_gas`)
         self.kernel = None
         self._bc_codes = np.array([_compiled_gas.BC_CODES[b] for b in params.bc], dtype=np.int64)
         self._far_arr = np.array(self.far, dtype=float).reshape(4, 2)
@@ -597,6 +599,8 @@ class GasStepper:
         mode = self.kernel
         if mode is None:
             mode = "compiled" if _compiled.use_compiled() else "numpy"
+            if mode == "compiled" and os.environ.get("CAVITYPDE_GAS_NUMPY", "") not in ("", "0"):
+                mode = "numpy"            # the gas alone on numpy (benchmarks: before/after)
         if mode == "numpy":
             return None
         if mode not in ("compiled", "loops"):
