@@ -245,39 +245,52 @@ def _recon_line(Wp, axis, o, n_in, lim, B):
                 B[4 + c, q] = w2 - _limit(d1, w3 - w2, lim) * 0.5
 
 
-def _balanced(Wp, f, j, axis, n, h, sl, lo, hi, pl, pr):
-    """Drag-balanced pressure face values (``GasStepper._balanced_pressure``) of face ``f`` on line
-    ``j``; returns (pl, pr) unchanged where neither cell has a balanced slope."""
-    s1 = _slope_h(sl, f + 1, j, n, h, lo, hi, axis)
-    s2 = _slope_h(sl, f + 2, j, n, h, lo, hi, axis)
-    if s1 == 0 and s2 == 0:
-        return pl, pr
-    s0 = _slope_h(sl, f, j, n, h, lo, hi, axis)
-    s3 = _slope_h(sl, f + 3, j, n, h, lo, hi, axis)
+def _pad_slopes(sl, axis, n, m, h, lo, hi, SP):
+    """The balanced slopes times the cell size with two ghost cells per end along ``axis``
+    (``GasStepper._balanced_pressure``): SP (n + 4, m) for axis 0, (m, n + 4) for axis 1."""
     if axis == 0:
-        w0 = Wp[3, f, j + 2]
-        w1 = Wp[3, f + 1, j + 2]
-        w2 = Wp[3, f + 2, j + 2]
-        w3 = Wp[3, f + 3, j + 2]
+        for k in range(n + 4):
+            for j in range(m):
+                SP[k, j] = _slope_h(sl, k, j, n, h, lo, hi, 0)
     else:
-        w0 = Wp[3, j + 2, f]
-        w1 = Wp[3, j + 2, f + 1]
-        w2 = Wp[3, j + 2, f + 2]
-        w3 = Wp[3, j + 2, f + 3]
-    q0 = w1 - w0 - 0.5 * (s1 + s0)
-    q1 = w2 - w1 - 0.5 * (s2 + s1)
-    q2 = w3 - w2 - 0.5 * (s3 + s2)
-    g1 = 0.0
-    if q0 * q1 > 0:
-        g1 = math.copysign(min(abs(q0), abs(q1)), q0)
-    g2 = 0.0
-    if q1 * q2 > 0:
-        g2 = math.copysign(min(abs(q1), abs(q2)), q1)
-    pmin = min(w1, w2)
-    pmax = max(w1, w2)
-    pl = min(max(w1 + 0.5 * (s1 + g1), pmin), pmax)
-    pr = min(max(w2 - 0.5 * (s2 + g2), pmin), pmax)
-    return pl, pr
+        for j in range(m):
+            for k in range(n + 4):
+                SP[j, k] = _slope_h(sl, k, j, n, h, lo, hi, 1)
+
+
+def _balanced_line(Wp, axis, o, n_in, SP, B):
+    """Drag-balanced pressure face values (``GasStepper._balanced_pressure``) of the faces of line
+    ``o`` (see :func:`_recon_line`), in place in B[3] and B[7] where a cell of the face has a slope."""
+    for q in range(n_in):
+        if axis == 0:
+            w0 = Wp[3, o, q + 2]
+            w1 = Wp[3, o + 1, q + 2]
+            w2 = Wp[3, o + 2, q + 2]
+            w3 = Wp[3, o + 3, q + 2]
+            s0 = SP[o, q]
+            s1 = SP[o + 1, q]
+            s2 = SP[o + 2, q]
+            s3 = SP[o + 3, q]
+        else:
+            w0 = Wp[3, o + 2, q]
+            w1 = Wp[3, o + 2, q + 1]
+            w2 = Wp[3, o + 2, q + 2]
+            w3 = Wp[3, o + 2, q + 3]
+            s0 = SP[o, q]
+            s1 = SP[o, q + 1]
+            s2 = SP[o, q + 2]
+            s3 = SP[o, q + 3]
+        # evaluated everywhere, kept where a cell of the face has a slope (a select: vectorises)
+        q0 = w1 - w0 - 0.5 * (s1 + s0)
+        q1 = w2 - w1 - 0.5 * (s2 + s1)
+        q2 = w3 - w2 - 0.5 * (s3 + s2)
+        g1 = math.copysign(min(abs(q0), abs(q1)), q0) if q0 * q1 > 0 else 0.0
+        g2 = math.copysign(min(abs(q1), abs(q2)), q1) if q1 * q2 > 0 else 0.0
+        pmin = min(w1, w2)
+        pmax = max(w1, w2)
+        on = s1 != 0 or s2 != 0
+        B[3, q] = min(max(w1 + 0.5 * (s1 + g1), pmin), pmax) if on else B[3, q]
+        B[7, q] = min(max(w2 - 0.5 * (s2 + g2), pmin), pmax) if on else B[7, q]
 
 
 def _jump_side(r, un, p, a_f, a_c, ratio, Pc, gamma):
@@ -304,13 +317,15 @@ def _faces(Wp, axis, n, m, lim, gamma, bc_lo, bc_hi, h, af, has_bal, sl, has_jum
     n_out = n + 1 if axis == 0 else m
     n_in = m if axis == 0 else n + 1
     B = np.empty((8, n_in))
+    if has_bal:
+        SP = np.empty((n + 4, m)) if axis == 0 else np.empty((m, n + 4))
+        _pad_slopes(sl, axis, n, m, h, bc_lo, bc_hi, SP)
+    else:
+        SP = np.empty((1, 1))
     for o in range(n_out):
         _recon_line(Wp, axis, o, n_in, lim, B)
         if has_bal:
-            for q in range(n_in):
-                f = o if axis == 0 else q
-                j = q if axis == 0 else o
-                B[3, q], B[7, q] = _balanced(Wp, f, j, axis, n, h, sl, bc_lo, bc_hi, B[3, q], B[7, q])
+            _balanced_line(Wp, axis, o, n_in, SP, B)
         if has_jump:
             for q in range(n_in):
                 f = o if axis == 0 else q
@@ -455,12 +470,13 @@ def solid_side_kernel(alpha, DxL, DxR, DyL, DyR, has_x, has_y, per_x, per_y, dx,
     nx = alpha.shape[0]
     ny = alpha.shape[1]
     if has_x:
-        for j in range(ny):
-            for f in range(1, nx):
+        for f in range(1, nx):
+            for j in range(ny):
                 T = DxL[f, j] - DxR[f, j]
                 a, b = _share(T, 1.0 - alpha[f - 1, j], 1.0 - alpha[f, j], DxL[f, j], -DxR[f, j])
                 E[0, f - 1, j] += a
                 E[0, f, j] += b
+        for j in range(ny):
             if per_x:
                 a, b = _share(DxL[nx, j] - DxR[0, j], 1.0 - alpha[nx - 1, j], 1.0 - alpha[0, j],
                               DxL[nx, j], -DxR[0, j])
@@ -469,7 +485,8 @@ def solid_side_kernel(alpha, DxL, DxR, DyL, DyR, has_x, has_y, per_x, per_y, dx,
             else:
                 E[0, 0, j] -= DxR[0, j]
                 E[0, nx - 1, j] += DxL[nx, j]
-            for i in range(nx):
+        for i in range(nx):
+            for j in range(ny):
                 E[0, i, j] /= dx
     if has_y:
         for i in range(nx):
@@ -557,7 +574,8 @@ if AVAILABLE:
     _hllc = _jit(_hllc)
     _slope_h = _jit(_slope_h)
     _recon_line = _jit(_recon_line)
-    _balanced = _jit(_balanced)
+    _pad_slopes = _jit(_pad_slopes)
+    _balanced_line = _jit(_balanced_line)
     _jump_side = _jit(_jump_side)
     _fill_ghosts = _jit(_fill_ghosts)
     _faces = _jit(_faces)
