@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from cavitypde.errors import CavityInputError
 from cavitypde.pic import _compiled_gas, drag
 from cavitypde.pic.coupling import edge_beta
 from cavitypde.pic.gas import GasStepper, conserved
@@ -182,6 +183,24 @@ def test_coupled_edges_steady_jump_balanced(bc):
     compare_steps(sn, sl, U, 3, dt)
 
 
+def test_two_threads_agree_with_numpy():
+    """threads = 2 (the x and the y faces swept at once) on the coupled set-up with jumps."""
+    nx, ny = 12, 10
+    pr = GasParams(nx=nx, ny=ny, lx=0.048, ly=0.04, bc=("open", "wall", "periodic", "periodic"),
+                   p_far=P0, rho_far=RHO0, porosity_jump="steady", drag_scheme="balanced",
+                   limiter="vanleer", Q_E=5.0e4)
+    alpha = ring_alpha(nx, ny)
+    W = flow(nx, ny, 9, amp=0.3)
+    up, f_d, q_d, beta = coupled_fields(pr, alpha, W, 10)
+    sn, sl = pair(pr, alpha_g=alpha, u_p=up, f_d=f_d, q_d=q_d)
+    sl.threads = 2
+    for s in (sn, sl):
+        s.solid_jump_force = True
+    U = conserved(W, alpha, pr.gamma)
+    compare_rhs(sn, sl, U)
+    compare_steps(sn, sl, U, 2, 0.5 * sn.max_dt(U))
+
+
 def test_beta_drag_balanced_with_nozzling_energy():
     """The point-implicit beta drag with the balanced face drag, the nozzling energy and RK3."""
     nx, ny = 12, 10
@@ -239,7 +258,8 @@ def test_floors_counted_like_numpy():
 
 
 def test_kernel_setting_and_env(monkeypatch):
-    """CAVITYPDE_NO_NUMBA=1 selects numpy by default; a bad setting is refused in one line."""
+    """CAVITYPDE_NO_NUMBA=1 (and CAVITYPDE_GAS_NUMPY=1) select numpy by default; bad settings of
+    the kernel and of CAVITYPDE_GAS_THREADS are refused in one line."""
     pr = GasParams(nx=4, ny=3, lx=0.016, ly=0.012)
     st = GasStepper(pr)
     monkeypatch.setenv("CAVITYPDE_NO_NUMBA", "1")
@@ -252,5 +272,10 @@ def test_kernel_setting_and_env(monkeypatch):
     st.kernel = "loops"
     assert st._loops()[0] is _compiled_gas.flux_kernel
     st.kernel = "fast"
-    with pytest.raises(Exception, match="kernel"):
+    with pytest.raises(CavityInputError, match="kernel"):
         st._loops()
+    monkeypatch.setenv("CAVITYPDE_GAS_THREADS", "4")
+    with pytest.raises(CavityInputError, match="CAVITYPDE_GAS_THREADS"):
+        st._n_threads()
+    monkeypatch.setenv("CAVITYPDE_GAS_THREADS", "2")
+    assert st._n_threads() == 2

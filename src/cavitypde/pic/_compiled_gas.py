@@ -23,13 +23,15 @@ Python loops) against it to 1e-12 relative.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
 from cavitypde.pic._compiled import AVAILABLE, _numba
 
-__all__ = ["AVAILABLE", "BC_CODES", "LIMITER_CODES", "flux_kernel", "solid_side_kernel",
-           "floors_kernel", "max_rate_kernel", "kernels"]
+__all__ = ["AVAILABLE", "BC_CODES", "LIMITER_CODES", "Kernels", "kernels", "flux_kernel",
+           "cells_kernel", "faces_kernel", "assemble_kernel", "solid_side_kernel", "floors_kernel",
+           "max_rate_kernel"]
 
 #: boundary kinds as the kernels see them
 OPEN, REFLECT, PERIODIC = 0, 1, 2
@@ -85,20 +87,19 @@ def _steady_jump(rho, un, p, ratio, gamma, iterations):
     q = 0.5 * un * un
     qr = q * ratio * ratio
     g1 = gamma - 1.0
+    # theta = 1: theta^(gamma-1) = 1 and 1/theta^2 = 1 exactly, so the first residual needs no power
     th = 1.0
-    f = 0.0
-    fp = 0.0
     tg = 1.0
-    for it in range(iterations + 1):
+    f = h * (tg - 1.0) + qr - q
+    fp = g1 * h * tg - 2.0 * qr
+    for it in range(iterations):
+        th = th - f / (fp if fp > 0 else math.inf)
+        if th < 0.5:
+            th = 0.5
         tg = th ** g1
         it2 = 1.0 / (th * th)
         f = h * (tg - 1.0) + qr * it2 - q
         fp = (g1 * h * tg - 2.0 * qr * it2) / th
-        if it == iterations:
-            break
-        th = th - f / (fp if fp > 0 else math.inf)
-        if th < 0.5:
-            th = 0.5
     ok = fp > 0 and abs(f) <= 1e-12 * (h + q) and math.isfinite(th)
     return rho * th, un * ratio / th, p * (tg * th), ok
 
@@ -394,15 +395,9 @@ def _faces(Wp, axis, n, m, lim, gamma, bc_lo, bc_hi, h, af, has_bal, sl, has_jum
                     F[c, j, f] = 0.0
 
 
-def flux_kernel(U, alpha, Wp, gamma, dx, dy, lim, bc, far, act_x, act_y, afx, afy,
-                has_bal, slx, sly, has_jx, jrx, jmx, has_jy, jry, jmy,
-                R, Fx, Fy, DxL, DxR, DyL, DyR, dsrc):
-    """Flux part of ``GasStepper.rhs``: fills Wp (primitive with ghosts), the alpha-weighted face
-    fluxes Fx (4, nx + 1, ny), Fy (4, nx, ny + 1), the jump corrections DxL, DxR, DyL, DyR, their
-    source ``dsrc`` (2, nx, ny) [N/m^3] and R (4, nx, ny), the flux divergence with the
-    well-balanced nozzling and the jump source.  ``bc`` (4,) codes :data:`BC_CODES`, ``far`` (4, 2)
-    (rho_far, p_far) per side, ``jr*`` (4, faces) = (alpha_L, alpha_R, ratio_L, ratio_R),
-    ``jm*`` (2, faces) the masks; ``sl*`` (nx, ny) the balanced pressure slopes [Pa/m]."""
+def cells_kernel(U, alpha, Wp, gamma, bc, far, act_x, act_y):
+    """Primitive state of U into the interior of Wp (:func:`cavitypde.pic.gas.primitive`) and its
+    ghost cells (:func:`_fill_ghosts`)."""
     nx = U.shape[1]
     ny = U.shape[2]
     g1 = gamma - 1.0
@@ -417,13 +412,15 @@ def flux_kernel(U, alpha, Wp, gamma, dx, dy, lim, bc, far, act_x, act_y, afx, af
             Wp[2, i + 2, j + 2] = v
             Wp[3, i + 2, j + 2] = g1 * (U[3, i, j] / a - 0.5 * r * (u * u + v * v))
     _fill_ghosts(Wp, nx, ny, bc, far, gamma, act_x, act_y)
+
+
+def assemble_kernel(Wp, dx, dy, act_x, act_y, afx, afy, has_jx, has_jy, R, Fx, Fy, DxL, DxR, DyL,
+                    DyR, dsrc):
+    """R (4, nx, ny): the flux divergence with the well-balanced nozzling and the jump source
+    ``dsrc`` (2, nx, ny) [N/m^3] (``GasStepper._flux_numpy``)."""
+    nx = R.shape[1]
+    ny = R.shape[2]
     P = Wp[3, 2:nx + 2, 2:ny + 2]
-    if act_x:
-        _faces(Wp, 0, nx, ny, lim, gamma, bc[0], bc[1], dx, afx, has_bal, slx, has_jx, jrx, jmx, P,
-               Fx, DxL, DxR)
-    if act_y:
-        _faces(Wp, 1, ny, nx, lim, gamma, bc[2], bc[3], dy, afy, has_bal, sly, has_jy, jry, jmy, P,
-               Fy, DyL, DyR)
     idx = 1.0 / dx
     idy = 1.0 / dy
     for i in range(nx):
@@ -455,6 +452,31 @@ def flux_kernel(U, alpha, Wp, gamma, dx, dy, lim, bc, far, act_x, act_y, afx, af
             R[1, i, j] = r1
             R[2, i, j] = r2
             R[3, i, j] = r3
+
+
+def flux_kernel(U, alpha, Wp, gamma, dx, dy, lim, bc, far, act_x, act_y, afx, afy,
+                has_bal, slx, sly, has_jx, jrx, jmx, has_jy, jry, jmy,
+                R, Fx, Fy, DxL, DxR, DyL, DyR, dsrc):
+    """Flux part of ``GasStepper.rhs``: fills Wp (primitive with ghosts), the alpha-weighted face
+    fluxes Fx (4, nx + 1, ny), Fy (4, nx, ny + 1), the jump corrections DxL, DxR, DyL, DyR, their
+    source ``dsrc`` (2, nx, ny) [N/m^3] and R (4, nx, ny), the flux divergence with the
+    well-balanced nozzling and the jump source.  ``bc`` (4,) codes :data:`BC_CODES`, ``far`` (4, 2)
+    (rho_far, p_far) per side, ``jr*`` (4, faces) = (alpha_L, alpha_R, ratio_L, ratio_R),
+    ``jm*`` (2, faces) the masks; ``sl*`` (nx, ny) the balanced pressure slopes [Pa/m].
+    The same as :func:`cells_kernel`, :func:`faces_kernel` for each active axis and
+    :func:`assemble_kernel` in turn (which the two-thread form calls itself)."""
+    nx = U.shape[1]
+    ny = U.shape[2]
+    _cells(U, alpha, Wp, gamma, bc, far, act_x, act_y)
+    P = Wp[3, 2:nx + 2, 2:ny + 2]
+    if act_x:
+        _faces(Wp, 0, nx, ny, lim, gamma, bc[0], bc[1], dx, afx, has_bal, slx, has_jx, jrx, jmx, P,
+               Fx, DxL, DxR)
+    if act_y:
+        _faces(Wp, 1, ny, nx, lim, gamma, bc[2], bc[3], dy, afy, has_bal, sly, has_jy, jry, jmy, P,
+               Fy, DyL, DyR)
+    _assemble(Wp, dx, dy, act_x, act_y, afx, afy, has_jx, has_jy, R, Fx, Fy, DxL, DxR, DyL, DyR,
+              dsrc)
 
 
 def _share(T, sL, sR, fL, fR):
@@ -566,8 +588,12 @@ def floors_kernel(U, alpha, rho_floor, p_floor, gamma, out):
     out[3] = de
 
 
+_cells = cells_kernel
+_assemble = assemble_kernel
+faces_kernel = _faces
 if AVAILABLE:
-    _jit = _numba.njit(cache=True, error_model="numpy")
+    # nogil: the two-thread form runs the x and the y faces at once (GasStepper.threads)
+    _jit = _numba.njit(cache=True, error_model="numpy", nogil=True)
     _limit = _jit(_limit)
     _open_ghost = _jit(_open_ghost)
     _steady_jump = _jit(_steady_jump)
@@ -580,16 +606,30 @@ if AVAILABLE:
     _fill_ghosts = _jit(_fill_ghosts)
     _faces = _jit(_faces)
     _share = _jit(_share)
-compiled_flux_kernel = _numba.njit(cache=True, error_model="numpy")(flux_kernel) if AVAILABLE else None
-compiled_solid_side_kernel = _numba.njit(cache=True, error_model="numpy")(solid_side_kernel) if AVAILABLE else None
-compiled_max_rate_kernel = _numba.njit(cache=True, error_model="numpy")(max_rate_kernel) if AVAILABLE else None
-compiled_floors_kernel = _numba.njit(cache=True, error_model="numpy")(floors_kernel) if AVAILABLE else None
+    _cells = _jit(_cells)
+    _assemble = _jit(_assemble)
+
+
+class Kernels(NamedTuple):
+    """The loop kernels of one form (compiled or plain Python)."""
+    flux: object
+    solid_side: object
+    floors: object
+    max_rate: object
+    cells: object
+    faces: object
+    assemble: object
+
+
+PLAIN = Kernels(flux_kernel, solid_side_kernel, floors_kernel, max_rate_kernel, cells_kernel,
+                faces_kernel, assemble_kernel)
+COMPILED = None
+if AVAILABLE:
+    COMPILED = Kernels(_jit(flux_kernel), _jit(solid_side_kernel), _jit(floors_kernel),
+                       _jit(max_rate_kernel), _cells, _faces, _assemble)
 
 
 def kernels(compiled=True):
-    """(flux, solid side, floors, max rate) kernels: compiled when ``compiled`` and numba is
-    available, else the plain Python loops."""
-    if compiled and AVAILABLE:
-        return (compiled_flux_kernel, compiled_solid_side_kernel, compiled_floors_kernel,
-                compiled_max_rate_kernel)
-    return flux_kernel, solid_side_kernel, floors_kernel, max_rate_kernel
+    """The :class:`Kernels` (flux, solid side, floors, max rate, cells, faces, assemble): compiled
+    when ``compiled`` and numba is available, else the plain Python loops."""
+    return COMPILED if (compiled and AVAILABLE) else PLAIN

@@ -293,6 +293,18 @@ class GasResult(GasHistory):
         return self.W[:, 3] / (self.W[:, 0] * self.params.R_g)
 
 
+_POOL = []
+
+
+def _pool():
+    """The one worker thread of the two-thread loop form (created on first use)."""
+    if not _POOL:
+        from concurrent.futures import ThreadPoolExecutor
+
+        _POOL.append(ThreadPoolExecutor(max_workers=1, thread_name_prefix="cavitypde-gas"))
+    return _POOL[0]
+
+
 class GasStepper:
     """One grid, its boundaries and its coupling fields; advances a conserved state in time.
 
@@ -319,6 +331,16 @@ class GasStepper:
         (used for area-weighted 1-D geometries, e.g. the radial reference of ``blast2d``).
     """
 
+    #: which form of the right-hand side runs: None (the compiled loops when
+    #: :func:`cavitypde.pic._compiled.use_compiled` and ``CAVITYPDE_GAS_NUMPY`` is unset, else
+    #: numpy), ``"numpy"`` (the oracle), ``"compiled"`` or ``"loops"`` (the plain-Python loops of
+    #: :mod:`cavitypde.pic._compiled_gas`)
+    kernel = None
+    #: threads of the loop forms: 1 (serial) or 2 (the x and the y faces at once); None reads
+    #: ``CAVITYPDE_GAS_THREADS`` (default 1)
+    threads = None
+    _jump_packed = None
+
     def __init__(self, params, alpha_g=None, u_p=None, f_d=None, q_d=None, beta=None,
                  alpha_faces=None):
         self.params = params
@@ -336,14 +358,6 @@ class GasStepper:
         #: off and applies the compression work -P d(alpha) of the moving parcels itself)
         self.nozzling_energy = True
         self.E_rhs = self.E_step = None
-        #: which form of the right-hand side runs: None (the compiled loops when
-        #: :func:`cavitypde.pic._compiled.use_compiled` and ``CAVITYPDE_GAS_NUMPY`` is unset, else
-        #: numpy), ``"numpy"`` (the oracle), ``"compiled"`` or ``"loops"`` (the plain-Python loops of
-        #: :mod:`cavitypde.pic._compiled_gas`)
-        self.kernel = None
-        self._bc_codes = np.array([_compiled_gas.BC_CODES[b] for b in params.bc], dtype=np.int64)
-        self._far_arr = np.array(self.far, dtype=float).reshape(4, 2)
-        self._jump_packed = None
         self.reset_budget()
         self.set_coupling(alpha_g=np.ones((nx, ny)) if alpha_g is None else alpha_g,
                           u_p=u_p, f_d=f_d, q_d=q_d, beta=beta, alpha_faces=alpha_faces)
@@ -498,7 +512,7 @@ class GasStepper:
         p = self.params
         loops = self._loops()
         if loops is not None:
-            rmax = loops[3](np.ascontiguousarray(U, dtype=float), np.ascontiguousarray(self.alpha),
+            rmax = loops.max_rate(np.ascontiguousarray(U, dtype=float), np.ascontiguousarray(self.alpha),
                             float(p.gamma), np.ascontiguousarray(self.cfl_x),
                             np.ascontiguousarray(self.cfl_y), bool(self.active[0]),
                             bool(self.active[1]))
@@ -545,7 +559,7 @@ class GasStepper:
             if self.f_d is not None:
                 slopes = [slopes[0] + self.f_d[0] / self.alpha, slopes[1] + self.f_d[1] / self.alpha]
         if loops is not None:
-            R, Fx, Fy, Dx, Dy, dsrc = self._flux_loops(loops[0], U, slopes)
+            R, Fx, Fy, Dx, Dy, dsrc = self._flux_loops(loops, U, slopes)
         else:
             R, Fx, Fy, Dx, Dy, dsrc = self._flux_numpy(U, slopes)
         acc = self._rhs_acc
@@ -594,8 +608,8 @@ class GasStepper:
         return R
 
     def _loops(self):
-        """The (flux, solid side, floors, max rate) loop kernels of :mod:`cavitypde.pic._compiled_gas` for the
-        current :attr:`kernel` setting, or None for the numpy formulation."""
+        """The loop kernels (:class:`cavitypde.pic._compiled_gas.Kernels`) for the current
+        :attr:`kernel` setting, or None for the numpy formulation."""
         mode = self.kernel
         if mode is None:
             mode = "compiled" if _compiled.use_compiled() else "numpy"
@@ -607,11 +621,25 @@ class GasStepper:
             raise CavityInputError(f"kernel is {mode!r}: accepted None, 'numpy', 'compiled', 'loops'")
         return _compiled_gas.kernels(compiled=(mode == "compiled"))
 
-    def _flux_loops(self, kern, U, slopes):
-        """The flux part of :meth:`rhs` by the loop kernel (same results as :meth:`_flux_numpy`)."""
+    def _n_threads(self):
+        n = self.threads
+        if n is None:
+            env = os.environ.get("CAVITYPDE_GAS_THREADS", "") or "1"
+            if env not in ("1", "2"):
+                raise CavityInputError(f"CAVITYPDE_GAS_THREADS is {env!r}: accepted 1 or 2")
+            n = int(env)
+        if n not in (1, 2):
+            raise CavityInputError(f"threads is {n!r}: accepted None, 1 or 2")
+        return n
+
+    def _flux_loops(self, loops, U, slopes):
+        """The flux part of :meth:`rhs` by the loop kernels (same results as :meth:`_flux_numpy`);
+        with 2 threads (:attr:`threads`) the x and the y faces are swept at once."""
         p = self.params
         nx, ny = self.shape
         ax, ay = self.active
+        bc = np.array([_compiled_gas.BC_CODES[b] for b in p.bc], dtype=np.int64)
+        far = np.array(self.far, dtype=float).reshape(4, 2)
         if self._jump_packed is None:
             packed = []
             for axis in (0, 1):
@@ -640,14 +668,29 @@ class GasStepper:
         else:
             slx = sly = d2
         R = np.empty((4, nx, ny))
-        kern(np.ascontiguousarray(U, dtype=float), np.ascontiguousarray(self.alpha), self.Wp,
-             float(p.gamma), float(p.dx), float(p.dy), _compiled_gas.LIMITER_CODES[p.limiter],
-             self._bc_codes, self._far_arr, bool(ax), bool(ay),
-             np.ascontiguousarray(self.afx), np.ascontiguousarray(self.afy),
-             has_bal, slx, sly,
-             jx is not None, d3 if jx is None else jx[0], db if jx is None else jx[1],
-             jy is not None, d3 if jy is None else jy[0], db if jy is None else jy[1],
-             R, d3 if Fx is None else Fx, d3 if Fy is None else Fy, DxL, DxR, DyL, DyR, dsrc)
+        Uc = np.ascontiguousarray(U, dtype=float)
+        alpha = np.ascontiguousarray(self.alpha)
+        afx, afy = np.ascontiguousarray(self.afx), np.ascontiguousarray(self.afy)
+        g, lim = float(p.gamma), _compiled_gas.LIMITER_CODES[p.limiter]
+        jrx, jmx = (d3, db) if jx is None else jx
+        jry, jmy = (d3, db) if jy is None else jy
+        Fxa = d3 if Fx is None else Fx
+        Fya = d3 if Fy is None else Fy
+        if ax and ay and self._n_threads() == 2:
+            Wp = self.Wp
+            loops.cells(Uc, alpha, Wp, g, bc, far, True, True)
+            P = Wp[3, 2:-2, 2:-2]
+            fut = _pool().submit(loops.faces, Wp, 0, nx, ny, lim, g, bc[0], bc[1], float(p.dx), afx,
+                                 has_bal, slx, jx is not None, jrx, jmx, P, Fxa, DxL, DxR)
+            loops.faces(Wp, 1, ny, nx, lim, g, bc[2], bc[3], float(p.dy), afy, has_bal, sly,
+                        jy is not None, jry, jmy, P, Fya, DyL, DyR)
+            fut.result()
+            loops.assemble(Wp, float(p.dx), float(p.dy), True, True, afx, afy, jx is not None,
+                           jy is not None, R, Fxa, Fya, DxL, DxR, DyL, DyR, dsrc)
+        else:
+            loops.flux(Uc, alpha, self.Wp, g, float(p.dx), float(p.dy), lim, bc, far, bool(ax),
+                       bool(ay), afx, afy, has_bal, slx, sly, jx is not None, jrx, jmx,
+                       jy is not None, jry, jmy, R, Fxa, Fya, DxL, DxR, DyL, DyR, dsrc)
         Dx = (DxL, DxR) if jx is not None else None
         Dy = (DyL, DyR) if jy is not None else None
         return R, Fx, Fy, Dx, Dy, (dsrc if has_j else None)
@@ -734,7 +777,7 @@ class GasStepper:
             d2 = np.zeros((1, 1))
             DxL, DxR = (d2, d2) if Dx is None else Dx
             DyL, DyR = (d2, d2) if Dy is None else Dy
-            loops[1](np.ascontiguousarray(self.alpha), DxL, DxR, DyL, DyR, Dx is not None,
+            loops.solid_side(np.ascontiguousarray(self.alpha), DxL, DxR, DyL, DyR, Dx is not None,
                      Dy is not None, p.bc[0] == "periodic", p.bc[2] == "periodic", float(p.dx),
                      float(p.dy), E)
             return E
@@ -861,7 +904,7 @@ class GasStepper:
         loops = self._loops()
         if loops is not None and U.flags.c_contiguous and U.dtype == np.float64:
             out = np.zeros(4)
-            loops[2](U, np.ascontiguousarray(self.alpha), float(p.rho_floor), float(p.p_floor),
+            loops.floors(U, np.ascontiguousarray(self.alpha), float(p.rho_floor), float(p.p_floor),
                      float(p.gamma), out)
             self._post[0] += weight * out[1]
             self._post[1] += weight * out[3]
