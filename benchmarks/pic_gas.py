@@ -175,34 +175,39 @@ def sedov_stepper(nx, ny, kernel):
     return st, conserved(np.ascontiguousarray(W), st.alpha, pr.gamma)
 
 
-def step_time(make, nx, ny, kernel, reps=3, budget=1.0):
-    """CPU seconds of one gas step (max_dt + SSP-RK2 step), best of ``reps`` runs of k steps
-    (k sized to about ``budget`` seconds of the numpy form); compilation excluded."""
+def step_time(make, nx, ny, kernel, reps=3, budget=1.0, threads=1, clock=time.process_time):
+    """Seconds (CPU by default) of one gas step (max_dt + SSP-RK2 step), best of ``reps`` runs of
+    k steps (k sized to about ``budget`` seconds of the numpy form); compilation excluded."""
     st, U = make(nx, ny, kernel)
+    st.threads = threads
     t = 0.0
     U = st.step(U, st.max_dt(U), t)                # warm-up (numba compiles or loads its cache)
     k = max(2, int(budget / (2.2e-6 * nx * ny)) // (4 if kernel == "compiled" else 1))
     best = math.inf
     for _ in range(reps):
         Ur = U
-        t0 = time.process_time()
+        t0 = clock()
         for _ in range(k):
             Ur = st.step(Ur, st.max_dt(Ur), t)
-        best = min(best, (time.process_time() - t0) / k)
+        best = min(best, (clock() - t0) / k)
     assert np.all(np.isfinite(Ur))
     return best
 
 
 def compiled_rows(grids):
-    """(set-up, nx, ny, numpy s/step, compiled s/step) for each grid and set-up."""
+    """(set-up, nx, ny, numpy s/step, compiled s/step, wall s/step serial, wall s/step 2 threads)
+    for each grid and set-up."""
     rows = []
     for name, make in (("bed", bed_stepper), ("sedov", sedov_stepper)):
         for nx, ny in grids:
             a = step_time(make, nx, ny, "numpy")
             b = step_time(make, nx, ny, "compiled")
-            rows.append((name, nx, ny, a, b))
+            w1 = step_time(make, nx, ny, "compiled", clock=time.perf_counter)
+            w2 = step_time(make, nx, ny, "compiled", threads=2, clock=time.perf_counter)
+            rows.append((name, nx, ny, a, b, w1, w2))
             print(f"{name} {nx} x {ny}: numpy {a * 1e3:.2f} ms, compiled {b * 1e3:.2f} ms, "
-                  f"{a / b:.1f}x", flush=True)
+                  f"{a / b:.1f}x; wall 1 thread {w1 * 1e3:.2f} ms, 2 threads {w2 * 1e3:.2f} ms",
+                  flush=True)
     return rows
 
 
@@ -219,11 +224,15 @@ def compiled_section(rows, model, cores, load):
              "`bed`: the gas step of a coupled cavity run (4 mm cells, a granular ring with alpha_g",
              "edges, steady jumps, balanced drag, series edge drag as f_d, q_d, u_p, injection, the",
              "solid-side jump force); `sedov`: the gas-only Sedov problem of the table above.", "",
-             "| set-up | grid | numpy [ms/step] | compiled [ms/step] | speed-up | compiled [cells/s] |",
-             "|---|---|---|---|---|---|"]
-    for name, nx, ny, a, b in rows:
+             "The last two columns are wall times of the compiled step, serial and with",
+             "`threads = 2` (`CAVITYPDE_GAS_THREADS=2`: the x and the y faces at once); on a loaded",
+             "machine the second thread finds no free core.", "",
+             "| set-up | grid | numpy [ms/step] | compiled [ms/step] | speed-up | compiled [cells/s] "
+             "| wall, 1 thread [ms] | wall, 2 threads [ms] |",
+             "|---|---|---|---|---|---|---|---|"]
+    for name, nx, ny, a, b, w1, w2 in rows:
         lines.append(f"| {name} | {nx} x {ny} | {a * 1e3:.2f} | {b * 1e3:.2f} | {a / b:.1f}x "
-                     f"| {nx * ny / b:.3g} |")
+                     f"| {nx * ny / b:.3g} | {w1 * 1e3:.2f} | {w2 * 1e3:.2f} |")
     lines.append("")
     return "\n".join(lines)
 
