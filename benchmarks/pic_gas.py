@@ -259,7 +259,8 @@ def section(rows, bw, model, cores):
 def write_section(text, path):
     path = Path(path)
     old = path.read_text() if path.exists() else "# Benchmark results\n\n"
-    pat = re.compile(r"^## pic_gas\n.*?(?=^## |\Z)", re.S | re.M)
+    # up to the next section or the first ### part (the --compiled and N1 parts are kept)
+    pat = re.compile(r"^## pic_gas\n.*?(?=^## |^### |\Z)", re.S | re.M)
     new = pat.sub(lambda m: text + "\n", old) if pat.search(old) else old.rstrip("\n") + "\n\n" + text
     path.write_text(new)
 

@@ -123,7 +123,7 @@ def test_gas_only_open_and_wall_sides(limiter, bc, rk):
 
 def test_open_side_supersonic_and_inflow_ghosts():
     """Open sides with inflow, outflow and supersonic cells next to them (each branch of the open
-    ghost state), and a 1-D grid (one inactive axis)."""
+    ghost state), and 1-D grids along x and along y (one inactive axis)."""
     nx, ny = 12, 10
     W = flow(nx, ny, 2)
     W[1, 0, :5] = -600.0          # supersonic outflow through xlo
@@ -137,6 +137,12 @@ def test_open_side_supersonic_and_inflow_ghosts():
                    p_far=P0, rho_far=RHO0)
     sn, sl = pair(p1)
     U = conserved(W[:, :, :1].copy(), sn.alpha, p1.gamma)
+    compare_rhs(sn, sl, U)
+    compare_steps(sn, sl, U, 2, 0.5 * sn.max_dt(U))
+    p2 = GasParams(nx=1, ny=ny, lx=0.004, ly=0.04, bc=("open", "open", "symmetry", "open"),
+                   p_far=P0, rho_far=RHO0)
+    sn, sl = pair(p2)
+    U = conserved(W[:, :1, :].copy(), sn.alpha, p2.gamma)
     compare_rhs(sn, sl, U)
     compare_steps(sn, sl, U, 2, 0.5 * sn.max_dt(U))
 
