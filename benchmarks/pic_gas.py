@@ -276,7 +276,10 @@ def write_subsection(text, path):
         return
     body = m.group(0)
     sub = re.compile(r"^### Compiled gas step.*?(?=^## |^### |\Z)", re.S | re.M)
-    body = sub.sub(lambda _: text + "\n", body) if sub.search(body) else body.rstrip("\n") + "\n\n" + text + "\n"
+    if sub.search(body):
+        body = sub.sub(lambda _: text + "\n", body)
+    else:
+        body = body.rstrip("\n") + "\n\n" + text + "\n"
     path.write_text(old[:m.start()] + body + old[m.end():])
 
 

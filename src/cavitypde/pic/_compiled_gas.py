@@ -8,16 +8,20 @@
 (:func:`cavitypde.pic.riemann.hllc_flux`) weighted by the face alpha, closes the wall faces
 (:func:`cavitypde.pic.boundary.close_faces`) and assembles the well-balanced flux divergence.
 :func:`flux_kernel` does the same arithmetic (same formulas, same order of the floating-point
-operations, the same Newton iterations) in three plain loops: the cells (primitive recovery and
-ghosts), the x faces (one fused pass: reconstruction, balanced pressure, jump, flux), the y faces,
-then one pass over the cells for the divergence.  :func:`solid_side_kernel` is
-``GasStepper._solid_side`` and :func:`floors_kernel` the positivity floors of ``GasStepper._floors``.
+operations, the same Newton iterations) in plain loops: :func:`cells_kernel` (primitive recovery
+and ghosts), :func:`faces_kernel` for the x and the y faces (one line at a time: a reconstruction
+pass into a line buffer, then the balanced pressure, the jump and the HLLC passes over it; such
+simple loops vectorise), then :func:`assemble_kernel` (the divergence).  The two-thread form of
+``GasStepper`` calls these itself, the x faces in a worker thread (the kernels release the GIL).
+:func:`solid_side_kernel` is ``GasStepper._solid_side``, :func:`max_rate_kernel` the CFL rate of
+``GasStepper.max_dt`` and :func:`floors_kernel` the positivity floors of ``GasStepper._floors``.
 
 The kernels are plain Python; when numba is importable they are compiled with ``@njit(cache=True)``
-(``compiled_*``).  The gas stepper uses them when :func:`cavitypde.pic._compiled.use_compiled` is
-true (``CAVITYPDE_NO_NUMBA=1`` forces numpy), otherwise the numpy formulation, which stays the oracle:
-``tests/pic/test_compiled_gas.py`` checks the loops (compiled when numba is installed, else the plain
-Python loops) against it to 1e-12 relative.
+(:func:`kernels` gives the compiled or the plain set).  The gas stepper uses the compiled set when
+:func:`cavitypde.pic._compiled.use_compiled` is true and ``CAVITYPDE_GAS_NUMPY`` is unset
+(``CAVITYPDE_NO_NUMBA=1`` forces numpy everywhere), otherwise the numpy formulation, which stays
+the oracle: ``tests/pic/test_compiled_gas.py`` checks the loops (compiled when numba is installed,
+else the plain Python loops) against it to 1e-12 of each field's scale.
 """
 
 from __future__ import annotations

@@ -54,6 +54,9 @@ Discretisation (details and measured accuracy in ``docs/pic_gas.md``)
   -0.05 % at 3.3 mm after).
 * Positivity: density and pressure below ``rho_floor``/``p_floor`` are reset to the floor after a
   stage; each reset is counted in the result (``n_floor_rho``, ``n_floor_p``), never silent.
+* With numba installed the right-hand side, the CFL rate and the floors run as the compiled loops
+  of :mod:`cavitypde.pic._compiled_gas` (same formulas, equal to round-off; ``CAVITYPDE_NO_NUMBA=1``
+  or ``CAVITYPDE_GAS_NUMPY=1`` select this module's numpy form, the oracle; :attr:`GasStepper.kernel`).
 
 Array conventions: fields are (nx, ny) with index [i, j] = (x, y); stacked states are (4, nx, ny)
 with components (rho, u, v, P) for primitive ``W`` and alpha (rho, rho u, rho v, rho E) for
