@@ -124,11 +124,11 @@ def pyro(n, steps, reps=3):
 
 
 def bed_stepper(nx, ny, kernel, cell=4.0e-3):
-    """The gas step of a coupled cavity run, synthetic: 4 mm cells, a granular ring (alpha_g 0.4
-    between 0.1 and 0.35 of the domain, edge cells by their covered fraction), a radial flow through
-    it, the series edge drag as f_d, q_d, parcel velocities u_p, S4's injection, steady jumps,
-    balanced drag, the solid-side jump force and no nozzling energy (as ``CoupledStepper`` runs it).
-    Returns (stepper, U)."""
+    """The gas step of a coupled cavity run, synthetic: 4 mm cells, a granular ring (alpha_g
+    0.4-0.55, seeded per cell, between 0.1 and 0.35 of the domain, edge cells by their covered
+    fraction), a radial flow through it, the series edge drag as f_d, q_d, parcel velocities u_p,
+    S4's injection, steady jumps, balanced drag, the solid-side jump force and no nozzling energy
+    (as ``CoupledStepper`` runs it).  Returns (stepper, U)."""
     from cavitypde.pic import drag
     from cavitypde.pic.coupling import edge_beta
     from cavitypde.pic.gas import GasStepper, conserved
@@ -142,8 +142,10 @@ def bed_stepper(nx, ny, kernel, cell=4.0e-3):
     r = np.hypot(x, y)
     L = min(lx, ly)
     cover = np.clip((r - 0.1 * L) / cell + 0.5, 0, 1) * np.clip((0.35 * L - r) / cell + 0.5, 0, 1)
-    alpha = 1.0 - 0.6 * cover
     rng = np.random.default_rng(0)
+    # deposited parcels: alpha_g differs from cell to cell (0.4-0.55), so every face in the bed
+    # carries a steady-jump state, as in a coupled run (S4: 43 % of the faces)
+    alpha = 1.0 - cover * (0.6 - 0.15 * rng.random((nx, ny)))
     W = np.zeros((4, nx, ny))
     W[0] = pr.rho_far[0] * (1 + 0.05 * rng.random((nx, ny)))
     W[3] = pr.p_far[0] * (1 + 0.2 * np.exp(-(r / (0.2 * L)) ** 2))
@@ -221,9 +223,10 @@ def compiled_section(rows, model, cores, load):
              f"{load[0]:.1f} / {load[1]:.1f} (the 2 cores are shared: CPU times, best of 3).",
              "CPU time of one gas step (max_dt + SSP-RK2 step, 2 right-hand sides) with the numpy",
              "right-hand side and with the compiled loops of `pic/_compiled_gas.py` (serial).",
-             "`bed`: the gas step of a coupled cavity run (4 mm cells, a granular ring with alpha_g",
-             "edges, steady jumps, balanced drag, series edge drag as f_d, q_d, u_p, injection, the",
-             "solid-side jump force); `sedov`: the gas-only Sedov problem of the table above.", "",
+             "`bed`: the gas step of a coupled cavity run (4 mm cells, a granular ring whose alpha_g",
+             "varies per cell, 0.4-0.55, so that 36 % of the faces carry a steady-jump state, S4 has",
+             "43 %; balanced drag, series edge drag as f_d, q_d, u_p, injection, the solid-side jump",
+             "force); `sedov`: the gas-only Sedov problem of the table above.", "",
              "The last two columns are wall times of the compiled step, serial and with",
              "`threads = 2` (`CAVITYPDE_GAS_THREADS=2`: the x and the y faces at once); on a loaded",
              "machine the second thread finds no free core.", "",

@@ -84,30 +84,6 @@ def _open_ghost(rho, un_in, ut, p, rho_f, p_f, gamma, outward):
     return rho_f * (pb_safe / p_f) ** (1.0 / gamma), ub * outward, 0.0, pb
 
 
-def _steady_jump(rho, un, p, ratio, gamma, iterations):
-    """One state along the steady isentropic jump (:func:`cavitypde.pic.gas.steady_jump`): returns
-    (rho*, u_n*, P*, ok)."""
-    h = gamma / (gamma - 1.0) * p / rho
-    q = 0.5 * un * un
-    qr = q * ratio * ratio
-    g1 = gamma - 1.0
-    # theta = 1: theta^(gamma-1) = 1 and 1/theta^2 = 1 exactly, so the first residual needs no power
-    th = 1.0
-    tg = 1.0
-    f = h * (tg - 1.0) + qr - q
-    fp = g1 * h * tg - 2.0 * qr
-    for it in range(iterations):
-        th = th - f / (fp if fp > 0 else math.inf)
-        if th < 0.5:
-            th = 0.5
-        tg = th ** g1
-        it2 = 1.0 / (th * th)
-        f = h * (tg - 1.0) + qr * it2 - q
-        fp = (g1 * h * tg - 2.0 * qr * it2) / th
-    ok = fp > 0 and abs(f) <= 1e-12 * (h + q) and math.isfinite(th)
-    return rho * th, un * ratio / th, p * (tg * th), ok
-
-
 def _hllc(rL, uL, vL, pL, rR, uR, vR, pR, ga):
     """HLLC flux (mass, normal momentum, tangential momentum, energy) of one face
     (:func:`cavitypde.pic.riemann.hllc_flux`); u normal, v tangential."""
@@ -298,16 +274,117 @@ def _balanced_line(Wp, axis, o, n_in, SP, B):
         B[7, q] = min(max(w2 - 0.5 * (s2 + g2), pmin), pmax) if on else B[7, q]
 
 
-def _jump_side(r, un, p, a_f, a_c, ratio, Pc, gamma):
-    """One face state carried along the steady jump and its momentum correction
-    (``GasStepper._jump_correction``): returns (rho, u_n, P, D); the state unchanged and D = 0 where
-    :func:`_steady_jump` fails."""
-    pi0 = r * un * un + p
-    rs, us, ps, ok = _steady_jump(r, un, p, ratio, gamma, 4)
-    if ok:
+def _jump_batch(X, nb, gamma, iterations):
+    """:func:`cavitypde.pic.gas.steady_jump` for ``nb`` states at once: X[0:4] the inputs (rho, u_n,
+    P, ratio); the Newton iterations run over the batch, so that the powers of different states
+    overlap (one state is a chain of dependent powers, about 1.7x slower).  Fills X[4] theta,
+    X[5] theta^(gamma-1), X[6] f, X[7] f', X[8] h, X[9] q, X[10] q ratio^2; per state the same
+    operations as the numpy form.  The first residual, at theta = 1, needs no power
+    (theta^(gamma-1) = 1 and 1/theta^2 = 1 exactly)."""
+    g1 = gamma - 1.0
+    for k in range(nb):
+        h = gamma / (gamma - 1.0) * X[2, k] / X[0, k]
+        q = 0.5 * X[1, k] * X[1, k]
+        qr = q * X[3, k] * X[3, k]
+        tg = 1.0
+        X[4, k] = 1.0
+        X[5, k] = tg
+        X[6, k] = h * (tg - 1.0) + qr - q
+        X[7, k] = g1 * h * tg - 2.0 * qr
+        X[8, k] = h
+        X[9, k] = q
+        X[10, k] = qr
+    for it in range(iterations):
+        for k in range(nb):
+            fp = X[7, k]
+            th = X[4, k] - X[6, k] / (fp if fp > 0 else math.inf)
+            if th < 0.5:
+                th = 0.5
+            tg = th ** g1
+            it2 = 1.0 / (th * th)
+            h = X[8, k]
+            qr = X[10, k]
+            X[6, k] = h * (tg - 1.0) + qr * it2 - X[9, k]
+            X[7, k] = (g1 * h * tg - 2.0 * qr * it2) / th
+            X[4, k] = th
+            X[5, k] = tg
+
+
+def _jump_line(axis, o, n, n_in, gamma, af, jr, jm, P, B, DL, DR, JI, JX):
+    """The steady-jump states and momentum corrections D = alpha_f (Pi* - P_c) - alpha_c (Pi - P_c),
+    Pi = rho u_n^2 + P (``GasStepper._jump_correction``) of the masked faces of line ``o`` (see
+    :func:`_recon_line`), in place in B; DL, DR of the line (0 where a side is not mapped, and where
+    the jump fails, which keeps the state).  JI, JX: work space."""
+    nb = 0
+    for q in range(n_in):
+        f = o if axis == 0 else q
+        j = q if axis == 0 else o
+        for side in range(2):
+            if axis == 0:
+                on = jm[side, f, j]
+            else:
+                on = jm[side, j, f]
+            if not on:
+                continue
+            # the cell of this side: f - 1 on the left, f on the right (clamped at the ends)
+            if side == 0:
+                k = f - 1 if f > 0 else 0
+            else:
+                k = f if f < n else n - 1
+            if axis == 0:
+                JX[11, nb] = jr[side, f, j]
+                JX[3, nb] = jr[2 + side, f, j]
+                JX[12, nb] = P[k, j]
+            else:
+                JX[11, nb] = jr[side, j, f]
+                JX[3, nb] = jr[2 + side, j, f]
+                JX[12, nb] = P[j, k]
+            JX[0, nb] = B[4 * side, q]
+            JX[1, nb] = B[4 * side + 1, q]
+            JX[2, nb] = B[4 * side + 3, q]
+            JI[nb] = 2 * q + side
+            nb += 1
+        if axis == 0:
+            DL[f, j] = 0.0
+            DR[f, j] = 0.0
+        else:
+            DL[j, f] = 0.0
+            DR[j, f] = 0.0
+    _jump_batch(JX, nb, gamma, 4)
+    for e in range(nb):
+        th = JX[4, e]
+        f_ = JX[6, e]
+        fp = JX[7, e]
+        if not (fp > 0 and abs(f_) <= 1e-12 * (JX[8, e] + JX[9, e]) and math.isfinite(th)):
+            continue
+        r = JX[0, e]
+        un = JX[1, e]
+        p = JX[2, e]
+        rs = r * th
+        us = un * JX[3, e] / th
+        ps = p * (JX[5, e] * th)
+        q = JI[e] // 2
+        side = JI[e] - 2 * q
+        f = o if axis == 0 else q
+        j = q if axis == 0 else o
+        a_f = af[f, j] if axis == 0 else af[j, f]
+        Pc = JX[12, e]
+        pi0 = r * un * un + p
         pis = rs * us * us + ps
-        return rs, us, ps, a_f * (pis - Pc) - a_c * (pi0 - Pc)
-    return r, un, p, 0.0
+        d = a_f * (pis - Pc) - JX[11, e] * (pi0 - Pc)
+        B[4 * side, q] = rs
+        B[4 * side + 1, q] = us
+        B[4 * side + 3, q] = ps
+        if side == 0:
+            if axis == 0:
+                DL[f, j] = d
+            else:
+                DL[j, f] = d
+        else:
+            if axis == 0:
+                DR[f, j] = d
+            else:
+                DR[j, f] = d
 
 
 def _faces(Wp, axis, n, m, lim, gamma, bc_lo, bc_hi, h, af, has_bal, sl, has_jump, jr, jm, P, F, DL, DR):
@@ -327,47 +404,15 @@ def _faces(Wp, axis, n, m, lim, gamma, bc_lo, bc_hi, h, af, has_bal, sl, has_jum
         _pad_slopes(sl, axis, n, m, h, bc_lo, bc_hi, SP)
     else:
         SP = np.empty((1, 1))
+    # the jump states of one line (both sides of every face at most)
+    JI = np.empty(2 * n_in, dtype=np.int64)
+    JX = np.empty((13, 2 * n_in))
     for o in range(n_out):
         _recon_line(Wp, axis, o, n_in, lim, B)
         if has_bal:
             _balanced_line(Wp, axis, o, n_in, SP, B)
         if has_jump:
-            for q in range(n_in):
-                f = o if axis == 0 else q
-                j = q if axis == 0 else o
-                if axis == 0:
-                    a_f = af[f, j]
-                    onl = jm[0, f, j]
-                    onr = jm[1, f, j]
-                else:
-                    a_f = af[j, f]
-                    onl = jm[0, j, f]
-                    onr = jm[1, j, f]
-                dl = 0.0
-                dr = 0.0
-                if onl:
-                    # the left cell f - 1 (clamped at the low end)
-                    k = f - 1 if f > 0 else 0
-                    if axis == 0:
-                        ac, ratio, Pc = jr[0, f, j], jr[2, f, j], P[k, j]
-                    else:
-                        ac, ratio, Pc = jr[0, j, f], jr[2, j, f], P[j, k]
-                    B[0, q], B[1, q], B[3, q], dl = _jump_side(B[0, q], B[1, q], B[3, q], a_f, ac,
-                                                               ratio, Pc, gamma)
-                if onr:
-                    k = f if f < n else n - 1
-                    if axis == 0:
-                        ac, ratio, Pc = jr[1, f, j], jr[3, f, j], P[k, j]
-                    else:
-                        ac, ratio, Pc = jr[1, j, f], jr[3, j, f], P[j, k]
-                    B[4, q], B[5, q], B[7, q], dr = _jump_side(B[4, q], B[5, q], B[7, q], a_f, ac,
-                                                               ratio, Pc, gamma)
-                if axis == 0:
-                    DL[f, j] = dl
-                    DR[f, j] = dr
-                else:
-                    DL[j, f] = dl
-                    DR[j, f] = dr
+            _jump_line(axis, o, n, n_in, gamma, af, jr, jm, P, B, DL, DR, JI, JX)
         if axis == 0:
             for q in range(n_in):
                 f0, fn, ft, f3 = _hllc(B[0, q], B[1, q], B[2, q], B[3, q],
@@ -600,13 +645,13 @@ if AVAILABLE:
     _jit = _numba.njit(cache=True, error_model="numpy", nogil=True)
     _limit = _jit(_limit)
     _open_ghost = _jit(_open_ghost)
-    _steady_jump = _jit(_steady_jump)
     _hllc = _jit(_hllc)
     _slope_h = _jit(_slope_h)
     _recon_line = _jit(_recon_line)
     _pad_slopes = _jit(_pad_slopes)
     _balanced_line = _jit(_balanced_line)
-    _jump_side = _jit(_jump_side)
+    _jump_batch = _jit(_jump_batch)
+    _jump_line = _jit(_jump_line)
     _fill_ghosts = _jit(_fill_ghosts)
     _faces = _jit(_faces)
     _share = _jit(_share)
