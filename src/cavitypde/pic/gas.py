@@ -625,6 +625,7 @@ class GasStepper:
         return _compiled_gas.kernels(compiled=(mode == "compiled"))
 
     def _n_threads(self):
+        """Threads of the loop forms: :attr:`threads`, else ``CAVITYPDE_GAS_THREADS`` (1 or 2)."""
         n = self.threads
         if n is None:
             env = os.environ.get("CAVITYPDE_GAS_THREADS", "") or "1"
