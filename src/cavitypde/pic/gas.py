@@ -54,6 +54,9 @@ Discretisation (details and measured accuracy in ``docs/pic_gas.md``)
   -0.05 % at 3.3 mm after).
 * Positivity: density and pressure below ``rho_floor``/``p_floor`` are reset to the floor after a
   stage; each reset is counted in the result (``n_floor_rho``, ``n_floor_p``), never silent.
+* With numba installed the right-hand side, the CFL rate and the floors run as the compiled loops
+  of :mod:`cavitypde.pic._compiled_gas` (same formulas, equal to round-off; ``CAVITYPDE_NO_NUMBA=1``
+  or ``CAVITYPDE_GAS_NUMPY=1`` select this module's numpy form, the oracle; :attr:`GasStepper.kernel`).
 
 Array conventions: fields are (nx, ny) with index [i, j] = (x, y); stacked states are (4, nx, ny)
 with components (rho, u, v, P) for primitive ``W`` and alpha (rho, rho u, rho v, rho E) for
@@ -63,12 +66,14 @@ conserved ``U``; vector fields (u_p, f_d) are (2, nx, ny).
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from cavitypde.checks import require
 from cavitypde.errors import CavityInputError
+from cavitypde.pic import _compiled, _compiled_gas
 from cavitypde.pic.boundary import REFLECTING, close_faces, face_alpha, fill_ghosts, pad_alpha
 from cavitypde.pic.params import GasParams
 from cavitypde.pic.reconstruct import muscl_faces
@@ -291,6 +296,18 @@ class GasResult(GasHistory):
         return self.W[:, 3] / (self.W[:, 0] * self.params.R_g)
 
 
+_POOL = []
+
+
+def _pool():
+    """The one worker thread of the two-thread loop form (created on first use)."""
+    if not _POOL:
+        from concurrent.futures import ThreadPoolExecutor
+
+        _POOL.append(ThreadPoolExecutor(max_workers=1, thread_name_prefix="cavitypde-gas"))
+    return _POOL[0]
+
+
 class GasStepper:
     """One grid, its boundaries and its coupling fields; advances a conserved state in time.
 
@@ -316,6 +333,16 @@ class GasStepper:
         Face values of alpha ((nx+1, ny), (nx, ny+1)) overriding the mean of the neighbours
         (used for area-weighted 1-D geometries, e.g. the radial reference of ``blast2d``).
     """
+
+    #: which form of the right-hand side runs: None (the compiled loops when
+    #: :func:`cavitypde.pic._compiled.use_compiled` and ``CAVITYPDE_GAS_NUMPY`` is unset, else
+    #: numpy), ``"numpy"`` (the oracle), ``"compiled"`` or ``"loops"`` (the plain-Python loops of
+    #: :mod:`cavitypde.pic._compiled_gas`)
+    kernel = None
+    #: threads of the loop forms: 1 (serial) or 2 (the x and the y faces at once); None reads
+    #: ``CAVITYPDE_GAS_THREADS`` (default 1)
+    threads = None
+    _jump_packed = None
 
     def __init__(self, params, alpha_g=None, u_p=None, f_d=None, q_d=None, beta=None,
                  alpha_faces=None):
@@ -387,6 +414,7 @@ class GasStepper:
             self.cfl_x = np.maximum(self.afx[1:], self.afx[:-1]) / (a * self.params.dx)
             self.cfl_y = np.maximum(self.afy[:, 1:], self.afy[:, :-1]) / (a * self.params.dy)
             self._jumps = self._jump_faces(a)
+            self._jump_packed = None
         for name, val, shape in (("u_p", u_p, (2, nx, ny)), ("f_d", f_d, (2, nx, ny)),
                                  ("q_d", q_d, (nx, ny))):
             if val is not None and np.shape(val) != shape:
@@ -485,6 +513,15 @@ class GasStepper:
         usual dt = CFL / max((|u|+c)/dx + (|v|+c)/dy) is recovered.
         """
         p = self.params
+        loops = self._loops()
+        if loops is not None:
+            rmax = loops.max_rate(np.ascontiguousarray(U, dtype=float), np.ascontiguousarray(self.alpha),
+                            float(p.gamma), np.ascontiguousarray(self.cfl_x),
+                            np.ascontiguousarray(self.cfl_y), bool(self.active[0]),
+                            bool(self.active[1]))
+            if not math.isfinite(rmax) or rmax <= 0:
+                return math.inf if rmax == 0 else math.nan
+            return p.cfl / rmax
         W = self.primitive(U)
         c = np.sqrt(p.gamma * W[3] / W[0])
         rate = 0.0
@@ -508,14 +545,11 @@ class GasStepper:
         g = p.gamma
         Wp = self.Wp
         W = Wp[:, 2:-2, 2:-2]
-        primitive(U, self.alpha, g, out=W)
-        fill_ghosts(Wp, p.bc, self.far, g, self.active)
-        R = np.zeros_like(U)
-        P = W[3]
-        Fx = Fy = None
-        Dx = Dy = None
-        dsrc = None
+        loops = self._loops()
         bal = self.beta is not None and p.drag_scheme == "balanced"
+        if loops is None or bal:
+            primitive(U, self.alpha, g, out=W)
+        P = W[3]
         # drag-balanced pressure slope per axis [Pa/m]: from beta and/or the explicit f_d
         slopes = None
         if p.drag_scheme == "balanced" and (self.beta is not None or self.f_d is not None):
@@ -527,6 +561,160 @@ class GasStepper:
                 slopes = [-b * (W[1] - up[0]) / self.alpha, -b * (W[2] - up[1]) / self.alpha]
             if self.f_d is not None:
                 slopes = [slopes[0] + self.f_d[0] / self.alpha, slopes[1] + self.f_d[1] / self.alpha]
+        if loops is not None:
+            R, Fx, Fy, Dx, Dy, dsrc = self._flux_loops(loops, U, slopes)
+        else:
+            R, Fx, Fy, Dx, Dy, dsrc = self._flux_numpy(U, slopes)
+        acc = self._rhs_acc
+        acc[:] = 0.0
+        # what leaves through each side per unit depth and time: mass [kg m^-1 s^-1] (acc[0:4]) and
+        # energy [W/m] (acc[4:8]), sides xlo, xhi, ylo, yhi, from the boundary faces' fluxes
+        for k, row in ((0, 0), (3, 4)):
+            if Fx is not None:
+                acc[row] = -float(np.sum(Fx[k, 0])) * p.dy
+                acc[row + 1] = float(np.sum(Fx[k, -1])) * p.dy
+            if Fy is not None:
+                acc[row + 2] = -float(np.sum(Fy[k, :, 0])) * p.dx
+                acc[row + 3] = float(np.sum(Fy[k, :, -1])) * p.dx
+        noz = 0.0
+        if self.u_p is not None:
+            if Fx is not None:
+                noz = self.dax * self.u_p[0]
+            if Fy is not None:
+                noz = noz + self.day * self.u_p[1]
+        area = p.dx * p.dy
+        ex = 0.0                                   # energy given to the gas by the particles [W/m]
+        if self.u_p is not None and self.nozzling_energy:
+            noz = P * noz
+            R[3] += noz
+            ex += float(np.sum(noz))
+        if bal:
+            ex += self._face_drag(R, U, b, up, Fx, Fy)
+        self.D_rhs = dsrc
+        self.E_rhs = None
+        if dsrc is not None and self.solid_jump_force:
+            self.E_rhs = self._solid_side(Dx, Dy, loops)
+        if self.f_d is not None:
+            R[1:3] += self.f_d
+        if self.q_d is not None:
+            R[3] += self.q_d
+            ex += float(np.sum(self.q_d))
+        acc[10] = ex * area
+        if inject is None:
+            inject = t < p.t_inj
+        if p.Q_E > 0 and inject:
+            b = self.inj_box
+            R[0][b] += self.inj_mass_w
+            R[3][b] += self.inj_energy_w
+            acc[8] = self._inj_rates[0]
+            acc[9] = self._inj_rates[1]
+        return R
+
+    def _loops(self):
+        """The loop kernels (:class:`cavitypde.pic._compiled_gas.Kernels`) for the current
+        :attr:`kernel` setting, or None for the numpy formulation."""
+        mode = self.kernel
+        if mode is None:
+            mode = "compiled" if _compiled.use_compiled() else "numpy"
+            if mode == "compiled" and os.environ.get("CAVITYPDE_GAS_NUMPY", "") not in ("", "0"):
+                mode = "numpy"            # the gas alone on numpy (benchmarks: before/after)
+        if mode == "numpy":
+            return None
+        if mode not in ("compiled", "loops"):
+            raise CavityInputError(f"kernel is {mode!r}: accepted None, 'numpy', 'compiled', 'loops'")
+        return _compiled_gas.kernels(compiled=(mode == "compiled"))
+
+    def _n_threads(self):
+        """Threads of the loop forms: :attr:`threads`, else ``CAVITYPDE_GAS_THREADS`` (1 or 2)."""
+        n = self.threads
+        if n is None:
+            env = os.environ.get("CAVITYPDE_GAS_THREADS", "") or "1"
+            if env not in ("1", "2"):
+                raise CavityInputError(f"CAVITYPDE_GAS_THREADS is {env!r}: accepted 1 or 2")
+            n = int(env)
+        if n not in (1, 2):
+            raise CavityInputError(f"threads is {n!r}: accepted None, 1 or 2")
+        return n
+
+    def _flux_loops(self, loops, U, slopes):
+        """The flux part of :meth:`rhs` by the loop kernels (same results as :meth:`_flux_numpy`);
+        with 2 threads (:attr:`threads`) the x and the y faces are swept at once."""
+        p = self.params
+        nx, ny = self.shape
+        ax, ay = self.active
+        bc = np.array([_compiled_gas.BC_CODES[b] for b in p.bc], dtype=np.int64)
+        far = np.array(self.far, dtype=float).reshape(4, 2)
+        if self._jump_packed is None:
+            packed = []
+            for axis in (0, 1):
+                jf = self._jumps[axis]
+                if jf is None:
+                    packed.append(None)
+                else:
+                    aL, aR, rL, rR, mL, mR = jf
+                    packed.append((np.ascontiguousarray(np.stack([aL, aR, rL, rR]), dtype=float),
+                                   np.ascontiguousarray(np.stack([mL, mR]), dtype=np.bool_)))
+            self._jump_packed = packed
+        d2 = np.zeros((1, 1))
+        d3 = np.zeros((4, 1, 1))
+        db = np.zeros((2, 1, 1), dtype=np.bool_)
+        jx, jy = self._jump_packed
+        Fx = np.empty((4, nx + 1, ny)) if ax else None
+        Fy = np.empty((4, nx, ny + 1)) if ay else None
+        DxL, DxR = (np.empty((nx + 1, ny)), np.empty((nx + 1, ny))) if jx is not None else (d2, d2)
+        DyL, DyR = (np.empty((nx, ny + 1)), np.empty((nx, ny + 1))) if jy is not None else (d2, d2)
+        has_j = jx is not None or jy is not None
+        dsrc = np.zeros((2, nx, ny)) if has_j else np.zeros((2, 1, 1))
+        has_bal = slopes is not None
+        if has_bal:
+            slx = np.ascontiguousarray(np.broadcast_to(slopes[0], self.shape), dtype=float)
+            sly = np.ascontiguousarray(np.broadcast_to(slopes[1], self.shape), dtype=float)
+        else:
+            slx = sly = d2
+        R = np.empty((4, nx, ny))
+        Uc = np.ascontiguousarray(U, dtype=float)
+        alpha = np.ascontiguousarray(self.alpha)
+        afx, afy = np.ascontiguousarray(self.afx), np.ascontiguousarray(self.afy)
+        g, lim = float(p.gamma), _compiled_gas.LIMITER_CODES[p.limiter]
+        jrx, jmx = (d3, db) if jx is None else jx
+        jry, jmy = (d3, db) if jy is None else jy
+        Fxa = d3 if Fx is None else Fx
+        Fya = d3 if Fy is None else Fy
+        if ax and ay and self._n_threads() == 2:
+            Wp = self.Wp
+            loops.cells(Uc, alpha, Wp, g, bc, far, True, True)
+            P = Wp[3, 2:-2, 2:-2]
+            fut = _pool().submit(loops.faces, Wp, 0, nx, ny, lim, g, bc[0], bc[1], float(p.dx), afx,
+                                 has_bal, slx, jx is not None, jrx, jmx, P, Fxa, DxL, DxR)
+            loops.faces(Wp, 1, ny, nx, lim, g, bc[2], bc[3], float(p.dy), afy, has_bal, sly,
+                        jy is not None, jry, jmy, P, Fya, DyL, DyR)
+            fut.result()
+            loops.assemble(Wp, float(p.dx), float(p.dy), True, True, afx, afy, jx is not None,
+                           jy is not None, R, Fxa, Fya, DxL, DxR, DyL, DyR, dsrc)
+        else:
+            loops.flux(Uc, alpha, self.Wp, g, float(p.dx), float(p.dy), lim, bc, far, bool(ax),
+                       bool(ay), afx, afy, has_bal, slx, sly, jx is not None, jrx, jmx,
+                       jy is not None, jry, jmy, R, Fxa, Fya, DxL, DxR, DyL, DyR, dsrc)
+        Dx = (DxL, DxR) if jx is not None else None
+        Dy = (DyL, DyR) if jy is not None else None
+        return R, Fx, Fy, Dx, Dy, (dsrc if has_j else None)
+
+    def _flux_numpy(self, U, slopes):
+        """The flux part of :meth:`rhs` (numpy, the oracle): ghosts, face states, alpha-weighted HLLC
+        fluxes, the well-balanced flux divergence R and the steady-jump source.
+
+        Returns (R, Fx, Fy, Dx, Dy, dsrc): Fx (4, nx + 1, ny), Fy (4, nx, ny + 1) or None for an
+        inactive axis; Dx, Dy the (left, right) jump corrections or None; ``dsrc`` (2, nx, ny) or None.
+        """
+        p = self.params
+        g = p.gamma
+        Wp = self.Wp
+        fill_ghosts(Wp, p.bc, self.far, g, self.active)
+        R = np.zeros_like(U)
+        P = Wp[3, 2:-2, 2:-2]
+        Fx = Fy = None
+        Dx = Dy = None
+        dsrc = None
         if self.active[0]:
             WL, WR = muscl_faces(Wp[:, :, 2:-2], 0, p.limiter)
             if slopes is not None:
@@ -551,18 +739,6 @@ class GasStepper:
             close_faces(Fx, np.zeros((4, 1, 1)), p.bc[:2] + ("open", "open"))
         elif Fy is not None:
             close_faces(np.zeros((4, 1, 1)), Fy, ("open", "open") + p.bc[2:])
-        acc = self._rhs_acc
-        acc[:] = 0.0
-        # what leaves through each side per unit depth and time: mass [kg m^-1 s^-1] (acc[0:4]) and
-        # energy [W/m] (acc[4:8]), sides xlo, xhi, ylo, yhi, from the boundary faces' fluxes
-        for k, row in ((0, 0), (3, 4)):
-            if Fx is not None:
-                acc[row] = -float(np.sum(Fx[k, 0])) * p.dy
-                acc[row + 1] = float(np.sum(Fx[k, -1])) * p.dy
-            if Fy is not None:
-                acc[row + 2] = -float(np.sum(Fy[k, :, 0])) * p.dx
-                acc[row + 3] = float(np.sum(Fy[k, :, -1])) * p.dx
-        noz = 0.0
         if Fx is not None:
             idx = 1.0 / p.dx
             for k in (0, 2, 3):
@@ -575,8 +751,6 @@ class GasStepper:
             R *= idx
             if Dx is not None:
                 R[1] += dsrc[0]
-            if self.u_p is not None:
-                noz = self.dax * self.u_p[0]
         if Fy is not None:
             idy = 1.0 / p.dy
             for k in (0, 1, 3):
@@ -587,37 +761,9 @@ class GasStepper:
                     dsrc = np.zeros((2,) + self.shape)
                 dsrc[1] = idy * (Dy[0][:, 1:] - Dy[1][:, :-1])
                 R[2] += dsrc[1]
-            if self.u_p is not None:
-                noz = noz + self.day * self.u_p[1]
-        area = p.dx * p.dy
-        ex = 0.0                                   # energy given to the gas by the particles [W/m]
-        if self.u_p is not None and self.nozzling_energy:
-            noz = P * noz
-            R[3] += noz
-            ex += float(np.sum(noz))
-        if bal:
-            ex += self._face_drag(R, U, b, up, Fx, Fy)
-        self.D_rhs = dsrc
-        self.E_rhs = None
-        if dsrc is not None and self.solid_jump_force:
-            self.E_rhs = self._solid_side(Dx, Dy)
-        if self.f_d is not None:
-            R[1:3] += self.f_d
-        if self.q_d is not None:
-            R[3] += self.q_d
-            ex += float(np.sum(self.q_d))
-        acc[10] = ex * area
-        if inject is None:
-            inject = t < p.t_inj
-        if p.Q_E > 0 and inject:
-            b = self.inj_box
-            R[0][b] += self.inj_mass_w
-            R[3][b] += self.inj_energy_w
-            acc[8] = self._inj_rates[0]
-            acc[9] = self._inj_rates[1]
-        return R
+        return R, Fx, Fy, Dx, Dy, dsrc
 
-    def _solid_side(self, Dx, Dy):
+    def _solid_side(self, Dx, Dy, loops=None):
         r"""The steady-jump momentum source reassigned to the solid side of each face, (2, nx, ny)
         [N/m^3].
 
@@ -627,11 +773,19 @@ class GasStepper:
         solid fractions 1 - alpha (a face with a jump has alpha_L != alpha_R, so at least one is
         > 0), so that the particles of those cells can take -T back (momentum exchange exact to
         round-off) whatever the deposited alpha of the neighbour.  The sum over the cells equals
-        that of ``D_rhs`` to round-off.
+        that of ``D_rhs`` to round-off.  ``loops``: the kernels of :meth:`_loops` (None: numpy).
         """
         p = self.params
-        s = 1.0 - self.alpha
         E = np.zeros((2,) + self.shape)
+        if loops is not None:
+            d2 = np.zeros((1, 1))
+            DxL, DxR = (d2, d2) if Dx is None else Dx
+            DyL, DyR = (d2, d2) if Dy is None else Dy
+            loops.solid_side(np.ascontiguousarray(self.alpha), DxL, DxR, DyL, DyR, Dx is not None,
+                     Dy is not None, p.bc[0] == "periodic", p.bc[2] == "periodic", float(p.dx),
+                     float(p.dy), E)
+            return E
+        s = 1.0 - self.alpha
         for axis, D in ((0, Dx), (1, Dy)):
             if D is None:
                 continue
@@ -751,6 +905,16 @@ class GasStepper:
 
     def _floors(self, U, weight):
         p = self.params
+        loops = self._loops()
+        if loops is not None and U.flags.c_contiguous and U.dtype == np.float64:
+            out = np.zeros(4)
+            loops.floors(U, np.ascontiguousarray(self.alpha), float(p.rho_floor), float(p.p_floor),
+                     float(p.gamma), out)
+            self._post[0] += weight * out[1]
+            self._post[1] += weight * out[3]
+            self.n_floor_rho += int(out[0])
+            self.n_floor_p += int(out[2])
+            return
         lo = U[0] < self.alpha * p.rho_floor
         n = int(np.count_nonzero(lo))
         if n:
