@@ -12,11 +12,14 @@ form to 1e-12.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
+from cavitypde.constants import ERGUN_A, ERGUN_B
 from cavitypde.pic._compiled import AVAILABLE, _numba, _relax
 
-__all__ = ["AVAILABLE", "pairs_kernel", "exchange_pairs_loop"]
+__all__ = ["AVAILABLE", "pairs_kernel", "exchange_pairs_loop", "step_kernels"]
 
 
 def pairs_kernel(wt, idx, V, per, rho_p, m_c, ux, uy, v, agx, agy, ap, dt, two_way, fixed,
@@ -78,3 +81,323 @@ def exchange_pairs_loop(wt, idx, V, per, rho_p, m_c, u_cells, v, a_gas, a_p, dt,
          c(u_cells[0], float), c(u_cells[1], float), c(v, float), c(a_gas[0], float),
          c(a_gas[1], float), c(a_p, float), float(dt), bool(two_way), bool(fixed), K, Jp, J, Fs, Ws)
     return Jp, J, Fs, Ws
+
+
+# ----------------------------------------------------------------------------- the fused coupled step
+# Loop forms of the numpy work of :meth:`cavitypde.pic.coupling.CoupledStepper.step` (the numpy
+# formulation there is their oracle, ``tests/pic/test_compiled_coupling.py``): the same formulas,
+# one pass over the cells or the parcels each, the kernel stencil computed once and reused.
+
+def _beta(a, rho, s, d_p, mu):
+    """:func:`cavitypde.pic.drag.blended_beta` of one cell [kg m^-3 s^-1] (Ergun blended with Di
+    Felice; ``s`` = |u_g - u_p| >= 0)."""
+    ergun = ERGUN_A * (1.0 - a) ** 2 * mu / (a * d_p ** 2) + ERGUN_B * (1.0 - a) * rho * abs(s) / d_p
+    re = max(a * rho * s * d_p / mu, 1e-12)
+    cd = (0.63 + 4.8 / math.sqrt(re)) ** 2
+    chi = 3.7 - 0.65 * math.exp(-0.5 * (1.5 - math.log10(re)) ** 2)
+    df = 0.75 * cd * rho * a * (1.0 - a) * s * a ** (-chi) / d_p
+    phi = 0.5 + math.atan(262.5 * (a - 0.8)) / math.pi
+    return phi * df + (1.0 - phi) * ergun
+
+
+def cell_drag_kernel(alpha, a_s, rho, ux, uy, upx, upy, d_p, mu, series, alpha_pack, nx, ny,
+                     per_x, per_y, per):
+    """The cell drag per solid volume per[c] = beta_c/alpha_s,c [kg m^-3 s^-1] (0 where no solids),
+    beta the blended law at the cell's alpha_g, density and slip |u - u_p|, raised in the edge cells
+    of a packed region to the series drag of :func:`cavitypde.pic.coupling.edge_beta` when
+    ``series``.  Flat (nx ny) arrays, cell (i, j) at i ny + j."""
+    a_p = 1.0 - alpha_pack
+    half = 0.5 * a_p
+    for i in range(nx):
+        for j in range(ny):
+            c = i * ny + j
+            s_ = a_s[c]
+            if not s_ > 0.0:
+                per[c] = 0.0
+                continue
+            a = alpha[c]
+            slip = math.hypot(ux[c] - upx[c], uy[c] - upy[c])
+            b = _beta(a, rho[c], slip, d_p, mu)
+            if series and s_ < a_p:
+                hi = s_
+                lo = s_
+                for di in range(-1, 2):
+                    ii = i + di
+                    if per_x:
+                        ii %= nx
+                    elif ii < 0:
+                        ii = 0
+                    elif ii > nx - 1:
+                        ii = nx - 1
+                    for dj in range(-1, 2):
+                        jj = j + dj
+                        if per_y:
+                            jj %= ny
+                        elif jj < 0:
+                            jj = 0
+                        elif jj > ny - 1:
+                            jj = ny - 1
+                        q = a_s[ii * ny + jj]
+                        if q > hi:
+                            hi = q
+                        if q < lo:
+                            lo = q
+                if hi >= half and lo < half:
+                    U = a * slip
+                    bp = _beta(alpha_pack, rho[c], U / alpha_pack, d_p, mu)
+                    b = max(b, (s_ / a_p) * (a / alpha_pack) ** 2 * bp)
+            per[c] = b / s_
+
+
+def deposit_vm_kernel(idx, wt, V, v, vol, mx, my):
+    """vol[c] += w V, (mx, my)[c] += w V v over the stencil pairs (w, c) of each parcel (the
+    deposits of volume and momentum of ``CoupledStepper._deposit``), in place."""
+    for p in range(idx.shape[0]):
+        a = V[p]
+        bx = a * v[p, 0]
+        by = a * v[p, 1]
+        for s in range(idx.shape[1]):
+            c = idx[p, s]
+            w = wt[p, s]
+            vol[c] += w * a
+            mx[c] += w * bx
+            my[c] += w * by
+
+
+def exchange_step_kernel(idx, wt, V, M, per, vol, rho_p, m_c, ux, uy, v, agx, agy, Fc, Fpr, gx, gy,
+                         dt, two_way, fixed, lam, phi, Jp, J, vbar, Fs, Ws):
+    """The pair arrays of :func:`cavitypde.pic.coupling.exchange_pairs` in one pass over the parcels:
+    K_c = per_c vol_c (= sum_j S_jc V_j per_c), the cell rates lam_c = per_c/rho_p (0 when ``fixed``)
+    + K_c/m_c (when ``two_way``) and phi_c = (1 - exp(-lam_c dt))/(lam_c dt) once per cell; per
+    parcel the non-drag acceleration a_p = g + (Fc + Fpr)/M (0 when ``fixed``), the pair impulses
+    Jp (N, S, 2), their sum J (N, 2), v_bar = v + J/(2M) (v when ``fixed``), and per cell the
+    impulse sums Fs (2, nc) and Ws (nc,) = sum Jp . v_bar.  ``lam``, ``phi`` (nc,) scratch; Fs, Ws
+    zeroed by the caller."""
+    nc = per.shape[0]
+    for c in range(nc):
+        K = per[c] * vol[c]
+        q = 0.0 if fixed else per[c] / rho_p
+        if two_way:
+            q += K / m_c[c]
+        lam[c] = q
+        x = q * dt
+        if x > 1e-12:
+            phi[c] = -math.expm1(-x) / x
+        else:
+            phi[c] = 1.0 - 0.5 * x
+    S = idx.shape[1]
+    for p in range(idx.shape[0]):
+        if fixed:
+            apx = 0.0
+            apy = 0.0
+        else:
+            apx = gx + (Fc[p, 0] + Fpr[p, 0]) / M[p]
+            apy = gy + (Fc[p, 1] + Fpr[p, 1]) / M[p]
+        vx = v[p, 0]
+        vy = v[p, 1]
+        jx = 0.0
+        jy = 0.0
+        for s in range(S):
+            c = idx[p, s]
+            coef = wt[p, s] * V[p] * per[c] * dt
+            q = lam[c]
+            f = phi[c]
+            w0x = ux[c] - vx
+            w0y = uy[c] - vy
+            if q > 0:
+                ex = (agx[c] - apx) / q
+                ey = (agy[c] - apy) / q
+            else:
+                ex = 0.0
+                ey = 0.0
+            a = coef * (ex + (w0x - ex) * f)
+            b = coef * (ey + (w0y - ey) * f)
+            Jp[p, s, 0] = a
+            Jp[p, s, 1] = b
+            jx += a
+            jy += b
+        J[p, 0] = jx
+        J[p, 1] = jy
+        if not fixed:
+            vx = vx + 0.5 * jx / M[p]
+            vy = vy + 0.5 * jy / M[p]
+        vbar[p, 0] = vx
+        vbar[p, 1] = vy
+        for s in range(S):
+            c = idx[p, s]
+            a = Jp[p, s, 0]
+            b = Jp[p, s, 1]
+            Fs[0, c] += a
+            Fs[1, c] += b
+            Ws[c] += a * vx + b * vy
+
+
+def grad_kernel(P, nx, ny, dx, dy, per_x, per_y, out):
+    """:func:`cavitypde.pic.mapping.pressure_gradient` of the flat field P (nx ny) into out (2, nc)."""
+    for i in range(nx):
+        im = i - 1
+        ip = i + 1
+        if per_x:
+            im %= nx
+            ip %= nx
+        else:
+            im = max(im, 0)
+            ip = min(ip, nx - 1)
+        for j in range(ny):
+            jm = j - 1
+            jp = j + 1
+            if per_y:
+                jm %= ny
+                jp %= ny
+            else:
+                jm = max(jm, 0)
+                jp = min(jp, ny - 1)
+            c = i * ny + j
+            out[0, c] = (P[ip * ny + j] - P[im * ny + j]) / (2.0 * dx) if nx > 1 else 0.0
+            out[1, c] = (P[i * ny + jp] - P[i * ny + jm]) / (2.0 * dy) if ny > 1 else 0.0
+
+
+def forces_kernel(idx, wt, V, M, P, gP, Ex, Ey, a_s, J, dt, pressure_force, has_E, Fp, force, P_old):
+    """Per parcel, at its stencil (idx, wt): the pressure force Fp = -V grad P~ (0 unless
+    ``pressure_force``) plus, when ``has_E``, the steady-jump force -V (E/alpha_s)~ (E = (Ex, Ey)
+    the gas's jump source, per solid fraction, 0 where no solids), the constant DEM force
+    force = Fp + J/dt and the interpolated P_old = P~ (~ the kernel interpolant).  Returns
+    (max |v component| is the caller's) max |force component| [N]."""
+    fmax = 0.0
+    S = idx.shape[1]
+    for p in range(idx.shape[0]):
+        gx = 0.0
+        gy = 0.0
+        ex = 0.0
+        ey = 0.0
+        po = 0.0
+        for s in range(S):
+            c = idx[p, s]
+            w = wt[p, s]
+            gx += gP[0, c] * w
+            gy += gP[1, c] * w
+            po += P[c] * w
+            if has_E:
+                q = a_s[c]
+                if q > 0:
+                    ex += Ex[c] * (1.0 / q) * w
+                    ey += Ey[c] * (1.0 / q) * w
+        if pressure_force:
+            fx = -V[p] * gx
+            fy = -V[p] * gy
+        else:
+            fx = 0.0
+            fy = 0.0
+        if has_E:
+            fx = fx + -V[p] * ex
+            fy = fy + -V[p] * ey
+        Fp[p, 0] = fx
+        Fp[p, 1] = fy
+        P_old[p] = po
+        a = fx + J[p, 0] / dt
+        b = fy + J[p, 1] / dt
+        force[p, 0] = a
+        force[p, 1] = b
+        fmax = max(fmax, abs(a), abs(b))
+    return fmax
+
+
+def _axis3(xc, n, periodic):
+    """Cell indices and quadratic B-spline weights along one axis (``mapping._axis_weights`` of one
+    parcel, ``xc`` in cell-centre units): (i0, i1, i2, w0, w1, w2)."""
+    i = math.floor(xc + 0.5)
+    f = xc - i
+    if not periodic:
+        inside = i >= 0.0 and i <= n - 1.0
+        if i < 0.0:
+            i = 0.0
+        elif i > n - 1.0:
+            i = n - 1.0
+        if not inside:
+            f = min(max(xc - i, -0.5), 0.5)
+    ii = int(i)
+    a = 0.5 - f
+    b = 0.5 + f
+    i0 = ii - 1
+    i2 = ii + 1
+    if periodic:
+        i0 %= n
+        ii %= n
+        i2 %= n
+    else:
+        i0 = max(i0, 0)
+        i2 = min(i2, n - 1)
+    return i0, ii, i2, 0.5 * (a * a), 0.75 - f * f, 0.5 * (b * b)
+
+
+def post_kernel(x, x0, y0, dx, dy, nx, ny, px, py, V, M, P, idx, wt, Jp, v_step, vbar, umx, umy,
+                Fp, P_old, gx, gy, dt, two_way, idx_new, wt_new, vol_new, dep_c, corr, sums):
+    """The work after the DEM sub-cycle, one pass over the parcels: the new stencil (idx_new,
+    wt_new) and the deposit of V at it (vol_new); with ``two_way`` the per-parcel compression
+    correction c_j = -Fp_j . v_step_j dt - V_j (P~(x_new) - P_old_j) deposited at the old stencil
+    (dep_c) and the drag energy correction corr[c] += Jp . (v_step - v_bar) (to be negated); sums
+    (6,) += [sum Fp . v_step, sum |Fp . v_step|, sum M g . v_step, drag heat
+    sum Jp . (u_mean[c] - v_step), sum |c_j|, 0] (the caller multiplies the work terms by dt)."""
+    S = idx.shape[1]
+    pw = 0.0
+    pwg = 0.0
+    gw = 0.0
+    heat = 0.0
+    cabs = 0.0
+    for p in range(x.shape[0]):
+        a0, a1, a2, u0, u1, u2 = _axis3((x[p, 0] - x0) / dx - 0.5, nx, px)
+        b0, b1, b2, w0, w1, w2 = _axis3((x[p, 1] - y0) / dy - 0.5, ny, py)
+        ia = (a0, a1, a2)
+        ua = (u0, u1, u2)
+        ib = (b0, b1, b2)
+        wb = (w0, w1, w2)
+        pn = 0.0
+        for a in range(3):
+            for b in range(3):
+                k = 3 * a + b
+                c = ia[a] * ny + ib[b]
+                w = ua[a] * wb[b]
+                idx_new[p, k] = c
+                wt_new[p, k] = w
+                vol_new[c] += w * V[p]
+                pn += P[c] * w
+        sx = v_step[p, 0]
+        sy = v_step[p, 1]
+        fv = Fp[p, 0] * sx + Fp[p, 1] * sy
+        pw += fv
+        pwg += abs(fv)
+        gw += M[p] * gx * sx + M[p] * gy * sy
+        dvx = sx - vbar[p, 0]
+        dvy = sy - vbar[p, 1]
+        cp = -(fv * dt) - V[p] * (pn - P_old[p])
+        cabs += abs(cp)
+        for s in range(S):
+            c = idx[p, s]
+            jx = Jp[p, s, 0]
+            jy = Jp[p, s, 1]
+            heat += jx * (umx[c] - sx) + jy * (umy[c] - sy)
+            if two_way:
+                dep_c[c] += wt[p, s] * cp
+                corr[c] += jx * dvx + jy * dvy
+    sums[0] += pw
+    sums[1] += pwg
+    sums[2] += gw
+    sums[3] += heat
+    sums[4] += cabs
+
+
+_KERNELS = ("cell_drag_kernel", "deposit_vm_kernel", "exchange_step_kernel", "grad_kernel",
+            "forces_kernel", "post_kernel")
+if AVAILABLE:
+    _beta = _numba.njit(cache=True)(_beta)
+    _axis3 = _numba.njit(cache=True)(_axis3)
+    _COMPILED = {k: _numba.njit(cache=True)(globals()[k]) for k in _KERNELS}
+else:  # pragma: no cover
+    _COMPILED = {}
+_PLAIN = {k: globals()[k] for k in _KERNELS}
+
+
+def step_kernels(compiled=True):
+    """The kernels of the fused coupled step by name: numba-compiled when ``compiled`` and numba is
+    importable, else the plain-Python loops (the stand-in the tests run without numba)."""
+    return _COMPILED if (compiled and AVAILABLE) else _PLAIN

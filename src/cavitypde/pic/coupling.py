@@ -72,7 +72,7 @@ from cavitypde.pic import drag as drag_law
 from cavitypde.pic.dem import DEM
 from cavitypde.pic.gas import GasHistory, GasStepper, conserved
 from cavitypde.pic.mapping import (Grid, deposit, gas_fraction, interpolate,  # noqa: F401
-                                   pressure_gradient, stencil)
+                                   pressure_gradient, solid_to_gas_fraction, stencil)
 from cavitypde.pic.parcels import ALPHA_D
 
 __all__ = ["drag_exchange", "edge_beta", "CoupledStepper", "PicResult", "solve", "COUPLED_SCHEME",
@@ -319,6 +319,10 @@ class CoupledStepper:
             raise CavityInputError(f"W0 has shape {W0.shape}: accepted (4, {gas.nx}, {gas.ny})")
         self.n_alpha_clip = 0
         self._pre = None
+        #: the fused loop kernels of :mod:`cavitypde.pic._compiled_coupling` for the numpy work of
+        #: :meth:`step`: None (default) when numba is in use (:func:`cavitypde.pic._compiled.use_compiled`),
+        #: True always (their plain-Python form without numba), False never (the numpy oracle)
+        self.loop_kernels = None
         alpha, up = self._deposit()
         self.gas = GasStepper(gas, alpha_g=self._gas_alpha(alpha), u_p=up)
         self.gas.solid_jump_force = True
@@ -334,21 +338,46 @@ class CoupledStepper:
         self._init_budget()
 
     # ------------------------------------------------------------------ pieces
-    def _deposit(self):
+    def _deposit(self, K=None):
+        """alpha_g (clipped, counted), the deposited solid velocity u_p, and (kept) the stencil,
+        alpha_s and the deposited volume; ``K`` the fused loop kernels or None (numpy)."""
         p, g = self.p, self.grid
         pre, self._pre = self._pre, None
         if pre is not None and pre[0].shape == p.x.shape and np.array_equal(pre[0], p.x):
             st, alpha, a_s, n = pre[1:]
         else:
             st = stencil(p.x, g)
-            alpha, a_s, n = gas_fraction(p.x, p.V, g, self.pp.alpha_g_min, st)
+            alpha = None
+            if K is None:
+                alpha, a_s, n = gas_fraction(p.x, p.V, g, self.pp.alpha_g_min, st)
+        if K is None:
+            vol = deposit(p.x, p.V, g, st)
+            mom = deposit(p.x, p.V[:, None] * p.v, g, st)
+        else:
+            nc = g.nx * g.ny
+            vol, mom = np.zeros(nc), np.zeros((2, nc))
+            K["deposit_vm_kernel"](st[0], st[1], p.V, p.v, vol, mom[0], mom[1])
+            vol, mom = vol.reshape(g.nx, g.ny), mom.reshape(2, g.nx, g.ny)
+            if alpha is None:
+                alpha, a_s, n = solid_to_gas_fraction(vol / g.cell_volume, self.pp.alpha_g_min)
         self._a_s = a_s
+        self._vol = vol
         self.n_alpha_clip += n
-        vol = deposit(p.x, p.V, g, st)
-        mom = deposit(p.x, p.V[:, None] * p.v, g, st)
         up = np.where(vol > 0, mom / np.where(vol > 0, vol, 1.0), 0.0)
         self._st = st
         return alpha, up
+
+    def _kernels(self):
+        """The fused loop kernels of :mod:`cavitypde.pic._compiled_coupling` (a dict) or None for
+        the numpy formulation, by :attr:`loop_kernels`."""
+        from cavitypde.pic import _compiled
+
+        use = _compiled.use_compiled() if self.loop_kernels is None else bool(self.loop_kernels)
+        if not use:
+            return None
+        from cavitypde.pic._compiled_coupling import step_kernels
+
+        return step_kernels(compiled=_compiled.use_compiled())
 
     def _gas_alpha(self, alpha):
         return alpha if self.pp.two_way else np.ones_like(alpha)
@@ -386,9 +415,14 @@ class CoupledStepper:
 
     # ------------------------------------------------------------------ the step
     def step(self, dt):
-        """Advance gas and parcels by ``dt`` [s]; returns None or a description of a non-finite state."""
+        """Advance gas and parcels by ``dt`` [s]; returns None or a description of a non-finite state.
+
+        The numpy work of the step (cell drag, pair arrays, forces, energy corrections, deposits)
+        runs in the fused loop kernels of :mod:`cavitypde.pic._compiled_coupling` when numba is in
+        use (:attr:`loop_kernels`), else in the numpy formulation below, their oracle."""
         gp, pp, p, g = self.gp, self.pp, self.p, self.grid
-        alpha, up = self._deposit()
+        K = self._kernels()
+        alpha, up = self._deposit(K)
         idx, wt = self._st
         if self.pp.two_way:
             self.gas.set_coupling(alpha_g=alpha, u_p=up)
@@ -397,27 +431,18 @@ class CoupledStepper:
         Vc = g.cell_volume
         f_d = q_d = None
         J = np.zeros((n, 2))
-        Jp = None
+        Jp = vbar = None
         a_s = self._a_s
         if n:
-            # the cell drag law at the cell's alpha_g, density and slip against the mean solid
-            # velocity u_p, shared among the parcels by their deposited volume
-            slip = np.hypot(W[1] - up[0], W[2] - up[1])
-            beta = drag_law.blended_beta(alpha, W[0], slip, pp.d_p, pp.mu_g)
-            if self.edge_drag == "series":
-                beta = edge_beta(beta, alpha, a_s, W[0], slip, pp.d_p, pp.mu_g, self.alpha_pack, gp.bc)
-            per = np.where(a_s > 0, beta / np.where(a_s > 0, a_s, 1.0), 0.0).ravel()   # [kg m^-3 s^-1]
-            fl = idx.ravel()
             m_c = (self.U[0] * Vc).ravel()
-            a_p = self.parcel_accel() if not self.fixed else np.zeros((n, 2))
-            from cavitypde.pic import _compiled
-
-            kern = exchange_pairs
-            if _compiled.use_compiled():
-                from cavitypde.pic._compiled_coupling import exchange_pairs_loop as kern
-            Jp, J, Fs, Ws = kern(wt, idx, p.V, per, pp.rho_p, m_c, W[1:3].reshape(2, -1), p.v,
-                                 self.a_gas, a_p, dt, pp.two_way, self.fixed)
-            vbar = p.v if self.fixed else p.v + 0.5 * J / p.M[:, None]
+            if K is None:
+                per = self._cell_drag(alpha, a_s, W, up)
+                a_p = self.parcel_accel() if not self.fixed else np.zeros((n, 2))
+                Jp, J, Fs, Ws = exchange_pairs(wt, idx, p.V, per, pp.rho_p, m_c, W[1:3].reshape(2, -1),
+                                               p.v, self.a_gas, a_p, dt, pp.two_way, self.fixed)
+                vbar = p.v if self.fixed else p.v + 0.5 * J / p.M[:, None]
+            else:
+                Jp, J, vbar, Fs, Ws = self._exchange_loops(K, alpha, a_s, W, up, m_c, dt)
             if pp.two_way:
                 f_d = -Fs.reshape(2, gp.nx, gp.ny) / (Vc * dt)
                 q_d = -Ws.reshape(gp.nx, gp.ny) / (Vc * dt)
@@ -434,85 +459,205 @@ class CoupledStepper:
         u_mean = 0.5 * (W[1:3] + self.gas.primitive(Un)[1:3]).reshape(2, -1)
         self.U = Un
         v_step = p.v.copy()                          # mean parcel velocity over the step
+        heat = None
         if n and not self.fixed:
             P_step = self.gas.P_step
-            gradP = pressure_gradient(P_step, g)
-            Fp = -p.V[:, None] * interpolate(gradP, p.x, g, self._st) if pp.pressure_force else \
-                np.zeros((n, 2))
             E = self.gas.E_step if pp.two_way else None
-            FD = None
-            if E is not None:
-                # the steady-jump source of the gas, given back to the solids of the face's cells
-                # by their deposited volume (gas._solid_side): sum over the parcels = -sum(E V_cell)
-                perE = np.where(a_s > 0, 1.0 / np.where(a_s > 0, a_s, 1.0), 0.0)
-                FD = -p.V[:, None] * interpolate(E * perE, p.x, g, self._st)
-                Fp = Fp + FD
-            x_old = p.x.copy()
-            P_old = interpolate(P_step, x_old, g, self._st)
-            force = Fp + J / dt
+            if K is None:
+                gradP = pressure_gradient(P_step, g)
+                Fp = -p.V[:, None] * interpolate(gradP, p.x, g, self._st) if pp.pressure_force else \
+                    np.zeros((n, 2))
+                FD = None
+                if E is not None:
+                    # the steady-jump source of the gas, given back to the solids of the face's cells
+                    # by their deposited volume (gas._solid_side): sum over the parcels = -sum(E V_cell)
+                    perE = np.where(a_s > 0, 1.0 / np.where(a_s > 0, a_s, 1.0), 0.0)
+                    FD = -p.V[:, None] * interpolate(E * perE, p.x, g, self._st)
+                    Fp = Fp + FD
+                x_old = p.x.copy()
+                P_old = interpolate(P_step, x_old, g, self._st)
+                force = Fp + J / dt
+                fmax = None
+            else:
+                Fp, force, P_old, fmax = self._forces_loops(K, P_step, E, J, dt)
             h = self.dem.dt_max()
             ns = max(1, math.ceil(dt / h - 1e-9))
-            vmax = float(np.max(np.abs(p.v), initial=0.0)) + float(np.max(np.abs(force), initial=0.0)
-                                                                  / p.M.min()) * dt
-            vmax += float(np.hypot(*pp.gravity)) * dt
-            if ns > 1 and self.dem.contact_free(2.0 * vmax * dt):
-                ns = 1                           # no contact possible: the constant forces are exact
+            if ns > 1:
+                fmax = float(np.max(np.abs(force), initial=0.0)) if fmax is None else fmax
+                vmax = float(np.max(np.abs(p.v), initial=0.0)) + fmax / p.M.min() * dt
+                vmax += float(np.hypot(*pp.gravity)) * dt
+                if self.dem.contact_free(2.0 * vmax * dt):
+                    ns = 1                       # no contact possible: the constant forces are exact
 
             hs = dt / ns
-            Fc = np.zeros((n, 2))
-            vsum = np.zeros((n, 2))
-            for _ in range(ns):
+            if ns == 1:                          # the loop below with one pass, without its sums
                 v0 = p.v.copy()
                 self.dem.substep(hs, force, pp.gravity)
-                vsum += v0 + p.v
-                Fc += self.dem.F
-            # the trapezoidal mean velocity of the Verlet sub-steps: the work of a constant force F
-            # over the step is exactly F . v_step dt
-            v_step = vsum / (2.0 * ns)
+                v_step = (v0 + p.v) / 2.0
+                self.F_contact = self.dem.F.copy()
+            else:
+                Fc = np.zeros((n, 2))
+                vsum = np.zeros((n, 2))
+                for _ in range(ns):
+                    v0 = p.v.copy()
+                    self.dem.substep(hs, force, pp.gravity)
+                    vsum += v0 + p.v
+                    Fc += self.dem.F
+                # the trapezoidal mean velocity of the Verlet sub-steps: the work of a constant force
+                # F over the step is exactly F . v_step dt
+                v_step = vsum / (2.0 * ns)
+                self.F_contact = Fc / ns
             self.n_substeps += ns
-            self.F_contact = Fc / ns
             self.F_pressure = Fp
-            self._bud["pressure_work"] += float(np.sum(Fp * v_step)) * dt
-            self._bud["pressure_work_gross"] += float(np.sum(np.abs(np.einsum("pd,pd->p", Fp, v_step)))) * dt
-            self._bud["gravity_work"] += float(np.sum(p.M[:, None] * np.asarray(pp.gravity) * v_step)) * dt
-            if Jp is not None and pp.two_way:
-                # exact energy exchange of the drag: the gas gave -J . v_bar with the predicted
-                # mean velocity v + J/(2M); the parcels received J . v_step
-                dv = v_step - vbar
-                corr = -np.bincount(fl, np.einsum("pkd,pd->pk", Jp, dv).ravel(), nc)
-                self.U[3] += corr.reshape(gp.nx, gp.ny) / Vc
-                self._bud["drag_energy_correction"] += float(np.sum(corr))
-            # the compression work of the parcels' move on the gas, -P_step (alpha_new - alpha_old)
-            # (eq. 2.3's P grad(alpha) . u_p is the advective part of -P d(alpha)/dt), made the exact
-            # counterpart of the pressure work on each parcel, docs/pic_gas.md "Budgets"
-            st_new = stencil(p.x, g)
-            a_new, as_new, nclip = gas_fraction(p.x, p.V, g, pp.alpha_g_min, st_new)
-            self._pre = (p.x.copy(), st_new, a_new, as_new, nclip)
-            if pp.two_way:
-                work = -P_step * (a_new - self.gas.alpha) * Vc            # [J] per cell
-                # per parcel: the gas's compression work sum_c P_c (S_jc(x_new) - S_jc(x_old)) V_j
-                # = V_j (P~(x_new) - P~(x_old)) (P~ the kernel interpolant) differs from the work
-                # -F_j . v_step dt the parcel received by a grid-scale amount: put the difference
-                # where the parcel was, so that the gas gives exactly what the parcel gains
-                Wp = np.einsum("pd,pd->p", Fp, v_step) * dt
-                c = -Wp - p.V * (interpolate(P_step, p.x, g, st_new) - P_old)
-                work += deposit(x_old, c, g, self._st)
-                self.U[3] += work / Vc
-                self._bud["compression_work"] += float(np.sum(work))
-                self._bud["compression_correction"] += float(np.sum(np.abs(c)))
-                self._bud["compression_gross"] += float(np.sum(np.abs(work)))
+            if K is None:
+                heat = self._post_numpy(Jp, vbar, v_step, Fp, P_step, P_old, x_old, u_mean, dt)
+            else:
+                heat = self._post_loops(K, Jp, vbar, v_step, Fp, P_step, P_old, u_mean, dt)
             if not (np.all(np.isfinite(p.x)) and np.all(np.isfinite(p.v))):
                 bad = ~np.all(np.isfinite(p.v), axis=1) | ~np.all(np.isfinite(p.x), axis=1)
                 j = int(np.argwhere(bad)[0, 0])
                 return f"parcel {j}"
         if Jp is not None:
             # drag dissipation (information): work of the gas on the pairs less that on the parcels
-            rel = np.moveaxis(u_mean[:, idx], 0, -1) - v_step[:, None, :]
-            self._bud["drag_heat"] += float(np.sum(Jp * rel))
+            if heat is None:
+                rel = np.moveaxis(u_mean[:, idx], 0, -1) - v_step[:, None, :]
+                heat = float(np.sum(Jp * rel))
+            self._bud["drag_heat"] += heat
         if n and not self.fixed:
             self._remove_outside()
         self.t += dt
         return None
+
+    # -------------------------------------------------------- the step's numpy work (the oracle)
+    def _cell_drag(self, alpha, a_s, W, up):
+        """The cell drag per solid volume beta/alpha_s [kg m^-3 s^-1] (nc,): the cell drag law at
+        the cell's alpha_g, density and slip against the mean solid velocity u_p (shared among the
+        parcels by their deposited volume), with the series drag of the edge cells."""
+        pp = self.pp
+        slip = np.hypot(W[1] - up[0], W[2] - up[1])
+        beta = drag_law.blended_beta(alpha, W[0], slip, pp.d_p, pp.mu_g)
+        if self.edge_drag == "series":
+            beta = edge_beta(beta, alpha, a_s, W[0], slip, pp.d_p, pp.mu_g, self.alpha_pack, self.gp.bc)
+        return np.where(a_s > 0, beta / np.where(a_s > 0, a_s, 1.0), 0.0).ravel()
+
+    def _post_numpy(self, Jp, vbar, v_step, Fp, P_step, P_old, x_old, u_mean, dt):
+        """The energy work after the DEM sub-cycle (numpy); returns the drag heat [J] of the step."""
+        gp, pp, p, g = self.gp, self.pp, self.p, self.grid
+        Vc, nc = g.cell_volume, gp.nx * gp.ny
+        idx = self._st[0]
+        fl = idx.ravel()
+        self._bud["pressure_work"] += float(np.sum(Fp * v_step)) * dt
+        self._bud["pressure_work_gross"] += float(np.sum(np.abs(np.einsum("pd,pd->p", Fp, v_step)))) * dt
+        self._bud["gravity_work"] += float(np.sum(p.M[:, None] * np.asarray(pp.gravity) * v_step)) * dt
+        if pp.two_way:
+            # exact energy exchange of the drag: the gas gave -J . v_bar with the predicted
+            # mean velocity v + J/(2M); the parcels received J . v_step
+            dv = v_step - vbar
+            corr = -np.bincount(fl, np.einsum("pkd,pd->pk", Jp, dv).ravel(), nc)
+            self.U[3] += corr.reshape(gp.nx, gp.ny) / Vc
+            self._bud["drag_energy_correction"] += float(np.sum(corr))
+        # the compression work of the parcels' move on the gas, -P_step (alpha_new - alpha_old)
+        # (eq. 2.3's P grad(alpha) . u_p is the advective part of -P d(alpha)/dt), made the exact
+        # counterpart of the pressure work on each parcel, docs/pic_gas.md "Budgets"
+        st_new = stencil(p.x, g)
+        a_new, as_new, nclip = gas_fraction(p.x, p.V, g, pp.alpha_g_min, st_new)
+        self._pre = (p.x.copy(), st_new, a_new, as_new, nclip)
+        if pp.two_way:
+            work = -P_step * (a_new - self.gas.alpha) * Vc            # [J] per cell
+            # per parcel: the gas's compression work sum_c P_c (S_jc(x_new) - S_jc(x_old)) V_j
+            # = V_j (P~(x_new) - P~(x_old)) (P~ the kernel interpolant) differs from the work
+            # -F_j . v_step dt the parcel received by a grid-scale amount: put the difference
+            # where the parcel was, so that the gas gives exactly what the parcel gains
+            Wp = np.einsum("pd,pd->p", Fp, v_step) * dt
+            c = -Wp - p.V * (interpolate(P_step, p.x, g, st_new) - P_old)
+            work += deposit(x_old, c, g, self._st)
+            self.U[3] += work / Vc
+            self._bud["compression_work"] += float(np.sum(work))
+            self._bud["compression_correction"] += float(np.sum(np.abs(c)))
+            self._bud["compression_gross"] += float(np.sum(np.abs(work)))
+        rel = np.moveaxis(u_mean[:, idx], 0, -1) - v_step[:, None, :]
+        return float(np.sum(Jp * rel))
+
+    # -------------------------------------------------------- the same by the fused loop kernels
+    def _flags(self):
+        gp = self.gp
+        return gp.nx, gp.ny, gp.bc[0] == "periodic", gp.bc[2] == "periodic"
+
+    def _exchange_loops(self, K, alpha, a_s, W, up, m_c, dt):
+        """:meth:`_cell_drag`, :meth:`parcel_accel` and :func:`exchange_pairs` by the loop kernels:
+        (Jp, J, v_bar, Fs, Ws)."""
+        pp, p = self.pp, self.p
+        nx, ny, px, py = self._flags()
+        nc, n = nx * ny, p.n
+        c = np.ascontiguousarray
+        per = np.empty(nc)
+        upf = c(up).reshape(2, nc)
+        K["cell_drag_kernel"](c(alpha).reshape(nc), c(a_s).reshape(nc), c(W[0]).reshape(nc),
+                              c(W[1]).reshape(nc), c(W[2]).reshape(nc), upf[0], upf[1], float(pp.d_p),
+                              float(pp.mu_g), self.edge_drag == "series", self.alpha_pack, nx, ny, px, py,
+                              per)
+        idx, wt = self._st
+        Jp, J, vbar = np.empty((n, idx.shape[1], 2)), np.empty((n, 2)), np.empty((n, 2))
+        Fs, Ws = np.zeros((2, nc)), np.zeros(nc)
+        g = pp.gravity
+        ag = c(self.a_gas)
+        K["exchange_step_kernel"](idx, wt, p.V, p.M, per, c(self._vol).reshape(nc), float(pp.rho_p),
+                                  c(m_c), c(W[1]).reshape(nc), c(W[2]).reshape(nc), p.v, ag[0], ag[1],
+                                  c(self.F_contact, float), c(self.F_pressure, float), float(g[0]), float(g[1]), float(dt),
+                                  bool(pp.two_way), bool(self.fixed), np.empty(nc), np.empty(nc),
+                                  Jp, J, vbar, Fs, Ws)
+        return Jp, J, vbar, Fs, Ws
+
+    def _forces_loops(self, K, P_step, E, J, dt):
+        """The pressure (and steady-jump) force, the DEM's constant force and P~ at the parcels by
+        the loop kernels: (Fp, force, P_old, max |force component|)."""
+        pp, p, g = self.pp, self.p, self.grid
+        nx, ny, px, py = self._flags()
+        nc, n = nx * ny, p.n
+        c = np.ascontiguousarray
+        Pf = c(P_step, float).reshape(nc)
+        gP = np.empty((2, nc))
+        K["grad_kernel"](Pf, nx, ny, float(g.dx), float(g.dy), px, py, gP)
+        Ef = c(E, float).reshape(2, nc) if E is not None else gP
+        Fp, force, P_old = np.empty((n, 2)), np.empty((n, 2)), np.empty(n)
+        idx, wt = self._st
+        fmax = K["forces_kernel"](idx, wt, p.V, p.M, Pf, gP, Ef[0], Ef[1], c(self._a_s).reshape(nc), J,
+                                  float(dt), bool(pp.pressure_force), E is not None, Fp, force, P_old)
+        return Fp, force, P_old, float(fmax)
+
+    def _post_loops(self, K, Jp, vbar, v_step, Fp, P_step, P_old, u_mean, dt):
+        """:meth:`_post_numpy` by the loop kernel: one pass over the parcels."""
+        gp, pp, p, g = self.gp, self.pp, self.p, self.grid
+        nx, ny, px, py = self._flags()
+        nc, n = nx * ny, p.n
+        Vc = g.cell_volume
+        c = np.ascontiguousarray
+        idx, wt = self._st
+        idx_new, wt_new = np.empty((n, idx.shape[1]), np.intp), np.empty((n, idx.shape[1]))
+        vol_new, dep_c, corr, sums = np.zeros(nc), np.zeros(nc), np.zeros(nc), np.zeros(6)
+        gr = pp.gravity
+        um = c(u_mean)
+        K["post_kernel"](p.x, float(g.x0), float(g.y0), float(g.dx), float(g.dy), nx, ny, px, py, p.V, p.M,
+                         c(P_step, float).reshape(nc), idx, wt, Jp, v_step, vbar, um[0], um[1], Fp, P_old,
+                         float(gr[0]), float(gr[1]), float(dt), bool(pp.two_way), idx_new, wt_new, vol_new,
+                         dep_c, corr, sums)
+        self._bud["pressure_work"] += float(sums[0]) * dt
+        self._bud["pressure_work_gross"] += float(sums[1]) * dt
+        self._bud["gravity_work"] += float(sums[2]) * dt
+        if pp.two_way:
+            corr = -corr
+            self.U[3] += corr.reshape(gp.nx, gp.ny) / Vc
+            self._bud["drag_energy_correction"] += float(np.sum(corr))
+        a_new, as_new, nclip = solid_to_gas_fraction(vol_new.reshape(nx, ny) / Vc, pp.alpha_g_min)
+        self._pre = (p.x.copy(), (idx_new, wt_new), a_new, as_new, nclip)
+        if pp.two_way:
+            work = -P_step * (a_new - self.gas.alpha) * Vc            # [J] per cell
+            work += dep_c.reshape(nx, ny)
+            self.U[3] += work / Vc
+            self._bud["compression_work"] += float(np.sum(work))
+            self._bud["compression_correction"] += float(sums[4])
+            self._bud["compression_gross"] += float(np.sum(np.abs(work)))
+        return float(sums[3])
 
     # ------------------------------------------------------------------ budget
     def _init_budget(self):

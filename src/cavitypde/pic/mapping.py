@@ -34,7 +34,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Grid", "stencil", "deposit", "interpolate", "gas_fraction", "pressure_gradient"]
+__all__ = ["Grid", "stencil", "deposit", "interpolate", "gas_fraction", "solid_to_gas_fraction",
+           "pressure_gradient"]
 
 
 @dataclass(frozen=True)
@@ -167,7 +168,12 @@ def gas_fraction(x, V, grid, alpha_min, st=None):
 
     Returns (alpha_g (nx, ny), alpha_s (nx, ny) unclipped, number of clipped cells).
     """
-    a_s = deposit(x, V, grid, st) / grid.cell_volume
+    return solid_to_gas_fraction(deposit(x, V, grid, st) / grid.cell_volume, alpha_min)
+
+
+def solid_to_gas_fraction(a_s, alpha_min):
+    """(alpha_g = max(1 - a_s, alpha_min), a_s, number of clipped cells) of the solid fraction
+    ``a_s`` (:func:`gas_fraction` from a deposit already made)."""
     a_g = 1.0 - a_s
     low = a_g < alpha_min
     n = int(np.count_nonzero(low))

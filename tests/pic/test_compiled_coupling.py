@@ -1,0 +1,192 @@
+"""The fused loop kernels of the coupled step (pic/_compiled_coupling.py) against the numpy
+formulation of CoupledStepper.step, their oracle (issue 10: "the numba kernels equal the numpy
+oracle to 1e-12").
+
+Without numba the loop kernels run as plain Python (the form CI tests); with numba the compiled
+forms are tested too.  The oracle is the whole numpy path (``CAVITYPDE_NO_NUMBA=1``: the DEM and
+the mapping in numpy as well).  Tolerance 1e-12 of each quantity's scale: the two forms apply the
+same formulas, and differ only by the order of the floating-point sums (round-off, ~1e-16 relative
+per operation, amplified by the steps and by the cancellations of the energy corrections, which
+are therefore measured against their gross magnitudes).
+"""
+
+import numpy as np
+import pytest
+
+from cavitypde.pic import _compiled
+from cavitypde.pic import _compiled_coupling as CC
+from cavitypde.pic.coupling import CoupledStepper, edge_beta, exchange_pairs
+from cavitypde.pic.dem import DEMParams
+from cavitypde.pic.drag import blended_beta
+from cavitypde.pic.mapping import Grid, pressure_gradient
+from cavitypde.pic.params import GasParams
+from cavitypde.pic.parcels import ParcelParams, Parcels
+
+TOL = 1e-12
+H = 4e-3                                    # gas cell [m]
+
+
+def _problem(bc):
+    """A packed block of overlapping parcels against the x-low side (contacts, walls), its edge
+    smeared over the grid (steady jumps, series edge drag), in gas with a pressure gradient and a
+    flow towards the x-high side, and two fast parcels about to leave through it (removal when it
+    is open)."""
+    nx, ny = 12, 8
+    gp = GasParams(nx=nx, ny=ny, lx=nx * H, ly=ny * H, bc=bc)
+    r = 1e-3
+    rng = np.random.default_rng(3)
+    i, j = np.meshgrid(np.arange(8), np.arange(15), indexing="ij")
+    x = np.column_stack([(i.ravel() + 0.5 + 0.5 * (j.ravel() % 2)) * 2 * r * 0.99,
+                         (j.ravel() + 0.5) * 2 * r * 0.99 * np.sqrt(3) / 2])
+    x = np.vstack([x, [[nx * H - 0.02e-3, 0.3 * ny * H], [nx * H - 0.5e-3, 0.7 * ny * H]]])
+    v = rng.normal(0.0, 0.05, (len(x), 2))
+    v[-2:] = [[6.0, 0.5], [5.0, -0.3]]
+    p = Parcels.from_radii(x, r * rng.uniform(0.97, 1.03, len(x)), 0.01, v=v)
+    W = np.zeros((4, nx, ny))
+    xc = gp.x_centres()
+    W[0] = 1.18
+    W[1] = 0.4
+    W[2] = 0.1
+    W[3] = 1e5 + 2e3 * (1.0 - xc / (nx * H))[:, None]
+    pp = ParcelParams(d_p=1e-3, depth=0.01, gravity=(0.0, -9.81))
+    dp = DEMParams.for_parcels(float(p.M.min()), float(p.r.min()), 0.5, skin=2e-4)
+    return gp, pp, dp, p, W
+
+
+def _run(monkeypatch, bc, numpy_dem, loops, steps=4):
+    monkeypatch.setenv("CAVITYPDE_NO_NUMBA", "1" if numpy_dem else "0")
+    gp, pp, dp, p, W = _problem(bc)
+    st = CoupledStepper(gp, pp, dp, p, W)
+    st.loop_kernels = loops
+    assert (st._kernels() is not None) == (bool(loops) or (loops is None and _compiled.use_compiled()))
+    dt = 3.0 * st.dem.dt_max()               # several DEM sub-steps per step
+    n0 = st.p.n
+    for _ in range(steps):
+        assert st.step(min(dt, st.max_dt())) is None
+    return st, n0
+
+
+def _state(st):
+    return {"U": st.U, "x": st.p.x, "v": st.p.v, "w": st.p.w, "F_contact": st.F_contact,
+            "F_pressure": st.F_pressure, "a_gas": st.a_gas, "xi": st.dem.xi, "xi_wall": st.dem.xi_wall}
+
+
+def _assert_same(got, ref):
+    for k, b in _state(ref).items():
+        a = _state(got)[k]
+        assert a.shape == b.shape, k
+        np.testing.assert_allclose(a, b, rtol=0, atol=TOL * max(np.abs(b).max(), 1e-300), err_msg=k)
+    assert got.n_alpha_clip == ref.n_alpha_clip and got.n_substeps == ref.n_substeps
+    assert got.p.n_removed == ref.p.n_removed and got.p.removed_mass == ref.p.removed_mass
+    bg, br = got.budget(), ref.budget()
+    # energy terms against the gross energies they are made of (the corrections are differences)
+    gross = max(br["compression_gross"], br["pressure_work_gross"], abs(br["drag_heat"]),
+                br["parcel_kinetic"], abs(br["gravity_work"]), br["contact_dissipated"])
+    for k, b in br.items():
+        scale = {"mass_residual": br["gas_mass"], "parcel_mass_residual": br["parcel_mass"],
+                 "energy_residual": br["gas_energy"]}.get(k, max(abs(b), gross))
+        assert abs(bg[k] - b) <= TOL * scale, (k, bg[k], b)
+
+
+@pytest.mark.parametrize("bc", [("wall", "open", "wall", "open"),
+                                ("wall", "open", "periodic", "periodic")])
+def test_fused_step_equals_the_numpy_step(monkeypatch, bc):
+    """Four coupled steps (three DEM sub-steps each) of a two-way bed with contacts, walls, the
+    steady-jump E force, series edge drag, open sides and parcels removed there: the loop kernels
+    (plain Python; and numba-compiled when installed) give the numpy path's gas, parcels, contact
+    histories, counters and budget to 1e-12."""
+    ref, n0 = _run(monkeypatch, bc, numpy_dem=True, loops=False)
+    # the problem exercises what it claims
+    assert ref.p.n_removed >= 1 and ref.p.n < n0
+    assert ref.gas.E_step is not None and np.abs(ref.gas.E_step).max() > 0
+    assert len(ref.dem.nlist.pairs) and np.count_nonzero(ref.dem.xi) > 10
+    assert np.count_nonzero(ref.dem.xi_wall) > 0
+    got, _ = _run(monkeypatch, bc, numpy_dem=True, loops=True)       # plain-Python loops
+    _assert_same(got, ref)
+    if CC.AVAILABLE:
+        got, _ = _run(monkeypatch, bc, numpy_dem=False, loops=None)  # everything compiled
+        _assert_same(got, ref)
+    # ... and the series edge drag (checked last: _deposit consumes the cached deposit)
+    W = ref.gas.primitive(ref.U)
+    alpha, up = ref._deposit()
+    a_s = ref._a_s
+    slip = np.hypot(W[1] - up[0], W[2] - up[1])
+    local = blended_beta(alpha, W[0], slip, ref.pp.d_p, ref.pp.mu_g)
+    series = edge_beta(local, alpha, a_s, W[0], slip, ref.pp.d_p, ref.pp.mu_g, ref.alpha_pack, ref.gp.bc)
+    assert np.count_nonzero(series > local) >= 3          # edge cells with the series drag
+
+
+def _loop_forms():
+    return [CC.step_kernels(compiled=False)] + ([CC.step_kernels(compiled=True)] if CC.AVAILABLE else [])
+
+
+@pytest.mark.parametrize("bc", [("wall", "open", "wall", "wall"), ("periodic", "periodic", "open", "wall"),
+                                ("periodic", "periodic", "periodic", "periodic")])
+def test_cell_drag_and_gradient_kernels_equal_numpy(bc):
+    """The cell drag per solid volume (blended law, series edge drag with the 3 x 3 neighbourhood
+    across each kind of side) and the pressure gradient against their numpy forms, on random fields
+    with empty, dilute, edge and packed cells, to 1e-12."""
+    rng = np.random.default_rng(5)
+    nx, ny = 7, 6
+    a_s = rng.choice([0.0, 0.05, 0.2, 0.35, 0.55, 0.6], (nx, ny))
+    alpha = np.maximum(1.0 - a_s, 0.2)
+    W = np.stack([rng.uniform(0.5, 3.0, (nx, ny)), rng.normal(0, 2, (nx, ny)), rng.normal(0, 2, (nx, ny)),
+                  rng.uniform(9e4, 2e5, (nx, ny))])
+    up = rng.normal(0, 0.5, (2, nx, ny))
+    d_p, mu, ap = 1e-3, 1.81e-5, 0.4
+    slip = np.hypot(W[1] - up[0], W[2] - up[1])
+    beta = edge_beta(blended_beta(alpha, W[0], slip, d_p, mu), alpha, a_s, W[0], slip, d_p, mu, ap, bc)
+    ref = np.where(a_s > 0, beta / np.where(a_s > 0, a_s, 1.0), 0.0).ravel()
+    g = Grid(nx, ny, 0.01, 0.02, bc=bc)
+    gref = pressure_gradient(W[3], g).reshape(2, -1)
+    for K in _loop_forms():
+        per = np.empty(nx * ny)
+        f = [np.ascontiguousarray(a).ravel() for a in (alpha, a_s, W[0], W[1], W[2], up[0], up[1])]
+        K["cell_drag_kernel"](*f, d_p, mu, True, ap, nx, ny, bc[0] == "periodic", bc[2] == "periodic", per)
+        np.testing.assert_allclose(per, ref, rtol=TOL, atol=0)
+        gP = np.empty((2, nx * ny))
+        K["grad_kernel"](W[3].ravel(), nx, ny, 0.01, 0.02, bc[0] == "periodic", bc[2] == "periodic", gP)
+        np.testing.assert_allclose(gP, gref, rtol=0, atol=TOL * np.abs(gref).max())
+
+
+@pytest.mark.parametrize("fixed, two_way", [(False, True), (False, False), (True, True)])
+def test_exchange_step_kernel_equals_exchange_pairs(fixed, two_way):
+    """The one-pass pair arrays (cell rates once per cell, K_c = per_c vol_c, a_p from the forces)
+    against coupling.exchange_pairs, to 1e-12: pair impulses, parcel sums, v_bar, cell sources."""
+    rng = np.random.default_rng(8)
+    N, nc = 40, 25
+    idx = rng.integers(0, nc, (N, 9))
+    wt = rng.uniform(0, 1, (N, 9))
+    wt /= wt.sum(axis=1, keepdims=True)
+    V = rng.uniform(1e-9, 3e-9, N)
+    rho_p = 2500.0
+    M = rho_p * V
+    per = rng.uniform(0, 5e5, nc)
+    per[3] = 0.0
+    vol = np.bincount(idx.ravel(), (wt * V[:, None]).ravel(), nc)
+    m_c = rng.uniform(1e-7, 1e-6, nc)
+    u = rng.normal(0, 2, (2, nc))
+    v = rng.normal(0, 1, (N, 2))
+    ag = rng.normal(0, 50, (2, nc))
+    Fc, Fpr, grav = rng.normal(0, 1e-5, (N, 2)), rng.normal(0, 1e-5, (N, 2)), (0.3, -9.81)
+    ap = np.zeros((N, 2)) if fixed else np.asarray(grav)[None, :] + (Fc + Fpr) / M[:, None]
+    Jp0, J0, Fs0, Ws0 = exchange_pairs(wt, idx, V, per, rho_p, m_c, u, v, ag, ap, 1e-5, two_way, fixed)
+    vbar0 = v if fixed else v + 0.5 * J0 / M[:, None]
+    for K in _loop_forms():
+        Jp, J, vbar = np.empty((N, 9, 2)), np.empty((N, 2)), np.empty((N, 2))
+        Fs, Ws = np.zeros((2, nc)), np.zeros(nc)
+        K["exchange_step_kernel"](idx, wt, V, M, per, vol, rho_p, m_c, u[0].copy(), u[1].copy(), v,
+                                  ag[0].copy(), ag[1].copy(), Fc, Fpr, grav[0], grav[1], 1e-5, two_way, fixed,
+                                  np.empty(nc), np.empty(nc), Jp, J, vbar, Fs, Ws)
+        for a, b in ((Jp, Jp0), (J, J0), (vbar, vbar0), (Fs, Fs0), (Ws, Ws0)):
+            np.testing.assert_allclose(a, b, rtol=0, atol=TOL * np.abs(b).max())
+
+
+def test_use_compiled_selects_the_loop_kernels(monkeypatch):
+    """By default the stepper takes the loop kernels exactly when the compiled kernels are in use."""
+    gp, pp, dp, p, W = _problem(("wall", "open", "wall", "wall"))
+    st = CoupledStepper(gp, pp, dp, p, W)
+    monkeypatch.setenv("CAVITYPDE_NO_NUMBA", "1")
+    assert st._kernels() is None
+    monkeypatch.setenv("CAVITYPDE_NO_NUMBA", "0")
+    assert (st._kernels() is CC.step_kernels(True)) == _compiled.AVAILABLE
