@@ -165,26 +165,31 @@ def deposit_vm_kernel(idx, wt, V, v, vol, mx, my):
 
 
 def exchange_step_kernel(idx, wt, V, M, per, vol, rho_p, m_c, ux, uy, v, agx, agy, Fc, Fpr, gx, gy,
-                         dt, two_way, fixed, lam, phi, Jp, J, vbar, Fs, Ws):
+                         dt, two_way, fixed, cells, acc, Jp, J, vbar, Fs, Ws):
     """The pair arrays of :func:`cavitypde.pic.coupling.exchange_pairs` in one pass over the parcels:
     K_c = per_c vol_c (= sum_j S_jc V_j per_c), the cell rates lam_c = per_c/rho_p (0 when ``fixed``)
     + K_c/m_c (when ``two_way``) and phi_c = (1 - exp(-lam_c dt))/(lam_c dt) once per cell; per
     parcel the non-drag acceleration a_p = g + (Fc + Fpr)/M (0 when ``fixed``), the pair impulses
     Jp (N, S, 2), their sum J (N, 2), v_bar = v + J/(2M) (v when ``fixed``), and per cell the
-    impulse sums Fs (2, nc) and Ws (nc,) = sum Jp . v_bar.  ``lam``, ``phi`` (nc,) scratch; Fs, Ws
-    zeroed by the caller."""
+    impulse sums Fs (2, nc) and Ws (nc,) = sum Jp . v_bar.  ``cells`` (nc, 8) and ``acc`` (nc, 4)
+    scratch (the cell values a pair reads, and the sums it adds to, side by side in memory)."""
     nc = per.shape[0]
     for c in range(nc):
         K = per[c] * vol[c]
         q = 0.0 if fixed else per[c] / rho_p
         if two_way:
             q += K / m_c[c]
-        lam[c] = q
         x = q * dt
-        if x > 1e-12:
-            phi[c] = -math.expm1(-x) / x
-        else:
-            phi[c] = 1.0 - 0.5 * x
+        cells[c, 0] = per[c] * dt
+        cells[c, 1] = 1.0 / q if q > 0 else 0.0          # w_eq = a_rel/lam, 0 at lam = 0
+        cells[c, 2] = -math.expm1(-x) / x if x > 1e-12 else 1.0 - 0.5 * x
+        cells[c, 3] = ux[c]
+        cells[c, 4] = uy[c]
+        cells[c, 5] = agx[c]
+        cells[c, 6] = agy[c]
+        acc[c, 0] = 0.0
+        acc[c, 1] = 0.0
+        acc[c, 2] = 0.0
     S = idx.shape[1]
     for p in range(idx.shape[0]):
         if fixed:
@@ -195,23 +200,18 @@ def exchange_step_kernel(idx, wt, V, M, per, vol, rho_p, m_c, ux, uy, v, agx, ag
             apy = gy + (Fc[p, 1] + Fpr[p, 1]) / M[p]
         vx = v[p, 0]
         vy = v[p, 1]
+        Vp = V[p]
         jx = 0.0
         jy = 0.0
         for s in range(S):
             c = idx[p, s]
-            coef = wt[p, s] * V[p] * per[c] * dt
-            q = lam[c]
-            f = phi[c]
-            w0x = ux[c] - vx
-            w0y = uy[c] - vy
-            if q > 0:
-                ex = (agx[c] - apx) / q
-                ey = (agy[c] - apy) / q
-            else:
-                ex = 0.0
-                ey = 0.0
-            a = coef * (ex + (w0x - ex) * f)
-            b = coef * (ey + (w0y - ey) * f)
+            coef = wt[p, s] * Vp * cells[c, 0]
+            iq = cells[c, 1]
+            f = cells[c, 2]
+            ex = (cells[c, 5] - apx) * iq
+            ey = (cells[c, 6] - apy) * iq
+            a = coef * (ex + ((cells[c, 3] - vx) - ex) * f)
+            b = coef * (ey + ((cells[c, 4] - vy) - ey) * f)
             Jp[p, s, 0] = a
             Jp[p, s, 1] = b
             jx += a
@@ -227,9 +227,13 @@ def exchange_step_kernel(idx, wt, V, M, per, vol, rho_p, m_c, ux, uy, v, agx, ag
             c = idx[p, s]
             a = Jp[p, s, 0]
             b = Jp[p, s, 1]
-            Fs[0, c] += a
-            Fs[1, c] += b
-            Ws[c] += a * vx + b * vy
+            acc[c, 0] += a
+            acc[c, 1] += b
+            acc[c, 2] += a * vx + b * vy
+    for c in range(nc):
+        Fs[0, c] = acc[c, 0]
+        Fs[1, c] = acc[c, 1]
+        Ws[c] = acc[c, 2]
 
 
 def grad_kernel(P, nx, ny, dx, dy, per_x, per_y, out):
@@ -257,14 +261,20 @@ def grad_kernel(P, nx, ny, dx, dy, per_x, per_y, out):
             out[1, c] = (P[i * ny + jp] - P[i * ny + jm]) / (2.0 * dy) if ny > 1 else 0.0
 
 
-def forces_kernel(idx, wt, V, M, P, gP, Ex, Ey, a_s, J, dt, pressure_force, has_E, Fp, force, P_old):
+def forces_kernel(idx, wt, V, M, P, gP, Ex, Ey, a_s, J, dt, pressure_force, has_E, eE, Fp, force, P_old):
     """Per parcel, at its stencil (idx, wt): the pressure force Fp = -V grad P~ (0 unless
     ``pressure_force``) plus, when ``has_E``, the steady-jump force -V (E/alpha_s)~ (E = (Ex, Ey)
     the gas's jump source, per solid fraction, 0 where no solids), the constant DEM force
-    force = Fp + J/dt and the interpolated P_old = P~ (~ the kernel interpolant).  Returns
-    (max |v component| is the caller's) max |force component| [N]."""
+    force = Fp + J/dt and the interpolated P_old = P~ (~ the kernel interpolant).  ``eE`` (2, nc)
+    scratch for E/alpha_s.  Returns max |force component| [N]."""
     fmax = 0.0
     S = idx.shape[1]
+    if has_E:
+        for c in range(a_s.shape[0]):
+            q = a_s[c]
+            r = 1.0 / q if q > 0 else 0.0
+            eE[0, c] = Ex[c] * r
+            eE[1, c] = Ey[c] * r
     for p in range(idx.shape[0]):
         gx = 0.0
         gy = 0.0
@@ -278,10 +288,8 @@ def forces_kernel(idx, wt, V, M, P, gP, Ex, Ey, a_s, J, dt, pressure_force, has_
             gy += gP[1, c] * w
             po += P[c] * w
             if has_E:
-                q = a_s[c]
-                if q > 0:
-                    ex += Ex[c] * (1.0 / q) * w
-                    ey += Ey[c] * (1.0 / q) * w
+                ex += eE[0, c] * w
+                ey += eE[1, c] * w
         if pressure_force:
             fx = -V[p] * gx
             fy = -V[p] * gy
@@ -330,14 +338,25 @@ def _axis3(xc, n, periodic):
     return i0, ii, i2, 0.5 * (a * a), 0.75 - f * f, 0.5 * (b * b)
 
 
-def post_kernel(x, x0, y0, dx, dy, nx, ny, px, py, V, M, P, idx, wt, Jp, v_step, vbar, umx, umy,
-                Fp, P_old, gx, gy, dt, two_way, idx_new, wt_new, vol_new, dep_c, corr, sums):
+def post_kernel(x, x0, y0, dx, dy, nx, ny, px, py, V, M, v, P, idx, wt, Jp, v_step, vbar, umx, umy,
+                Fp, P_old, gx, gy, dt, two_way, cells, acc, idx_new, wt_new, vol_new, mom_new, dep_c,
+                corr, sums):
     """The work after the DEM sub-cycle, one pass over the parcels: the new stencil (idx_new,
-    wt_new) and the deposit of V at it (vol_new); with ``two_way`` the per-parcel compression
-    correction c_j = -Fp_j . v_step_j dt - V_j (P~(x_new) - P_old_j) deposited at the old stencil
-    (dep_c) and the drag energy correction corr[c] += Jp . (v_step - v_bar) (to be negated); sums
-    (6,) += [sum Fp . v_step, sum |Fp . v_step|, sum M g . v_step, drag heat
-    sum Jp . (u_mean[c] - v_step), sum |c_j|, 0] (the caller multiplies the work terms by dt)."""
+    wt_new) and the deposits of V and V v (the final velocities ``v``) at it (vol_new, mom_new
+    (2, nc): the next step's deposits when nothing moves in between); with ``two_way`` the
+    per-parcel compression correction c_j = -Fp_j . v_step_j dt - V_j (P~(x_new) - P_old_j)
+    deposited at the old stencil (dep_c) and the drag energy correction corr[c] =
+    sum Jp . (v_step - v_bar) (to be negated); sums (6,) += [sum Fp . v_step, sum |Fp . v_step|,
+    sum M g . v_step, drag heat sum Jp . (u_mean[c] - v_step), sum |c_j|, 0] (the caller
+    multiplies the work terms by dt).  ``cells`` (nc, 4), ``acc`` (nc, 8) scratch (the cell values
+    a parcel reads, and the sums it adds to, side by side in memory)."""
+    nc = P.shape[0]
+    for c in range(nc):
+        cells[c, 0] = P[c]
+        cells[c, 1] = umx[c]
+        cells[c, 2] = umy[c]
+        for k in range(5):
+            acc[c, k] = 0.0
     S = idx.shape[1]
     pw = 0.0
     pwg = 0.0
@@ -351,6 +370,9 @@ def post_kernel(x, x0, y0, dx, dy, nx, ny, px, py, V, M, P, idx, wt, Jp, v_step,
         ua = (u0, u1, u2)
         ib = (b0, b1, b2)
         wb = (w0, w1, w2)
+        Vp = V[p]
+        bx = Vp * v[p, 0]
+        by = Vp * v[p, 1]
         pn = 0.0
         for a in range(3):
             for b in range(3):
@@ -359,8 +381,10 @@ def post_kernel(x, x0, y0, dx, dy, nx, ny, px, py, V, M, P, idx, wt, Jp, v_step,
                 w = ua[a] * wb[b]
                 idx_new[p, k] = c
                 wt_new[p, k] = w
-                vol_new[c] += w * V[p]
-                pn += P[c] * w
+                acc[c, 0] += w * Vp
+                acc[c, 1] += w * bx
+                acc[c, 2] += w * by
+                pn += cells[c, 0] * w
         sx = v_step[p, 0]
         sy = v_step[p, 1]
         fv = Fp[p, 0] * sx + Fp[p, 1] * sy
@@ -369,16 +393,22 @@ def post_kernel(x, x0, y0, dx, dy, nx, ny, px, py, V, M, P, idx, wt, Jp, v_step,
         gw += M[p] * gx * sx + M[p] * gy * sy
         dvx = sx - vbar[p, 0]
         dvy = sy - vbar[p, 1]
-        cp = -(fv * dt) - V[p] * (pn - P_old[p])
+        cp = -(fv * dt) - Vp * (pn - P_old[p])
         cabs += abs(cp)
         for s in range(S):
             c = idx[p, s]
             jx = Jp[p, s, 0]
             jy = Jp[p, s, 1]
-            heat += jx * (umx[c] - sx) + jy * (umy[c] - sy)
+            heat += jx * (cells[c, 1] - sx) + jy * (cells[c, 2] - sy)
             if two_way:
-                dep_c[c] += wt[p, s] * cp
-                corr[c] += jx * dvx + jy * dvy
+                acc[c, 3] += wt[p, s] * cp
+                acc[c, 4] += jx * dvx + jy * dvy
+    for c in range(nc):
+        vol_new[c] = acc[c, 0]
+        mom_new[0, c] = acc[c, 1]
+        mom_new[1, c] = acc[c, 2]
+        dep_c[c] = acc[c, 3]
+        corr[c] = acc[c, 4]
     sums[0] += pw
     sums[1] += pwg
     sums[2] += gw

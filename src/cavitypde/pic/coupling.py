@@ -343,8 +343,11 @@ class CoupledStepper:
         alpha_s and the deposited volume; ``K`` the fused loop kernels or None (numpy)."""
         p, g = self.p, self.grid
         pre, self._pre = self._pre, None
+        vol = None
         if pre is not None and pre[0].shape == p.x.shape and np.array_equal(pre[0], p.x):
-            st, alpha, a_s, n = pre[1:]
+            st, alpha, a_s, n = pre[1:5]
+            if K is not None and len(pre) == 8 and np.array_equal(pre[5], p.v):
+                vol, mom = pre[6:]
         else:
             st = stencil(p.x, g)
             alpha = None
@@ -353,7 +356,7 @@ class CoupledStepper:
         if K is None:
             vol = deposit(p.x, p.V, g, st)
             mom = deposit(p.x, p.V[:, None] * p.v, g, st)
-        else:
+        elif vol is None:
             nc = g.nx * g.ny
             vol, mom = np.zeros(nc), np.zeros((2, nc))
             K["deposit_vm_kernel"](st[0], st[1], p.V, p.v, vol, mom[0], mom[1])
@@ -604,7 +607,7 @@ class CoupledStepper:
         K["exchange_step_kernel"](idx, wt, p.V, p.M, per, c(self._vol).reshape(nc), float(pp.rho_p),
                                   c(m_c), c(W[1]).reshape(nc), c(W[2]).reshape(nc), p.v, ag[0], ag[1],
                                   c(self.F_contact, float), c(self.F_pressure, float), float(g[0]), float(g[1]), float(dt),
-                                  bool(pp.two_way), bool(self.fixed), np.empty(nc), np.empty(nc),
+                                  bool(pp.two_way), bool(self.fixed), np.empty((nc, 8)), np.empty((nc, 4)),
                                   Jp, J, vbar, Fs, Ws)
         return Jp, J, vbar, Fs, Ws
 
@@ -622,7 +625,8 @@ class CoupledStepper:
         Fp, force, P_old = np.empty((n, 2)), np.empty((n, 2)), np.empty(n)
         idx, wt = self._st
         fmax = K["forces_kernel"](idx, wt, p.V, p.M, Pf, gP, Ef[0], Ef[1], c(self._a_s).reshape(nc), J,
-                                  float(dt), bool(pp.pressure_force), E is not None, Fp, force, P_old)
+                                  float(dt), bool(pp.pressure_force), E is not None, np.empty((2, nc)), Fp,
+                                  force, P_old)
         return Fp, force, P_old, float(fmax)
 
     def _post_loops(self, K, Jp, vbar, v_step, Fp, P_step, P_old, u_mean, dt):
@@ -634,13 +638,14 @@ class CoupledStepper:
         c = np.ascontiguousarray
         idx, wt = self._st
         idx_new, wt_new = np.empty((n, idx.shape[1]), np.intp), np.empty((n, idx.shape[1]))
-        vol_new, dep_c, corr, sums = np.zeros(nc), np.zeros(nc), np.zeros(nc), np.zeros(6)
+        vol_new, mom_new, dep_c, corr = np.empty(nc), np.empty((2, nc)), np.empty(nc), np.empty(nc)
+        sums = np.zeros(6)
         gr = pp.gravity
         um = c(u_mean)
         K["post_kernel"](p.x, float(g.x0), float(g.y0), float(g.dx), float(g.dy), nx, ny, px, py, p.V, p.M,
-                         c(P_step, float).reshape(nc), idx, wt, Jp, v_step, vbar, um[0], um[1], Fp, P_old,
-                         float(gr[0]), float(gr[1]), float(dt), bool(pp.two_way), idx_new, wt_new, vol_new,
-                         dep_c, corr, sums)
+                         p.v, c(P_step, float).reshape(nc), idx, wt, Jp, v_step, vbar, um[0], um[1], Fp,
+                         P_old, float(gr[0]), float(gr[1]), float(dt), bool(pp.two_way), np.empty((nc, 4)),
+                         np.empty((nc, 8)), idx_new, wt_new, vol_new, mom_new, dep_c, corr, sums)
         self._bud["pressure_work"] += float(sums[0]) * dt
         self._bud["pressure_work_gross"] += float(sums[1]) * dt
         self._bud["gravity_work"] += float(sums[2]) * dt
@@ -649,7 +654,9 @@ class CoupledStepper:
             self.U[3] += corr.reshape(gp.nx, gp.ny) / Vc
             self._bud["drag_energy_correction"] += float(np.sum(corr))
         a_new, as_new, nclip = solid_to_gas_fraction(vol_new.reshape(nx, ny) / Vc, pp.alpha_g_min)
-        self._pre = (p.x.copy(), (idx_new, wt_new), a_new, as_new, nclip)
+        # with the deposits of volume and momentum of the next step if nothing moves in between
+        self._pre = (p.x.copy(), (idx_new, wt_new), a_new, as_new, nclip, p.v.copy(),
+                     vol_new.reshape(nx, ny), mom_new.reshape(2, nx, ny))
         if pp.two_way:
             work = -P_step * (a_new - self.gas.alpha) * Vc            # [J] per cell
             work += dep_c.reshape(nx, ny)

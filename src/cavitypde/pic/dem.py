@@ -506,12 +506,17 @@ class DEM:
         #: work of the normal and tangential dashpots and of Coulomb sliding (see :meth:`substep`)
         self.dissipated = 0.0
         self._cache = {}          # per-pair arrays of the compiled path, rebuilt with the pair list
+        self._dt_cache = None     # (masses, params, dt_max())
 
     def dt_max(self):
         """The DEM sub-step [s] from the lightest parcel (pair mass M_min/2)."""
         if self.p.n == 0:
             return math.inf
-        return self.params.dt(0.5 * float(np.min(self.p.M)))
+        M = self.p.M
+        c = self._dt_cache
+        if c is None or c[0] is not M or c[1] is not self.params:   # masses never change in place
+            c = self._dt_cache = (M, self.params, self.params.dt(0.5 * float(np.min(M))))
+        return c[2]
 
     def contact_free(self, span):
         """True if no contact can form while every parcel moves less than ``span`` [m]: the
