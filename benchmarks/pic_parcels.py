@@ -13,11 +13,14 @@ after two warm-up steps.  Reported per N:
 
 * parcel-steps/s = N x DEM sub-steps / (wall time less the gas step), the particle phase's throughput,
   and the same from the median step (robust to other jobs on a shared machine);
-* the share of each part in the median step (medians per part over the steps): mapping (deposition of volume and momentum, alpha_g,
-  interpolation of grad P), exchange (the pair drag-exchange kernel), coupling arrays (the rest of
-  ``CoupledStepper.step``: the (N, 9) numpy pair arrays of ``coupling.py``), contact search
-  (Verlet-list checks and rebuilds), DEM sub-step (contact forces, velocity Verlet, opening/closing,
-  energy account), and the gas step (reported, not counted in parcel-steps/s);
+* the share of each part in the median step (medians per part over the steps): deposit (volume,
+  momentum, alpha_g, u_p), exchange (cell drag with the series edges, the (N, 9) pair impulses and
+  the gas's sources), forces (interpolated grad P and steady-jump force, the DEM's constant force),
+  post-DEM (drag energy correction, compression work, drag heat, the new stencil and deposits),
+  contact search (Verlet-list checks, rebuilds, history carry), DEM sub-step (contact forces,
+  velocity Verlet, opening/closing, energy account), rest (the step's glue: the gas's
+  ``set_coupling``, primitive variables, checks), and the gas step (reported, not counted in
+  parcel-steps/s);
 * the growth exponent of the cost between sizes (N log N would be ~1.1).
 
 With numba installed the compiled kernels are used (``--numpy`` adds a run with
@@ -67,24 +70,28 @@ class Timers:
 
     def __init__(self):
         self.t = defaultdict(float)
+        self.cpu = defaultdict(float)          # the same in CPU time of this thread
 
     def wrap(self, obj, name, label):
         f = getattr(obj, name)
 
         def timed(*a, **k):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.thread_time()
             out = f(*a, **k)
             self.t[label] += time.perf_counter() - t0
+            self.cpu[label] += time.thread_time() - c0
             return out
 
         setattr(obj, name, timed)
 
 
-PARTS = ("mapping", "exchange", "coupling arrays", "contact search", "DEM sub-step", "gas step")
+PARTS = ("deposit", "exchange", "forces", "post-DEM", "contact search", "DEM sub-step", "rest",
+         "gas step")
 
 
 def run_size(n, steps):
     import cavitypde.pic.coupling as cp
+    import cavitypde.pic.dem as dem_mod
     from cavitypde.pic.dem import DEMParams
     from cavitypde.pic.params import GasParams
     from cavitypde.pic.parcels import ParcelParams
@@ -100,18 +107,22 @@ def run_size(n, steps):
     st = cp.CoupledStepper(gp, pp, dp, p, W)
     dt = st.dem.dt_max()
     T = Timers()
-    from cavitypde.pic import _compiled
 
-    # inclusive timers; the parts are derived from them below
+    # inclusive timers; the parts are derived from them below (numpy path and fused loop path)
     T.wrap(st, "step", "step")
     T.wrap(st, "_deposit", "deposit")
-    T.wrap(cp, "interpolate", "interpolate")
-    T.wrap(cp, "drag_exchange", "exchange")
-    T.wrap(_compiled, "drag_exchange_loop", "exchange")
+    for name in ("_cell_drag", "parcel_accel", "_exchange_loops"):
+        T.wrap(st, name, "exchange")
+    T.wrap(cp, "exchange_pairs", "exchange")
+    T.wrap(st, "_forces_numpy", "forces")
+    T.wrap(st, "_forces_loops", "forces")
+    T.wrap(st, "_post_numpy", "post")
+    T.wrap(st, "_post_loops", "post")
     T.wrap(st.gas, "step", "gas step")
     T.wrap(st.dem, "substep", "substep")
     T.wrap(st.dem.nlist, "build", "search")
     T.wrap(st.dem.nlist, "needs_rebuild", "search")
+    T.wrap(dem_mod, "carry_history", "search")
     for _ in range(2):
         st.step(dt)
     T.t.clear()
@@ -119,19 +130,21 @@ def run_size(n, steps):
     b0 = st.dem.nlist.n_builds
 
     def parts_of(t, wall):
-        q = {"mapping": t["deposit"] + t["interpolate"], "exchange": t["exchange"],
-             "contact search": t["search"], "DEM sub-step": t["substep"] - t["search"],
-             "gas step": t["gas step"]}
-        q["coupling arrays"] = wall - sum(q.values())     # coupling.py's own numpy work
+        q = {"deposit": t["deposit"], "exchange": t["exchange"], "forces": t["forces"],
+             "post-DEM": t["post"], "contact search": t["search"],
+             "DEM sub-step": t["substep"] - t["search"], "gas step": t["gas step"]}
+        q["rest"] = wall - sum(q.values())     # the step's glue: set_coupling, primitives, checks
         return q
 
     rows = []
+    cpu = []
     t0 = time.perf_counter()
     for _ in range(steps):
-        before = dict(T.t)
-        s0 = time.perf_counter()
+        before, cb = dict(T.t), T.cpu["gas step"]
+        s0, c0 = time.perf_counter(), time.thread_time()
         st.step(dt)
         w = time.perf_counter() - s0
+        cpu.append(time.thread_time() - c0 - (T.cpu["gas step"] - cb))
         rows.append(parts_of(defaultdict(float, {k: T.t[k] - before.get(k, 0.0) for k in list(T.t)}), w))
     wall = time.perf_counter() - t0
     sub = st.dem.n_substeps
@@ -141,6 +154,7 @@ def run_size(n, steps):
     med_particle = float(np.median([sum(r[k] for k in PARTS if k != "gas step") for r in rows]))
     return {"n": n, "cells": nx * ny, "substeps": sub, "wall_s": wall, "particle_s": part_time,
             "rate": n * sub / part_time, "rate_median": n * (sub / steps) / med_particle,
+            "rate_cpu": n * (sub / steps) / float(np.median(cpu)), "median_ms": 1e3 * med_particle,
             "rebuilds": st.dem.nlist.n_builds - b0, "pairs": len(st.dem.nlist.pairs), "parts": parts,
             "median_parts": med}
 
@@ -271,15 +285,15 @@ def machine():
 
 
 def table(results):
-    lines = ["| N parcels | cells | parcel-steps/s | median step | " + " | ".join(
-        f"{k}{' (not counted)' if k == 'gas step' else ''}" for k in PARTS)
-        + " | Verlet rebuilds / steps |", "|---:|---:|---:|---:|" + "---:|" * len(PARTS) + "---:|"]
+    lines = ["| N parcels | cells | parcel-steps/s | median step | CPU time | particle step [ms] | "
+             + " | ".join(f"{k}{' (not counted)' if k == 'gas step' else ''}" for k in PARTS)
+             + " | Verlet rebuilds / steps |", "|---:|---:|---:|---:|---:|---:|" + "---:|" * len(PARTS) + "---:|"]
     for r in results:
         P = r["median_parts"]
         tot = sum(P.values())
-        sh = " | ".join(f"{100 * P[k] / tot:.0f} %" for k in PARTS)
-        lines.append(f"| {r['n']:,} | {r['cells']:,} | {r['rate']:.3g} | {r['rate_median']:.3g} | {sh} | "
-                     f"{r['rebuilds']} / {r['substeps']} |")
+        sh = " | ".join(f"{1e3 * P[k]:.2f} ({100 * P[k] / tot:.0f} %)" for k in PARTS)
+        lines.append(f"| {r['n']:,} | {r['cells']:,} | {r['rate']:.3g} | {r['rate_median']:.3g} | "
+                     f"{r['rate_cpu']:.3g} | {r['median_ms']:.2f} | {sh} | {r['rebuilds']} / {r['substeps']} |")
     return "\n".join(lines)
 
 
@@ -355,16 +369,20 @@ def main(argv=None):
                 f"{datetime.date.today().isoformat()}; {cmd}.  A parcel-step is one parcel through one "
                 f"coupled step with one DEM sub-step; parcel-steps/s = N x sub-steps/(wall time less "
                 f"the gas step); 'median step' is the same from the median step time (less "
-                f"sensitive to the other jobs on the machine).  Parts (share of the median step): "
-                f"mapping = deposition of volume and "
-                f"momentum, alpha_g, interpolation of grad P (`mapping.py`); exchange = the pair drag "
-                f"exchange kernel; coupling arrays = the rest of `CoupledStepper.step` (the numpy "
-                f"(N, 9) pair arrays of `coupling.py`: cell drag shared by volume, non-drag "
-                f"accelerations, gas sources, checks); contact search = Verlet-list checks and "
-                f"rebuilds; DEM sub-step = contact forces, velocity Verlet, opening/closing, energy "
-                f"account (one fused kernel pair with numba).\n"]
+                f"sensitive to the other jobs on the machine); 'CPU time' the same from the "
+                f"median CPU time of the step (this thread, less the gas step's: what the other "
+                f"jobs do not change, except through the shared caches); 'particle step' the median "
+                f"wall time of a step less the gas step.  Parts (median wall ms per step and share "
+                f"of the median step): deposit = volume, momentum, alpha_g, u_p; exchange = cell "
+                f"drag (blended law, series edges), the (N, 9) pair impulses and the gas's sources; "
+                f"forces = interpolated grad P and steady-jump force, the DEM's constant force; "
+                f"post-DEM = drag energy correction, compression work, drag heat, the new stencil "
+                f"and deposits; contact search = Verlet-list checks, rebuilds, history carry; DEM "
+                f"sub-step = contact forces, velocity Verlet, opening/closing, energy account; rest "
+                f"= the step's glue (the gas's `set_coupling`, primitive variables, checks).\n"]
         for mode, res in runs:
-            kern = (f"{ver}: fused DEM sub-step, cell list, mapping and exchange kernels"
+            kern = (f"{ver}: fused DEM sub-step, cell list and the fused coupled-step kernels "
+                    f"(`_compiled_coupling.step_kernels`)"
                     if mode == "numba" else "numpy only (`CAVITYPDE_NO_NUMBA=1`)")
             body.append(f"{kern}:\n\n{table(res)}\n\nCost per sub-step grows as "
                         f"N^{growth(res):.2f} over N = {a.sizes[0]:,}..{a.sizes[-1]:,}.\n")

@@ -190,3 +190,33 @@ def test_use_compiled_selects_the_loop_kernels(monkeypatch):
     assert st._kernels() is None
     monkeypatch.setenv("CAVITYPDE_NO_NUMBA", "0")
     assert (st._kernels() is CC.step_kernels(True)) == _compiled.AVAILABLE
+
+
+def test_history_carry_merge_equals_the_search(monkeypatch):
+    """The merge of two sorted pair lists (the DEM's rebuilds with the compiled kernels) carries the
+    same tangential springs as the numpy search, and declines unsorted lists (numpy then)."""
+    from cavitypde.pic.dem import carry_history
+
+    rng = np.random.default_rng(2)
+    n = 60
+
+    def pairs(k):
+        a = rng.integers(0, n, (k, 2))
+        a = np.unique(np.sort(a[a[:, 0] != a[:, 1]], axis=1), axis=0)   # sorted, unique, i < j
+        return a.astype(np.intp)
+
+    old, new = pairs(300), pairs(300)
+    new = np.unique(np.vstack([new, old[::3]]), axis=0)                 # many shared pairs
+    xi = rng.normal(size=len(old))
+    monkeypatch.setenv("CAVITYPDE_NO_NUMBA", "1")
+    ref = carry_history(old, xi, new, n)
+    assert np.count_nonzero(ref) >= len(old) // 3
+    kerns = [_compiled.carry_kernel] + ([_compiled.compiled_carry_kernel] if _compiled.AVAILABLE else [])
+    for kern in kerns:
+        got = np.zeros(len(new))
+        assert kern(old, xi, new, got)
+        np.testing.assert_array_equal(got, ref)
+        assert not kern(old[::-1].copy(), xi[::-1].copy(), new, np.zeros(len(new)))
+    monkeypatch.setenv("CAVITYPDE_NO_NUMBA", "0")
+    np.testing.assert_array_equal(carry_history(old, xi, new, n), ref)
+    np.testing.assert_array_equal(carry_history(old[::-1], xi[::-1], new, n), ref)

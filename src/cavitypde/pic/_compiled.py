@@ -612,3 +612,32 @@ def cell_pairs(x, cut, box=None, origin=(0.0, 0.0), compiled=True):
     kern = compiled_cell_pairs_kernel if (compiled and AVAILABLE) else cell_pairs_kernel
     out, P = kern(x, float(cut), x0, y0, ncx, ncy, hx, hy, bx, by, np.empty((8 * N, 2), np.intp))
     return out[:P].copy()
+
+
+# ----------------------------------------------------------------------------- history carry
+def carry_kernel(old_pairs, old_xi, new_pairs, new_xi):
+    """:func:`cavitypde.pic.dem.carry_history` by a merge of two lexicographically sorted pair lists:
+    new_xi[k] = old_xi of the same pair (left as is, zero from the caller, for a new pair).
+    Returns False (nothing written) if either list is not strictly sorted."""
+    for k in range(1, old_pairs.shape[0]):
+        a0, a1, b0, b1 = old_pairs[k - 1, 0], old_pairs[k - 1, 1], old_pairs[k, 0], old_pairs[k, 1]
+        if not (a0 < b0 or (a0 == b0 and a1 < b1)):
+            return False
+    for k in range(1, new_pairs.shape[0]):
+        a0, a1, b0, b1 = new_pairs[k - 1, 0], new_pairs[k - 1, 1], new_pairs[k, 0], new_pairs[k, 1]
+        if not (a0 < b0 or (a0 == b0 and a1 < b1)):
+            return False
+    q = 0
+    P = old_pairs.shape[0]
+    for k in range(new_pairs.shape[0]):
+        i = new_pairs[k, 0]
+        j = new_pairs[k, 1]
+        while q < P and (old_pairs[q, 0] < i or (old_pairs[q, 0] == i and old_pairs[q, 1] < j)):
+            q += 1
+        if q < P and old_pairs[q, 0] == i and old_pairs[q, 1] == j:
+            new_xi[k] = old_xi[q]
+    return True
+
+
+compiled_carry_kernel = _numba.njit(cache=True)(carry_kernel) if AVAILABLE else None
+

@@ -466,21 +466,9 @@ class CoupledStepper:
         if n and not self.fixed:
             P_step = self.gas.P_step
             E = self.gas.E_step if pp.two_way else None
+            x_old = p.x.copy() if K is None else None
             if K is None:
-                gradP = pressure_gradient(P_step, g)
-                Fp = -p.V[:, None] * interpolate(gradP, p.x, g, self._st) if pp.pressure_force else \
-                    np.zeros((n, 2))
-                FD = None
-                if E is not None:
-                    # the steady-jump source of the gas, given back to the solids of the face's cells
-                    # by their deposited volume (gas._solid_side): sum over the parcels = -sum(E V_cell)
-                    perE = np.where(a_s > 0, 1.0 / np.where(a_s > 0, a_s, 1.0), 0.0)
-                    FD = -p.V[:, None] * interpolate(E * perE, p.x, g, self._st)
-                    Fp = Fp + FD
-                x_old = p.x.copy()
-                P_old = interpolate(P_step, x_old, g, self._st)
-                force = Fp + J / dt
-                fmax = None
+                Fp, force, P_old, fmax = self._forces_numpy(P_step, E, J, dt)
             else:
                 Fp, force, P_old, fmax = self._forces_loops(K, P_step, E, J, dt)
             h = self.dem.dt_max()
@@ -542,6 +530,24 @@ class CoupledStepper:
         if self.edge_drag == "series":
             beta = edge_beta(beta, alpha, a_s, W[0], slip, pp.d_p, pp.mu_g, self.alpha_pack, self.gp.bc)
         return np.where(a_s > 0, beta / np.where(a_s > 0, a_s, 1.0), 0.0).ravel()
+
+    def _forces_numpy(self, P_step, E, J, dt):
+        """The pressure force -V grad P_step (and the steady-jump force) on the parcels, the DEM's
+        constant force (with the drag impulse J spread over dt) and P~ at the parcels (numpy):
+        (Fp, force, P_old, None)."""
+        pp, p, g = self.pp, self.p, self.grid
+        gradP = pressure_gradient(P_step, g)
+        Fp = -p.V[:, None] * interpolate(gradP, p.x, g, self._st) if pp.pressure_force else \
+            np.zeros((p.n, 2))
+        if E is not None:
+            # the steady-jump source of the gas, given back to the solids of the face's cells
+            # by their deposited volume (gas._solid_side): sum over the parcels = -sum(E V_cell)
+            a_s = self._a_s
+            perE = np.where(a_s > 0, 1.0 / np.where(a_s > 0, a_s, 1.0), 0.0)
+            FD = -p.V[:, None] * interpolate(E * perE, p.x, g, self._st)
+            Fp = Fp + FD
+        P_old = interpolate(P_step, p.x, g, self._st)
+        return Fp, Fp + J / dt, P_old, None
 
     def _post_numpy(self, Jp, vbar, v_step, Fp, P_step, P_old, x_old, u_mean, dt):
         """The energy work after the DEM sub-cycle (numpy); returns the drag heat [J] of the step."""

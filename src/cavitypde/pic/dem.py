@@ -456,6 +456,12 @@ def carry_history(old_pairs, old_xi, new_pairs, n):
     new_xi = np.zeros(len(new_pairs))
     if len(old_pairs) == 0 or len(new_pairs) == 0 or old_xi is None:
         return new_xi
+    from cavitypde.pic import _compiled
+
+    if _compiled.use_compiled() and _compiled.compiled_carry_kernel(
+            np.ascontiguousarray(old_pairs, np.intp), np.ascontiguousarray(old_xi, float),
+            np.ascontiguousarray(new_pairs, np.intp), new_xi):
+        return new_xi                 # sorted lists (as NeighbourList builds them): one merge
     ko = old_pairs[:, 0].astype(np.int64) * n + old_pairs[:, 1]
     kn_ = new_pairs[:, 0].astype(np.int64) * n + new_pairs[:, 1]
     order = np.argsort(ko)
