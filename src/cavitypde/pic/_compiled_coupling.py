@@ -261,20 +261,28 @@ def grad_kernel(P, nx, ny, dx, dy, per_x, per_y, out):
             out[1, c] = (P[i * ny + jp] - P[i * ny + jm]) / (2.0 * dy) if ny > 1 else 0.0
 
 
-def forces_kernel(idx, wt, V, M, P, gP, Ex, Ey, a_s, J, dt, pressure_force, has_E, eE, Fp, force, P_old):
-    """Per parcel, at its stencil (idx, wt): the pressure force Fp = -V grad P~ (0 unless
-    ``pressure_force``) plus, when ``has_E``, the steady-jump force -V (E/alpha_s)~ (E = (Ex, Ey)
-    the gas's jump source, per solid fraction, 0 where no solids), the constant DEM force
-    force = Fp + J/dt and the interpolated P_old = P~ (~ the kernel interpolant).  ``eE`` (2, nc)
-    scratch for E/alpha_s.  Returns max |force component| [N]."""
-    fmax = 0.0
-    S = idx.shape[1]
-    if has_E:
-        for c in range(a_s.shape[0]):
+def forces_kernel(idx, wt, V, P, nx, ny, dx, dy, per_x, per_y, Ex, Ey, a_s, J, dt, pressure_force,
+                  has_E, gP, cells, Fp, force, P_old):
+    """Per parcel, at its stencil (idx, wt): the pressure force Fp = -V (grad P)~ (0 unless
+    ``pressure_force``; grad P by :func:`grad_kernel` into ``gP`` (2, nc)) plus, when ``has_E``,
+    the steady-jump force -V (E/alpha_s)~ (E = (Ex, Ey) the gas's jump source, per solid fraction,
+    0 where no solids), the constant DEM force force = Fp + J/dt and the interpolated P_old = P~
+    (~ the kernel interpolant).  ``cells`` (nc, 8) scratch (the cell values a parcel reads, side by
+    side in memory).  Returns max |force component| [N]."""
+    grad_kernel(P, nx, ny, dx, dy, per_x, per_y, gP)
+    for c in range(P.shape[0]):
+        cells[c, 0] = P[c]
+        cells[c, 1] = gP[0, c]
+        cells[c, 2] = gP[1, c]
+        cells[c, 3] = 0.0
+        cells[c, 4] = 0.0
+        if has_E:
             q = a_s[c]
             r = 1.0 / q if q > 0 else 0.0
-            eE[0, c] = Ex[c] * r
-            eE[1, c] = Ey[c] * r
+            cells[c, 3] = Ex[c] * r
+            cells[c, 4] = Ey[c] * r
+    fmax = 0.0
+    S = idx.shape[1]
     for p in range(idx.shape[0]):
         gx = 0.0
         gy = 0.0
@@ -284,12 +292,11 @@ def forces_kernel(idx, wt, V, M, P, gP, Ex, Ey, a_s, J, dt, pressure_force, has_
         for s in range(S):
             c = idx[p, s]
             w = wt[p, s]
-            gx += gP[0, c] * w
-            gy += gP[1, c] * w
-            po += P[c] * w
-            if has_E:
-                ex += eE[0, c] * w
-                ey += eE[1, c] * w
+            po += cells[c, 0] * w
+            gx += cells[c, 1] * w
+            gy += cells[c, 2] * w
+            ex += cells[c, 3] * w
+            ey += cells[c, 4] * w
         if pressure_force:
             fx = -V[p] * gx
             fy = -V[p] * gy
@@ -418,13 +425,15 @@ def post_kernel(x, x0, y0, dx, dy, nx, ny, px, py, V, M, v, P, idx, wt, Jp, v_st
 
 _KERNELS = ("cell_drag_kernel", "deposit_vm_kernel", "exchange_step_kernel", "grad_kernel",
             "forces_kernel", "post_kernel")
+_PLAIN = {k: globals()[k] for k in _KERNELS}
 if AVAILABLE:
     _beta = _numba.njit(cache=True)(_beta)
     _axis3 = _numba.njit(cache=True)(_axis3)
-    _COMPILED = {k: _numba.njit(cache=True)(globals()[k]) for k in _KERNELS}
+    grad_kernel = _numba.njit(cache=True)(grad_kernel)          # also called by forces_kernel
+    _COMPILED = {k: globals()[k] if k == "grad_kernel" else _numba.njit(cache=True)(globals()[k])
+                 for k in _KERNELS}
 else:  # pragma: no cover
     _COMPILED = {}
-_PLAIN = {k: globals()[k] for k in _KERNELS}
 
 
 def step_kernels(compiled=True):

@@ -618,21 +618,18 @@ class CoupledStepper:
         return Jp, J, vbar, Fs, Ws
 
     def _forces_loops(self, K, P_step, E, J, dt):
-        """The pressure (and steady-jump) force, the DEM's constant force and P~ at the parcels by
-        the loop kernels: (Fp, force, P_old, max |force component|)."""
+        """:meth:`_forces_numpy` by the loop kernel: (Fp, force, P_old, max |force component|)."""
         pp, p, g = self.pp, self.p, self.grid
         nx, ny, px, py = self._flags()
         nc, n = nx * ny, p.n
         c = np.ascontiguousarray
         Pf = c(P_step, float).reshape(nc)
-        gP = np.empty((2, nc))
-        K["grad_kernel"](Pf, nx, ny, float(g.dx), float(g.dy), px, py, gP)
-        Ef = c(E, float).reshape(2, nc) if E is not None else gP
+        Ef = c(E, float).reshape(2, nc) if E is not None else np.zeros((2, 1))
         Fp, force, P_old = np.empty((n, 2)), np.empty((n, 2)), np.empty(n)
         idx, wt = self._st
-        fmax = K["forces_kernel"](idx, wt, p.V, p.M, Pf, gP, Ef[0], Ef[1], c(self._a_s).reshape(nc), J,
-                                  float(dt), bool(pp.pressure_force), E is not None, np.empty((2, nc)), Fp,
-                                  force, P_old)
+        fmax = K["forces_kernel"](idx, wt, p.V, Pf, nx, ny, float(g.dx), float(g.dy), px, py, Ef[0], Ef[1],
+                                  c(self._a_s).reshape(nc), J, float(dt), bool(pp.pressure_force),
+                                  E is not None, np.empty((2, nc)), np.empty((nc, 8)), Fp, force, P_old)
         return Fp, force, P_old, float(fmax)
 
     def _post_loops(self, K, Jp, vbar, v_step, Fp, P_step, P_old, u_mean, dt):
