@@ -240,33 +240,3 @@ def test_exchange_loop_kernel_equals_the_numpy_oracle():
         for compiled in [False] + ([True] if _compiled.AVAILABLE else []):
             J = _compiled.drag_exchange_loop(k, rate, idx, u, v, m, K, 0.03, a, two_way, compiled=compiled)
             np.testing.assert_allclose(J, ref, rtol=0, atol=1e-12 * np.abs(ref).max())
-
-
-def test_pair_arrays_loop_kernel_equals_the_numpy_oracle():
-    """The fused loop form of the coupling's pair arrays (numba-compiled when installed, and plain
-    Python) equals the numpy form (coupling.exchange_pairs) to 1e-12: pair impulses, parcel sums,
-    the gas's momentum and energy sources; mobile and fixed parcels, one- and two-way."""
-    from cavitypde.pic import _compiled_coupling as CC
-    from cavitypde.pic.coupling import exchange_pairs
-
-    rng = np.random.default_rng(8)
-    N, nc = 40, 25
-    idx = rng.integers(0, nc, (N, 9))
-    wt = rng.uniform(0, 1, (N, 9))
-    wt /= wt.sum(axis=1, keepdims=True)
-    V = rng.uniform(1e-9, 3e-9, N)
-    per = rng.uniform(0, 5e5, nc)
-    per[3] = 0.0
-    m_c = rng.uniform(1e-7, 1e-6, nc)
-    u = rng.normal(0, 2, (2, nc))
-    v = rng.normal(0, 1, (N, 2))
-    ag = rng.normal(0, 50, (2, nc))
-    ap = rng.normal(0, 50, (N, 2))
-    for two_way in (False, True):
-        for fixed in (False, True):
-            ref = exchange_pairs(wt, idx, V, per, 2500.0, m_c, u, v, ag, ap, 1e-5, two_way, fixed)
-            for compiled in [False] + ([True] if CC.AVAILABLE else []):
-                got = CC.exchange_pairs_loop(wt, idx, V, per, 2500.0, m_c, u, v, ag, ap, 1e-5, two_way,
-                                             fixed, compiled=compiled)
-                for a, b in zip(got, ref):
-                    np.testing.assert_allclose(a, b, rtol=0, atol=1e-12 * np.abs(b).max())

@@ -430,7 +430,7 @@ class CoupledStepper:
         if self.pp.two_way:
             self.gas.set_coupling(alpha_g=alpha, u_p=up)
         W = self.gas.primitive(self.U)
-        n, nc = p.n, gp.nx * gp.ny
+        n = p.n
         Vc = g.cell_volume
         f_d = q_d = None
         J = np.zeros((n, 2))

@@ -458,7 +458,8 @@ def carry_history(old_pairs, old_xi, new_pairs, n):
         return new_xi
     from cavitypde.pic import _compiled
 
-    if _compiled.use_compiled() and _compiled.compiled_carry_kernel(
+    kern = getattr(_compiled, "compiled_carry_kernel", None)
+    if _compiled.use_compiled() and kern is not None and kern(
             np.ascontiguousarray(old_pairs, np.intp), np.ascontiguousarray(old_xi, float),
             np.ascontiguousarray(new_pairs, np.intp), new_xi):
         return new_xi                 # sorted lists (as NeighbourList builds them): one merge
