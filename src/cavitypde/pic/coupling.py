@@ -459,7 +459,7 @@ class CoupledStepper:
         if f_d is not None:
             dm = dm - f_d
         self.a_gas = (dm / Un[0]).reshape(2, -1)
-        u_mean = 0.5 * (W[1:3] + self.gas.primitive(Un)[1:3]).reshape(2, -1)
+        u_mean = 0.5 * (W[1:3] + Un[1:3] / Un[0]).reshape(2, -1)     # the velocities of primitive(Un)
         self.U = Un
         v_step = p.v.copy()                          # mean parcel velocity over the step
         heat = None

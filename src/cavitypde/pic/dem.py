@@ -732,7 +732,7 @@ class DEM:
         nw = len(self.walls)
         F1, D1, Jev, Ev = (np.zeros((n, 2)) for _ in range(4))
         T1, TD1 = np.zeros(n), np.zeros(n)
-        xi_out = np.zeros(len(pairs))
+        xi_out = np.empty(len(pairs))                 # the kernel writes every pair's spring
         xiw_out = np.zeros((n, nw))
         xi_in = self.xi if len(self.xi) == len(pairs) else np.zeros(len(pairs))
         plastic, work = C.compiled_correct_kernel(
