@@ -402,8 +402,19 @@ def main(argv=None):
                         f"ratio |\n|---:|---:|---:|---:|\n{rows}\n")
         path = Path(__file__).with_name("RESULTS.md")
         text = path.read_text() if path.exists() else ""
-        sec = "\n".join(body)
         pat = re.compile(r"^## pic parcels\n.*?(?=^## |\Z)", re.S | re.M)
+        old = pat.search(text)
+        if not ref and old:
+            # no reference run now: keep the last recorded one, marked as such
+            m = re.search(r"^(?:\(From an earlier run[^\n]*\n)?Reference DEM side by side.*?\|\n(?=\n|\Z)",
+                          old.group(0), re.S | re.M)
+            if m:
+                prev = m.group(0)
+                if not prev.startswith("(From an earlier run"):
+                    prev = ("(From an earlier run, not re-run with the tables above; its machine "
+                            "load is the one of that run.)\n" + prev)
+                body.append(prev)
+        sec = "\n".join(body)
         text = pat.sub(lambda m: sec + "\n", text) if pat.search(text) else text.rstrip() + "\n\n" + sec
         path.write_text(text)
 
