@@ -255,7 +255,12 @@ def forces_kernel(idx, wt, V, P, nx, ny, dx, dy, per_x, per_y, Ex, Ey, a_s, J, d
         b = fy + J[p, 1] / dt
         force[p, 0] = a
         force[p, 1] = b
-        fmax = max(fmax, abs(a), abs(b))
+        a = abs(a)
+        b = abs(b)
+        if a > fmax:              # (explicit: the builtin max costs more than the rest here)
+            fmax = a
+        if b > fmax:
+            fmax = b
     return fmax
 
 
