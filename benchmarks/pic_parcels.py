@@ -411,8 +411,10 @@ def main(argv=None):
             if m:
                 prev = m.group(0)
                 if not prev.startswith("(From an earlier run"):
-                    prev = ("(From an earlier run, not re-run with the tables above; its machine "
-                            "load is the one of that run.)\n" + prev)
+                    w = re.search(r"load average ([0-9.]+) before, ([0-9.]+) after the run\), "
+                                  r"([0-9-]+)", old.group(0))
+                    when = f" of {w.group(3)} at a load of {w.group(1)}-{w.group(2)}" if w else ""
+                    prev = (f"(From an earlier run{when}, not re-run with the tables above.)\n" + prev)
                 body.append(prev)
         sec = "\n".join(body)
         text = pat.sub(lambda m: sec + "\n", text) if pat.search(text) else text.rstrip() + "\n\n" + sec
