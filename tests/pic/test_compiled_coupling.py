@@ -26,7 +26,7 @@ TOL = 1e-12
 H = 4e-3                                    # gas cell [m]
 
 
-def _problem(bc):
+def _problem(bc, two_way=True):
     """A packed block of overlapping parcels against the x-low side (contacts, walls), its edge
     smeared over the grid (steady jumps, series edge drag), in gas with a pressure gradient and a
     flow towards the x-high side, and two fast parcels about to leave through it (removal when it
@@ -48,14 +48,14 @@ def _problem(bc):
     W[1] = 0.4
     W[2] = 0.1
     W[3] = 1e5 + 2e3 * (1.0 - xc / (nx * H))[:, None]
-    pp = ParcelParams(d_p=1e-3, depth=0.01, gravity=(0.0, -9.81))
+    pp = ParcelParams(d_p=1e-3, depth=0.01, gravity=(0.0, -9.81), two_way=two_way)
     dp = DEMParams.for_parcels(float(p.M.min()), float(p.r.min()), 0.5, skin=2e-4)
     return gp, pp, dp, p, W
 
 
-def _run(monkeypatch, bc, numpy_dem, loops, steps=4):
+def _run(monkeypatch, bc, numpy_dem, loops, steps=4, two_way=True):
     monkeypatch.setenv("CAVITYPDE_NO_NUMBA", "1" if numpy_dem else "0")
-    gp, pp, dp, p, W = _problem(bc)
+    gp, pp, dp, p, W = _problem(bc, two_way)
     st = CoupledStepper(gp, pp, dp, p, W)
     st.loop_kernels = loops
     assert (st._kernels() is not None) == (bool(loops) or (loops is None and _compiled.use_compiled()))
@@ -180,6 +180,20 @@ def test_exchange_step_kernel_equals_exchange_pairs(fixed, two_way):
                                   np.empty((nc, 8)), np.empty((nc, 4)), Jp, J, vbar, Fs, Ws)
         for a, b in ((Jp, Jp0), (J, J0), (vbar, vbar0), (Fs, Fs0), (Ws, Ws0)):
             np.testing.assert_allclose(a, b, rtol=0, atol=TOL * np.abs(b).max())
+
+
+def test_fused_one_way_step_equals_the_numpy_step(monkeypatch):
+    """The same with ``two_way = False`` (the gas a reservoir: no sources, no energy corrections, no
+    steady-jump force; the drag and pressure forces act on the parcels only)."""
+    bc = ("wall", "open", "wall", "open")
+    ref, n0 = _run(monkeypatch, bc, numpy_dem=True, loops=False, two_way=False)
+    assert ref.p.n_removed >= 1 and np.count_nonzero(ref.dem.xi) > 10
+    assert np.abs(ref.F_pressure).max() > 0
+    got, _ = _run(monkeypatch, bc, numpy_dem=True, loops=True, two_way=False)
+    _assert_same(got, ref)
+    if CC.AVAILABLE:
+        got, _ = _run(monkeypatch, bc, numpy_dem=False, loops=None, two_way=False)
+        _assert_same(got, ref)
 
 
 def test_use_compiled_selects_the_loop_kernels(monkeypatch):

@@ -375,7 +375,8 @@ class CoupledStepper:
         the numpy formulation, by :attr:`loop_kernels`."""
         from cavitypde.pic import _compiled
 
-        use = _compiled.use_compiled() if self.loop_kernels is None else bool(self.loop_kernels)
+        lk = getattr(self, "loop_kernels", None)          # (absent in steppers pickled before it)
+        use = _compiled.use_compiled() if lk is None else bool(lk)
         if not use:
             return None
         from cavitypde.pic._compiled_coupling import step_kernels

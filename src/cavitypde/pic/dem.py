@@ -520,7 +520,7 @@ class DEM:
         if self.p.n == 0:
             return math.inf
         M = self.p.M
-        c = self._dt_cache
+        c = getattr(self, "_dt_cache", None)              # (absent in DEMs pickled before it)
         if c is None or c[0] is not M or c[1] is not self.params:   # masses never change in place
             c = self._dt_cache = (M, self.params, self.params.dt(0.5 * float(np.min(M))))
         return c[2]
