@@ -462,7 +462,7 @@ class CoupledStepper:
         self.a_gas = (dm / Un[0]).reshape(2, -1)
         u_mean = 0.5 * (W[1:3] + Un[1:3] / Un[0]).reshape(2, -1)     # the velocities of primitive(Un)
         self.U = Un
-        v_step = p.v.copy()                          # mean parcel velocity over the step
+        v_step = p.v                                 # mean parcel velocity over the step
         heat = None
         if n and not self.fixed:
             P_step = self.gas.P_step
