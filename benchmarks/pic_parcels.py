@@ -287,13 +287,15 @@ def machine():
 def table(results):
     lines = ["| N parcels | cells | parcel-steps/s | median step | CPU time | particle step [ms] | "
              + " | ".join(f"{k}{' (not counted)' if k == 'gas step' else ''}" for k in PARTS)
-             + " | Verlet rebuilds / steps |", "|---:|---:|---:|---:|---:|---:|" + "---:|" * len(PARTS) + "---:|"]
+             + " | Verlet rebuilds / steps |",
+             "|---:|---:|---:|---:|---:|---:|" + "---:|" * len(PARTS) + "---:|"]
     for r in results:
         P = r["median_parts"]
         tot = sum(P.values())
         sh = " | ".join(f"{1e3 * P[k]:.2f} ({100 * P[k] / tot:.0f} %)" for k in PARTS)
         lines.append(f"| {r['n']:,} | {r['cells']:,} | {r['rate']:.3g} | {r['rate_median']:.3g} | "
-                     f"{r['rate_cpu']:.3g} | {r['median_ms']:.2f} | {sh} | {r['rebuilds']} / {r['substeps']} |")
+                     f"{r['rate_cpu']:.3g} | {r['median_ms']:.2f} | {sh} | "
+                     f"{r['rebuilds']} / {r['substeps']} |")
     return "\n".join(lines)
 
 

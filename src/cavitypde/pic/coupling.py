@@ -613,8 +613,9 @@ class CoupledStepper:
         ag = c(self.a_gas)
         K["exchange_step_kernel"](idx, wt, p.V, p.M, per, c(self._vol).reshape(nc), float(pp.rho_p),
                                   c(m_c), c(W[1]).reshape(nc), c(W[2]).reshape(nc), p.v, ag[0], ag[1],
-                                  c(self.F_contact, float), c(self.F_pressure, float), float(g[0]), float(g[1]), float(dt),
-                                  bool(pp.two_way), bool(self.fixed), np.empty((nc, 8)), np.empty((nc, 4)),
+                                  c(self.F_contact, float), c(self.F_pressure, float), float(g[0]),
+                                  float(g[1]), float(dt), bool(pp.two_way), bool(self.fixed),
+                                  np.empty((nc, 8)), np.empty((nc, 4)),
                                   Jp, J, vbar, Fs, Ws)
         return Jp, J, vbar, Fs, Ws
 
