@@ -177,7 +177,7 @@ def test_exchange_step_kernel_equals_exchange_pairs(fixed, two_way):
         Fs, Ws = np.zeros((2, nc)), np.zeros(nc)
         K["exchange_step_kernel"](idx, wt, V, M, per, vol, rho_p, m_c, u[0].copy(), u[1].copy(), v,
                                   ag[0].copy(), ag[1].copy(), Fc, Fpr, grav[0], grav[1], 1e-5, two_way, fixed,
-                                  np.empty((nc, 8)), np.empty((nc, 4)), Jp, J, vbar, Fs, Ws)
+                                  np.empty((nc, 8)), np.empty((_compiled.NCHUNK, nc, 4)), Jp, J, vbar, Fs, Ws)
         for a, b in ((Jp, Jp0), (J, J0), (vbar, vbar0), (Fs, Fs0), (Ws, Ws0)):
             np.testing.assert_allclose(a, b, rtol=0, atol=TOL * np.abs(b).max())
 

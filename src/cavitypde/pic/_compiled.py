@@ -25,6 +25,8 @@ import os
 
 import numpy as np
 
+from cavitypde.errors import CavityInputError
+
 try:  # optional dependency
     import numba as _numba
 except ImportError:  # pragma: no cover - exercised by the fallback test through AVAILABLE
@@ -138,6 +140,41 @@ def exchange_kernel(k, rate_p, idx, ux, uy, v, m_cells, K_cells, dt, arx, ary, t
 
 
 AVAILABLE = _numba is not None
+#: ``numba.prange`` (parallel loop of the ``parallel=True`` kernels; every iteration writes its own
+#: output elements, so the results do not depend on the thread count), ``range`` without numba
+prange = _numba.prange if AVAILABLE else range
+#: the fixed number of parcel chunks whose private grid sums are added in chunk order (the
+#: deposits of :mod:`cavitypde.pic._compiled_coupling`): a constant, not the thread count
+NCHUNK = 4
+
+
+def particle_threads() -> int:
+    """Threads of the parallel particle kernels: ``CAVITYPDE_THREADS`` (a positive integer), default
+    2 on a machine with at least 2 cores, else 1; at most numba's ``NUMBA_NUM_THREADS``."""
+    env = os.environ.get("CAVITYPDE_THREADS", "").strip()
+    if env:
+        if not env.isdigit() or int(env) < 1:
+            raise CavityInputError(f"CAVITYPDE_THREADS is {env!r}: accepted a positive integer")
+        n = int(env)
+    else:
+        n = 2 if (os.cpu_count() or 1) >= 2 else 1
+    if _numba is not None:
+        n = min(n, int(_numba.config.NUMBA_NUM_THREADS))
+    return n
+
+
+def apply_threads(n=None) -> int:
+    """Set the thread count of the parallel kernels (``n`` or :func:`particle_threads`) for the
+    calling thread; returns it (1 without numba)."""
+    if _numba is None:
+        return 1
+    n = particle_threads() if n is None else min(int(n), int(_numba.config.NUMBA_NUM_THREADS))
+    if n < 1:
+        raise CavityInputError(f"threads is {n!r}: accepted a positive integer")
+    if _numba.get_num_threads() != n:
+        _numba.set_num_threads(n)
+    return n
+
 if AVAILABLE:
     _spring = _numba.njit(cache=True)(_spring)
     _relax = _numba.njit(cache=True)(_relax)
@@ -221,10 +258,11 @@ def predict_kernel(x, v, w, F, T, ext, gx, gy, M, I, dt, box_x, box_y, ox, oy, x
     """First half of the velocity-Verlet sub-step, in place: accelerations a0 (N, 2), al0 (N,) from
     the stored contact force F, T and the constant ``ext`` (N, 2) [N] and (gx, gy) [m/s^2];
     displacements dx, dth; x += dx (wrapped on periodic axes); predicted velocities; x_old = x - dx.
-    Returns the largest squared displacement [m^2] since ``x_ref`` (minimum image), -1 without one."""
+    Returns the largest squared displacement [m^2] since ``x_ref`` (minimum image), -1 without one.
+    Parallel over the parcels (each writes only its own rows)."""
     h2 = 0.5 * dt * dt
-    dmax = 0.0
-    for p in range(x.shape[0]):
+    d2a = np.zeros(x.shape[0])
+    for p in prange(x.shape[0]):
         ax = (F[p, 0] + ext[p, 0]) / M[p] + gx
         ay = (F[p, 1] + ext[p, 1]) / M[p] + gy
         al = T[p] / I[p]
@@ -256,10 +294,14 @@ def predict_kernel(x, v, w, F, T, ext, gx, gy, M, I, dt, box_x, box_y, ox, oy, x
                 ex -= box_x * np.round(ex / box_x)
             if box_y > 0.0:
                 ey -= box_y * np.round(ey / box_y)
-            d2 = ex * ex + ey * ey
-            if d2 > dmax:
-                dmax = d2
-    return dmax if has_ref else -1.0
+            d2a[p] = ex * ex + ey * ey
+    if not has_ref:
+        return -1.0
+    dmax = 0.0
+    for p in range(x.shape[0]):
+        if d2a[p] > dmax:
+            dmax = d2a[p]
+    return dmax
 
 
 def _event(del0, del1, vn0, vn1, eta, kn, h):
@@ -276,20 +318,52 @@ def _event(del0, del1, vn0, vn1, eta, kn, h):
             s * h * 0.5 * both + 0.5 * h * eta * vn0)
 
 
+def pair_csr_kernel(pairs, n, ptr, lst, side):
+    """Per parcel the contacts it takes part in, in ascending pair order (a CSR: entries
+    ptr[p]..ptr[p+1] of ``lst`` (2P,) the pair rows, ``side`` +1 where the parcel is the pair's j,
+    -1 where it is i), for the gather of :func:`correct_kernel`: ascending k is the order in which
+    the serial scatter of the pair forces adds them up."""
+    for p in range(n + 1):
+        ptr[p] = 0
+    for k in range(pairs.shape[0]):
+        ptr[pairs[k, 0] + 1] += 1
+        ptr[pairs[k, 1] + 1] += 1
+    for p in range(n):
+        ptr[p + 1] += ptr[p]
+    fill = ptr[:n].copy()
+    for k in range(pairs.shape[0]):
+        i = pairs[k, 0]
+        j = pairs[k, 1]
+        lst[fill[i]] = k
+        side[fill[i]] = -1.0
+        fill[i] += 1
+        lst[fill[j]] = k
+        side[fill[j]] = 1.0
+        fill[j] += 1
+
+
 def correct_kernel(x, v, w, r, M, I, pairs, eta, eta_t, xi, kn, kt, mu, box_x, box_y,
                    wall_axis, wall_pos, wall_sign, eta_w, eta_tw, xi_wall,
                    dx, dth, v_pred, w_pred, x_old, a0, al0, ext, gx, gy, dt, D0, TD0,
+                   ptr, lst, side, pbuf, pl, plw, wk,
                    F1, T1, D1, TD1, xi_out, xi_wall_out, Jev, Ev):
     """Second half of the sub-step, in place: contact forces F1, T1 at the new positions x with the
     predicted velocities (parcel-parcel ``pairs`` and plane walls), their dissipative parts D1, TD1
     and the new springs xi_out, xi_wall_out; v, w advanced by the trapezoid of the forces plus the
-    opening/closing corrections (accumulated in Jev, dashpot part Ev).  Returns (spring energy
-    removed by sliding and opening [J], work of the dissipative forces in the step [J])."""
+    opening/closing corrections (Jev, dashpot part Ev).  Two parallel passes, each output element
+    written by one iteration: over the pairs (their forces into ``pbuf`` (P, 10), the removed spring
+    energy into ``pl`` (P,)), then over the parcels (the gather of their pairs in the ascending
+    order of the CSR ``ptr, lst, side`` of :func:`pair_csr_kernel`, the walls, the Verlet update;
+    ``plw``, ``wk`` (N,) scratch); the energy sums in a fixed serial order: the results do not
+    depend on the thread count.  Returns (spring energy removed by sliding and opening [J], work of
+    the dissipative forces in the step [J])."""
     N = x.shape[0]
-    plastic = 0.0
-    for k in range(pairs.shape[0]):
+    for k in prange(pairs.shape[0]):
         i = pairs[k, 0]
         j = pairs[k, 1]
+        for q in range(10):
+            pbuf[k, q] = 0.0
+        pl[k] = 0.0
         ddx = x[j, 0] - x[i, 0]
         ddy = x[j, 1] - x[i, 1]
         if box_x > 0.0:
@@ -321,14 +395,10 @@ def correct_kernel(x, v, w, r, M, I, pairs, eta, eta_t, xi, kn, kt, mu, box_x, b
             vn0 = (v[j, 0] - v[i, 0]) * nx + (v[j, 1] - v[i, 1]) * ny
             vn1 = (v_pred[j, 0] - v_pred[i, 0]) * nx + (v_pred[j, 1] - v_pred[i, 1]) * ny
             dJ, dD = _event(del0, delta, vn0, vn1, eta[k], kn, dt)
-            Jev[j, 0] += dJ * nx
-            Jev[j, 1] += dJ * ny
-            Jev[i, 0] -= dJ * nx
-            Jev[i, 1] -= dJ * ny
-            Ev[j, 0] += dD * nx
-            Ev[j, 1] += dD * ny
-            Ev[i, 0] -= dD * nx
-            Ev[i, 1] -= dD * ny
+            pbuf[k, 6] = dJ * nx
+            pbuf[k, 7] = dJ * ny
+            pbuf[k, 8] = dD * nx
+            pbuf[k, 9] = dD * ny
         tx = -ny
         ty = nx
         dvx = v_pred[j, 0] - v_pred[i, 0]
@@ -337,39 +407,66 @@ def correct_kernel(x, v, w, r, M, I, pairs, eta, eta_t, xi, kn, kt, mu, box_x, b
         dxi = (dx[j, 0] - dx[i, 0]) * tx + (dx[j, 1] - dx[i, 1]) * ty - (dth[i] * r[i] + dth[j] * r[j])
         if not delta > 0.0:
             xi_out[k] = 0.0
-            plastic += kt * 0.5 * xi[k] * (xi[k] + dxi)
+            pl[k] = kt * 0.5 * xi[k] * (xi[k] + dxi)
             continue
         vn = dvx * nx + dvy * ny
         Fn, Ft, xin, Fd, Ftd, dpl = _spring(delta, vn, vt, xi[k], dxi, kn, eta[k], kt, eta_t[k], mu)
         xi_out[k] = xin
-        fx = Fn * nx + Ft * tx
-        fy = Fn * ny + Ft * ty
-        F1[j, 0] += fx
-        F1[j, 1] += fy
-        F1[i, 0] -= fx
-        F1[i, 1] -= fy
-        T1[i] -= r[i] * Ft
-        T1[j] -= r[j] * Ft
-        gx_ = Fd * nx + Ftd * tx
-        gy_ = Fd * ny + Ftd * ty
-        D1[j, 0] += gx_
-        D1[j, 1] += gy_
-        D1[i, 0] -= gx_
-        D1[i, 1] -= gy_
-        TD1[i] -= r[i] * Ftd
-        TD1[j] -= r[j] * Ftd
-        plastic += dpl
-    for q in range(wall_axis.shape[0]):
-        ax_ = wall_axis[q]
-        pos = wall_pos[q]
-        sg = wall_sign[q]
-        nx = sg if ax_ == 0 else 0.0
-        ny = sg if ax_ == 1 else 0.0
-        tx = -ny
-        ty = nx
-        for p in range(N):
-            delta = r[p] - sg * (x[p, ax_] - pos)
-            del0 = r[p] - sg * (x_old[p, ax_] - pos)
+        pbuf[k, 0] = Fn * nx + Ft * tx
+        pbuf[k, 1] = Fn * ny + Ft * ty
+        pbuf[k, 2] = Ft
+        pbuf[k, 3] = Fd * nx + Ftd * tx
+        pbuf[k, 4] = Fd * ny + Ftd * ty
+        pbuf[k, 5] = Ftd
+        pl[k] = dpl
+    nw = wall_axis.shape[0]
+    hh = 0.5 * dt
+    for p in prange(N):
+        f0 = 0.0
+        f1 = 0.0
+        t_ = 0.0
+        d0 = 0.0
+        d1 = 0.0
+        td = 0.0
+        j0 = 0.0
+        j1 = 0.0
+        e0 = 0.0
+        e1 = 0.0
+        rp = r[p]
+        for e in range(ptr[p], ptr[p + 1]):
+            k = lst[e]
+            if side[e] > 0.0:
+                f0 += pbuf[k, 0]
+                f1 += pbuf[k, 1]
+                d0 += pbuf[k, 3]
+                d1 += pbuf[k, 4]
+                j0 += pbuf[k, 6]
+                j1 += pbuf[k, 7]
+                e0 += pbuf[k, 8]
+                e1 += pbuf[k, 9]
+            else:
+                f0 -= pbuf[k, 0]
+                f1 -= pbuf[k, 1]
+                d0 -= pbuf[k, 3]
+                d1 -= pbuf[k, 4]
+                j0 -= pbuf[k, 6]
+                j1 -= pbuf[k, 7]
+                e0 -= pbuf[k, 8]
+                e1 -= pbuf[k, 9]
+            t_ -= rp * pbuf[k, 2]
+            td -= rp * pbuf[k, 5]
+        pw = 0.0
+        for q in range(nw):
+            ax_ = wall_axis[q]
+            pos = wall_pos[q]
+            sg = wall_sign[q]
+            nx = sg if ax_ == 0 else 0.0
+            ny = sg if ax_ == 1 else 0.0
+            tx = -ny
+            ty = nx
+            xi_wall_out[p, q] = 0.0
+            delta = rp - sg * (x[p, ax_] - pos)
+            del0 = rp - sg * (x_old[p, ax_] - pos)
             x0 = xi_wall[p, q]
             if not delta > 0.0 and x0 == 0.0 and not del0 > 0.0:
                 continue
@@ -377,52 +474,68 @@ def correct_kernel(x, v, w, r, M, I, pairs, eta, eta_t, xi, kn, kt, mu, box_x, b
                 vn0 = v[p, 0] * nx + v[p, 1] * ny
                 vn1 = v_pred[p, 0] * nx + v_pred[p, 1] * ny
                 dJ, dD = _event(del0, delta, vn0, vn1, eta_w[p], kn, dt)
-                Jev[p, 0] += dJ * nx
-                Jev[p, 1] += dJ * ny
-                Ev[p, 0] += dD * nx
-                Ev[p, 1] += dD * ny
-            dxi = dx[p, 0] * tx + dx[p, 1] * ty - dth[p] * r[p]
+                j0 += dJ * nx
+                j1 += dJ * ny
+                e0 += dD * nx
+                e1 += dD * ny
+            dxi = dx[p, 0] * tx + dx[p, 1] * ty - dth[p] * rp
             if not delta > 0.0:
-                plastic += kt * 0.5 * x0 * (x0 + dxi)
+                pw += kt * 0.5 * x0 * (x0 + dxi)
                 continue
             vn = v_pred[p, 0] * nx + v_pred[p, 1] * ny
-            vt = v_pred[p, 0] * tx + v_pred[p, 1] * ty - w_pred[p] * r[p]
+            vt = v_pred[p, 0] * tx + v_pred[p, 1] * ty - w_pred[p] * rp
             Fn, Ft, xin, Fd, Ftd, dpl = _spring(delta, vn, vt, x0, dxi, kn, eta_w[p], kt, eta_tw[p], mu)
             xi_wall_out[p, q] = xin
-            F1[p, 0] += Fn * nx + Ft * tx
-            F1[p, 1] += Fn * ny + Ft * ty
-            T1[p] -= r[p] * Ft
-            D1[p, 0] += Fd * nx + Ftd * tx
-            D1[p, 1] += Fd * ny + Ftd * ty
-            TD1[p] -= r[p] * Ftd
-            plastic += dpl
-    hh = 0.5 * dt
-    work = 0.0
-    for p in range(N):
-        a1x = (F1[p, 0] + ext[p, 0]) / M[p] + gx
-        a1y = (F1[p, 1] + ext[p, 1]) / M[p] + gy
+            f0 += Fn * nx + Ft * tx
+            f1 += Fn * ny + Ft * ty
+            t_ -= rp * Ft
+            d0 += Fd * nx + Ftd * tx
+            d1 += Fd * ny + Ftd * ty
+            td -= rp * Ftd
+            pw += dpl
+        plw[p] = pw
+        F1[p, 0] = f0
+        F1[p, 1] = f1
+        T1[p] = t_
+        D1[p, 0] = d0
+        D1[p, 1] = d1
+        TD1[p] = td
+        Jev[p, 0] = j0
+        Jev[p, 1] = j1
+        Ev[p, 0] = e0
+        Ev[p, 1] = e1
+        a1x = (f0 + ext[p, 0]) / M[p] + gx
+        a1y = (f1 + ext[p, 1]) / M[p] + gy
         v0x = v[p, 0]
         v0y = v[p, 1]
         w0 = w[p]
-        v1x = v0x + hh * (a0[p, 0] + a1x) + Jev[p, 0] / M[p]
-        v1y = v0y + hh * (a0[p, 1] + a1y) + Jev[p, 1] / M[p]
-        w1 = w0 + hh * (al0[p] + T1[p] / I[p])
+        v1x = v0x + hh * (a0[p, 0] + a1x) + j0 / M[p]
+        v1y = v0y + hh * (a0[p, 1] + a1y) + j1 / M[p]
+        w1 = w0 + hh * (al0[p] + t_ / I[p])
         v[p, 0] = v1x
         v[p, 1] = v1y
         w[p] = w1
-        work += hh * ((D0[p, 0] + D1[p, 0]) * 0.5 * (v0x + v1x) + (D0[p, 1] + D1[p, 1]) * 0.5 * (v0y + v1y)
-                      + (TD0[p] + TD1[p]) * 0.5 * (w0 + w1)) \
-            + Ev[p, 0] * 0.5 * (v0x + v1x) + Ev[p, 1] * 0.5 * (v0y + v1y)
+        wk[p] = hh * ((D0[p, 0] + d0) * 0.5 * (v0x + v1x) + (D0[p, 1] + d1) * 0.5 * (v0y + v1y)
+                      + (TD0[p] + td) * 0.5 * (w0 + w1)) \
+            + e0 * 0.5 * (v0x + v1x) + e1 * 0.5 * (v0y + v1y)
+    plastic = 0.0
+    for k in range(pairs.shape[0]):
+        plastic += pl[k]
+    work = 0.0
+    for p in range(N):
+        plastic += plw[p]
+        work += wk[p]
     return plastic, work
 
 
 if AVAILABLE:
     _wrap = _numba.njit(cache=True)(_wrap)
     _event = _numba.njit(cache=True)(_event)
-    compiled_predict_kernel = _numba.njit(cache=True)(predict_kernel)
-    compiled_correct_kernel = _numba.njit(cache=True)(correct_kernel)
+    compiled_predict_kernel = _numba.njit(cache=True, parallel=True)(predict_kernel)
+    compiled_correct_kernel = _numba.njit(cache=True, parallel=True)(correct_kernel)
+    compiled_pair_csr_kernel = _numba.njit(cache=True)(pair_csr_kernel)
 else:  # pragma: no cover
-    compiled_predict_kernel = compiled_correct_kernel = None
+    compiled_predict_kernel = compiled_correct_kernel = compiled_pair_csr_kernel = None
 
 
 # ----------------------------------------------------------------------------- grid <-> parcel mapping

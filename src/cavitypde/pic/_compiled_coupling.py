@@ -19,8 +19,10 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from cavitypde.constants import ERGUN_A, ERGUN_B
-from cavitypde.pic._compiled import AVAILABLE, _numba
+from cavitypde.pic._compiled import AVAILABLE, NCHUNK, _numba, prange
 
 __all__ = ["AVAILABLE", "step_kernels"]
 
@@ -50,7 +52,7 @@ def cell_drag_kernel(alpha, a_s, rho, ux, uy, upx, upy, d_p, mu, series, alpha_p
     ``series``.  Flat (nx ny) arrays, cell (i, j) at i ny + j."""
     a_p = 1.0 - alpha_pack
     half = 0.5 * a_p
-    for i in range(nx):
+    for i in prange(nx):
         for j in range(ny):
             c = i * ny + j
             s_ = a_s[c]
@@ -91,19 +93,46 @@ def cell_drag_kernel(alpha, a_s, rho, ux, uy, upx, upy, d_p, mu, series, alpha_p
             per[c] = b / s_
 
 
-def deposit_vm_kernel(idx, wt, V, v, vol, mx, my):
-    """vol[c] += w V, (mx, my)[c] += w V v over the stencil pairs (w, c) of each parcel (the
-    deposits of volume and momentum of ``CoupledStepper._deposit``), in place."""
-    for p in range(idx.shape[0]):
-        a = V[p]
-        bx = a * v[p, 0]
-        by = a * v[p, 1]
-        for s in range(idx.shape[1]):
-            c = idx[p, s]
-            w = wt[p, s]
-            vol[c] += w * a
-            mx[c] += w * bx
-            my[c] += w * by
+def _chunk(N, K, ch):
+    """Parcels lo..hi of chunk ``ch`` of ``K`` contiguous chunks of ``N``."""
+    return (N * ch) // K, (N * (ch + 1)) // K
+
+
+def deposit_vm_kernel(idx, wt, V, v, acc, vol, mx, my):
+    """vol[c] = sum w V, (mx, my)[c] = sum w V v over the stencil pairs (w, c) of the parcels (the
+    deposits of volume and momentum of ``CoupledStepper._deposit``).  The parcels in ``K`` fixed
+    chunks (``acc`` (K, nc, 3) their private sums, :data:`cavitypde.pic._compiled.NCHUNK`) in
+    parallel, then per cell the chunks added in chunk order: independent of the thread count."""
+    K = acc.shape[0]
+    N = idx.shape[0]
+    nc = acc.shape[1]
+    for ch in prange(K):
+        for c in range(nc):
+            acc[ch, c, 0] = 0.0
+            acc[ch, c, 1] = 0.0
+            acc[ch, c, 2] = 0.0
+        lo, hi = _chunk(N, K, ch)
+        for p in range(lo, hi):
+            a = V[p]
+            bx = a * v[p, 0]
+            by = a * v[p, 1]
+            for s in range(idx.shape[1]):
+                c = idx[p, s]
+                w = wt[p, s]
+                acc[ch, c, 0] += w * a
+                acc[ch, c, 1] += w * bx
+                acc[ch, c, 2] += w * by
+    for c in prange(nc):
+        a = acc[0, c, 0]
+        b = acc[0, c, 1]
+        d = acc[0, c, 2]
+        for ch in range(1, K):
+            a += acc[ch, c, 0]
+            b += acc[ch, c, 1]
+            d += acc[ch, c, 2]
+        vol[c] = a
+        mx[c] = b
+        my[c] = d
 
 
 def exchange_step_kernel(idx, wt, V, M, per, vol, rho_p, m_c, ux, uy, v, agx, agy, Fc, Fpr, gx, gy,
@@ -113,10 +142,11 @@ def exchange_step_kernel(idx, wt, V, M, per, vol, rho_p, m_c, ux, uy, v, agx, ag
     + K_c/m_c (when ``two_way``) and phi_c = (1 - exp(-lam_c dt))/(lam_c dt) once per cell; per
     parcel the non-drag acceleration a_p = g + (Fc + Fpr)/M (0 when ``fixed``), the pair impulses
     Jp (N, S, 2), their sum J (N, 2), v_bar = v + J/(2M) (v when ``fixed``), and per cell the
-    impulse sums Fs (2, nc) and Ws (nc,) = sum Jp . v_bar.  ``cells`` (nc, 8) and ``acc`` (nc, 4)
-    scratch (the cell values a pair reads, and the sums it adds to, side by side in memory)."""
+    impulse sums Fs (2, nc) and Ws (nc,) = sum Jp . v_bar.  ``cells`` (nc, 8) and ``acc`` (K, nc, 4)
+    scratch (the cell values a pair reads; the sums of K fixed parcel chunks, run in parallel and
+    added per cell in chunk order: the results do not depend on the thread count)."""
     nc = per.shape[0]
-    for c in range(nc):
+    for c in prange(nc):
         K = per[c] * vol[c]
         q = 0.0 if fixed else per[c] / rho_p
         if two_way:
@@ -129,58 +159,75 @@ def exchange_step_kernel(idx, wt, V, M, per, vol, rho_p, m_c, ux, uy, v, agx, ag
         cells[c, 4] = uy[c]
         cells[c, 5] = agx[c]
         cells[c, 6] = agy[c]
-        acc[c, 0] = 0.0
-        acc[c, 1] = 0.0
-        acc[c, 2] = 0.0
     S = idx.shape[1]
-    for p in range(idx.shape[0]):
-        if fixed:
-            apx = 0.0
-            apy = 0.0
-        else:
-            apx = gx + (Fc[p, 0] + Fpr[p, 0]) / M[p]
-            apy = gy + (Fc[p, 1] + Fpr[p, 1]) / M[p]
-        vx = v[p, 0]
-        vy = v[p, 1]
-        Vp = V[p]
-        jx = 0.0
-        jy = 0.0
-        for s in range(S):
-            c = idx[p, s]
-            coef = wt[p, s] * Vp * cells[c, 0]
-            iq = cells[c, 1]
-            f = cells[c, 2]
-            ex = (cells[c, 5] - apx) * iq
-            ey = (cells[c, 6] - apy) * iq
-            a = coef * (ex + ((cells[c, 3] - vx) - ex) * f)
-            b = coef * (ey + ((cells[c, 4] - vy) - ey) * f)
-            Jp[p, s, 0] = a
-            Jp[p, s, 1] = b
-            jx += a
-            jy += b
-        J[p, 0] = jx
-        J[p, 1] = jy
-        if not fixed:
-            vx = vx + 0.5 * jx / M[p]
-            vy = vy + 0.5 * jy / M[p]
-        vbar[p, 0] = vx
-        vbar[p, 1] = vy
-        for s in range(S):
-            c = idx[p, s]
-            a = Jp[p, s, 0]
-            b = Jp[p, s, 1]
-            acc[c, 0] += a
-            acc[c, 1] += b
-            acc[c, 2] += a * vx + b * vy
-    for c in range(nc):
-        Fs[0, c] = acc[c, 0]
-        Fs[1, c] = acc[c, 1]
-        Ws[c] = acc[c, 2]
+    KC = acc.shape[0]
+    for ch in prange(KC):
+        for c in range(nc):
+            acc[ch, c, 0] = 0.0
+            acc[ch, c, 1] = 0.0
+            acc[ch, c, 2] = 0.0
+        lo, hi = _chunk(idx.shape[0], KC, ch)
+        for p in range(lo, hi):
+            _exchange_parcel(p, idx, wt, V, M, Fc, Fpr, gx, gy, fixed, v, S, cells, acc, ch, Jp, J,
+                             vbar)
+    for c in prange(nc):
+        a = acc[0, c, 0]
+        b = acc[0, c, 1]
+        d = acc[0, c, 2]
+        for ch in range(1, KC):
+            a += acc[ch, c, 0]
+            b += acc[ch, c, 1]
+            d += acc[ch, c, 2]
+        Fs[0, c] = a
+        Fs[1, c] = b
+        Ws[c] = d
+
+
+def _exchange_parcel(p, idx, wt, V, M, Fc, Fpr, gx, gy, fixed, v, S, cells, acc, ch, Jp, J, vbar):
+    """The pair impulses of parcel ``p`` (:func:`exchange_step_kernel`), its sums into acc[ch]."""
+    if fixed:
+        apx = 0.0
+        apy = 0.0
+    else:
+        apx = gx + (Fc[p, 0] + Fpr[p, 0]) / M[p]
+        apy = gy + (Fc[p, 1] + Fpr[p, 1]) / M[p]
+    vx = v[p, 0]
+    vy = v[p, 1]
+    Vp = V[p]
+    jx = 0.0
+    jy = 0.0
+    for s in range(S):
+        c = idx[p, s]
+        coef = wt[p, s] * Vp * cells[c, 0]
+        iq = cells[c, 1]
+        f = cells[c, 2]
+        ex = (cells[c, 5] - apx) * iq
+        ey = (cells[c, 6] - apy) * iq
+        a = coef * (ex + ((cells[c, 3] - vx) - ex) * f)
+        b = coef * (ey + ((cells[c, 4] - vy) - ey) * f)
+        Jp[p, s, 0] = a
+        Jp[p, s, 1] = b
+        jx += a
+        jy += b
+    J[p, 0] = jx
+    J[p, 1] = jy
+    if not fixed:
+        vx = vx + 0.5 * jx / M[p]
+        vy = vy + 0.5 * jy / M[p]
+    vbar[p, 0] = vx
+    vbar[p, 1] = vy
+    for s in range(S):
+        c = idx[p, s]
+        a = Jp[p, s, 0]
+        b = Jp[p, s, 1]
+        acc[ch, c, 0] += a
+        acc[ch, c, 1] += b
+        acc[ch, c, 2] += a * vx + b * vy
 
 
 def grad_kernel(P, nx, ny, dx, dy, per_x, per_y, out):
     """:func:`cavitypde.pic.mapping.pressure_gradient` of the flat field P (nx ny) into out (2, nc)."""
-    for i in range(nx):
+    for i in prange(nx):
         im = i - 1
         ip = i + 1
         if per_x:
@@ -210,9 +257,9 @@ def forces_kernel(idx, wt, V, P, nx, ny, dx, dy, per_x, per_y, Ex, Ey, a_s, J, d
     the steady-jump force -V (E/alpha_s)~ (E = (Ex, Ey) the gas's jump source, per solid fraction,
     0 where no solids), the constant DEM force force = Fp + J/dt and the interpolated P_old = P~
     (~ the kernel interpolant).  ``cells`` (nc, 8) scratch (the cell values a parcel reads, side by
-    side in memory).  Returns max |force component| [N]."""
+    side in memory).  Parallel over cells and parcel chunks.  Returns max |force component| [N]."""
     grad_kernel(P, nx, ny, dx, dy, per_x, per_y, gP)
-    for c in range(P.shape[0]):
+    for c in prange(P.shape[0]):
         cells[c, 0] = P[c]
         cells[c, 1] = gP[0, c]
         cells[c, 2] = gP[1, c]
@@ -223,9 +270,24 @@ def forces_kernel(idx, wt, V, P, nx, ny, dx, dy, per_x, per_y, Ex, Ey, a_s, J, d
             r = 1.0 / q if q > 0 else 0.0
             cells[c, 3] = Ex[c] * r
             cells[c, 4] = Ey[c] * r
-    fmax = 0.0
     S = idx.shape[1]
-    for p in range(idx.shape[0]):
+    N = idx.shape[0]
+    fm = np.zeros(NCHUNK)
+    for ch in prange(NCHUNK):
+        lo, hi = _chunk(N, NCHUNK, ch)
+        fm[ch] = _forces_parcels(lo, hi, idx, wt, V, S, cells, J, dt, pressure_force, has_E, Fp, force,
+                                 P_old)
+    fmax = 0.0
+    for ch in range(NCHUNK):
+        if fm[ch] > fmax:
+            fmax = fm[ch]
+    return fmax
+
+
+def _forces_parcels(lo, hi, idx, wt, V, S, cells, J, dt, pressure_force, has_E, Fp, force, P_old):
+    """Parcels lo..hi of :func:`forces_kernel`; returns their max |force component|."""
+    fmax = 0.0
+    for p in range(lo, hi):
         gx = 0.0
         gy = 0.0
         ex = 0.0
@@ -302,22 +364,56 @@ def post_kernel(x, x0, y0, dx, dy, nx, ny, px, py, V, M, v, P, idx, wt, Jp, v_st
     deposited at the old stencil (dep_c) and the drag energy correction corr[c] =
     sum Jp . (v_step - v_bar) (to be negated); sums (6,) += [sum Fp . v_step, sum |Fp . v_step|,
     sum M g . v_step, drag heat sum Jp . (u_mean[c] - v_step), sum |c_j|, 0] (the caller
-    multiplies the work terms by dt).  ``cells`` (nc, 4), ``acc`` (nc, 8) scratch (the cell values
-    a parcel reads, and the sums it adds to, side by side in memory)."""
+    multiplies the work terms by dt).  ``cells`` (nc, 4) scratch (the cell values a parcel reads),
+    ``acc`` (K, nc, 8) the private sums of K fixed parcel chunks (run in parallel, then added per
+    cell and for ``sums`` in chunk order: the results do not depend on the thread count)."""
     nc = P.shape[0]
-    for c in range(nc):
+    for c in prange(nc):
         cells[c, 0] = P[c]
         cells[c, 1] = umx[c]
         cells[c, 2] = umy[c]
+    KC = acc.shape[0]
+    sm = np.zeros((KC, 5))
+    N = x.shape[0]
+    for ch in prange(KC):
+        for c in range(nc):
+            for k in range(5):
+                acc[ch, c, k] = 0.0
+        lo, hi = _chunk(N, KC, ch)
+        _post_parcels(lo, hi, ch, x, x0, y0, dx, dy, nx, ny, px, py, V, M, v, idx, wt, Jp, v_step,
+                      vbar, Fp, P_old, gx, gy, dt, two_way, cells, acc, idx_new, wt_new, sm)
+    for c in prange(nc):
+        a0 = acc[0, c, 0]
+        a1 = acc[0, c, 1]
+        a2 = acc[0, c, 2]
+        a3 = acc[0, c, 3]
+        a4 = acc[0, c, 4]
+        for ch in range(1, KC):
+            a0 += acc[ch, c, 0]
+            a1 += acc[ch, c, 1]
+            a2 += acc[ch, c, 2]
+            a3 += acc[ch, c, 3]
+            a4 += acc[ch, c, 4]
+        vol_new[c] = a0
+        mom_new[0, c] = a1
+        mom_new[1, c] = a2
+        dep_c[c] = a3
+        corr[c] = a4
+    for ch in range(KC):
         for k in range(5):
-            acc[c, k] = 0.0
+            sums[k] += sm[ch, k]
+
+
+def _post_parcels(lo, hi, ch, x, x0, y0, dx, dy, nx, ny, px, py, V, M, v, idx, wt, Jp, v_step, vbar,
+                  Fp, P_old, gx, gy, dt, two_way, cells, acc, idx_new, wt_new, sm):
+    """Parcels lo..hi of :func:`post_kernel`, their sums into acc[ch] and sm[ch]."""
     S = idx.shape[1]
     pw = 0.0
     pwg = 0.0
     gw = 0.0
     heat = 0.0
     cabs = 0.0
-    for p in range(x.shape[0]):
+    for p in range(lo, hi):
         a0, a1, a2, u0, u1, u2 = _axis3((x[p, 0] - x0) / dx - 0.5, nx, px)
         b0, b1, b2, w0, w1, w2 = _axis3((x[p, 1] - y0) / dy - 0.5, ny, py)
         ia = (a0, a1, a2)
@@ -335,9 +431,9 @@ def post_kernel(x, x0, y0, dx, dy, nx, ny, px, py, V, M, v, P, idx, wt, Jp, v_st
                 w = ua[a] * wb[b]
                 idx_new[p, k] = c
                 wt_new[p, k] = w
-                acc[c, 0] += w * Vp
-                acc[c, 1] += w * bx
-                acc[c, 2] += w * by
+                acc[ch, c, 0] += w * Vp
+                acc[ch, c, 1] += w * bx
+                acc[ch, c, 2] += w * by
                 pn += cells[c, 0] * w
         sx = v_step[p, 0]
         sy = v_step[p, 1]
@@ -355,30 +451,25 @@ def post_kernel(x, x0, y0, dx, dy, nx, ny, px, py, V, M, v, P, idx, wt, Jp, v_st
             jy = Jp[p, s, 1]
             heat += jx * (cells[c, 1] - sx) + jy * (cells[c, 2] - sy)
             if two_way:
-                acc[c, 3] += wt[p, s] * cp
-                acc[c, 4] += jx * dvx + jy * dvy
-    for c in range(nc):
-        vol_new[c] = acc[c, 0]
-        mom_new[0, c] = acc[c, 1]
-        mom_new[1, c] = acc[c, 2]
-        dep_c[c] = acc[c, 3]
-        corr[c] = acc[c, 4]
-    sums[0] += pw
-    sums[1] += pwg
-    sums[2] += gw
-    sums[3] += heat
-    sums[4] += cabs
+                acc[ch, c, 3] += wt[p, s] * cp
+                acc[ch, c, 4] += jx * dvx + jy * dvy
+    sm[ch, 0] = pw
+    sm[ch, 1] = pwg
+    sm[ch, 2] = gw
+    sm[ch, 3] = heat
+    sm[ch, 4] = cabs
 
 
 _KERNELS = ("cell_drag_kernel", "deposit_vm_kernel", "exchange_step_kernel", "grad_kernel",
             "forces_kernel", "post_kernel")
 _PLAIN = {k: globals()[k] for k in _KERNELS}
 if AVAILABLE:
-    _beta = _numba.njit(cache=True)(_beta)
-    _axis3 = _numba.njit(cache=True)(_axis3)
-    grad_kernel = _numba.njit(cache=True)(grad_kernel)          # also called by forces_kernel
-    _COMPILED = {k: globals()[k] if k == "grad_kernel" else _numba.njit(cache=True)(globals()[k])
-                 for k in _KERNELS}
+    # the per-parcel and per-cell helpers serial, the kernels parallel (numba.prange)
+    for _name in ("_beta", "_axis3", "_chunk", "_exchange_parcel", "_forces_parcels", "_post_parcels"):
+        globals()[_name] = _numba.njit(cache=True)(globals()[_name])
+    grad_kernel = _numba.njit(cache=True, parallel=True)(grad_kernel)   # also called by forces_kernel
+    _COMPILED = {k: globals()[k] if k == "grad_kernel" else
+                 _numba.njit(cache=True, parallel=True)(globals()[k]) for k in _KERNELS}
 else:  # pragma: no cover
     _COMPILED = {}
 

@@ -249,6 +249,13 @@ class PicResult(GasHistory):
     budget: list = field(default=None, repr=False)
 
 
+def _NCHUNK():
+    """:data:`cavitypde.pic._compiled.NCHUNK` (imported when the loop kernels are in use)."""
+    from cavitypde.pic._compiled import NCHUNK
+
+    return NCHUNK
+
+
 class CoupledStepper:
     """Gas + parcels, advanced together one gas step at a time (see the module docstring).
 
@@ -358,8 +365,9 @@ class CoupledStepper:
             mom = deposit(p.x, p.V[:, None] * p.v, g, st)
         elif vol is None:
             nc = g.nx * g.ny
-            vol, mom = np.zeros(nc), np.zeros((2, nc))
-            K["deposit_vm_kernel"](st[0], st[1], p.V, p.v, vol, mom[0], mom[1])
+            vol, mom = np.empty(nc), np.empty((2, nc))
+            K["deposit_vm_kernel"](st[0], st[1], p.V, p.v, self._scratch("acc3", (_NCHUNK(), nc, 3)), vol,
+                                   mom[0], mom[1])
             vol, mom = vol.reshape(g.nx, g.ny), mom.reshape(2, g.nx, g.ny)
             if alpha is None:
                 alpha, a_s, n = solid_to_gas_fraction(vol / g.cell_volume, self.pp.alpha_g_min)
@@ -426,6 +434,10 @@ class CoupledStepper:
         use (:attr:`loop_kernels`), else in the numpy formulation below, their oracle."""
         gp, pp, p, g = self.gp, self.pp, self.p, self.grid
         K = self._kernels()
+        if K is not None:
+            from cavitypde.pic._compiled import apply_threads
+
+            apply_threads()
         alpha, up = self._deposit(K)
         idx, wt = self._st
         if self.pp.two_way:
@@ -589,6 +601,17 @@ class CoupledStepper:
         return float(np.sum(Jp * rel))
 
     # -------------------------------------------------------- the same by the fused loop kernels
+    def _scratch(self, name, shape):
+        """A float scratch array of ``shape`` kept between steps (its contents are not kept: every
+        kernel that takes one writes it before it reads it)."""
+        d = getattr(self, "_scr", None)                  # (absent in steppers pickled before it)
+        if d is None:
+            d = self._scr = {}
+        a = d.get(name)
+        if a is None or a.shape != shape:
+            a = d[name] = np.empty(shape)
+        return a
+
     def _flags(self):
         gp = self.gp
         return gp.nx, gp.ny, gp.bc[0] == "periodic", gp.bc[2] == "periodic"
@@ -608,14 +631,14 @@ class CoupledStepper:
                               per)
         idx, wt = self._st
         Jp, J, vbar = np.empty((n, idx.shape[1], 2)), np.empty((n, 2)), np.empty((n, 2))
-        Fs, Ws = np.zeros((2, nc)), np.zeros(nc)
+        Fs, Ws = np.empty((2, nc)), np.empty(nc)
         g = pp.gravity
         ag = c(self.a_gas)
         K["exchange_step_kernel"](idx, wt, p.V, p.M, per, c(self._vol).reshape(nc), float(pp.rho_p),
                                   c(m_c), c(W[1]).reshape(nc), c(W[2]).reshape(nc), p.v, ag[0], ag[1],
                                   c(self.F_contact, float), c(self.F_pressure, float), float(g[0]),
                                   float(g[1]), float(dt), bool(pp.two_way), bool(self.fixed),
-                                  np.empty((nc, 8)), np.empty((nc, 4)),
+                                  self._scratch("cells8", (nc, 8)), self._scratch("acc4", (_NCHUNK(), nc, 4)),
                                   Jp, J, vbar, Fs, Ws)
         return Jp, J, vbar, Fs, Ws
 
@@ -631,7 +654,8 @@ class CoupledStepper:
         idx, wt = self._st
         fmax = K["forces_kernel"](idx, wt, p.V, Pf, nx, ny, float(g.dx), float(g.dy), px, py, Ef[0], Ef[1],
                                   c(self._a_s).reshape(nc), J, float(dt), bool(pp.pressure_force),
-                                  E is not None, np.empty((2, nc)), np.empty((nc, 8)), Fp, force, P_old)
+                                  E is not None, self._scratch("gP", (2, nc)), self._scratch("cells8", (nc, 8)),
+                                  Fp, force, P_old)
         return Fp, force, P_old, float(fmax)
 
     def _post_loops(self, K, Jp, vbar, v_step, Fp, P_step, P_old, u_mean, dt):
@@ -649,8 +673,9 @@ class CoupledStepper:
         um = c(u_mean)
         K["post_kernel"](p.x, float(g.x0), float(g.y0), float(g.dx), float(g.dy), nx, ny, px, py, p.V, p.M,
                          p.v, c(P_step, float).reshape(nc), idx, wt, Jp, v_step, vbar, um[0], um[1], Fp,
-                         P_old, float(gr[0]), float(gr[1]), float(dt), bool(pp.two_way), np.empty((nc, 4)),
-                         np.empty((nc, 8)), idx_new, wt_new, vol_new, mom_new, dep_c, corr, sums)
+                         P_old, float(gr[0]), float(gr[1]), float(dt), bool(pp.two_way),
+                         self._scratch("cells4", (nc, 4)), self._scratch("acc8", (_NCHUNK(), nc, 8)), idx_new,
+                         wt_new, vol_new, mom_new, dep_c, corr, sums)
         self._bud["pressure_work"] += float(sums[0]) * dt
         self._bud["pressure_work_gross"] += float(sums[1]) * dt
         self._bud["gravity_work"] += float(sums[2]) * dt

@@ -697,10 +697,15 @@ class DEM:
 
         p, prm = self.p, self.params
         n = p.n
+        C.apply_threads()
         ext = np.zeros((n, 2)) if force is None else np.ascontiguousarray(force, float)
-        g = (0.0, 0.0) if accel is None else tuple(float(a) for a in accel)
-        dx, a0, v_pred, x_old = (np.empty((n, 2)) for _ in range(4))
-        dth, al0, w_pred = np.empty(n), np.empty(n), np.empty(n)
+        g = (0.0, 0.0) if accel is None else (float(accel[0]), float(accel[1]))
+        c = self._cache
+        scr = c.get("scratch")
+        if scr is None or scr[0].shape[0] != n:        # per-parcel scratch, reused while n holds
+            scr = c["scratch"] = tuple(np.empty((n, 2)) for _ in range(4)) + tuple(
+                np.empty(n) for _ in range(5)) + (np.empty((n, 2)), np.empty((n, 2)))
+        dx, a0, v_pred, x_old, dth, al0, w_pred, plw, wk, Jev, Ev = scr
         nl = self.nlist
         has_ref = nl.x_ref is not None and len(nl.x_ref) == n
         bx, by = (float(self.box[0]), float(self.box[1])) if self.box is not None else (0.0, 0.0)
@@ -719,28 +724,32 @@ class DEM:
         if self._eta_w is None or len(self._eta_w) != n:
             self._eta_w = damping_from_restitution(prm.kn, p.M, prm.restitution)
         eta = self._eta if len(pairs) else np.zeros(0)
-        c = self._cache
-        if c.get("eta") is not eta or c.get("eta_w") is not self._eta_w or c.get("src") is not pairs:
+        if c.get("eta") is not eta or c.get("eta_w") is not self._eta_w or c.get("src") is not pairs \
+                or len(c.get("ptr", ())) != n + 1:
             sq = math.sqrt(prm.kt_ratio / 3.0)
+            pr = np.ascontiguousarray(pairs, np.intp).reshape(-1, 2)
+            P = len(pr)
+            ptr, lst, side = np.empty(n + 1, np.intp), np.empty(2 * P, np.intp), np.empty(2 * P)
+            (C.compiled_pair_csr_kernel or C.pair_csr_kernel)(pr, n, ptr, lst, side)
             c.update(eta=eta, eta_t=eta * sq, eta_w=self._eta_w, eta_tw=self._eta_w * sq, src=pairs,
-                     pairs=np.ascontiguousarray(pairs, np.intp))
+                     pairs=pr, ptr=ptr, lst=lst, side=side, pbuf=np.empty((P, 10)), pl=np.empty(P))
         if c.get("walls") is None:
             c["walls"] = (np.array([w_[0] for w_ in self.walls], dtype=np.intp),
                           np.array([w_[1] for w_ in self.walls], dtype=float),
                           np.array([w_[2] for w_ in self.walls], dtype=float))
         wa, wp, ws = c["walls"]
         nw = len(self.walls)
-        F1, D1, Jev, Ev = (np.zeros((n, 2)) for _ in range(4))
-        T1, TD1 = np.zeros(n), np.zeros(n)
-        xi_out = np.empty(len(pairs))                 # the kernel writes every pair's spring
-        xiw_out = np.zeros((n, nw))
+        F1, D1 = np.empty((n, 2)), np.empty((n, 2))     # the kernel writes every element
+        T1, TD1 = np.empty(n), np.empty(n)
+        xi_out = np.empty(len(pairs))
+        xiw_out = np.empty((n, nw))
         xi_in = self.xi if len(self.xi) == len(pairs) else np.zeros(len(pairs))
         plastic, work = C.compiled_correct_kernel(
             p.x, p.v, p.w, p.r, p.M, p.I, c["pairs"], eta, c["eta_t"], xi_in,
             float(prm.kn), float(prm.kt), float(prm.mu), bx, by, wa, wp, ws, self._eta_w,
             c["eta_tw"], np.ascontiguousarray(self.xi_wall, float), dx, dth, v_pred, w_pred, x_old,
-            a0, al0, ext, g[0], g[1], float(dt), self.D, self.TD, F1, T1, D1, TD1, xi_out, xiw_out,
-            Jev, Ev)
+            a0, al0, ext, g[0], g[1], float(dt), self.D, self.TD, c["ptr"], c["lst"], c["side"],
+            c["pbuf"], c["pl"], plw, wk, F1, T1, D1, TD1, xi_out, xiw_out, Jev, Ev)
         self.xi, self.xi_wall = xi_out, xiw_out
         self.F, self.T, self.D, self.TD = F1, T1, D1, TD1
         self.dissipated += plastic - work
