@@ -3,6 +3,7 @@
 Usage::
 
     nice .venv/bin/python benchmarks/pic_parcels.py [--sizes 1000 10000 100000] [--steps 20] [--numpy]
+        [--threads 1 2]
         [--write]
 
 A packed bed of N parcels (a staggered lattice of polydisperse disks in contact, r = 1 mm +-10 %,
@@ -70,16 +71,16 @@ class Timers:
 
     def __init__(self):
         self.t = defaultdict(float)
-        self.cpu = defaultdict(float)          # the same in CPU time of this thread
+        self.cpu = defaultdict(float)          # the same in CPU time of the process (all threads)
 
     def wrap(self, obj, name, label):
         f = getattr(obj, name)
 
         def timed(*a, **k):
-            t0, c0 = time.perf_counter(), time.thread_time()
+            t0, c0 = time.perf_counter(), time.process_time()
             out = f(*a, **k)
             self.t[label] += time.perf_counter() - t0
-            self.cpu[label] += time.thread_time() - c0
+            self.cpu[label] += time.process_time() - c0
             return out
 
         setattr(obj, name, timed)
@@ -141,10 +142,10 @@ def run_size(n, steps):
     t0 = time.perf_counter()
     for _ in range(steps):
         before, cb = dict(T.t), T.cpu["gas step"]
-        s0, c0 = time.perf_counter(), time.thread_time()
+        s0, c0 = time.perf_counter(), time.process_time()
         st.step(dt)
         w = time.perf_counter() - s0
-        cpu.append(time.thread_time() - c0 - (T.cpu["gas step"] - cb))
+        cpu.append(time.process_time() - c0 - (T.cpu["gas step"] - cb))
         rows.append(parts_of(defaultdict(float, {k: T.t[k] - before.get(k, 0.0) for k in list(T.t)}), w))
     wall = time.perf_counter() - t0
     sub = st.dem.n_substeps
@@ -326,6 +327,9 @@ def main(argv=None):
     ap.add_argument("--sizes", type=int, nargs="+", default=[1000, 10000, 100000])
     ap.add_argument("--steps", type=int, default=20)
     ap.add_argument("--numpy", action="store_true", help="also run with CAVITYPDE_NO_NUMBA=1")
+    ap.add_argument("--threads", type=int, nargs="+", default=None,
+                    help="CAVITYPDE_THREADS of the numba runs, one table each (default: 1 and 2 on a "
+                         "machine with 2 or more cores, else 1)")
     ap.add_argument("--reference", metavar="PYTHON",
                     help="interpreter of a venv with the `lammps` wheel: run the DEM side by side")
     ap.add_argument("--only-reference", action="store_true",
@@ -336,13 +340,19 @@ def main(argv=None):
 
     load0 = os.getloadavg()[0]
     runs = []
-    modes = ["numba"] if _compiled.AVAILABLE else []
+    threads = a.threads or ([1, 2] if (os.cpu_count() or 1) >= 2 else [1])
+    if any(t < 1 for t in threads):
+        ap.error("--threads: positive integers")
+    modes = [("numba", t) for t in threads] if _compiled.AVAILABLE else []
     if a.numpy or not modes:
-        modes.append("numpy")
-    for mode in ([] if a.only_reference else modes):
+        modes.append(("numpy", 1))
+    uptime = [os.getloadavg()]
+    for mode, nt in ([] if a.only_reference else modes):
         os.environ["CAVITYPDE_NO_NUMBA"] = "1" if mode == "numpy" else "0"
-        print(f"-- {mode}", flush=True)
-        runs.append((mode, run_all(a.sizes, a.steps)))
+        os.environ["CAVITYPDE_THREADS"] = str(nt)
+        print(f"-- {mode}, {nt} thread(s)", flush=True)
+        runs.append(((mode, nt), run_all(a.sizes, a.steps)))
+    uptime.append(os.getloadavg())
     ref = []
     if a.reference:
         import tempfile
@@ -365,15 +375,19 @@ def main(argv=None):
             ver = f"numba {numba.__version__}"
         cmd = (f"`nice python benchmarks/pic_parcels.py --sizes {' '.join(map(str, a.sizes))} "
                f"--steps {a.steps}{' --numpy' if a.numpy else ''}"
+               f"{' --threads ' + ' '.join(map(str, a.threads)) if a.threads else ''}"
                f"{' --reference .venv-ref/bin/python' if a.reference else ''} --write`")
         body = [f"## pic parcels\n\nMachine: {model}, {cores} cores shared with other jobs (load "
                 f"average {load0:.1f} before, {load1:.1f} after the run), "
-                f"{datetime.date.today().isoformat()}; {cmd}.  A parcel-step is one parcel through one "
+                f"{datetime.date.today().isoformat()} (`uptime` load averages 1/5/15 min before "
+                f"{' / '.join(f'{q:.2f}' for q in uptime[0])}, after "
+                f"{' / '.join(f'{q:.2f}' for q in uptime[-1])}); {cmd}.  A parcel-step is one parcel through one "
                 f"coupled step with one DEM sub-step; parcel-steps/s = N x sub-steps/(wall time less "
                 f"the gas step); 'median step' is the same from the median step time (less "
                 f"sensitive to the other jobs on the machine); 'CPU time' the same from the "
-                f"median CPU time of the step (this thread, less the gas step's: what the other "
-                f"jobs do not change, except through the shared caches); 'particle step' the median "
+                f"median CPU time of the step (the process, all its threads, less the gas step's: "
+                f"what the other jobs do not change, except through the shared caches; with 2 "
+                f"threads it counts both cores' work, so it is not a wall rate); 'particle step' the median "
                 f"wall time of a step less the gas step.  Parts (median wall ms per step and share "
                 f"of the median step): deposit = volume, momentum, alpha_g, u_p; exchange = cell "
                 f"drag (blended law, series edges), the (N, 9) pair impulses and the gas's sources; "
@@ -382,9 +396,10 @@ def main(argv=None):
                 f"and deposits; contact search = Verlet-list checks, rebuilds, history carry; DEM "
                 f"sub-step = contact forces, velocity Verlet, opening/closing, energy account; rest "
                 f"= the step's glue (the gas's `set_coupling`, primitive variables, checks).\n"]
-        for mode, res in runs:
-            kern = (f"{ver}: fused DEM sub-step, cell list and the fused coupled-step kernels "
-                    f"(`_compiled_coupling.step_kernels`)"
+        for (mode, nt), res in runs:
+            kern = (f"{ver}, `CAVITYPDE_THREADS={nt}`: fused DEM sub-step, cell list and the fused "
+                    f"coupled-step kernels (`_compiled_coupling.step_kernels`), parallel kernels on "
+                    f"{nt} thread{'s' if nt > 1 else ''}"
                     if mode == "numba" else "numpy only (`CAVITYPDE_NO_NUMBA=1`)")
             body.append(f"{kern}:\n\n{table(res)}\n\nCost per sub-step grows as "
                         f"N^{growth(res):.2f} over N = {a.sizes[0]:,}..{a.sizes[-1]:,}.\n")

@@ -234,3 +234,64 @@ def test_history_carry_merge_equals_the_search(monkeypatch):
     monkeypatch.setenv("CAVITYPDE_NO_NUMBA", "0")
     np.testing.assert_array_equal(carry_history(old, xi, new, n), ref)
     np.testing.assert_array_equal(carry_history(old[::-1], xi[::-1], new, n), ref)
+
+
+# ------------------------------------------------------------------ threads (issue 10)
+def test_pair_csr_lists_each_parcels_contacts_in_pair_order():
+    """The per-parcel contact lists of the DEM's parallel gather: every pair appears once under
+    each of its two parcels (side -1 under i, +1 under j), each list in ascending pair order (the
+    order in which the serial scatter adds the pair forces up)."""
+    rng = np.random.default_rng(4)
+    n = 30
+    a = rng.integers(0, n, (200, 2))
+    pairs = np.unique(np.sort(a[a[:, 0] != a[:, 1]], axis=1), axis=0).astype(np.intp)
+    kerns = [_compiled.pair_csr_kernel] + ([_compiled.compiled_pair_csr_kernel] if _compiled.AVAILABLE else [])
+    for kern in kerns:
+        ptr, lst, side = np.empty(n + 1, np.intp), np.empty(2 * len(pairs), np.intp), np.empty(2 * len(pairs))
+        kern(pairs, n, ptr, lst, side)
+        assert ptr[0] == 0 and ptr[-1] == 2 * len(pairs)
+        for p in range(n):
+            ks = lst[ptr[p]:ptr[p + 1]]
+            ref = np.nonzero((pairs[:, 0] == p) | (pairs[:, 1] == p))[0]
+            np.testing.assert_array_equal(ks, ref)
+            np.testing.assert_array_equal(side[ptr[p]:ptr[p + 1]], np.where(pairs[ref, 1] == p, 1.0, -1.0))
+
+
+def test_thread_switch_reads_and_checks_cavitypde_threads(monkeypatch):
+    """CAVITYPDE_THREADS: a positive integer (capped at numba's pool), else a one-line input
+    error naming it; unset: 2 on a machine with 2 or more cores, else 1."""
+    import os
+
+    from cavitypde.errors import CavityInputError
+
+    monkeypatch.setenv("CAVITYPDE_THREADS", "1")
+    assert _compiled.particle_threads() == 1
+    for bad in ("0", "two", "-1", "1.5"):
+        monkeypatch.setenv("CAVITYPDE_THREADS", bad)
+        with pytest.raises(CavityInputError, match=r"^CAVITYPDE_THREADS is .*accepted a positive integer$"):
+            _compiled.particle_threads()
+    monkeypatch.delenv("CAVITYPDE_THREADS")
+    cap = _compiled._numba.config.NUMBA_NUM_THREADS if _compiled.AVAILABLE else 2
+    assert _compiled.particle_threads() == min(2 if (os.cpu_count() or 1) >= 2 else 1, cap)
+
+
+def test_one_and_two_threads_give_the_same_bits(monkeypatch):
+    """The coupled step (all kernels compiled, the DEM's too) on 1 and on 2 threads: gas, parcels,
+    contact histories and budget equal bit for bit (every parallel loop writes disjoint elements;
+    the sums run in a fixed order: pair CSR gathers, NCHUNK fixed parcel chunks).  Without numba
+    (CI) the plain-Python loops, which have no threads, run twice and must agree as well."""
+    if _compiled.AVAILABLE:
+        assert CC.step_kernels(True)["post_kernel"].parallel is not None
+    runs = []
+    for nt in ("1", "2"):
+        monkeypatch.setenv("CAVITYPDE_THREADS", nt)
+        st, _ = _run(monkeypatch, ("wall", "open", "periodic", "periodic"), numpy_dem=False,
+                     loops=None if _compiled.AVAILABLE else True)
+        if _compiled.AVAILABLE:
+            assert _compiled._numba.get_num_threads() == min(int(nt), _compiled._numba.config.NUMBA_NUM_THREADS)
+        runs.append(st)
+    a, b = runs
+    assert len(a.dem.nlist.pairs) and np.count_nonzero(a.dem.xi) > 10
+    for k, x in _state(a).items():
+        np.testing.assert_array_equal(x, _state(b)[k], err_msg=k)
+    assert a.budget() == b.budget()

@@ -27,6 +27,11 @@ import numpy as np
 
 from cavitypde.errors import CavityInputError
 
+# The OpenMP pool of numba's parallel kernels sleeps between loops instead of spinning (a spinning
+# idle thread takes a core from the serial parts and from other jobs on a shared machine); set
+# before numba starts its threads, and only if the user has not set it.
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
 try:  # optional dependency
     import numba as _numba
 except ImportError:  # pragma: no cover - exercised by the fallback test through AVAILABLE
@@ -174,6 +179,29 @@ def apply_threads(n=None) -> int:
     if _numba.get_num_threads() != n:
         _numba.set_num_threads(n)
     return n
+
+
+def two_forms(f):
+    """``f`` compiled twice: serial and ``parallel=True``; the returned callable runs the parallel
+    form when :func:`apply_threads` gives more than one thread, else the serial one (no thread
+    pool, no fork-join at all).  Both forms do the same operations in the same order (the parallel
+    loops write disjoint elements), so they give the same results bit for bit.  The serial form is
+    compiled from a copy of ``f`` under another name (its own on-disk cache entry)."""
+    import types
+
+    g = types.FunctionType(f.__code__, f.__globals__, f.__name__ + "_serial", f.__defaults__,
+                           f.__closure__)
+    g.__qualname__ = f.__qualname__ + "_serial"
+    g.__doc__ = f.__doc__
+    ser = _numba.njit(cache=True)(g)
+    par = _numba.njit(cache=True, parallel=True)(f)
+
+    def run(*args):
+        return (par if apply_threads() > 1 else ser)(*args)
+
+    run.__name__, run.__qualname__, run.__doc__ = f.__name__, f.__qualname__, f.__doc__
+    run.serial, run.parallel = ser, par
+    return run
 
 if AVAILABLE:
     _spring = _numba.njit(cache=True)(_spring)
@@ -531,8 +559,8 @@ def correct_kernel(x, v, w, r, M, I, pairs, eta, eta_t, xi, kn, kt, mu, box_x, b
 if AVAILABLE:
     _wrap = _numba.njit(cache=True)(_wrap)
     _event = _numba.njit(cache=True)(_event)
-    compiled_predict_kernel = _numba.njit(cache=True, parallel=True)(predict_kernel)
-    compiled_correct_kernel = _numba.njit(cache=True, parallel=True)(correct_kernel)
+    compiled_predict_kernel = two_forms(predict_kernel)
+    compiled_correct_kernel = two_forms(correct_kernel)
     compiled_pair_csr_kernel = _numba.njit(cache=True)(pair_csr_kernel)
 else:  # pragma: no cover
     compiled_predict_kernel = compiled_correct_kernel = compiled_pair_csr_kernel = None

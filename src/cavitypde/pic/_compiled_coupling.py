@@ -22,7 +22,7 @@ import math
 import numpy as np
 
 from cavitypde.constants import ERGUN_A, ERGUN_B
-from cavitypde.pic._compiled import AVAILABLE, NCHUNK, _numba, prange
+from cavitypde.pic._compiled import AVAILABLE, NCHUNK, _numba, prange, two_forms
 
 __all__ = ["AVAILABLE", "step_kernels"]
 
@@ -122,7 +122,7 @@ def deposit_vm_kernel(idx, wt, V, v, acc, vol, mx, my):
                 acc[ch, c, 0] += w * a
                 acc[ch, c, 1] += w * bx
                 acc[ch, c, 2] += w * by
-    for c in prange(nc):
+    for c in range(nc):          # (serial: one fork-join less)
         a = acc[0, c, 0]
         b = acc[0, c, 1]
         d = acc[0, c, 2]
@@ -146,7 +146,7 @@ def exchange_step_kernel(idx, wt, V, M, per, vol, rho_p, m_c, ux, uy, v, agx, ag
     scratch (the cell values a pair reads; the sums of K fixed parcel chunks, run in parallel and
     added per cell in chunk order: the results do not depend on the thread count)."""
     nc = per.shape[0]
-    for c in prange(nc):
+    for c in range(nc):
         K = per[c] * vol[c]
         q = 0.0 if fixed else per[c] / rho_p
         if two_way:
@@ -168,9 +168,45 @@ def exchange_step_kernel(idx, wt, V, M, per, vol, rho_p, m_c, ux, uy, v, agx, ag
             acc[ch, c, 2] = 0.0
         lo, hi = _chunk(idx.shape[0], KC, ch)
         for p in range(lo, hi):
-            _exchange_parcel(p, idx, wt, V, M, Fc, Fpr, gx, gy, fixed, v, S, cells, acc, ch, Jp, J,
-                             vbar)
-    for c in prange(nc):
+            if fixed:
+                apx = 0.0
+                apy = 0.0
+            else:
+                apx = gx + (Fc[p, 0] + Fpr[p, 0]) / M[p]
+                apy = gy + (Fc[p, 1] + Fpr[p, 1]) / M[p]
+            vx = v[p, 0]
+            vy = v[p, 1]
+            Vp = V[p]
+            jx = 0.0
+            jy = 0.0
+            for s in range(S):
+                c = idx[p, s]
+                coef = wt[p, s] * Vp * cells[c, 0]
+                iq = cells[c, 1]
+                f = cells[c, 2]
+                ex = (cells[c, 5] - apx) * iq
+                ey = (cells[c, 6] - apy) * iq
+                a = coef * (ex + ((cells[c, 3] - vx) - ex) * f)
+                b = coef * (ey + ((cells[c, 4] - vy) - ey) * f)
+                Jp[p, s, 0] = a
+                Jp[p, s, 1] = b
+                jx += a
+                jy += b
+            J[p, 0] = jx
+            J[p, 1] = jy
+            if not fixed:
+                vx = vx + 0.5 * jx / M[p]
+                vy = vy + 0.5 * jy / M[p]
+            vbar[p, 0] = vx
+            vbar[p, 1] = vy
+            for s in range(S):
+                c = idx[p, s]
+                a = Jp[p, s, 0]
+                b = Jp[p, s, 1]
+                acc[ch, c, 0] += a
+                acc[ch, c, 1] += b
+                acc[ch, c, 2] += a * vx + b * vy
+    for c in range(nc):          # (serial: one fork-join less)
         a = acc[0, c, 0]
         b = acc[0, c, 1]
         d = acc[0, c, 2]
@@ -183,51 +219,9 @@ def exchange_step_kernel(idx, wt, V, M, per, vol, rho_p, m_c, ux, uy, v, agx, ag
         Ws[c] = d
 
 
-def _exchange_parcel(p, idx, wt, V, M, Fc, Fpr, gx, gy, fixed, v, S, cells, acc, ch, Jp, J, vbar):
-    """The pair impulses of parcel ``p`` (:func:`exchange_step_kernel`), its sums into acc[ch]."""
-    if fixed:
-        apx = 0.0
-        apy = 0.0
-    else:
-        apx = gx + (Fc[p, 0] + Fpr[p, 0]) / M[p]
-        apy = gy + (Fc[p, 1] + Fpr[p, 1]) / M[p]
-    vx = v[p, 0]
-    vy = v[p, 1]
-    Vp = V[p]
-    jx = 0.0
-    jy = 0.0
-    for s in range(S):
-        c = idx[p, s]
-        coef = wt[p, s] * Vp * cells[c, 0]
-        iq = cells[c, 1]
-        f = cells[c, 2]
-        ex = (cells[c, 5] - apx) * iq
-        ey = (cells[c, 6] - apy) * iq
-        a = coef * (ex + ((cells[c, 3] - vx) - ex) * f)
-        b = coef * (ey + ((cells[c, 4] - vy) - ey) * f)
-        Jp[p, s, 0] = a
-        Jp[p, s, 1] = b
-        jx += a
-        jy += b
-    J[p, 0] = jx
-    J[p, 1] = jy
-    if not fixed:
-        vx = vx + 0.5 * jx / M[p]
-        vy = vy + 0.5 * jy / M[p]
-    vbar[p, 0] = vx
-    vbar[p, 1] = vy
-    for s in range(S):
-        c = idx[p, s]
-        a = Jp[p, s, 0]
-        b = Jp[p, s, 1]
-        acc[ch, c, 0] += a
-        acc[ch, c, 1] += b
-        acc[ch, c, 2] += a * vx + b * vy
-
-
 def grad_kernel(P, nx, ny, dx, dy, per_x, per_y, out):
     """:func:`cavitypde.pic.mapping.pressure_gradient` of the flat field P (nx ny) into out (2, nc)."""
-    for i in prange(nx):
+    for i in range(nx):
         im = i - 1
         ip = i + 1
         if per_x:
@@ -259,7 +253,7 @@ def forces_kernel(idx, wt, V, P, nx, ny, dx, dy, per_x, per_y, Ex, Ey, a_s, J, d
     (~ the kernel interpolant).  ``cells`` (nc, 8) scratch (the cell values a parcel reads, side by
     side in memory).  Parallel over cells and parcel chunks.  Returns max |force component| [N]."""
     grad_kernel(P, nx, ny, dx, dy, per_x, per_y, gP)
-    for c in prange(P.shape[0]):
+    for c in range(P.shape[0]):
         cells[c, 0] = P[c]
         cells[c, 1] = gP[0, c]
         cells[c, 2] = gP[1, c]
@@ -275,54 +269,48 @@ def forces_kernel(idx, wt, V, P, nx, ny, dx, dy, per_x, per_y, Ex, Ey, a_s, J, d
     fm = np.zeros(NCHUNK)
     for ch in prange(NCHUNK):
         lo, hi = _chunk(N, NCHUNK, ch)
-        fm[ch] = _forces_parcels(lo, hi, idx, wt, V, S, cells, J, dt, pressure_force, has_E, Fp, force,
-                                 P_old)
+        fmax = 0.0
+        for p in range(lo, hi):
+            gx = 0.0
+            gy = 0.0
+            ex = 0.0
+            ey = 0.0
+            po = 0.0
+            for s in range(S):
+                c = idx[p, s]
+                w = wt[p, s]
+                po += cells[c, 0] * w
+                gx += cells[c, 1] * w
+                gy += cells[c, 2] * w
+                ex += cells[c, 3] * w
+                ey += cells[c, 4] * w
+            if pressure_force:
+                fx = -V[p] * gx
+                fy = -V[p] * gy
+            else:
+                fx = 0.0
+                fy = 0.0
+            if has_E:
+                fx = fx + -V[p] * ex
+                fy = fy + -V[p] * ey
+            Fp[p, 0] = fx
+            Fp[p, 1] = fy
+            P_old[p] = po
+            a = fx + J[p, 0] / dt
+            b = fy + J[p, 1] / dt
+            force[p, 0] = a
+            force[p, 1] = b
+            a = abs(a)
+            b = abs(b)
+            if a > fmax:              # (explicit: the builtin max costs more than the rest here)
+                fmax = a
+            if b > fmax:
+                fmax = b
+        fm[ch] = fmax
     fmax = 0.0
     for ch in range(NCHUNK):
         if fm[ch] > fmax:
             fmax = fm[ch]
-    return fmax
-
-
-def _forces_parcels(lo, hi, idx, wt, V, S, cells, J, dt, pressure_force, has_E, Fp, force, P_old):
-    """Parcels lo..hi of :func:`forces_kernel`; returns their max |force component|."""
-    fmax = 0.0
-    for p in range(lo, hi):
-        gx = 0.0
-        gy = 0.0
-        ex = 0.0
-        ey = 0.0
-        po = 0.0
-        for s in range(S):
-            c = idx[p, s]
-            w = wt[p, s]
-            po += cells[c, 0] * w
-            gx += cells[c, 1] * w
-            gy += cells[c, 2] * w
-            ex += cells[c, 3] * w
-            ey += cells[c, 4] * w
-        if pressure_force:
-            fx = -V[p] * gx
-            fy = -V[p] * gy
-        else:
-            fx = 0.0
-            fy = 0.0
-        if has_E:
-            fx = fx + -V[p] * ex
-            fy = fy + -V[p] * ey
-        Fp[p, 0] = fx
-        Fp[p, 1] = fy
-        P_old[p] = po
-        a = fx + J[p, 0] / dt
-        b = fy + J[p, 1] / dt
-        force[p, 0] = a
-        force[p, 1] = b
-        a = abs(a)
-        b = abs(b)
-        if a > fmax:              # (explicit: the builtin max costs more than the rest here)
-            fmax = a
-        if b > fmax:
-            fmax = b
     return fmax
 
 
@@ -368,108 +356,100 @@ def post_kernel(x, x0, y0, dx, dy, nx, ny, px, py, V, M, v, P, idx, wt, Jp, v_st
     ``acc`` (K, nc, 8) the private sums of K fixed parcel chunks (run in parallel, then added per
     cell and for ``sums`` in chunk order: the results do not depend on the thread count)."""
     nc = P.shape[0]
-    for c in prange(nc):
+    for c in range(nc):
         cells[c, 0] = P[c]
         cells[c, 1] = umx[c]
         cells[c, 2] = umy[c]
     KC = acc.shape[0]
     sm = np.zeros((KC, 5))
     N = x.shape[0]
+    S = idx.shape[1]
     for ch in prange(KC):
         for c in range(nc):
             for k in range(5):
                 acc[ch, c, k] = 0.0
         lo, hi = _chunk(N, KC, ch)
-        _post_parcels(lo, hi, ch, x, x0, y0, dx, dy, nx, ny, px, py, V, M, v, idx, wt, Jp, v_step,
-                      vbar, Fp, P_old, gx, gy, dt, two_way, cells, acc, idx_new, wt_new, sm)
-    for c in prange(nc):
-        a0 = acc[0, c, 0]
-        a1 = acc[0, c, 1]
-        a2 = acc[0, c, 2]
-        a3 = acc[0, c, 3]
-        a4 = acc[0, c, 4]
+        pw = 0.0
+        pwg = 0.0
+        gw = 0.0
+        heat = 0.0
+        cabs = 0.0
+        for p in range(lo, hi):
+            a0, a1, a2, u0, u1, u2 = _axis3((x[p, 0] - x0) / dx - 0.5, nx, px)
+            b0, b1, b2, w0, w1, w2 = _axis3((x[p, 1] - y0) / dy - 0.5, ny, py)
+            ia = (a0, a1, a2)
+            ua = (u0, u1, u2)
+            ib = (b0, b1, b2)
+            wb = (w0, w1, w2)
+            Vp = V[p]
+            bx = Vp * v[p, 0]
+            by = Vp * v[p, 1]
+            pn = 0.0
+            for a in range(3):
+                for b in range(3):
+                    k = 3 * a + b
+                    c = ia[a] * ny + ib[b]
+                    w = ua[a] * wb[b]
+                    idx_new[p, k] = c
+                    wt_new[p, k] = w
+                    acc[ch, c, 0] += w * Vp
+                    acc[ch, c, 1] += w * bx
+                    acc[ch, c, 2] += w * by
+                    pn += cells[c, 0] * w
+            sx = v_step[p, 0]
+            sy = v_step[p, 1]
+            fv = Fp[p, 0] * sx + Fp[p, 1] * sy
+            pw += fv
+            pwg += abs(fv)
+            gw += M[p] * gx * sx + M[p] * gy * sy
+            dvx = sx - vbar[p, 0]
+            dvy = sy - vbar[p, 1]
+            cp = -(fv * dt) - Vp * (pn - P_old[p])
+            cabs += abs(cp)
+            for s in range(S):
+                c = idx[p, s]
+                jx = Jp[p, s, 0]
+                jy = Jp[p, s, 1]
+                heat += jx * (cells[c, 1] - sx) + jy * (cells[c, 2] - sy)
+                if two_way:
+                    acc[ch, c, 3] += wt[p, s] * cp
+                    acc[ch, c, 4] += jx * dvx + jy * dvy
+        sm[ch, 0] = pw
+        sm[ch, 1] = pwg
+        sm[ch, 2] = gw
+        sm[ch, 3] = heat
+        sm[ch, 4] = cabs
+    for c in range(nc):          # (serial: one fork-join less)
+        q0 = acc[0, c, 0]
+        q1 = acc[0, c, 1]
+        q2 = acc[0, c, 2]
+        q3 = acc[0, c, 3]
+        q4 = acc[0, c, 4]
         for ch in range(1, KC):
-            a0 += acc[ch, c, 0]
-            a1 += acc[ch, c, 1]
-            a2 += acc[ch, c, 2]
-            a3 += acc[ch, c, 3]
-            a4 += acc[ch, c, 4]
-        vol_new[c] = a0
-        mom_new[0, c] = a1
-        mom_new[1, c] = a2
-        dep_c[c] = a3
-        corr[c] = a4
+            q0 += acc[ch, c, 0]
+            q1 += acc[ch, c, 1]
+            q2 += acc[ch, c, 2]
+            q3 += acc[ch, c, 3]
+            q4 += acc[ch, c, 4]
+        vol_new[c] = q0
+        mom_new[0, c] = q1
+        mom_new[1, c] = q2
+        dep_c[c] = q3
+        corr[c] = q4
     for ch in range(KC):
         for k in range(5):
             sums[k] += sm[ch, k]
-
-
-def _post_parcels(lo, hi, ch, x, x0, y0, dx, dy, nx, ny, px, py, V, M, v, idx, wt, Jp, v_step, vbar,
-                  Fp, P_old, gx, gy, dt, two_way, cells, acc, idx_new, wt_new, sm):
-    """Parcels lo..hi of :func:`post_kernel`, their sums into acc[ch] and sm[ch]."""
-    S = idx.shape[1]
-    pw = 0.0
-    pwg = 0.0
-    gw = 0.0
-    heat = 0.0
-    cabs = 0.0
-    for p in range(lo, hi):
-        a0, a1, a2, u0, u1, u2 = _axis3((x[p, 0] - x0) / dx - 0.5, nx, px)
-        b0, b1, b2, w0, w1, w2 = _axis3((x[p, 1] - y0) / dy - 0.5, ny, py)
-        ia = (a0, a1, a2)
-        ua = (u0, u1, u2)
-        ib = (b0, b1, b2)
-        wb = (w0, w1, w2)
-        Vp = V[p]
-        bx = Vp * v[p, 0]
-        by = Vp * v[p, 1]
-        pn = 0.0
-        for a in range(3):
-            for b in range(3):
-                k = 3 * a + b
-                c = ia[a] * ny + ib[b]
-                w = ua[a] * wb[b]
-                idx_new[p, k] = c
-                wt_new[p, k] = w
-                acc[ch, c, 0] += w * Vp
-                acc[ch, c, 1] += w * bx
-                acc[ch, c, 2] += w * by
-                pn += cells[c, 0] * w
-        sx = v_step[p, 0]
-        sy = v_step[p, 1]
-        fv = Fp[p, 0] * sx + Fp[p, 1] * sy
-        pw += fv
-        pwg += abs(fv)
-        gw += M[p] * gx * sx + M[p] * gy * sy
-        dvx = sx - vbar[p, 0]
-        dvy = sy - vbar[p, 1]
-        cp = -(fv * dt) - Vp * (pn - P_old[p])
-        cabs += abs(cp)
-        for s in range(S):
-            c = idx[p, s]
-            jx = Jp[p, s, 0]
-            jy = Jp[p, s, 1]
-            heat += jx * (cells[c, 1] - sx) + jy * (cells[c, 2] - sy)
-            if two_way:
-                acc[ch, c, 3] += wt[p, s] * cp
-                acc[ch, c, 4] += jx * dvx + jy * dvy
-    sm[ch, 0] = pw
-    sm[ch, 1] = pwg
-    sm[ch, 2] = gw
-    sm[ch, 3] = heat
-    sm[ch, 4] = cabs
 
 
 _KERNELS = ("cell_drag_kernel", "deposit_vm_kernel", "exchange_step_kernel", "grad_kernel",
             "forces_kernel", "post_kernel")
 _PLAIN = {k: globals()[k] for k in _KERNELS}
 if AVAILABLE:
-    # the per-parcel and per-cell helpers serial, the kernels parallel (numba.prange)
-    for _name in ("_beta", "_axis3", "_chunk", "_exchange_parcel", "_forces_parcels", "_post_parcels"):
+    # the helpers serial; each kernel serial and parallel (numba.prange), by the thread count
+    for _name in ("_beta", "_axis3", "_chunk"):
         globals()[_name] = _numba.njit(cache=True)(globals()[_name])
-    grad_kernel = _numba.njit(cache=True, parallel=True)(grad_kernel)   # also called by forces_kernel
-    _COMPILED = {k: globals()[k] if k == "grad_kernel" else
-                 _numba.njit(cache=True, parallel=True)(globals()[k]) for k in _KERNELS}
+    grad_kernel = _numba.njit(cache=True)(grad_kernel)          # also called by forces_kernel
+    _COMPILED = {k: globals()[k] if k == "grad_kernel" else two_forms(globals()[k]) for k in _KERNELS}
 else:  # pragma: no cover
     _COMPILED = {}
 
