@@ -295,3 +295,20 @@ def test_one_and_two_threads_give_the_same_bits(monkeypatch):
     for k, x in _state(a).items():
         np.testing.assert_array_equal(x, _state(b)[k], err_msg=k)
     assert a.budget() == b.budget()
+
+
+def test_non_finite_parcel_reported_alike(monkeypatch):
+    """A parcel whose velocity is NaN (one-way: the gas stays finite) stops the step with the same
+    "parcel j" report on the numpy path and on the loop kernels, before the post-DEM pass (whose
+    stencil of a NaN position has no cells: the numpy path crashed there, the loops read garbage)."""
+    msgs = []
+    for numpy_dem, loops in ((True, False), (True, True)) + (((False, None),) if CC.AVAILABLE else ()):
+        monkeypatch.setenv("CAVITYPDE_NO_NUMBA", "1" if numpy_dem else "0")
+        gp, pp, dp, p, W = _problem(("wall", "open", "wall", "open"), two_way=False)
+        st = CoupledStepper(gp, pp, dp, p, W)
+        st.loop_kernels = loops
+        assert st.step(min(3.0 * st.dem.dt_max(), st.max_dt())) is None
+        st.p.v[40, 0] = np.nan
+        msgs.append(st.step(min(3.0 * st.dem.dt_max(), st.max_dt())))
+    assert msgs[0] is not None and msgs[0].startswith("parcel ")
+    assert all(m == msgs[0] for m in msgs), msgs

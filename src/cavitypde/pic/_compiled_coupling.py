@@ -351,8 +351,7 @@ def post_kernel(x, x0, y0, dx, dy, nx, ny, px, py, V, M, v, P, idx, wt, Jp, v_st
     per-parcel compression correction c_j = -Fp_j . v_step_j dt - V_j (P~(x_new) - P_old_j)
     deposited at the old stencil (dep_c) and the drag energy correction corr[c] =
     sum Jp . (v_step - v_bar) (to be negated); sums (6,) += [sum Fp . v_step, sum |Fp . v_step|,
-    sum M g . v_step, drag heat sum Jp . (u_mean[c] - v_step), sum |c_j|, the number of parcels
-    with a non-finite position or velocity] (the caller
+    sum M g . v_step, drag heat sum Jp . (u_mean[c] - v_step), sum |c_j|, 0] (the caller
     multiplies the work terms by dt).  ``cells`` (nc, 4) scratch (the cell values a parcel reads),
     ``acc`` (K, nc, 8) the private sums of K fixed parcel chunks (run in parallel, then added per
     cell and for ``sums`` in chunk order: the results do not depend on the thread count)."""
@@ -362,7 +361,7 @@ def post_kernel(x, x0, y0, dx, dy, nx, ny, px, py, V, M, v, P, idx, wt, Jp, v_st
         cells[c, 1] = umx[c]
         cells[c, 2] = umy[c]
     KC = acc.shape[0]
-    sm = np.zeros((KC, 6))
+    sm = np.zeros((KC, 5))
     N = x.shape[0]
     S = idx.shape[1]
     for ch in prange(KC):
@@ -375,11 +374,7 @@ def post_kernel(x, x0, y0, dx, dy, nx, ny, px, py, V, M, v, P, idx, wt, Jp, v_st
         gw = 0.0
         heat = 0.0
         cabs = 0.0
-        bad = 0.0
         for p in range(lo, hi):
-            if not (math.isfinite(x[p, 0]) and math.isfinite(x[p, 1]) and math.isfinite(v[p, 0])
-                    and math.isfinite(v[p, 1])):
-                bad += 1.0
             a0, a1, a2, u0, u1, u2 = _axis3((x[p, 0] - x0) / dx - 0.5, nx, px)
             b0, b1, b2, w0, w1, w2 = _axis3((x[p, 1] - y0) / dy - 0.5, ny, py)
             ia = (a0, a1, a2)
@@ -424,7 +419,6 @@ def post_kernel(x, x0, y0, dx, dy, nx, ny, px, py, V, M, v, P, idx, wt, Jp, v_st
         sm[ch, 2] = gw
         sm[ch, 3] = heat
         sm[ch, 4] = cabs
-        sm[ch, 5] = bad
     for c in range(nc):          # (serial: one fork-join less)
         q0 = acc[0, c, 0]
         q1 = acc[0, c, 1]
@@ -443,7 +437,7 @@ def post_kernel(x, x0, y0, dx, dy, nx, ny, px, py, V, M, v, P, idx, wt, Jp, v_st
         dep_c[c] = q3
         corr[c] = q4
     for ch in range(KC):
-        for k in range(6):
+        for k in range(5):
             sums[k] += sm[ch, k]
 
 

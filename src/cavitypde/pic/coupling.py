@@ -513,16 +513,15 @@ class CoupledStepper:
                 self.F_contact = Fc / ns
             self.n_substeps += ns
             self.F_pressure = Fp
+            # (before the post-DEM pass: its stencil of a non-finite position has no cells)
+            if not (np.all(np.isfinite(p.x)) and np.all(np.isfinite(p.v))):
+                bad = ~np.all(np.isfinite(p.v), axis=1) | ~np.all(np.isfinite(p.x), axis=1)
+                j = int(np.argwhere(bad)[0, 0])
+                return f"parcel {j}"
             if K is None:
                 heat = self._post_numpy(Jp, vbar, v_step, Fp, P_step, P_old, x_old, u_mean, dt)
             else:
                 heat = self._post_loops(K, Jp, vbar, v_step, Fp, P_step, P_old, u_mean, dt)
-            finite = (self._n_bad == 0) if K is not None else (np.all(np.isfinite(p.x))
-                                                                and np.all(np.isfinite(p.v)))
-            if not finite:
-                bad = ~np.all(np.isfinite(p.v), axis=1) | ~np.all(np.isfinite(p.x), axis=1)
-                j = int(np.argwhere(bad)[0, 0])
-                return f"parcel {j}"
         if Jp is not None:
             # drag dissipation (information): work of the gas on the pairs less that on the parcels
             if heat is None:
@@ -673,13 +672,11 @@ class CoupledStepper:
         sums = np.zeros(6)
         gr = pp.gravity
         um = c(u_mean)
-        sums[5] = 0.0
         K["post_kernel"](p.x, float(g.x0), float(g.y0), float(g.dx), float(g.dy), nx, ny, px, py, p.V, p.M,
                          p.v, c(P_step, float).reshape(nc), idx, wt, Jp, v_step, vbar, um[0], um[1], Fp,
                          P_old, float(gr[0]), float(gr[1]), float(dt), bool(pp.two_way),
                          self._scratch("cells4", (nc, 4)), self._scratch("acc8", (_NCHUNK(), nc, 8)), idx_new,
                          wt_new, vol_new, mom_new, dep_c, corr, sums)
-        self._n_bad = int(sums[5])                       # parcels with a non-finite x or v
         self._bud["pressure_work"] += float(sums[0]) * dt
         self._bud["pressure_work_gross"] += float(sums[1]) * dt
         self._bud["gravity_work"] += float(sums[2]) * dt
