@@ -398,8 +398,8 @@ def main(argv=None):
                 f"= the step's glue (the gas's `set_coupling`, primitive variables, checks).\n"]
         for (mode, nt), res in runs:
             kern = (f"{ver}, `CAVITYPDE_THREADS={nt}`: fused DEM sub-step, cell list and the fused "
-                    f"coupled-step kernels (`_compiled_coupling.step_kernels`), parallel kernels on "
-                    f"{nt} thread{'s' if nt > 1 else ''}"
+                    f"coupled-step kernels (`_compiled_coupling.step_kernels`), "
+                    f"{'their serial forms' if nt == 1 else f'their parallel forms on {nt} threads'}"
                     if mode == "numba" else "numpy only (`CAVITYPDE_NO_NUMBA=1`)")
             body.append(f"{kern}:\n\n{table(res)}\n\nCost per sub-step grows as "
                         f"N^{growth(res):.2f} over N = {a.sizes[0]:,}..{a.sizes[-1]:,}.\n")

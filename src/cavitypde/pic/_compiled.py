@@ -168,12 +168,22 @@ def particle_threads() -> int:
     return n
 
 
+_LAST = [None, 1]                                # (CAVITYPDE_THREADS, its thread count)
+
+
 def apply_threads(n=None) -> int:
     """Set the thread count of the parallel kernels (``n`` or :func:`particle_threads`) for the
     calling thread; returns it (1 without numba)."""
     if _numba is None:
         return 1
-    n = particle_threads() if n is None else min(int(n), int(_numba.config.NUMBA_NUM_THREADS))
+    if n is None:
+        env = os.environ.get("CAVITYPDE_THREADS", "")
+        if env != _LAST[0]:                      # (read and checked again only when it changes)
+            _LAST[:] = [None, particle_threads()]
+            _LAST[0] = env
+        n = _LAST[1]
+    else:
+        n = min(int(n), int(_numba.config.NUMBA_NUM_THREADS))
     if n < 1:
         raise CavityInputError(f"threads is {n!r}: accepted a positive integer")
     if _numba.get_num_threads() != n:
