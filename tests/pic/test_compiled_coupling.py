@@ -245,7 +245,9 @@ def test_pair_csr_lists_each_parcels_contacts_in_pair_order():
     n = 30
     a = rng.integers(0, n, (200, 2))
     pairs = np.unique(np.sort(a[a[:, 0] != a[:, 1]], axis=1), axis=0).astype(np.intp)
-    kerns = [_compiled.pair_csr_kernel] + ([_compiled.compiled_pair_csr_kernel] if _compiled.AVAILABLE else [])
+    kerns = [_compiled.pair_csr_kernel]
+    if _compiled.AVAILABLE:
+        kerns.append(_compiled.compiled_pair_csr_kernel)
     for kern in kerns:
         ptr, lst, side = np.empty(n + 1, np.intp), np.empty(2 * len(pairs), np.intp), np.empty(2 * len(pairs))
         kern(pairs, n, ptr, lst, side)
@@ -288,7 +290,8 @@ def test_one_and_two_threads_give_the_same_bits(monkeypatch):
         st, _ = _run(monkeypatch, ("wall", "open", "periodic", "periodic"), numpy_dem=False,
                      loops=None if _compiled.AVAILABLE else True)
         if _compiled.AVAILABLE:
-            assert _compiled._numba.get_num_threads() == min(int(nt), _compiled._numba.config.NUMBA_NUM_THREADS)
+            cap = _compiled._numba.config.NUMBA_NUM_THREADS
+            assert _compiled._numba.get_num_threads() == min(int(nt), cap)
         runs.append(st)
     a, b = runs
     assert len(a.dem.nlist.pairs) and np.count_nonzero(a.dem.xi) > 10

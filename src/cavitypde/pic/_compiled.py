@@ -13,7 +13,12 @@
 
 The kernels are plain Python loops; when numba is importable they are compiled with
 ``@njit(cache=True)``, otherwise :data:`AVAILABLE` is False and the numpy formulations are used (the
-plain-Python loops would be far slower; the tests run them as the stand-in).
+plain-Python loops would be far slower; the tests run them as the stand-in).  The DEM sub-step's two
+kernels (and those of :mod:`cavitypde.pic._compiled_coupling`) are compiled twice by
+:func:`two_forms`, serial and ``parallel=True`` (``prange`` loops whose iterations write disjoint
+elements; the contact forces gathered per parcel in pair order by the CSR of
+:func:`pair_csr_kernel`), and run on ``CAVITYPDE_THREADS`` threads (:func:`particle_threads`,
+:func:`apply_threads`; 1 runs the serial forms) with the same results bit for bit.
 ``CAVITYPDE_NO_NUMBA=1`` forces the numpy formulations.  numba is an optional dependency
 (``pip install cavitypde[fast]``).
 """

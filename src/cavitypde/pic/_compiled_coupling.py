@@ -8,11 +8,15 @@ energy corrections, the new stencil and deposits).  The kernels here do the same
 plain-Python loops, one pass over the cells or the parcels each, the stencil of the kernel computed
 once per step and reused: :func:`cell_drag_kernel`, :func:`deposit_vm_kernel`,
 :func:`exchange_step_kernel`, :func:`forces_kernel` (with :func:`grad_kernel`) and
-:func:`post_kernel`.  :func:`step_kernels` gives them compiled with ``@njit(cache=True)`` when numba
-is importable (``pip install cavitypde[fast]``), else as plain Python (far slower: the tests run them
-as the stand-in).  The stepper uses them when :func:`cavitypde.pic._compiled.use_compiled`
-(``CAVITYPDE_NO_NUMBA=1`` forces numpy; :attr:`CoupledStepper.loop_kernels` overrides).
-``tests/pic/test_compiled_coupling.py`` checks both loop forms against the numpy step to 1e-12.
+:func:`post_kernel`.  Each parcel -> cell sum runs over :data:`cavitypde.pic._compiled.NCHUNK`
+fixed parcel chunks (``prange``), each into its own grid buffer, added per cell in chunk order, so
+the results do not depend on the thread count.  :func:`step_kernels` gives them compiled with
+``@njit(cache=True)``, serial and parallel by ``CAVITYPDE_THREADS``
+(:func:`cavitypde.pic._compiled.two_forms`), when numba is importable (``pip install
+cavitypde[fast]``), else as plain Python (far slower: the tests run them as the stand-in).  The
+stepper uses them when :func:`cavitypde.pic._compiled.use_compiled` (``CAVITYPDE_NO_NUMBA=1`` forces
+numpy; :attr:`CoupledStepper.loop_kernels` overrides).  ``tests/pic/test_compiled_coupling.py``
+checks both loop forms against the numpy step to 1e-12.
 """
 
 from __future__ import annotations

@@ -602,6 +602,12 @@ class CoupledStepper:
         return float(np.sum(Jp * rel))
 
     # -------------------------------------------------------- the same by the fused loop kernels
+    def __getstate__(self):
+        """Pickled without the loop kernels' scratch arrays (a checkpoint does not carry them)."""
+        d = self.__dict__.copy()
+        d.pop("_scr", None)
+        return d
+
     def _scratch(self, name, shape):
         """A float scratch array of ``shape`` kept between steps (its contents are not kept: every
         kernel that takes one writes it before it reads it)."""
@@ -655,8 +661,8 @@ class CoupledStepper:
         idx, wt = self._st
         fmax = K["forces_kernel"](idx, wt, p.V, Pf, nx, ny, float(g.dx), float(g.dy), px, py, Ef[0], Ef[1],
                                   c(self._a_s).reshape(nc), J, float(dt), bool(pp.pressure_force),
-                                  E is not None, self._scratch("gP", (2, nc)), self._scratch("cells8", (nc, 8)),
-                                  Fp, force, P_old)
+                                  E is not None, self._scratch("gP", (2, nc)),
+                                  self._scratch("cells8", (nc, 8)), Fp, force, P_old)
         return Fp, force, P_old, float(fmax)
 
     def _post_loops(self, K, Jp, vbar, v_step, Fp, P_step, P_old, u_mean, dt):

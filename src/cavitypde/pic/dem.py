@@ -554,6 +554,13 @@ class DEM:
         eta = damping_from_restitution(self.params.kn, m_eff, self.params.restitution)
         return eta
 
+    def __getstate__(self):
+        """Pickled without the compiled path's per-pair and scratch arrays (derived data, rebuilt at
+        the next sub-step: a checkpoint does not carry them)."""
+        d = self.__dict__.copy()
+        d["_cache"] = {}
+        return d
+
     def remove(self, keep):
         """Drop parcels where ``keep`` is False (wall histories follow; the pair list is rebuilt
         and the parcel-parcel tangential springs restart from zero).
