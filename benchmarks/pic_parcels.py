@@ -13,7 +13,8 @@ with one DEM sub-step per gas step (the gas step is set to the DEM sub-step), fo
 after two warm-up steps.  Reported per N:
 
 * parcel-steps/s = N x DEM sub-steps / (wall time less the gas step), the particle phase's throughput,
-  and the same from the median step (robust to other jobs on a shared machine);
+  and the same from the median step (robust to other jobs on a shared machine) and from the fastest
+  step (the one they disturbed least); the same from the CPU time of the process (all threads);
 * the share of each part in the median step (medians per part over the steps): deposit (volume,
   momentum, alpha_g, u_p), exchange (cell drag with the series edges, the (N, 9) pair impulses and
   the gas's sources), forces (interpolated grad P and steady-jump force, the DEM's constant force),
@@ -152,9 +153,11 @@ def run_size(n, steps):
     parts = {k: sum(r[k] for r in rows) for k in PARTS}
     med = {k: float(np.median([r[k] for r in rows])) for k in PARTS}
     part_time = wall - parts["gas step"]
-    med_particle = float(np.median([sum(r[k] for k in PARTS if k != "gas step") for r in rows]))
+    per_step = [sum(r[k] for k in PARTS if k != "gas step") for r in rows]
+    med_particle = float(np.median(per_step))
     return {"n": n, "cells": nx * ny, "substeps": sub, "wall_s": wall, "particle_s": part_time,
             "rate": n * sub / part_time, "rate_median": n * (sub / steps) / med_particle,
+            "rate_best": n * (sub / steps) / float(np.min(per_step)),
             "rate_cpu": n * (sub / steps) / float(np.median(cpu)), "median_ms": 1e3 * med_particle,
             "rebuilds": st.dem.nlist.n_builds - b0, "pairs": len(st.dem.nlist.pairs), "parts": parts,
             "median_parts": med}
@@ -286,15 +289,16 @@ def machine():
 
 
 def table(results):
-    lines = ["| N parcels | cells | parcel-steps/s | median step | CPU time | particle step [ms] | "
+    lines = ["| N parcels | cells | parcel-steps/s | median step | best step | CPU time | particle step [ms] | "
              + " | ".join(f"{k}{' (not counted)' if k == 'gas step' else ''}" for k in PARTS)
              + " | Verlet rebuilds / steps |",
-             "|---:|---:|---:|---:|---:|---:|" + "---:|" * len(PARTS) + "---:|"]
+             "|---:|---:|---:|---:|---:|---:|---:|" + "---:|" * len(PARTS) + "---:|"]
     for r in results:
         P = r["median_parts"]
         tot = sum(P.values())
         sh = " | ".join(f"{1e3 * P[k]:.2f} ({100 * P[k] / tot:.0f} %)" for k in PARTS)
         lines.append(f"| {r['n']:,} | {r['cells']:,} | {r['rate']:.3g} | {r['rate_median']:.3g} | "
+                     f"{r['rate_best']:.3g} | "
                      f"{r['rate_cpu']:.3g} | {r['median_ms']:.2f} | {sh} | "
                      f"{r['rebuilds']} / {r['substeps']} |")
     return "\n".join(lines)
@@ -385,7 +389,8 @@ def main(argv=None):
                 f"through one "
                 f"coupled step with one DEM sub-step; parcel-steps/s = N x sub-steps/(wall time less "
                 f"the gas step); 'median step' is the same from the median step time (less "
-                f"sensitive to the other jobs on the machine); 'CPU time' the same from the "
+                f"sensitive to the other jobs on the machine); 'best step' from the fastest step (the "
+                f"one the other jobs disturbed least); 'CPU time' the same from the "
                 f"median CPU time of the step (the process, all its threads, less the gas step's: "
                 f"what the other jobs do not change, except through the shared caches; with 2 "
                 f"threads it counts both cores' work, so it is not a wall rate); 'particle step' the median "
