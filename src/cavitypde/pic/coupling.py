@@ -637,8 +637,9 @@ class CoupledStepper:
                               float(pp.mu_g), self.edge_drag == "series", self.alpha_pack, nx, ny, px, py,
                               per)
         idx, wt = self._st
-        Jp, J, vbar = np.empty((n, idx.shape[1], 2)), np.empty((n, 2)), np.empty((n, 2))
-        Fs, Ws = np.empty((2, nc)), np.empty(nc)
+        # (used within the step only: kept between steps)
+        Jp, J = self._scratch("Jp", (n, idx.shape[1], 2)), self._scratch("J", (n, 2))
+        vbar, Fs, Ws = self._scratch("vbar", (n, 2)), self._scratch("Fs", (2, nc)), self._scratch("Ws", (nc,))
         g = pp.gravity
         ag = c(self.a_gas)
         K["exchange_step_kernel"](idx, wt, p.V, p.M, per, c(self._vol).reshape(nc), float(pp.rho_p),
@@ -657,7 +658,8 @@ class CoupledStepper:
         c = np.ascontiguousarray
         Pf = c(P_step, float).reshape(nc)
         Ef = c(E, float).reshape(2, nc) if E is not None else np.zeros((2, 1))
-        Fp, force, P_old = np.empty((n, 2)), np.empty((n, 2)), np.empty(n)
+        Fp = np.empty((n, 2))                    # (kept as F_pressure)
+        force, P_old = self._scratch("force", (n, 2)), self._scratch("P_old", (n,))
         idx, wt = self._st
         fmax = K["forces_kernel"](idx, wt, p.V, Pf, nx, ny, float(g.dx), float(g.dy), px, py, Ef[0], Ef[1],
                                   c(self._a_s).reshape(nc), J, float(dt), bool(pp.pressure_force),
