@@ -315,3 +315,39 @@ def test_non_finite_parcel_reported_alike(monkeypatch):
         msgs.append(st.step(min(3.0 * st.dem.dt_max(), st.max_dt())))
     assert msgs[0] is not None and msgs[0].startswith("parcel ")
     assert all(m == msgs[0] for m in msgs), msgs
+
+
+@pytest.mark.parametrize("periodic", [False, True])
+def test_dem_scatter_and_gather_forms_give_the_same_bits(monkeypatch, periodic):
+    """The DEM correction's one-thread form (scatter of each contact's forces to its two parcels)
+    and its parallel form (pair array, then a per-parcel gather in pair order), as plain Python
+    (numba compiles the same code): 40 sub-steps of a random bed with walls or periodic sides,
+    gravity, sliding and sticking contacts, openings, closings and rebuilds, bit for bit."""
+    from cavitypde.pic.dem import DEM, DEMParams
+
+    monkeypatch.setenv("CAVITYPDE_NO_NUMBA", "0")
+    monkeypatch.setattr(_compiled, "AVAILABLE", True)
+    for name in ("predict_kernel", "cell_pairs_kernel", "carry_kernel", "pair_csr_kernel", "pair_kernel"):
+        monkeypatch.setattr(_compiled, "compiled_" + name, getattr(_compiled, name))
+    rng = np.random.default_rng(11)
+    box = np.array([0.3, 0.25])
+    n = 90
+    x0 = rng.uniform(0, 1, (n, 2)) * box
+    r0 = rng.uniform(0.8, 1.2, n) * 0.02
+    v0, w0 = rng.normal(0, 0.3, (n, 2)), rng.normal(0, 3.0, n)
+    walls = [] if periodic else [(0, 0.0, 1.0), (0, 0.3, -1.0), (1, 0.0, 1.0), (1, 0.25, -1.0)]
+    out = []
+    for kern in (_compiled.correct_scatter_kernel, _compiled.correct_kernel):
+        monkeypatch.setattr(_compiled, "compiled_correct_kernel", kern)
+        p = Parcels.from_radii(x0.copy(), r0, 1.0, v=v0.copy())
+        p.w[:] = w0
+        d = DEM(DEMParams(kn=50.0, restitution=0.4, mu=0.4, skin=0.004), p, walls=walls,
+                box=tuple(box) if periodic else None)
+        h = d.dt_max()
+        for _ in range(40):
+            d.substep(h, accel=(0.0, -9.81))
+        out.append((p.x, p.v, p.w, d.F, d.T, d.D, d.TD, d.xi, d.xi_wall, d.dissipated, d.nlist.n_builds))
+    a, b = out
+    assert a[-1] >= 2 and np.count_nonzero(a[7]) > 5 and (periodic or np.count_nonzero(a[8]) > 0)
+    for u, z in zip(a, b):
+        np.testing.assert_array_equal(u, z)

@@ -196,19 +196,21 @@ def apply_threads(n=None) -> int:
     return n
 
 
-def two_forms(f):
+def two_forms(f, serial=None):
     """``f`` compiled twice: serial and ``parallel=True``; the returned callable runs the parallel
     form when :func:`apply_threads` gives more than one thread, else the serial one (no thread
     pool, no fork-join at all).  Both forms do the same operations in the same order (the parallel
     loops write disjoint elements), so they give the same results bit for bit.  The serial form is
-    compiled from a copy of ``f`` under another name (its own on-disk cache entry)."""
+    compiled from a copy of ``f`` under another name (its own on-disk cache entry), or is
+    ``serial`` (a function of the same interface and the same results bit for bit)."""
     import types
 
-    g = types.FunctionType(f.__code__, f.__globals__, f.__name__ + "_serial", f.__defaults__,
-                           f.__closure__)
-    g.__qualname__ = f.__qualname__ + "_serial"
-    g.__doc__ = f.__doc__
-    ser = _numba.njit(cache=True)(g)
+    if serial is None:
+        serial = types.FunctionType(f.__code__, f.__globals__, f.__name__ + "_serial", f.__defaults__,
+                                    f.__closure__)
+        serial.__qualname__ = f.__qualname__ + "_serial"
+        serial.__doc__ = f.__doc__
+    ser = _numba.njit(cache=True)(serial)
     par = _numba.njit(cache=True, parallel=True)(f)
 
     def run(*args):
@@ -571,11 +573,184 @@ def correct_kernel(x, v, w, r, M, I, pairs, eta, eta_t, xi, kn, kt, mu, box_x, b
     return plastic, work
 
 
+def correct_scatter_kernel(x, v, w, r, M, I, pairs, eta, eta_t, xi, kn, kt, mu, box_x, box_y,
+                           wall_axis, wall_pos, wall_sign, eta_w, eta_tw, xi_wall,
+                           dx, dth, v_pred, w_pred, x_old, a0, al0, ext, gx, gy, dt, D0, TD0,
+                           ptr, lst, side, pbuf, pl, plw, wk,
+                           F1, T1, D1, TD1, xi_out, xi_wall_out, Jev, Ev):
+    """:func:`correct_kernel` in one serial pass over the pairs that adds each contact's forces to
+    its two parcels as it goes (no pair array, no gather: the form for one thread).  The same
+    operations in the same order as the gather (each parcel's contacts in ascending pair order,
+    then its walls in order; the energy sums pairs first, then parcel by parcel), so the same bits.
+    ``ptr`` .. ``wk`` are unused (the interface of :func:`correct_kernel`)."""
+    N = x.shape[0]
+    for p in range(N):
+        F1[p, 0] = 0.0
+        F1[p, 1] = 0.0
+        T1[p] = 0.0
+        D1[p, 0] = 0.0
+        D1[p, 1] = 0.0
+        TD1[p] = 0.0
+        Jev[p, 0] = 0.0
+        Jev[p, 1] = 0.0
+        Ev[p, 0] = 0.0
+        Ev[p, 1] = 0.0
+    plastic = 0.0
+    for k in range(pairs.shape[0]):
+        i = pairs[k, 0]
+        j = pairs[k, 1]
+        ddx = x[j, 0] - x[i, 0]
+        ddy = x[j, 1] - x[i, 1]
+        if box_x > 0.0:
+            ddx -= box_x * np.round(ddx / box_x)
+        if box_y > 0.0:
+            ddy -= box_y * np.round(ddy / box_y)
+        dist = math.sqrt(ddx * ddx + ddy * ddy)
+        rs = r[i] + r[j]
+        delta = rs - dist
+        bound = abs(dx[j, 0] - dx[i, 0]) + abs(dx[j, 1] - dx[i, 1]) + 1e-9 * rs
+        if abs(delta) > bound:
+            del0 = delta
+        else:
+            ox = x_old[j, 0] - x_old[i, 0]
+            oy = x_old[j, 1] - x_old[i, 1]
+            if box_x > 0.0:
+                ox -= box_x * np.round(ox / box_x)
+            if box_y > 0.0:
+                oy -= box_y * np.round(oy / box_y)
+            del0 = rs - math.sqrt(ox * ox + oy * oy)
+        if not delta > 0.0 and xi[k] == 0.0 and not del0 > 0.0:
+            xi_out[k] = 0.0
+            continue
+        nx = ddx / dist
+        ny = ddy / dist
+        if (del0 > 0.0) != (delta > 0.0):
+            vn0 = (v[j, 0] - v[i, 0]) * nx + (v[j, 1] - v[i, 1]) * ny
+            vn1 = (v_pred[j, 0] - v_pred[i, 0]) * nx + (v_pred[j, 1] - v_pred[i, 1]) * ny
+            dJ, dD = _event(del0, delta, vn0, vn1, eta[k], kn, dt)
+            q0 = dJ * nx
+            q1 = dJ * ny
+            q2 = dD * nx
+            q3 = dD * ny
+            Jev[j, 0] += q0
+            Jev[j, 1] += q1
+            Jev[i, 0] -= q0
+            Jev[i, 1] -= q1
+            Ev[j, 0] += q2
+            Ev[j, 1] += q3
+            Ev[i, 0] -= q2
+            Ev[i, 1] -= q3
+        tx = -ny
+        ty = nx
+        dvx = v_pred[j, 0] - v_pred[i, 0]
+        dvy = v_pred[j, 1] - v_pred[i, 1]
+        vt = dvx * tx + dvy * ty - (w_pred[i] * r[i] + w_pred[j] * r[j])
+        dxi = (dx[j, 0] - dx[i, 0]) * tx + (dx[j, 1] - dx[i, 1]) * ty - (dth[i] * r[i] + dth[j] * r[j])
+        if not delta > 0.0:
+            xi_out[k] = 0.0
+            plastic += kt * 0.5 * xi[k] * (xi[k] + dxi)
+            continue
+        vn = dvx * nx + dvy * ny
+        Fn, Ft, xin, Fd, Ftd, dpl = _spring(delta, vn, vt, xi[k], dxi, kn, eta[k], kt, eta_t[k], mu)
+        xi_out[k] = xin
+        fx = Fn * nx + Ft * tx
+        fy = Fn * ny + Ft * ty
+        F1[j, 0] += fx
+        F1[j, 1] += fy
+        F1[i, 0] -= fx
+        F1[i, 1] -= fy
+        T1[i] -= r[i] * Ft
+        T1[j] -= r[j] * Ft
+        gx_ = Fd * nx + Ftd * tx
+        gy_ = Fd * ny + Ftd * ty
+        D1[j, 0] += gx_
+        D1[j, 1] += gy_
+        D1[i, 0] -= gx_
+        D1[i, 1] -= gy_
+        TD1[i] -= r[i] * Ftd
+        TD1[j] -= r[j] * Ftd
+        plastic += dpl
+    nw = wall_axis.shape[0]
+    hh = 0.5 * dt
+    work = 0.0
+    for p in range(N):
+        rp = r[p]
+        pw = 0.0
+        for q in range(nw):
+            ax_ = wall_axis[q]
+            pos = wall_pos[q]
+            sg = wall_sign[q]
+            nx = sg if ax_ == 0 else 0.0
+            ny = sg if ax_ == 1 else 0.0
+            tx = -ny
+            ty = nx
+            xi_wall_out[p, q] = 0.0
+            delta = rp - sg * (x[p, ax_] - pos)
+            del0 = rp - sg * (x_old[p, ax_] - pos)
+            x0 = xi_wall[p, q]
+            if not delta > 0.0 and x0 == 0.0 and not del0 > 0.0:
+                continue
+            if (del0 > 0.0) != (delta > 0.0):
+                vn0 = v[p, 0] * nx + v[p, 1] * ny
+                vn1 = v_pred[p, 0] * nx + v_pred[p, 1] * ny
+                dJ, dD = _event(del0, delta, vn0, vn1, eta_w[p], kn, dt)
+                Jev[p, 0] += dJ * nx
+                Jev[p, 1] += dJ * ny
+                Ev[p, 0] += dD * nx
+                Ev[p, 1] += dD * ny
+            dxi = dx[p, 0] * tx + dx[p, 1] * ty - dth[p] * rp
+            if not delta > 0.0:
+                pw += kt * 0.5 * x0 * (x0 + dxi)
+                continue
+            vn = v_pred[p, 0] * nx + v_pred[p, 1] * ny
+            vt = v_pred[p, 0] * tx + v_pred[p, 1] * ty - w_pred[p] * rp
+            Fn, Ft, xin, Fd, Ftd, dpl = _spring(delta, vn, vt, x0, dxi, kn, eta_w[p], kt, eta_tw[p], mu)
+            xi_wall_out[p, q] = xin
+            F1[p, 0] += Fn * nx + Ft * tx
+            F1[p, 1] += Fn * ny + Ft * ty
+            T1[p] -= rp * Ft
+            D1[p, 0] += Fd * nx + Ftd * tx
+            D1[p, 1] += Fd * ny + Ftd * ty
+            TD1[p] -= rp * Ftd
+            pw += dpl
+        plastic_p = pw
+        f0 = F1[p, 0]
+        f1 = F1[p, 1]
+        t_ = T1[p]
+        d0 = D1[p, 0]
+        d1 = D1[p, 1]
+        td = TD1[p]
+        j0 = Jev[p, 0]
+        j1 = Jev[p, 1]
+        e0 = Ev[p, 0]
+        e1 = Ev[p, 1]
+        a1x = (f0 + ext[p, 0]) / M[p] + gx
+        a1y = (f1 + ext[p, 1]) / M[p] + gy
+        v0x = v[p, 0]
+        v0y = v[p, 1]
+        w0 = w[p]
+        v1x = v0x + hh * (a0[p, 0] + a1x) + j0 / M[p]
+        v1y = v0y + hh * (a0[p, 1] + a1y) + j1 / M[p]
+        w1 = w0 + hh * (al0[p] + t_ / I[p])
+        v[p, 0] = v1x
+        v[p, 1] = v1y
+        w[p] = w1
+        wk[p] = hh * ((D0[p, 0] + d0) * 0.5 * (v0x + v1x) + (D0[p, 1] + d1) * 0.5 * (v0y + v1y)
+                      + (TD0[p] + td) * 0.5 * (w0 + w1)) \
+            + e0 * 0.5 * (v0x + v1x) + e1 * 0.5 * (v0y + v1y)
+        plw[p] = plastic_p
+    for p in range(N):
+        plastic += plw[p]
+        work += wk[p]
+    return plastic, work
+
+
 if AVAILABLE:
     _wrap = _numba.njit(cache=True)(_wrap)
     _event = _numba.njit(cache=True)(_event)
     compiled_predict_kernel = two_forms(predict_kernel)
-    compiled_correct_kernel = two_forms(correct_kernel)
+    # one thread: the scatter form (the gather's extra pair array costs ~25 % there), same bits
+    compiled_correct_kernel = two_forms(correct_kernel, serial=correct_scatter_kernel)
     compiled_pair_csr_kernel = _numba.njit(cache=True)(pair_csr_kernel)
 else:  # pragma: no cover
     compiled_predict_kernel = compiled_correct_kernel = compiled_pair_csr_kernel = None
