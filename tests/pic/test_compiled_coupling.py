@@ -272,6 +272,9 @@ def test_thread_switch_reads_and_checks_cavitypde_threads(monkeypatch):
         monkeypatch.setenv("CAVITYPDE_THREADS", bad)
         with pytest.raises(CavityInputError, match=r"^CAVITYPDE_THREADS is .*accepted a positive integer$"):
             _compiled.particle_threads()
+    gp, pp, dp, p, W = _problem(("wall", "open", "wall", "wall"))
+    with pytest.raises(CavityInputError, match="CAVITYPDE_THREADS"):      # before any step
+        CoupledStepper(gp, pp, dp, p, W)
     monkeypatch.delenv("CAVITYPDE_THREADS")
     cap = _compiled._numba.config.NUMBA_NUM_THREADS if _compiled.AVAILABLE else 2
     assert _compiled.particle_threads() == min(2 if (os.cpu_count() or 1) >= 2 else 1, cap)

@@ -296,6 +296,9 @@ class CoupledStepper:
                  alpha_pack=1.0 - ALPHA_D):
         from dataclasses import replace
 
+        from cavitypde.pic._compiled import particle_threads
+
+        particle_threads()          # a bad CAVITYPDE_THREADS fails here, before anything is computed
         pj = COUPLED_SCHEME["porosity_jump"] if porosity_jump is None else porosity_jump
         ds = COUPLED_SCHEME["drag_scheme"] if drag_scheme is None else drag_scheme
         ed = COUPLED_SCHEME["edge_drag"] if edge_drag is None else edge_drag
