@@ -3,6 +3,7 @@
 Usage::
 
     nice .venv/bin/python benchmarks/pic_parcels.py [--sizes 1000 10000 100000] [--steps 20] [--numpy]
+        [--threads 1 2]
         [--write]
 
 A packed bed of N parcels (a staggered lattice of polydisperse disks in contact, r = 1 mm +-10 %,
@@ -12,12 +13,16 @@ with one DEM sub-step per gas step (the gas step is set to the DEM sub-step), fo
 after two warm-up steps.  Reported per N:
 
 * parcel-steps/s = N x DEM sub-steps / (wall time less the gas step), the particle phase's throughput,
-  and the same from the median step (robust to other jobs on a shared machine);
-* the share of each part in the median step (medians per part over the steps): mapping (deposition of volume and momentum, alpha_g,
-  interpolation of grad P), exchange (the pair drag-exchange kernel), coupling arrays (the rest of
-  ``CoupledStepper.step``: the (N, 9) numpy pair arrays of ``coupling.py``), contact search
-  (Verlet-list checks and rebuilds), DEM sub-step (contact forces, velocity Verlet, opening/closing,
-  energy account), and the gas step (reported, not counted in parcel-steps/s);
+  and the same from the median step (robust to other jobs on a shared machine) and from the fastest
+  step (the one they disturbed least); the same from the CPU time of the process (all threads);
+* the share of each part in the median step (medians per part over the steps): deposit (volume,
+  momentum, alpha_g, u_p), exchange (cell drag with the series edges, the (N, 9) pair impulses and
+  the gas's sources), forces (interpolated grad P and steady-jump force, the DEM's constant force),
+  post-DEM (drag energy correction, compression work, drag heat, the new stencil and deposits),
+  contact search (Verlet-list checks, rebuilds, history carry), DEM sub-step (contact forces,
+  velocity Verlet, opening/closing, energy account), rest (the step's glue: the gas's
+  ``set_coupling``, primitive variables, checks), and the gas step (reported, not counted in
+  parcel-steps/s);
 * the growth exponent of the cost between sizes (N log N would be ~1.1).
 
 With numba installed the compiled kernels are used (``--numpy`` adds a run with
@@ -67,24 +72,28 @@ class Timers:
 
     def __init__(self):
         self.t = defaultdict(float)
+        self.cpu = defaultdict(float)          # the same in CPU time of the process (all threads)
 
     def wrap(self, obj, name, label):
         f = getattr(obj, name)
 
         def timed(*a, **k):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             out = f(*a, **k)
             self.t[label] += time.perf_counter() - t0
+            self.cpu[label] += time.process_time() - c0
             return out
 
         setattr(obj, name, timed)
 
 
-PARTS = ("mapping", "exchange", "coupling arrays", "contact search", "DEM sub-step", "gas step")
+PARTS = ("deposit", "exchange", "forces", "post-DEM", "contact search", "DEM sub-step", "rest",
+         "gas step")
 
 
 def run_size(n, steps):
     import cavitypde.pic.coupling as cp
+    import cavitypde.pic.dem as dem_mod
     from cavitypde.pic.dem import DEMParams
     from cavitypde.pic.params import GasParams
     from cavitypde.pic.parcels import ParcelParams
@@ -100,18 +109,22 @@ def run_size(n, steps):
     st = cp.CoupledStepper(gp, pp, dp, p, W)
     dt = st.dem.dt_max()
     T = Timers()
-    from cavitypde.pic import _compiled
 
-    # inclusive timers; the parts are derived from them below
+    # inclusive timers; the parts are derived from them below (numpy path and fused loop path)
     T.wrap(st, "step", "step")
     T.wrap(st, "_deposit", "deposit")
-    T.wrap(cp, "interpolate", "interpolate")
-    T.wrap(cp, "drag_exchange", "exchange")
-    T.wrap(_compiled, "drag_exchange_loop", "exchange")
+    for name in ("_cell_drag", "parcel_accel", "_exchange_loops"):
+        T.wrap(st, name, "exchange")
+    T.wrap(cp, "exchange_pairs", "exchange")
+    T.wrap(st, "_forces_numpy", "forces")
+    T.wrap(st, "_forces_loops", "forces")
+    T.wrap(st, "_post_numpy", "post")
+    T.wrap(st, "_post_loops", "post")
     T.wrap(st.gas, "step", "gas step")
     T.wrap(st.dem, "substep", "substep")
     T.wrap(st.dem.nlist, "build", "search")
     T.wrap(st.dem.nlist, "needs_rebuild", "search")
+    T.wrap(dem_mod, "carry_history", "search")
     for _ in range(2):
         st.step(dt)
     T.t.clear()
@@ -119,28 +132,33 @@ def run_size(n, steps):
     b0 = st.dem.nlist.n_builds
 
     def parts_of(t, wall):
-        q = {"mapping": t["deposit"] + t["interpolate"], "exchange": t["exchange"],
-             "contact search": t["search"], "DEM sub-step": t["substep"] - t["search"],
-             "gas step": t["gas step"]}
-        q["coupling arrays"] = wall - sum(q.values())     # coupling.py's own numpy work
+        q = {"deposit": t["deposit"], "exchange": t["exchange"], "forces": t["forces"],
+             "post-DEM": t["post"], "contact search": t["search"],
+             "DEM sub-step": t["substep"] - t["search"], "gas step": t["gas step"]}
+        q["rest"] = wall - sum(q.values())     # the step's glue: set_coupling, primitives, checks
         return q
 
     rows = []
+    cpu = []
     t0 = time.perf_counter()
     for _ in range(steps):
-        before = dict(T.t)
-        s0 = time.perf_counter()
+        before, cb = dict(T.t), T.cpu["gas step"]
+        s0, c0 = time.perf_counter(), time.process_time()
         st.step(dt)
         w = time.perf_counter() - s0
+        cpu.append(time.process_time() - c0 - (T.cpu["gas step"] - cb))
         rows.append(parts_of(defaultdict(float, {k: T.t[k] - before.get(k, 0.0) for k in list(T.t)}), w))
     wall = time.perf_counter() - t0
     sub = st.dem.n_substeps
     parts = {k: sum(r[k] for r in rows) for k in PARTS}
     med = {k: float(np.median([r[k] for r in rows])) for k in PARTS}
     part_time = wall - parts["gas step"]
-    med_particle = float(np.median([sum(r[k] for k in PARTS if k != "gas step") for r in rows]))
+    per_step = [sum(r[k] for k in PARTS if k != "gas step") for r in rows]
+    med_particle = float(np.median(per_step))
     return {"n": n, "cells": nx * ny, "substeps": sub, "wall_s": wall, "particle_s": part_time,
             "rate": n * sub / part_time, "rate_median": n * (sub / steps) / med_particle,
+            "rate_best": n * (sub / steps) / float(np.min(per_step)),
+            "rate_cpu": n * (sub / steps) / float(np.median(cpu)), "median_ms": 1e3 * med_particle,
             "rebuilds": st.dem.nlist.n_builds - b0, "pairs": len(st.dem.nlist.pairs), "parts": parts,
             "median_parts": med}
 
@@ -271,14 +289,17 @@ def machine():
 
 
 def table(results):
-    lines = ["| N parcels | cells | parcel-steps/s | median step | " + " | ".join(
-        f"{k}{' (not counted)' if k == 'gas step' else ''}" for k in PARTS)
-        + " | Verlet rebuilds / steps |", "|---:|---:|---:|---:|" + "---:|" * len(PARTS) + "---:|"]
+    lines = ["| N parcels | cells | parcel-steps/s | median step | best step | CPU time | particle step [ms] | "
+             + " | ".join(f"{k}{' (not counted)' if k == 'gas step' else ''}" for k in PARTS)
+             + " | Verlet rebuilds / steps |",
+             "|---:|---:|---:|---:|---:|---:|---:|" + "---:|" * len(PARTS) + "---:|"]
     for r in results:
         P = r["median_parts"]
         tot = sum(P.values())
-        sh = " | ".join(f"{100 * P[k] / tot:.0f} %" for k in PARTS)
-        lines.append(f"| {r['n']:,} | {r['cells']:,} | {r['rate']:.3g} | {r['rate_median']:.3g} | {sh} | "
+        sh = " | ".join(f"{1e3 * P[k]:.2f} ({100 * P[k] / tot:.0f} %)" for k in PARTS)
+        lines.append(f"| {r['n']:,} | {r['cells']:,} | {r['rate']:.3g} | {r['rate_median']:.3g} | "
+                     f"{r['rate_best']:.3g} | "
+                     f"{r['rate_cpu']:.3g} | {r['median_ms']:.2f} | {sh} | "
                      f"{r['rebuilds']} / {r['substeps']} |")
     return "\n".join(lines)
 
@@ -310,6 +331,9 @@ def main(argv=None):
     ap.add_argument("--sizes", type=int, nargs="+", default=[1000, 10000, 100000])
     ap.add_argument("--steps", type=int, default=20)
     ap.add_argument("--numpy", action="store_true", help="also run with CAVITYPDE_NO_NUMBA=1")
+    ap.add_argument("--threads", type=int, nargs="+", default=None,
+                    help="CAVITYPDE_THREADS of the numba runs, one table each (default: 1 and 2 on a "
+                         "machine with 2 or more cores, else 1)")
     ap.add_argument("--reference", metavar="PYTHON",
                     help="interpreter of a venv with the `lammps` wheel: run the DEM side by side")
     ap.add_argument("--only-reference", action="store_true",
@@ -320,13 +344,19 @@ def main(argv=None):
 
     load0 = os.getloadavg()[0]
     runs = []
-    modes = ["numba"] if _compiled.AVAILABLE else []
+    threads = a.threads or ([1, 2] if (os.cpu_count() or 1) >= 2 else [1])
+    if any(t < 1 for t in threads):
+        ap.error("--threads: positive integers")
+    modes = [("numba", t) for t in threads] if _compiled.AVAILABLE else []
     if a.numpy or not modes:
-        modes.append("numpy")
-    for mode in ([] if a.only_reference else modes):
+        modes.append(("numpy", 1))
+    uptime = [os.getloadavg()]
+    for mode, nt in ([] if a.only_reference else modes):
         os.environ["CAVITYPDE_NO_NUMBA"] = "1" if mode == "numpy" else "0"
-        print(f"-- {mode}", flush=True)
-        runs.append((mode, run_all(a.sizes, a.steps)))
+        os.environ["CAVITYPDE_THREADS"] = str(nt)
+        print(f"-- {mode}, {nt} thread(s)", flush=True)
+        runs.append(((mode, nt), run_all(a.sizes, a.steps)))
+    uptime.append(os.getloadavg())
     ref = []
     if a.reference:
         import tempfile
@@ -349,22 +379,33 @@ def main(argv=None):
             ver = f"numba {numba.__version__}"
         cmd = (f"`nice python benchmarks/pic_parcels.py --sizes {' '.join(map(str, a.sizes))} "
                f"--steps {a.steps}{' --numpy' if a.numpy else ''}"
+               f"{' --threads ' + ' '.join(map(str, a.threads)) if a.threads else ''}"
                f"{' --reference .venv-ref/bin/python' if a.reference else ''} --write`")
         body = [f"## pic parcels\n\nMachine: {model}, {cores} cores shared with other jobs (load "
                 f"average {load0:.1f} before, {load1:.1f} after the run), "
-                f"{datetime.date.today().isoformat()}; {cmd}.  A parcel-step is one parcel through one "
+                f"{datetime.date.today().isoformat()} (`uptime` load averages 1/5/15 min before "
+                f"{' / '.join(f'{q:.2f}' for q in uptime[0])}, after "
+                f"{' / '.join(f'{q:.2f}' for q in uptime[-1])}); {cmd}.  A parcel-step is one parcel "
+                f"through one "
                 f"coupled step with one DEM sub-step; parcel-steps/s = N x sub-steps/(wall time less "
                 f"the gas step); 'median step' is the same from the median step time (less "
-                f"sensitive to the other jobs on the machine).  Parts (share of the median step): "
-                f"mapping = deposition of volume and "
-                f"momentum, alpha_g, interpolation of grad P (`mapping.py`); exchange = the pair drag "
-                f"exchange kernel; coupling arrays = the rest of `CoupledStepper.step` (the numpy "
-                f"(N, 9) pair arrays of `coupling.py`: cell drag shared by volume, non-drag "
-                f"accelerations, gas sources, checks); contact search = Verlet-list checks and "
-                f"rebuilds; DEM sub-step = contact forces, velocity Verlet, opening/closing, energy "
-                f"account (one fused kernel pair with numba).\n"]
-        for mode, res in runs:
-            kern = (f"{ver}: fused DEM sub-step, cell list, mapping and exchange kernels"
+                f"sensitive to the other jobs on the machine); 'best step' from the fastest step (the "
+                f"one the other jobs disturbed least); 'CPU time' the same from the "
+                f"median CPU time of the step (the process, all its threads, less the gas step's: "
+                f"what the other jobs do not change, except through the shared caches; with 2 "
+                f"threads it counts both cores' work, so it is not a wall rate); 'particle step' the median "
+                f"wall time of a step less the gas step.  Parts (median wall ms per step and share "
+                f"of the median step): deposit = volume, momentum, alpha_g, u_p; exchange = cell "
+                f"drag (blended law, series edges), the (N, 9) pair impulses and the gas's sources; "
+                f"forces = interpolated grad P and steady-jump force, the DEM's constant force; "
+                f"post-DEM = drag energy correction, compression work, drag heat, the new stencil "
+                f"and deposits; contact search = Verlet-list checks, rebuilds, history carry; DEM "
+                f"sub-step = contact forces, velocity Verlet, opening/closing, energy account; rest "
+                f"= the step's glue (the gas's `set_coupling`, primitive variables, checks).\n"]
+        for (mode, nt), res in runs:
+            kern = (f"{ver}, `CAVITYPDE_THREADS={nt}`: fused DEM sub-step, cell list and the fused "
+                    f"coupled-step kernels (`_compiled_coupling.step_kernels`), "
+                    f"{'their serial forms' if nt == 1 else f'their parallel forms on {nt} threads'}"
                     if mode == "numba" else "numpy only (`CAVITYPDE_NO_NUMBA=1`)")
             body.append(f"{kern}:\n\n{table(res)}\n\nCost per sub-step grows as "
                         f"N^{growth(res):.2f} over N = {a.sizes[0]:,}..{a.sizes[-1]:,}.\n")
@@ -384,8 +425,21 @@ def main(argv=None):
                         f"ratio |\n|---:|---:|---:|---:|\n{rows}\n")
         path = Path(__file__).with_name("RESULTS.md")
         text = path.read_text() if path.exists() else ""
-        sec = "\n".join(body)
         pat = re.compile(r"^## pic parcels\n.*?(?=^## |\Z)", re.S | re.M)
+        old = pat.search(text)
+        if not ref and old:
+            # no reference run now: keep the last recorded one, marked as such
+            m = re.search(r"^(?:\(From an earlier run[^\n]*\n)?Reference DEM side by side.*?\|\n(?=\n|\Z)",
+                          old.group(0), re.S | re.M)
+            if m:
+                prev = m.group(0)
+                if not prev.startswith("(From an earlier run"):
+                    w = re.search(r"load average ([0-9.]+) before, ([0-9.]+) after the run\), "
+                                  r"([0-9-]+)", old.group(0))
+                    when = f" of {w.group(3)} at a load of {w.group(1)}-{w.group(2)}" if w else ""
+                    prev = (f"(From an earlier run{when}, not re-run with the tables above.)\n" + prev)
+                body.append(prev)
+        sec = "\n".join(body)
         text = pat.sub(lambda m: sec + "\n", text) if pat.search(text) else text.rstrip() + "\n\n" + sec
         path.write_text(text)
 

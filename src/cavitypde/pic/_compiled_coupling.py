@@ -1,80 +1,464 @@
-"""Compiled (numba) form of the coupling's (N, 9) pair arrays, with the numpy form as its oracle.
+"""Compiled (numba) forms of the numpy work of the coupled step, with the numpy forms as their oracle.
 
-:func:`cavitypde.pic.coupling.exchange_pairs` (numpy) builds, for the parcel-cell pairs of the
-kernel, the drag per slip k, the cell sums K_c, the parcel rates, the relative accelerations a_rel,
-the exact pair impulses of :func:`cavitypde.pic.coupling.drag_exchange` and the gas's momentum and
-energy sources; :func:`pairs_kernel` does the same arithmetic in two loops over the pairs, compiled
-with ``@njit(cache=True)`` when numba is importable (``pip install cavitypde[fast]``), used by the
-coupling when :func:`cavitypde.pic._compiled.use_compiled` (``CAVITYPDE_NO_NUMBA=1`` forces numpy).
-``tests/pic/test_coupling.py`` checks both loop forms (compiled and plain Python) against the numpy
-form to 1e-12.
+:meth:`cavitypde.pic.coupling.CoupledStepper.step` outside the gas step and the DEM sub-step is
+per-cell and per-pair numpy work (the cell drag of :mod:`cavitypde.pic.drag` with the series edge
+drag of :func:`cavitypde.pic.coupling.edge_beta`; the (N, 9) pair arrays of
+:func:`cavitypde.pic.coupling.exchange_pairs`; the pressure and steady-jump forces; the post-DEM
+energy corrections, the new stencil and deposits).  The kernels here do the same arithmetic as
+plain-Python loops, one pass over the cells or the parcels each, the stencil of the kernel computed
+once per step and reused: :func:`cell_drag_kernel`, :func:`deposit_vm_kernel`,
+:func:`exchange_step_kernel`, :func:`forces_kernel` (with :func:`grad_kernel`) and
+:func:`post_kernel`.  Each parcel -> cell sum runs over :data:`cavitypde.pic._compiled.NCHUNK`
+fixed parcel chunks (``prange``), each into its own grid buffer, added per cell in chunk order, so
+the results do not depend on the thread count.  :func:`step_kernels` gives them compiled with
+``@njit(cache=True)``, serial and parallel by ``CAVITYPDE_THREADS``
+(:func:`cavitypde.pic._compiled.two_forms`), when numba is importable (``pip install
+cavitypde[fast]``), else as plain Python (far slower: the tests run them as the stand-in).  The
+stepper uses them when :func:`cavitypde.pic._compiled.use_compiled` (``CAVITYPDE_NO_NUMBA=1`` forces
+numpy; :attr:`CoupledStepper.loop_kernels` overrides).  ``tests/pic/test_compiled_coupling.py``
+checks both loop forms against the numpy step to 1e-12.
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-from cavitypde.pic._compiled import AVAILABLE, _numba, _relax
+from cavitypde.constants import ERGUN_A, ERGUN_B
+from cavitypde.pic._compiled import AVAILABLE, NCHUNK, _numba, prange, two_forms
 
-__all__ = ["AVAILABLE", "pairs_kernel", "exchange_pairs_loop"]
+__all__ = ["AVAILABLE", "step_kernels"]
 
 
-def pairs_kernel(wt, idx, V, per, rho_p, m_c, ux, uy, v, agx, agy, ap, dt, two_way, fixed,
-                 K, Jp, J, Fs, Ws):
-    """Fill K (nc,), Jp (N, 9, 2), J (N, 2), Fs (2, nc) = sum of the pair impulses per cell and
-    Ws (nc,) = sum of Jp . v_bar per cell, v_bar = v + J/(2 M) (v when ``fixed``); all outputs
-    zeroed by the caller."""
-    N, S = wt.shape
-    for p in range(N):
-        for s in range(S):
-            c = idx[p, s]
-            K[c] += wt[p, s] * V[p] * per[c]
-    for p in range(N):
-        jx = 0.0
-        jy = 0.0
-        for s in range(S):
-            c = idx[p, s]
-            kk = wt[p, s] * V[p] * per[c]
-            lam = 0.0 if fixed else per[c] / rho_p
-            if two_way:
-                lam += K[c] / m_c[c]
-            a, b = _relax(lam, dt, kk * dt, ux[c] - v[p, 0], uy[c] - v[p, 1],
-                          agx[c] - ap[p, 0], agy[c] - ap[p, 1])
-            Jp[p, s, 0] = a
-            Jp[p, s, 1] = b
-            jx += a
-            jy += b
-        J[p, 0] = jx
-        J[p, 1] = jy
-    for p in range(N):
-        if fixed:
+# ----------------------------------------------------------------------------- the fused coupled step
+# Loop forms of the numpy work of :meth:`cavitypde.pic.coupling.CoupledStepper.step` (the numpy
+# formulation there is their oracle, ``tests/pic/test_compiled_coupling.py``): the same formulas,
+# one pass over the cells or the parcels each, the kernel stencil computed once and reused.
+
+def _beta(a, rho, s, d_p, mu):
+    """:func:`cavitypde.pic.drag.blended_beta` of one cell [kg m^-3 s^-1] (Ergun blended with Di
+    Felice; ``s`` = |u_g - u_p| >= 0)."""
+    ergun = ERGUN_A * (1.0 - a) ** 2 * mu / (a * d_p ** 2) + ERGUN_B * (1.0 - a) * rho * abs(s) / d_p
+    re = max(a * rho * s * d_p / mu, 1e-12)
+    cd = (0.63 + 4.8 / math.sqrt(re)) ** 2
+    chi = 3.7 - 0.65 * math.exp(-0.5 * (1.5 - math.log10(re)) ** 2)
+    df = 0.75 * cd * rho * a * (1.0 - a) * s * a ** (-chi) / d_p
+    phi = 0.5 + math.atan(262.5 * (a - 0.8)) / math.pi
+    return phi * df + (1.0 - phi) * ergun
+
+
+def cell_drag_kernel(alpha, a_s, rho, ux, uy, upx, upy, d_p, mu, series, alpha_pack, nx, ny,
+                     per_x, per_y, per):
+    """The cell drag per solid volume per[c] = beta_c/alpha_s,c [kg m^-3 s^-1] (0 where no solids),
+    beta the blended law at the cell's alpha_g, density and slip |u - u_p|, raised in the edge cells
+    of a packed region to the series drag of :func:`cavitypde.pic.coupling.edge_beta` when
+    ``series``.  Flat (nx ny) arrays, cell (i, j) at i ny + j."""
+    a_p = 1.0 - alpha_pack
+    half = 0.5 * a_p
+    for i in prange(nx):
+        for j in range(ny):
+            c = i * ny + j
+            s_ = a_s[c]
+            if not s_ > 0.0:
+                per[c] = 0.0
+                continue
+            a = alpha[c]
+            slip = math.hypot(ux[c] - upx[c], uy[c] - upy[c])
+            b = _beta(a, rho[c], slip, d_p, mu)
+            if series and s_ < a_p:
+                hi = s_
+                lo = s_
+                for di in range(-1, 2):
+                    ii = i + di
+                    if per_x:
+                        ii %= nx
+                    elif ii < 0:
+                        ii = 0
+                    elif ii > nx - 1:
+                        ii = nx - 1
+                    for dj in range(-1, 2):
+                        jj = j + dj
+                        if per_y:
+                            jj %= ny
+                        elif jj < 0:
+                            jj = 0
+                        elif jj > ny - 1:
+                            jj = ny - 1
+                        q = a_s[ii * ny + jj]
+                        if q > hi:
+                            hi = q
+                        if q < lo:
+                            lo = q
+                if hi >= half and lo < half:
+                    U = a * slip
+                    bp = _beta(alpha_pack, rho[c], U / alpha_pack, d_p, mu)
+                    b = max(b, (s_ / a_p) * (a / alpha_pack) ** 2 * bp)
+            per[c] = b / s_
+
+
+def _chunk(N, K, ch):
+    """Parcels lo..hi of chunk ``ch`` of ``K`` contiguous chunks of ``N``."""
+    return (N * ch) // K, (N * (ch + 1)) // K
+
+
+def deposit_vm_kernel(idx, wt, V, v, acc, vol, mx, my):
+    """vol[c] = sum w V, (mx, my)[c] = sum w V v over the stencil pairs (w, c) of the parcels (the
+    deposits of volume and momentum of ``CoupledStepper._deposit``).  The parcels in ``K`` fixed
+    chunks (``acc`` (K, nc, 3) their private sums, :data:`cavitypde.pic._compiled.NCHUNK`) in
+    parallel, then per cell the chunks added in chunk order: independent of the thread count."""
+    K = acc.shape[0]
+    N = idx.shape[0]
+    nc = acc.shape[1]
+    for ch in prange(K):
+        for c in range(nc):
+            acc[ch, c, 0] = 0.0
+            acc[ch, c, 1] = 0.0
+            acc[ch, c, 2] = 0.0
+        lo, hi = _chunk(N, K, ch)
+        for p in range(lo, hi):
+            a = V[p]
+            bx = a * v[p, 0]
+            by = a * v[p, 1]
+            for s in range(idx.shape[1]):
+                c = idx[p, s]
+                w = wt[p, s]
+                acc[ch, c, 0] += w * a
+                acc[ch, c, 1] += w * bx
+                acc[ch, c, 2] += w * by
+    for c in range(nc):          # (serial: one fork-join less)
+        a = acc[0, c, 0]
+        b = acc[0, c, 1]
+        d = acc[0, c, 2]
+        for ch in range(1, K):
+            a += acc[ch, c, 0]
+            b += acc[ch, c, 1]
+            d += acc[ch, c, 2]
+        vol[c] = a
+        mx[c] = b
+        my[c] = d
+
+
+def exchange_step_kernel(idx, wt, V, M, per, vol, rho_p, m_c, ux, uy, v, agx, agy, Fc, Fpr, gx, gy,
+                         dt, two_way, fixed, cells, acc, Jp, J, vbar, Fs, Ws):
+    """The pair arrays of :func:`cavitypde.pic.coupling.exchange_pairs` in one pass over the parcels:
+    K_c = per_c vol_c (= sum_j S_jc V_j per_c), the cell rates lam_c = per_c/rho_p (0 when ``fixed``)
+    + K_c/m_c (when ``two_way``) and phi_c = (1 - exp(-lam_c dt))/(lam_c dt) once per cell; per
+    parcel the non-drag acceleration a_p = g + (Fc + Fpr)/M (0 when ``fixed``), the pair impulses
+    Jp (N, S, 2), their sum J (N, 2), v_bar = v + J/(2M) (v when ``fixed``), and per cell the
+    impulse sums Fs (2, nc) and Ws (nc,) = sum Jp . v_bar.  ``cells`` (nc, 8) and ``acc`` (K, nc, 4)
+    scratch (the cell values a pair reads; the sums of K fixed parcel chunks, run in parallel and
+    added per cell in chunk order: the results do not depend on the thread count)."""
+    nc = per.shape[0]
+    for c in range(nc):
+        K = per[c] * vol[c]
+        q = 0.0 if fixed else per[c] / rho_p
+        if two_way:
+            q += K / m_c[c]
+        x = q * dt
+        cells[c, 0] = per[c] * dt
+        cells[c, 1] = 1.0 / q if q > 0 else 0.0          # w_eq = a_rel/lam, 0 at lam = 0
+        cells[c, 2] = -math.expm1(-x) / x if x > 1e-12 else 1.0 - 0.5 * x
+        cells[c, 3] = ux[c]
+        cells[c, 4] = uy[c]
+        cells[c, 5] = agx[c]
+        cells[c, 6] = agy[c]
+    S = idx.shape[1]
+    KC = acc.shape[0]
+    for ch in prange(KC):
+        for c in range(nc):
+            acc[ch, c, 0] = 0.0
+            acc[ch, c, 1] = 0.0
+            acc[ch, c, 2] = 0.0
+        lo, hi = _chunk(idx.shape[0], KC, ch)
+        for p in range(lo, hi):
+            if fixed:
+                apx = 0.0
+                apy = 0.0
+            else:
+                apx = gx + (Fc[p, 0] + Fpr[p, 0]) / M[p]
+                apy = gy + (Fc[p, 1] + Fpr[p, 1]) / M[p]
             vx = v[p, 0]
             vy = v[p, 1]
+            Vp = V[p]
+            jx = 0.0
+            jy = 0.0
+            for s in range(S):
+                c = idx[p, s]
+                coef = wt[p, s] * Vp * cells[c, 0]
+                iq = cells[c, 1]
+                f = cells[c, 2]
+                ex = (cells[c, 5] - apx) * iq
+                ey = (cells[c, 6] - apy) * iq
+                a = coef * (ex + ((cells[c, 3] - vx) - ex) * f)
+                b = coef * (ey + ((cells[c, 4] - vy) - ey) * f)
+                Jp[p, s, 0] = a
+                Jp[p, s, 1] = b
+                jx += a
+                jy += b
+            J[p, 0] = jx
+            J[p, 1] = jy
+            if not fixed:
+                vx = vx + 0.5 * jx / M[p]
+                vy = vy + 0.5 * jy / M[p]
+            vbar[p, 0] = vx
+            vbar[p, 1] = vy
+            for s in range(S):
+                c = idx[p, s]
+                a = Jp[p, s, 0]
+                b = Jp[p, s, 1]
+                acc[ch, c, 0] += a
+                acc[ch, c, 1] += b
+                acc[ch, c, 2] += a * vx + b * vy
+    for c in range(nc):          # (serial: one fork-join less)
+        a = acc[0, c, 0]
+        b = acc[0, c, 1]
+        d = acc[0, c, 2]
+        for ch in range(1, KC):
+            a += acc[ch, c, 0]
+            b += acc[ch, c, 1]
+            d += acc[ch, c, 2]
+        Fs[0, c] = a
+        Fs[1, c] = b
+        Ws[c] = d
+
+
+def grad_kernel(P, nx, ny, dx, dy, per_x, per_y, out):
+    """:func:`cavitypde.pic.mapping.pressure_gradient` of the flat field P (nx ny) into out (2, nc)."""
+    for i in range(nx):
+        im = i - 1
+        ip = i + 1
+        if per_x:
+            im %= nx
+            ip %= nx
         else:
-            M = rho_p * V[p]
-            vx = v[p, 0] + 0.5 * J[p, 0] / M
-            vy = v[p, 1] + 0.5 * J[p, 1] / M
-        for s in range(S):
-            c = idx[p, s]
-            Fs[0, c] += Jp[p, s, 0]
-            Fs[1, c] += Jp[p, s, 1]
-            Ws[c] += Jp[p, s, 0] * vx + Jp[p, s, 1] * vy
+            im = max(im, 0)
+            ip = min(ip, nx - 1)
+        for j in range(ny):
+            jm = j - 1
+            jp = j + 1
+            if per_y:
+                jm %= ny
+                jp %= ny
+            else:
+                jm = max(jm, 0)
+                jp = min(jp, ny - 1)
+            c = i * ny + j
+            out[0, c] = (P[ip * ny + j] - P[im * ny + j]) / (2.0 * dx) if nx > 1 else 0.0
+            out[1, c] = (P[i * ny + jp] - P[i * ny + jm]) / (2.0 * dy) if ny > 1 else 0.0
 
 
-compiled_pairs_kernel = _numba.njit(cache=True)(pairs_kernel) if AVAILABLE else None
+def forces_kernel(idx, wt, V, P, nx, ny, dx, dy, per_x, per_y, Ex, Ey, a_s, J, dt, pressure_force,
+                  has_E, gP, cells, Fp, force, P_old):
+    """Per parcel, at its stencil (idx, wt): the pressure force Fp = -V (grad P)~ (0 unless
+    ``pressure_force``; grad P by :func:`grad_kernel` into ``gP`` (2, nc)) plus, when ``has_E``,
+    the steady-jump force -V (E/alpha_s)~ (E = (Ex, Ey) the gas's jump source, per solid fraction,
+    0 where no solids), the constant DEM force force = Fp + J/dt and the interpolated P_old = P~
+    (~ the kernel interpolant).  ``cells`` (nc, 8) scratch (the cell values a parcel reads, side by
+    side in memory).  Parallel over cells and parcel chunks.  Returns max |force component| [N]."""
+    grad_kernel(P, nx, ny, dx, dy, per_x, per_y, gP)
+    for c in range(P.shape[0]):
+        cells[c, 0] = P[c]
+        cells[c, 1] = gP[0, c]
+        cells[c, 2] = gP[1, c]
+        cells[c, 3] = 0.0
+        cells[c, 4] = 0.0
+        if has_E:
+            q = a_s[c]
+            r = 1.0 / q if q > 0 else 0.0
+            cells[c, 3] = Ex[c] * r
+            cells[c, 4] = Ey[c] * r
+    S = idx.shape[1]
+    N = idx.shape[0]
+    fm = np.zeros(NCHUNK)
+    for ch in prange(NCHUNK):
+        lo, hi = _chunk(N, NCHUNK, ch)
+        fmax = 0.0
+        for p in range(lo, hi):
+            gx = 0.0
+            gy = 0.0
+            ex = 0.0
+            ey = 0.0
+            po = 0.0
+            for s in range(S):
+                c = idx[p, s]
+                w = wt[p, s]
+                po += cells[c, 0] * w
+                gx += cells[c, 1] * w
+                gy += cells[c, 2] * w
+                ex += cells[c, 3] * w
+                ey += cells[c, 4] * w
+            if pressure_force:
+                fx = -V[p] * gx
+                fy = -V[p] * gy
+            else:
+                fx = 0.0
+                fy = 0.0
+            if has_E:
+                fx = fx + -V[p] * ex
+                fy = fy + -V[p] * ey
+            Fp[p, 0] = fx
+            Fp[p, 1] = fy
+            P_old[p] = po
+            a = fx + J[p, 0] / dt
+            b = fy + J[p, 1] / dt
+            force[p, 0] = a
+            force[p, 1] = b
+            a = abs(a)
+            b = abs(b)
+            if a > fmax:              # (explicit: the builtin max costs more than the rest here)
+                fmax = a
+            if b > fmax:
+                fmax = b
+        fm[ch] = fmax
+    fmax = 0.0
+    for ch in range(NCHUNK):
+        if fm[ch] > fmax:
+            fmax = fm[ch]
+    return fmax
 
 
-def exchange_pairs_loop(wt, idx, V, per, rho_p, m_c, u_cells, v, a_gas, a_p, dt, two_way, fixed,
-                        compiled=True):
-    """Same interface and results as :func:`cavitypde.pic.coupling.exchange_pairs`."""
-    N, S = wt.shape
-    nc = len(per)
-    K, Ws = np.zeros(nc), np.zeros(nc)
-    Fs = np.zeros((2, nc))
-    Jp, J = np.zeros((N, S, 2)), np.zeros((N, 2))
-    kern = compiled_pairs_kernel if (compiled and AVAILABLE) else pairs_kernel
-    c = np.ascontiguousarray
-    kern(c(wt, float), c(idx, np.intp), c(V, float), c(per, float), float(rho_p), c(m_c, float),
-         c(u_cells[0], float), c(u_cells[1], float), c(v, float), c(a_gas[0], float),
-         c(a_gas[1], float), c(a_p, float), float(dt), bool(two_way), bool(fixed), K, Jp, J, Fs, Ws)
-    return Jp, J, Fs, Ws
+def _axis3(xc, n, periodic):
+    """Cell indices and quadratic B-spline weights along one axis (``mapping._axis_weights`` of one
+    parcel, ``xc`` in cell-centre units): (i0, i1, i2, w0, w1, w2)."""
+    i = math.floor(xc + 0.5)
+    f = xc - i
+    if not periodic:
+        inside = i >= 0.0 and i <= n - 1.0
+        if i < 0.0:
+            i = 0.0
+        elif i > n - 1.0:
+            i = n - 1.0
+        if not inside:
+            f = min(max(xc - i, -0.5), 0.5)
+    ii = int(i)
+    a = 0.5 - f
+    b = 0.5 + f
+    i0 = ii - 1
+    i2 = ii + 1
+    if periodic:
+        i0 %= n
+        ii %= n
+        i2 %= n
+    else:
+        i0 = max(i0, 0)
+        i2 = min(i2, n - 1)
+    return i0, ii, i2, 0.5 * (a * a), 0.75 - f * f, 0.5 * (b * b)
+
+
+def post_kernel(x, x0, y0, dx, dy, nx, ny, px, py, V, M, v, P, idx, wt, Jp, v_step, vbar, umx, umy,
+                Fp, P_old, gx, gy, dt, two_way, cells, acc, idx_new, wt_new, vol_new, mom_new, dep_c,
+                corr, sums):
+    """The work after the DEM sub-cycle, one pass over the parcels: the new stencil (idx_new,
+    wt_new) and the deposits of V and V v (the final velocities ``v``) at it (vol_new, mom_new
+    (2, nc): the next step's deposits when nothing moves in between); with ``two_way`` the
+    per-parcel compression correction c_j = -Fp_j . v_step_j dt - V_j (P~(x_new) - P_old_j)
+    deposited at the old stencil (dep_c) and the drag energy correction corr[c] =
+    sum Jp . (v_step - v_bar) (to be negated); sums (6,) += [sum Fp . v_step, sum |Fp . v_step|,
+    sum M g . v_step, drag heat sum Jp . (u_mean[c] - v_step), sum |c_j|, 0] (the caller
+    multiplies the work terms by dt).  ``cells`` (nc, 4) scratch (the cell values a parcel reads),
+    ``acc`` (K, nc, 8) the private sums of K fixed parcel chunks (run in parallel, then added per
+    cell and for ``sums`` in chunk order: the results do not depend on the thread count)."""
+    nc = P.shape[0]
+    for c in range(nc):
+        cells[c, 0] = P[c]
+        cells[c, 1] = umx[c]
+        cells[c, 2] = umy[c]
+    KC = acc.shape[0]
+    sm = np.zeros((KC, 5))
+    N = x.shape[0]
+    S = idx.shape[1]
+    for ch in prange(KC):
+        for c in range(nc):
+            for k in range(5):
+                acc[ch, c, k] = 0.0
+        lo, hi = _chunk(N, KC, ch)
+        pw = 0.0
+        pwg = 0.0
+        gw = 0.0
+        heat = 0.0
+        cabs = 0.0
+        for p in range(lo, hi):
+            a0, a1, a2, u0, u1, u2 = _axis3((x[p, 0] - x0) / dx - 0.5, nx, px)
+            b0, b1, b2, w0, w1, w2 = _axis3((x[p, 1] - y0) / dy - 0.5, ny, py)
+            ia = (a0, a1, a2)
+            ua = (u0, u1, u2)
+            ib = (b0, b1, b2)
+            wb = (w0, w1, w2)
+            Vp = V[p]
+            bx = Vp * v[p, 0]
+            by = Vp * v[p, 1]
+            pn = 0.0
+            for a in range(3):
+                for b in range(3):
+                    k = 3 * a + b
+                    c = ia[a] * ny + ib[b]
+                    w = ua[a] * wb[b]
+                    idx_new[p, k] = c
+                    wt_new[p, k] = w
+                    acc[ch, c, 0] += w * Vp
+                    acc[ch, c, 1] += w * bx
+                    acc[ch, c, 2] += w * by
+                    pn += cells[c, 0] * w
+            sx = v_step[p, 0]
+            sy = v_step[p, 1]
+            fv = Fp[p, 0] * sx + Fp[p, 1] * sy
+            pw += fv
+            pwg += abs(fv)
+            gw += M[p] * gx * sx + M[p] * gy * sy
+            dvx = sx - vbar[p, 0]
+            dvy = sy - vbar[p, 1]
+            cp = -(fv * dt) - Vp * (pn - P_old[p])
+            cabs += abs(cp)
+            for s in range(S):
+                c = idx[p, s]
+                jx = Jp[p, s, 0]
+                jy = Jp[p, s, 1]
+                heat += jx * (cells[c, 1] - sx) + jy * (cells[c, 2] - sy)
+                if two_way:
+                    acc[ch, c, 3] += wt[p, s] * cp
+                    acc[ch, c, 4] += jx * dvx + jy * dvy
+        sm[ch, 0] = pw
+        sm[ch, 1] = pwg
+        sm[ch, 2] = gw
+        sm[ch, 3] = heat
+        sm[ch, 4] = cabs
+    for c in range(nc):          # (serial: one fork-join less)
+        q0 = acc[0, c, 0]
+        q1 = acc[0, c, 1]
+        q2 = acc[0, c, 2]
+        q3 = acc[0, c, 3]
+        q4 = acc[0, c, 4]
+        for ch in range(1, KC):
+            q0 += acc[ch, c, 0]
+            q1 += acc[ch, c, 1]
+            q2 += acc[ch, c, 2]
+            q3 += acc[ch, c, 3]
+            q4 += acc[ch, c, 4]
+        vol_new[c] = q0
+        mom_new[0, c] = q1
+        mom_new[1, c] = q2
+        dep_c[c] = q3
+        corr[c] = q4
+    for ch in range(KC):
+        for k in range(5):
+            sums[k] += sm[ch, k]
+
+
+_KERNELS = ("cell_drag_kernel", "deposit_vm_kernel", "exchange_step_kernel", "grad_kernel",
+            "forces_kernel", "post_kernel")
+_PLAIN = {k: globals()[k] for k in _KERNELS}
+if AVAILABLE:
+    # the helpers serial; each kernel serial and parallel (numba.prange), by the thread count
+    for _name in ("_beta", "_axis3", "_chunk"):
+        globals()[_name] = _numba.njit(cache=True)(globals()[_name])
+    grad_kernel = _numba.njit(cache=True)(grad_kernel)          # also called by forces_kernel
+    _COMPILED = {k: globals()[k] if k == "grad_kernel" else two_forms(globals()[k]) for k in _KERNELS}
+else:  # pragma: no cover
+    _COMPILED = {}
+
+
+def step_kernels(compiled=True):
+    """The kernels of the fused coupled step by name: numba-compiled when ``compiled`` and numba is
+    importable, else the plain-Python loops (the stand-in the tests run without numba)."""
+    return _COMPILED if (compiled and AVAILABLE) else _PLAIN

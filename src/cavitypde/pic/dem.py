@@ -456,6 +456,13 @@ def carry_history(old_pairs, old_xi, new_pairs, n):
     new_xi = np.zeros(len(new_pairs))
     if len(old_pairs) == 0 or len(new_pairs) == 0 or old_xi is None:
         return new_xi
+    from cavitypde.pic import _compiled
+
+    kern = getattr(_compiled, "compiled_carry_kernel", None)
+    if _compiled.use_compiled() and kern is not None and kern(
+            np.ascontiguousarray(old_pairs, np.intp), np.ascontiguousarray(old_xi, float),
+            np.ascontiguousarray(new_pairs, np.intp), new_xi):
+        return new_xi                 # sorted lists (as NeighbourList builds them): one merge
     ko = old_pairs[:, 0].astype(np.int64) * n + old_pairs[:, 1]
     kn_ = new_pairs[:, 0].astype(np.int64) * n + new_pairs[:, 1]
     order = np.argsort(ko)
@@ -506,12 +513,17 @@ class DEM:
         #: work of the normal and tangential dashpots and of Coulomb sliding (see :meth:`substep`)
         self.dissipated = 0.0
         self._cache = {}          # per-pair arrays of the compiled path, rebuilt with the pair list
+        self._dt_cache = None     # (masses, params, dt_max())
 
     def dt_max(self):
         """The DEM sub-step [s] from the lightest parcel (pair mass M_min/2)."""
         if self.p.n == 0:
             return math.inf
-        return self.params.dt(0.5 * float(np.min(self.p.M)))
+        M = self.p.M
+        c = getattr(self, "_dt_cache", None)              # (absent in DEMs pickled before it)
+        if c is None or c[0] is not M or c[1] is not self.params:   # masses never change in place
+            c = self._dt_cache = (M, self.params, self.params.dt(0.5 * float(np.min(M))))
+        return c[2]
 
     def contact_free(self, span):
         """True if no contact can form while every parcel moves less than ``span`` [m]: the
@@ -541,6 +553,13 @@ class DEM:
         m_eff = M[pairs[:, 0]] * M[pairs[:, 1]] / (M[pairs[:, 0]] + M[pairs[:, 1]])
         eta = damping_from_restitution(self.params.kn, m_eff, self.params.restitution)
         return eta
+
+    def __getstate__(self):
+        """Pickled without the compiled path's per-pair and scratch arrays (derived data, rebuilt at
+        the next sub-step: a checkpoint does not carry them)."""
+        d = self.__dict__.copy()
+        d["_cache"] = {}
+        return d
 
     def remove(self, keep):
         """Drop parcels where ``keep`` is False (wall histories follow; the pair list is rebuilt
@@ -685,10 +704,15 @@ class DEM:
 
         p, prm = self.p, self.params
         n = p.n
+        C.apply_threads()
         ext = np.zeros((n, 2)) if force is None else np.ascontiguousarray(force, float)
-        g = (0.0, 0.0) if accel is None else tuple(float(a) for a in accel)
-        dx, a0, v_pred, x_old = (np.empty((n, 2)) for _ in range(4))
-        dth, al0, w_pred = np.empty(n), np.empty(n), np.empty(n)
+        g = (0.0, 0.0) if accel is None else (float(accel[0]), float(accel[1]))
+        c = self._cache
+        scr = c.get("scratch")
+        if scr is None or scr[0].shape[0] != n:        # per-parcel scratch, reused while n holds
+            scr = c["scratch"] = tuple(np.empty((n, 2)) for _ in range(4)) + tuple(
+                np.empty(n) for _ in range(5)) + (np.empty((n, 2)), np.empty((n, 2)))
+        dx, a0, v_pred, x_old, dth, al0, w_pred, plw, wk, Jev, Ev = scr
         nl = self.nlist
         has_ref = nl.x_ref is not None and len(nl.x_ref) == n
         bx, by = (float(self.box[0]), float(self.box[1])) if self.box is not None else (0.0, 0.0)
@@ -707,28 +731,32 @@ class DEM:
         if self._eta_w is None or len(self._eta_w) != n:
             self._eta_w = damping_from_restitution(prm.kn, p.M, prm.restitution)
         eta = self._eta if len(pairs) else np.zeros(0)
-        c = self._cache
-        if c.get("eta") is not eta or c.get("eta_w") is not self._eta_w or c.get("src") is not pairs:
+        if c.get("eta") is not eta or c.get("eta_w") is not self._eta_w or c.get("src") is not pairs \
+                or len(c.get("ptr", ())) != n + 1:
             sq = math.sqrt(prm.kt_ratio / 3.0)
+            pr = np.ascontiguousarray(pairs, np.intp).reshape(-1, 2)
+            P = len(pr)
+            ptr, lst, side = np.empty(n + 1, np.intp), np.empty(2 * P, np.intp), np.empty(2 * P)
+            (C.compiled_pair_csr_kernel or C.pair_csr_kernel)(pr, n, ptr, lst, side)
             c.update(eta=eta, eta_t=eta * sq, eta_w=self._eta_w, eta_tw=self._eta_w * sq, src=pairs,
-                     pairs=np.ascontiguousarray(pairs, np.intp))
+                     pairs=pr, ptr=ptr, lst=lst, side=side, pbuf=np.empty((P, 10)), pl=np.empty(P))
         if c.get("walls") is None:
             c["walls"] = (np.array([w_[0] for w_ in self.walls], dtype=np.intp),
                           np.array([w_[1] for w_ in self.walls], dtype=float),
                           np.array([w_[2] for w_ in self.walls], dtype=float))
         wa, wp, ws = c["walls"]
         nw = len(self.walls)
-        F1, D1, Jev, Ev = (np.zeros((n, 2)) for _ in range(4))
-        T1, TD1 = np.zeros(n), np.zeros(n)
-        xi_out = np.zeros(len(pairs))
-        xiw_out = np.zeros((n, nw))
+        F1, D1 = np.empty((n, 2)), np.empty((n, 2))     # the kernel writes every element
+        T1, TD1 = np.empty(n), np.empty(n)
+        xi_out = np.empty(len(pairs))
+        xiw_out = np.empty((n, nw))
         xi_in = self.xi if len(self.xi) == len(pairs) else np.zeros(len(pairs))
         plastic, work = C.compiled_correct_kernel(
             p.x, p.v, p.w, p.r, p.M, p.I, c["pairs"], eta, c["eta_t"], xi_in,
             float(prm.kn), float(prm.kt), float(prm.mu), bx, by, wa, wp, ws, self._eta_w,
             c["eta_tw"], np.ascontiguousarray(self.xi_wall, float), dx, dth, v_pred, w_pred, x_old,
-            a0, al0, ext, g[0], g[1], float(dt), self.D, self.TD, F1, T1, D1, TD1, xi_out, xiw_out,
-            Jev, Ev)
+            a0, al0, ext, g[0], g[1], float(dt), self.D, self.TD, c["ptr"], c["lst"], c["side"],
+            c["pbuf"], c["pl"], plw, wk, F1, T1, D1, TD1, xi_out, xiw_out, Jev, Ev)
         self.xi, self.xi_wall = xi_out, xiw_out
         self.F, self.T, self.D, self.TD = F1, T1, D1, TD1
         self.dissipated += plastic - work

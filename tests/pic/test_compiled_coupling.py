@@ -1,0 +1,356 @@
+"""The fused loop kernels of the coupled step (pic/_compiled_coupling.py) against the numpy
+formulation of CoupledStepper.step, their oracle (issue 10: "the numba kernels equal the numpy
+oracle to 1e-12").
+
+Without numba the loop kernels run as plain Python (the form CI tests); with numba the compiled
+forms are tested too.  The oracle is the whole numpy path (``CAVITYPDE_NO_NUMBA=1``: the DEM and
+the mapping in numpy as well).  Tolerance 1e-12 of each quantity's scale: the two forms apply the
+same formulas, and differ only by the order of the floating-point sums (round-off, ~1e-16 relative
+per operation, amplified by the steps and by the cancellations of the energy corrections, which
+are therefore measured against their gross magnitudes).
+"""
+
+import numpy as np
+import pytest
+
+from cavitypde.pic import _compiled
+from cavitypde.pic import _compiled_coupling as CC
+from cavitypde.pic.coupling import CoupledStepper, edge_beta, exchange_pairs
+from cavitypde.pic.dem import DEMParams
+from cavitypde.pic.drag import blended_beta
+from cavitypde.pic.mapping import Grid, pressure_gradient
+from cavitypde.pic.params import GasParams
+from cavitypde.pic.parcels import ParcelParams, Parcels
+
+TOL = 1e-12
+H = 4e-3                                    # gas cell [m]
+
+
+def _problem(bc, two_way=True):
+    """A packed block of overlapping parcels against the x-low side (contacts, walls), its edge
+    smeared over the grid (steady jumps, series edge drag), in gas with a pressure gradient and a
+    flow towards the x-high side, and two fast parcels about to leave through it (removal when it
+    is open)."""
+    nx, ny = 12, 8
+    gp = GasParams(nx=nx, ny=ny, lx=nx * H, ly=ny * H, bc=bc)
+    r = 1e-3
+    rng = np.random.default_rng(3)
+    i, j = np.meshgrid(np.arange(8), np.arange(15), indexing="ij")
+    x = np.column_stack([(i.ravel() + 0.5 + 0.5 * (j.ravel() % 2)) * 2 * r * 0.99,
+                         (j.ravel() + 0.5) * 2 * r * 0.99 * np.sqrt(3) / 2])
+    x = np.vstack([x, [[nx * H - 0.02e-3, 0.3 * ny * H], [nx * H - 0.5e-3, 0.7 * ny * H]]])
+    v = rng.normal(0.0, 0.05, (len(x), 2))
+    v[-2:] = [[6.0, 0.5], [5.0, -0.3]]
+    p = Parcels.from_radii(x, r * rng.uniform(0.97, 1.03, len(x)), 0.01, v=v)
+    W = np.zeros((4, nx, ny))
+    xc = gp.x_centres()
+    W[0] = 1.18
+    W[1] = 0.4
+    W[2] = 0.1
+    W[3] = 1e5 + 2e3 * (1.0 - xc / (nx * H))[:, None]
+    pp = ParcelParams(d_p=1e-3, depth=0.01, gravity=(0.0, -9.81), two_way=two_way)
+    dp = DEMParams.for_parcels(float(p.M.min()), float(p.r.min()), 0.5, skin=2e-4)
+    return gp, pp, dp, p, W
+
+
+def _run(monkeypatch, bc, numpy_dem, loops, steps=4, two_way=True):
+    monkeypatch.setenv("CAVITYPDE_NO_NUMBA", "1" if numpy_dem else "0")
+    gp, pp, dp, p, W = _problem(bc, two_way)
+    st = CoupledStepper(gp, pp, dp, p, W)
+    st.loop_kernels = loops
+    assert (st._kernels() is not None) == (bool(loops) or (loops is None and _compiled.use_compiled()))
+    dt = 3.0 * st.dem.dt_max()               # several DEM sub-steps per step
+    n0 = st.p.n
+    for _ in range(steps):
+        assert st.step(min(dt, st.max_dt())) is None
+    return st, n0
+
+
+def _state(st):
+    return {"U": st.U, "x": st.p.x, "v": st.p.v, "w": st.p.w, "F_contact": st.F_contact,
+            "F_pressure": st.F_pressure, "a_gas": st.a_gas, "xi": st.dem.xi, "xi_wall": st.dem.xi_wall}
+
+
+def _assert_same(got, ref):
+    for k, b in _state(ref).items():
+        a = _state(got)[k]
+        assert a.shape == b.shape, k
+        np.testing.assert_allclose(a, b, rtol=0, atol=TOL * max(np.abs(b).max(), 1e-300), err_msg=k)
+    assert got.n_alpha_clip == ref.n_alpha_clip and got.n_substeps == ref.n_substeps
+    assert got.p.n_removed == ref.p.n_removed and got.p.removed_mass == ref.p.removed_mass
+    bg, br = got.budget(), ref.budget()
+    # energy terms against the gross energies they are made of (the corrections are differences)
+    gross = max(br["compression_gross"], br["pressure_work_gross"], abs(br["drag_heat"]),
+                br["parcel_kinetic"], abs(br["gravity_work"]), br["contact_dissipated"])
+    for k, b in br.items():
+        scale = {"mass_residual": br["gas_mass"], "parcel_mass_residual": br["parcel_mass"],
+                 "energy_residual": br["gas_energy"]}.get(k, max(abs(b), gross))
+        assert abs(bg[k] - b) <= TOL * scale, (k, bg[k], b)
+
+
+@pytest.mark.parametrize("bc", [("wall", "open", "wall", "open"),
+                                ("wall", "open", "periodic", "periodic")])
+def test_fused_step_equals_the_numpy_step(monkeypatch, bc):
+    """Four coupled steps (three DEM sub-steps each) of a two-way bed with contacts, walls, the
+    steady-jump E force, series edge drag, open sides and parcels removed there: the loop kernels
+    (plain Python; and numba-compiled when installed) give the numpy path's gas, parcels, contact
+    histories, counters and budget to 1e-12."""
+    ref, n0 = _run(monkeypatch, bc, numpy_dem=True, loops=False)
+    # the problem exercises what it claims
+    assert ref.p.n_removed >= 1 and ref.p.n < n0
+    assert ref.gas.E_step is not None and np.abs(ref.gas.E_step).max() > 0
+    assert len(ref.dem.nlist.pairs) and np.count_nonzero(ref.dem.xi) > 10
+    assert np.count_nonzero(ref.dem.xi_wall) > 0
+    got, _ = _run(monkeypatch, bc, numpy_dem=True, loops=True)       # plain-Python loops
+    _assert_same(got, ref)
+    if CC.AVAILABLE:
+        got, _ = _run(monkeypatch, bc, numpy_dem=False, loops=None)  # everything compiled
+        _assert_same(got, ref)
+    # ... and the series edge drag (checked last: _deposit consumes the cached deposit)
+    W = ref.gas.primitive(ref.U)
+    alpha, up = ref._deposit()
+    a_s = ref._a_s
+    slip = np.hypot(W[1] - up[0], W[2] - up[1])
+    local = blended_beta(alpha, W[0], slip, ref.pp.d_p, ref.pp.mu_g)
+    series = edge_beta(local, alpha, a_s, W[0], slip, ref.pp.d_p, ref.pp.mu_g, ref.alpha_pack, ref.gp.bc)
+    assert np.count_nonzero(series > local) >= 3          # edge cells with the series drag
+
+
+def _loop_forms():
+    return [CC.step_kernels(compiled=False)] + ([CC.step_kernels(compiled=True)] if CC.AVAILABLE else [])
+
+
+@pytest.mark.parametrize("bc", [("wall", "open", "wall", "wall"), ("periodic", "periodic", "open", "wall"),
+                                ("periodic", "periodic", "periodic", "periodic")])
+def test_cell_drag_and_gradient_kernels_equal_numpy(bc):
+    """The cell drag per solid volume (blended law, series edge drag with the 3 x 3 neighbourhood
+    across each kind of side) and the pressure gradient against their numpy forms, on random fields
+    with empty, dilute, edge and packed cells, to 1e-12."""
+    rng = np.random.default_rng(5)
+    nx, ny = 7, 6
+    a_s = rng.choice([0.0, 0.05, 0.2, 0.35, 0.55, 0.6], (nx, ny))
+    alpha = np.maximum(1.0 - a_s, 0.2)
+    W = np.stack([rng.uniform(0.5, 3.0, (nx, ny)), rng.normal(0, 2, (nx, ny)), rng.normal(0, 2, (nx, ny)),
+                  rng.uniform(9e4, 2e5, (nx, ny))])
+    up = rng.normal(0, 0.5, (2, nx, ny))
+    d_p, mu, ap = 1e-3, 1.81e-5, 0.4
+    slip = np.hypot(W[1] - up[0], W[2] - up[1])
+    beta = edge_beta(blended_beta(alpha, W[0], slip, d_p, mu), alpha, a_s, W[0], slip, d_p, mu, ap, bc)
+    ref = np.where(a_s > 0, beta / np.where(a_s > 0, a_s, 1.0), 0.0).ravel()
+    g = Grid(nx, ny, 0.01, 0.02, bc=bc)
+    gref = pressure_gradient(W[3], g).reshape(2, -1)
+    for K in _loop_forms():
+        per = np.empty(nx * ny)
+        f = [np.ascontiguousarray(a).ravel() for a in (alpha, a_s, W[0], W[1], W[2], up[0], up[1])]
+        K["cell_drag_kernel"](*f, d_p, mu, True, ap, nx, ny, bc[0] == "periodic", bc[2] == "periodic", per)
+        np.testing.assert_allclose(per, ref, rtol=TOL, atol=0)
+        gP = np.empty((2, nx * ny))
+        K["grad_kernel"](W[3].ravel(), nx, ny, 0.01, 0.02, bc[0] == "periodic", bc[2] == "periodic", gP)
+        np.testing.assert_allclose(gP, gref, rtol=0, atol=TOL * np.abs(gref).max())
+
+
+@pytest.mark.parametrize("fixed, two_way", [(False, True), (False, False), (True, True)])
+def test_exchange_step_kernel_equals_exchange_pairs(fixed, two_way):
+    """The one-pass pair arrays (cell rates once per cell, K_c = per_c vol_c, a_p from the forces)
+    against coupling.exchange_pairs, to 1e-12: pair impulses, parcel sums, v_bar, cell sources."""
+    rng = np.random.default_rng(8)
+    N, nc = 40, 25
+    idx = rng.integers(0, nc, (N, 9))
+    wt = rng.uniform(0, 1, (N, 9))
+    wt /= wt.sum(axis=1, keepdims=True)
+    V = rng.uniform(1e-9, 3e-9, N)
+    rho_p = 2500.0
+    M = rho_p * V
+    per = rng.uniform(0, 5e5, nc)
+    per[3] = 0.0
+    vol = np.bincount(idx.ravel(), (wt * V[:, None]).ravel(), nc)
+    m_c = rng.uniform(1e-7, 1e-6, nc)
+    u = rng.normal(0, 2, (2, nc))
+    v = rng.normal(0, 1, (N, 2))
+    ag = rng.normal(0, 50, (2, nc))
+    Fc, Fpr, grav = rng.normal(0, 1e-5, (N, 2)), rng.normal(0, 1e-5, (N, 2)), (0.3, -9.81)
+    ap = np.zeros((N, 2)) if fixed else np.asarray(grav)[None, :] + (Fc + Fpr) / M[:, None]
+    Jp0, J0, Fs0, Ws0 = exchange_pairs(wt, idx, V, per, rho_p, m_c, u, v, ag, ap, 1e-5, two_way, fixed)
+    vbar0 = v if fixed else v + 0.5 * J0 / M[:, None]
+    for K in _loop_forms():
+        Jp, J, vbar = np.empty((N, 9, 2)), np.empty((N, 2)), np.empty((N, 2))
+        Fs, Ws = np.zeros((2, nc)), np.zeros(nc)
+        K["exchange_step_kernel"](idx, wt, V, M, per, vol, rho_p, m_c, u[0].copy(), u[1].copy(), v,
+                                  ag[0].copy(), ag[1].copy(), Fc, Fpr, grav[0], grav[1], 1e-5, two_way, fixed,
+                                  np.empty((nc, 8)), np.empty((_compiled.NCHUNK, nc, 4)), Jp, J, vbar, Fs, Ws)
+        for a, b in ((Jp, Jp0), (J, J0), (vbar, vbar0), (Fs, Fs0), (Ws, Ws0)):
+            np.testing.assert_allclose(a, b, rtol=0, atol=TOL * np.abs(b).max())
+
+
+def test_fused_one_way_step_equals_the_numpy_step(monkeypatch):
+    """The same with ``two_way = False`` (the gas a reservoir: no sources, no energy corrections, no
+    steady-jump force; the drag and pressure forces act on the parcels only)."""
+    bc = ("wall", "open", "wall", "open")
+    ref, n0 = _run(monkeypatch, bc, numpy_dem=True, loops=False, two_way=False)
+    assert ref.p.n_removed >= 1 and np.count_nonzero(ref.dem.xi) > 10
+    assert np.abs(ref.F_pressure).max() > 0
+    got, _ = _run(monkeypatch, bc, numpy_dem=True, loops=True, two_way=False)
+    _assert_same(got, ref)
+    if CC.AVAILABLE:
+        got, _ = _run(monkeypatch, bc, numpy_dem=False, loops=None, two_way=False)
+        _assert_same(got, ref)
+
+
+def test_use_compiled_selects_the_loop_kernels(monkeypatch):
+    """By default the stepper takes the loop kernels exactly when the compiled kernels are in use."""
+    gp, pp, dp, p, W = _problem(("wall", "open", "wall", "wall"))
+    st = CoupledStepper(gp, pp, dp, p, W)
+    monkeypatch.setenv("CAVITYPDE_NO_NUMBA", "1")
+    assert st._kernels() is None
+    monkeypatch.setenv("CAVITYPDE_NO_NUMBA", "0")
+    assert (st._kernels() is CC.step_kernels(True)) == _compiled.AVAILABLE
+
+
+def test_history_carry_merge_equals_the_search(monkeypatch):
+    """The merge of two sorted pair lists (the DEM's rebuilds with the compiled kernels) carries the
+    same tangential springs as the numpy search, and declines unsorted lists (numpy then)."""
+    from cavitypde.pic.dem import carry_history
+
+    rng = np.random.default_rng(2)
+    n = 60
+
+    def pairs(k):
+        a = rng.integers(0, n, (k, 2))
+        a = np.unique(np.sort(a[a[:, 0] != a[:, 1]], axis=1), axis=0)   # sorted, unique, i < j
+        return a.astype(np.intp)
+
+    old, new = pairs(300), pairs(300)
+    new = np.unique(np.vstack([new, old[::3]]), axis=0)                 # many shared pairs
+    xi = rng.normal(size=len(old))
+    monkeypatch.setenv("CAVITYPDE_NO_NUMBA", "1")
+    ref = carry_history(old, xi, new, n)
+    assert np.count_nonzero(ref) >= len(old) // 3
+    kerns = [_compiled.carry_kernel] + ([_compiled.compiled_carry_kernel] if _compiled.AVAILABLE else [])
+    for kern in kerns:
+        got = np.zeros(len(new))
+        assert kern(old, xi, new, got)
+        np.testing.assert_array_equal(got, ref)
+        assert not kern(old[::-1].copy(), xi[::-1].copy(), new, np.zeros(len(new)))
+    monkeypatch.setenv("CAVITYPDE_NO_NUMBA", "0")
+    np.testing.assert_array_equal(carry_history(old, xi, new, n), ref)
+    np.testing.assert_array_equal(carry_history(old[::-1], xi[::-1], new, n), ref)
+
+
+# ------------------------------------------------------------------ threads (issue 10)
+def test_pair_csr_lists_each_parcels_contacts_in_pair_order():
+    """The per-parcel contact lists of the DEM's parallel gather: every pair appears once under
+    each of its two parcels (side -1 under i, +1 under j), each list in ascending pair order (the
+    order in which the serial scatter adds the pair forces up)."""
+    rng = np.random.default_rng(4)
+    n = 30
+    a = rng.integers(0, n, (200, 2))
+    pairs = np.unique(np.sort(a[a[:, 0] != a[:, 1]], axis=1), axis=0).astype(np.intp)
+    kerns = [_compiled.pair_csr_kernel]
+    if _compiled.AVAILABLE:
+        kerns.append(_compiled.compiled_pair_csr_kernel)
+    for kern in kerns:
+        ptr, lst, side = np.empty(n + 1, np.intp), np.empty(2 * len(pairs), np.intp), np.empty(2 * len(pairs))
+        kern(pairs, n, ptr, lst, side)
+        assert ptr[0] == 0 and ptr[-1] == 2 * len(pairs)
+        for p in range(n):
+            ks = lst[ptr[p]:ptr[p + 1]]
+            ref = np.nonzero((pairs[:, 0] == p) | (pairs[:, 1] == p))[0]
+            np.testing.assert_array_equal(ks, ref)
+            np.testing.assert_array_equal(side[ptr[p]:ptr[p + 1]], np.where(pairs[ref, 1] == p, 1.0, -1.0))
+
+
+def test_thread_switch_reads_and_checks_cavitypde_threads(monkeypatch):
+    """CAVITYPDE_THREADS: a positive integer (capped at numba's pool), else a one-line input
+    error naming it; unset: 2 on a machine with 2 or more cores, else 1."""
+    import os
+
+    from cavitypde.errors import CavityInputError
+
+    monkeypatch.setenv("CAVITYPDE_THREADS", "1")
+    assert _compiled.particle_threads() == 1
+    for bad in ("0", "two", "-1", "1.5"):
+        monkeypatch.setenv("CAVITYPDE_THREADS", bad)
+        with pytest.raises(CavityInputError, match=r"^CAVITYPDE_THREADS is .*accepted a positive integer$"):
+            _compiled.particle_threads()
+    gp, pp, dp, p, W = _problem(("wall", "open", "wall", "wall"))
+    with pytest.raises(CavityInputError, match="CAVITYPDE_THREADS"):      # before any step
+        CoupledStepper(gp, pp, dp, p, W)
+    monkeypatch.delenv("CAVITYPDE_THREADS")
+    cap = _compiled._numba.config.NUMBA_NUM_THREADS if _compiled.AVAILABLE else 2
+    assert _compiled.particle_threads() == min(2 if (os.cpu_count() or 1) >= 2 else 1, cap)
+
+
+def test_one_and_two_threads_give_the_same_bits(monkeypatch):
+    """The coupled step (all kernels compiled, the DEM's too) on 1 and on 2 threads: gas, parcels,
+    contact histories and budget equal bit for bit (every parallel loop writes disjoint elements;
+    the sums run in a fixed order: pair CSR gathers, NCHUNK fixed parcel chunks).  Without numba
+    (CI) the plain-Python loops, which have no threads, run twice and must agree as well."""
+    if _compiled.AVAILABLE:
+        assert CC.step_kernels(True)["post_kernel"].parallel is not None
+    runs = []
+    for nt in ("1", "2"):
+        monkeypatch.setenv("CAVITYPDE_THREADS", nt)
+        st, _ = _run(monkeypatch, ("wall", "open", "periodic", "periodic"), numpy_dem=False,
+                     loops=None if _compiled.AVAILABLE else True)
+        if _compiled.AVAILABLE:
+            cap = _compiled._numba.config.NUMBA_NUM_THREADS
+            assert _compiled._numba.get_num_threads() == min(int(nt), cap)
+        runs.append(st)
+    a, b = runs
+    assert len(a.dem.nlist.pairs) and np.count_nonzero(a.dem.xi) > 10
+    for k, x in _state(a).items():
+        np.testing.assert_array_equal(x, _state(b)[k], err_msg=k)
+    assert a.budget() == b.budget()
+
+
+def test_non_finite_parcel_reported_alike(monkeypatch):
+    """A parcel whose velocity is NaN (one-way: the gas stays finite) stops the step with the same
+    "parcel j" report on the numpy path and on the loop kernels, before the post-DEM pass (whose
+    stencil of a NaN position has no cells: the numpy path crashed there, the loops read garbage)."""
+    msgs = []
+    for numpy_dem, loops in ((True, False), (True, True)) + (((False, None),) if CC.AVAILABLE else ()):
+        monkeypatch.setenv("CAVITYPDE_NO_NUMBA", "1" if numpy_dem else "0")
+        gp, pp, dp, p, W = _problem(("wall", "open", "wall", "open"), two_way=False)
+        st = CoupledStepper(gp, pp, dp, p, W)
+        st.loop_kernels = loops
+        assert st.step(min(3.0 * st.dem.dt_max(), st.max_dt())) is None
+        st.p.v[40, 0] = np.nan
+        msgs.append(st.step(min(3.0 * st.dem.dt_max(), st.max_dt())))
+    assert msgs[0] is not None and msgs[0].startswith("parcel ")
+    assert all(m == msgs[0] for m in msgs), msgs
+
+
+@pytest.mark.parametrize("periodic", [False, True])
+def test_dem_scatter_and_gather_forms_give_the_same_bits(monkeypatch, periodic):
+    """The DEM correction's one-thread form (scatter of each contact's forces to its two parcels)
+    and its parallel form (pair array, then a per-parcel gather in pair order), as plain Python
+    (numba compiles the same code): 40 sub-steps of a random bed with walls or periodic sides,
+    gravity, sliding and sticking contacts, openings, closings and rebuilds, bit for bit."""
+    from cavitypde.pic.dem import DEM, DEMParams
+
+    monkeypatch.setenv("CAVITYPDE_NO_NUMBA", "0")
+    monkeypatch.setattr(_compiled, "AVAILABLE", True)
+    for name in ("predict_kernel", "cell_pairs_kernel", "carry_kernel", "pair_csr_kernel", "pair_kernel"):
+        monkeypatch.setattr(_compiled, "compiled_" + name, getattr(_compiled, name))
+    rng = np.random.default_rng(11)
+    box = np.array([0.3, 0.25])
+    n = 90
+    x0 = rng.uniform(0, 1, (n, 2)) * box
+    r0 = rng.uniform(0.8, 1.2, n) * 0.02
+    v0, w0 = rng.normal(0, 0.3, (n, 2)), rng.normal(0, 3.0, n)
+    walls = [] if periodic else [(0, 0.0, 1.0), (0, 0.3, -1.0), (1, 0.0, 1.0), (1, 0.25, -1.0)]
+    out = []
+    for kern in (_compiled.correct_scatter_kernel, _compiled.correct_kernel):
+        monkeypatch.setattr(_compiled, "compiled_correct_kernel", kern)
+        p = Parcels.from_radii(x0.copy(), r0, 1.0, v=v0.copy())
+        p.w[:] = w0
+        d = DEM(DEMParams(kn=50.0, restitution=0.4, mu=0.4, skin=0.004), p, walls=walls,
+                box=tuple(box) if periodic else None)
+        h = d.dt_max()
+        for _ in range(40):
+            d.substep(h, accel=(0.0, -9.81))
+        out.append((p.x, p.v, p.w, d.F, d.T, d.D, d.TD, d.xi, d.xi_wall, d.dissipated, d.nlist.n_builds))
+    a, b = out
+    assert a[-1] >= 2 and np.count_nonzero(a[7]) > 5 and (periodic or np.count_nonzero(a[8]) > 0)
+    for u, z in zip(a, b):
+        np.testing.assert_array_equal(u, z)
