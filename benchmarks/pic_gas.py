@@ -228,7 +228,7 @@ def compiled_section(rows, model, cores, load):
              "43 %; balanced drag, series edge drag as f_d, q_d, u_p, injection, the solid-side jump",
              "force); `sedov`: the gas-only Sedov problem of the table above.", "",
              "The last two columns are wall times of the compiled step, serial and with",
-             "`threads = 2` (`CAVITYPDE_GAS_THREADS=2`: the x and the y faces at once); on a loaded",
+             "`threads = 2` (`CAVITYPDE_THREADS=2`: the x and the y faces at once); on a loaded",
              "machine the second thread finds no free core.", "",
              "| set-up | grid | numpy [ms/step] | compiled [ms/step] | speed-up | compiled [cells/s] "
              "| wall, 1 thread [ms] | wall, 2 threads [ms] |",

@@ -265,7 +265,7 @@ def test_floors_counted_like_numpy():
 
 def test_kernel_setting_and_env(monkeypatch):
     """CAVITYPDE_NO_NUMBA=1 (and CAVITYPDE_GAS_NUMPY=1) select numpy by default; bad settings of
-    the kernel and of CAVITYPDE_GAS_THREADS are refused in one line."""
+    the kernel and of CAVITYPDE_THREADS (shared with the particle kernels) are refused in one line."""
     pr = GasParams(nx=4, ny=3, lx=0.016, ly=0.012)
     st = GasStepper(pr)
     monkeypatch.setenv("CAVITYPDE_NO_NUMBA", "1")
@@ -280,8 +280,13 @@ def test_kernel_setting_and_env(monkeypatch):
     st.kernel = "fast"
     with pytest.raises(CavityInputError, match="kernel"):
         st._loops()
-    monkeypatch.setenv("CAVITYPDE_GAS_THREADS", "4")
-    with pytest.raises(CavityInputError, match="CAVITYPDE_GAS_THREADS"):
+    monkeypatch.setenv("CAVITYPDE_THREADS", "two")
+    with pytest.raises(CavityInputError, match="CAVITYPDE_THREADS"):
         st._n_threads()
-    monkeypatch.setenv("CAVITYPDE_GAS_THREADS", "2")
-    assert st._n_threads() == 2
+    monkeypatch.setenv("CAVITYPDE_THREADS", "1")
+    assert st._n_threads() == 1
+    monkeypatch.setenv("CAVITYPDE_THREADS", "4")
+    assert st._n_threads() == 2                               # the gas uses at most the x and the y sweeps
+    st.threads = 3
+    with pytest.raises(CavityInputError, match="threads"):
+        st._n_threads()

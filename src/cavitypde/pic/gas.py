@@ -339,8 +339,9 @@ class GasStepper:
     #: numpy), ``"numpy"`` (the oracle), ``"compiled"`` or ``"loops"`` (the plain-Python loops of
     #: :mod:`cavitypde.pic._compiled_gas`)
     kernel = None
-    #: threads of the loop forms: 1 (serial) or 2 (the x and the y faces at once); None reads
-    #: ``CAVITYPDE_GAS_THREADS`` (default 1)
+    #: threads of the loop forms: 1 (serial) or 2 (the x and the y faces at once); None: the
+    #: particle kernels' setting, min(2, :func:`cavitypde.pic._compiled.particle_threads`), i.e.
+    #: ``CAVITYPDE_THREADS`` (one switch for the gas and the particle kernels)
     threads = None
     _jump_packed = None
 
@@ -625,13 +626,13 @@ class GasStepper:
         return _compiled_gas.kernels(compiled=(mode == "compiled"))
 
     def _n_threads(self):
-        """Threads of the loop forms: :attr:`threads`, else ``CAVITYPDE_GAS_THREADS`` (1 or 2)."""
+        """Threads of the loop forms: :attr:`threads`, else min(2, ``CAVITYPDE_THREADS``) (the switch of
+        the particle kernels, :func:`cavitypde.pic._compiled.particle_threads`)."""
         n = self.threads
         if n is None:
-            env = os.environ.get("CAVITYPDE_GAS_THREADS", "") or "1"
-            if env not in ("1", "2"):
-                raise CavityInputError(f"CAVITYPDE_GAS_THREADS is {env!r}: accepted 1 or 2")
-            n = int(env)
+            from cavitypde.pic._compiled import particle_threads
+
+            n = min(2, particle_threads())
         if n not in (1, 2):
             raise CavityInputError(f"threads is {n!r}: accepted None, 1 or 2")
         return n
