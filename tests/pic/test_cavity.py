@@ -261,3 +261,27 @@ def test_paper_preset():
     assert b.centre == pytest.approx((0.8, 0.3)) and b.gas.bc == ("wall", "wall", "wall", "open")
     assert b.clip == pytest.approx(0.332) and b.packing.width == pytest.approx(1.6)
     assert setup_case(CASE, preset="paper", cells=200).gas.nx == 200
+
+
+def test_buried_default_depth_is_sized_from_the_case():
+    """Default preset: the injection point sits BURIED_BELOW_REL = 2 times the per-direction model's
+    deepest cavity extent below it (max over t and theta of R(theta) cos(theta), computed here from
+    the model's outline) plus 4 cells above the bottom wall, at most the paper's 0.3 m; the paper
+    preset keeps 0.3 m and ``below=`` overrides both.  Buried templates settle with the local
+    damping, symmetric ones without (today's algorithm, bit for bit)."""
+    from cavitypde.model import solve
+    from cavitypde.pic.cavity import BURIED_BELOW, buried_depth
+
+    case = Params(Q_E=5.6e5, D_b=0.032, d_p=9e-5, geometry="buried", t_end_star=0.5, n_dir=32)
+    x = solve(case, "asymmetric").extra
+    down = float(np.max(np.asarray(x["R_dir"]) * np.cos(x["theta"])[None, :]))
+    assert 0.01 < down < 0.05                        # the cavity, not the ring (R_m0(0) = 9 D_b = 0.29 m)
+    s = setup_case(case, n_out=3)
+    assert s.centre[1] == pytest.approx(2.0 * down + 4 * 4e-3, rel=1e-12)
+    assert s.clip == pytest.approx(s.centre[1] + case.D_b, rel=1e-12)
+    assert s.gas.ly >= s.clip + 2 * case.D_b and s.packing.damping == 0.3
+    assert setup_case(case, cell=8e-3, n_out=3).centre[1] == pytest.approx(2.0 * down + 4 * 8e-3, rel=1e-12)
+    assert setup_case(case, preset="paper", n_out=3).centre[1] == BURIED_BELOW == 0.3
+    assert setup_case(case, below=0.05, n_out=3).centre[1] == 0.05
+    assert buried_depth(0.2, 4e-3) == 0.3                      # capped at the paper's depth
+    assert setup_case(CASE, **KW).packing.damping == 0.0

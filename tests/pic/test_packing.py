@@ -1,4 +1,8 @@
-"""Bed preparation: settled solid fraction, bit-for-bit reproducibility, cache, clipping."""
+"""Bed preparation: settled solid fraction, bit-for-bit reproducibility, cache, clipping; the
+settling-only local damping of the buried templates."""
+
+import dataclasses
+import math
 
 import numpy as np
 import pytest
@@ -36,12 +40,10 @@ def test_settles_to_rest(beds):
     assert 0.72 < bed.phi_settled < 0.86
 
 
-def test_solid_fraction_after_rescaling(beds):
-    """0.60 +- 0.02, measured independently of the rescaling's own window: the kernel-deposited
-    solid fraction on a grid of 2 mm cells, averaged over the cells whose kernel support lies
-    inside the walls less r_max and whose centres lie between r_max + h/2 from the bottom and 3 r_max
-    below the top."""
-    bed = beds[0]
+def _deposited_fraction(bed):
+    """The kernel-deposited solid fraction on a grid of 2 mm cells, averaged over the cells whose
+    kernel support lies inside the walls less r_max and whose centres lie between r_max + h/2 from
+    the bottom and 3 r_max below the top."""
     h = 2e-3
     nx, ny = int(np.ceil(bed.width / h)), int(np.ceil(bed.height / h)) + 2
     g = Grid(nx=nx, ny=ny, dx=bed.width / nx, dy=h, bc=("wall",) * 4, depth=bed.depth)
@@ -52,8 +54,13 @@ def test_solid_fraction_after_rescaling(beds):
     ix = (xc - 1.5 * g.dx > rmax) & (xc + 1.5 * g.dx < bed.width - rmax)
     iy = (yc - 0.5 * g.dy > rmax) & (yc < bed.height - 3 * rmax)
     assert ix.sum() >= 3 and iy.sum() >= 1
-    sf = a_s[np.ix_(ix, iy)].mean()
-    assert sf == pytest.approx(0.60, abs=0.02)
+    return float(a_s[np.ix_(ix, iy)].mean())
+
+
+def test_solid_fraction_after_rescaling(beds):
+    """0.60 +- 0.02, measured independently of the rescaling's own window (:func:`_deposited_fraction`)."""
+    bed = beds[0]
+    assert _deposited_fraction(bed) == pytest.approx(0.60, abs=0.02)
     assert bed.solid_fraction == pytest.approx(0.60, abs=1e-12)   # the window of the rescaling
 
 
@@ -100,7 +107,8 @@ def test_clipping(beds):
 
 @pytest.mark.parametrize("kw, name", [({"nx": 0}, "nx"), ({"spread": 0.7}, "spread"),
                                       ({"r": -1.0}, "r"), ({"alpha_cp": 2.0}, "alpha_cp"),
-                                      ({"ny": 10**6}, "ny")])
+                                      ({"ny": 10**6}, "ny"), ({"damping": 1.0}, "damping"),
+                                      ({"damping": -0.1}, "damping")])
 def test_bad_packing_parameters(kw, name):
     with pytest.raises(CavityInputError, match=f"^{name} = "):
         PackingParams(**kw)
@@ -206,3 +214,86 @@ def test_settled_bed_with_gas_at_rest_stays_at_rest(beds):
     assert np.abs(p.v).max() < v_scale, (np.abs(p.v).max(), v_scale)
     assert np.abs(res.W[-1, 1:3]).max() < v_scale
     assert np.abs(p.x - bed.x).max() < 1e-3 * bed.r.min()
+
+
+# ------------------------------------------------------------------ settling-only local damping
+#: a smaller bed than PP (the settling costs ~ nx ny^2 sub-step-parcels)
+PPD = dataclasses.replace(PP, nx=8, ny=6, damping=0.3)
+
+
+@pytest.fixture(scope="module")
+def damped():
+    """The template of PPD settled with the local damping of the buried templates, and twice its
+    first 600 sub-steps (a budget that ends before the rest: status -1, same trajectory)."""
+    short = dataclasses.replace(PPD, max_substeps=600)
+    return settle(PPD), (settle(short), settle(short))
+
+
+def test_local_damping_force():
+    """-alpha |F + M g| sign(v) per component: it opposes the motion (power <= 0 for every parcel),
+    vanishes for a parcel at rest, and is alpha times the net force in size."""
+    from cavitypde.pic.dem import DEM, DEMParams
+    from cavitypde.pic.packing import _local_damping
+    from cavitypde.pic.parcels import Parcels
+
+    rng = np.random.default_rng(1)
+    x = np.column_stack([np.arange(6) * 5e-3 + 3e-3, np.full(6, 3e-3)])
+    p = Parcels.from_radii(x, np.full(6, 1e-3), 0.01, rho_p=2500.0, alpha_cp=1.0, alpha_d=1.0)
+    p.v = rng.normal(size=(6, 2))
+    p.v[2] = 0.0
+    dem = DEM(DEMParams(kn=1e4), p)
+    dem.F = rng.normal(size=(6, 2)) * 1e-4
+    g = (0.0, -9.81)
+    f = _local_damping(dem, p, g, 0.3)
+    net = dem.F + p.M[:, None] * np.array(g)
+    np.testing.assert_allclose(np.abs(f), 0.3 * np.abs(net) * (p.v != 0), rtol=1e-15)
+    assert np.all(f * p.v <= 0.0) and np.all(f[2] == 0.0)
+
+
+def test_damped_settling_rest_fraction_and_reproducibility(damped, beds):
+    """The damped settling meets the same rest criterion (KE < ke_tol sum(M g r) after at least the
+    free-fall time of the lattice), reaches a 2-D random packing (0.72 < phi < 0.86), 0.60 +- 0.02
+    deposited solid fraction after the rescaling, and is the same bit for bit from its seed (two runs
+    of its first 600 sub-steps); a damped template has its own cache key."""
+    bed, (a, b) = damped
+    assert bed.status == 0, bed.message
+    M = bed.V * bed.rho_p * bed.alpha_cp / 0.6
+    assert bed.kinetic_energy < PPD.ke_tol * np.sum(M * PPD.g * bed.r)
+    h = bed.message.split("(")[1].split(" s)")[0]
+    assert float(h) >= math.sqrt(2 * PPD.ny * PPD.pitch / PPD.g)
+    assert 0.72 < bed.phi_settled < 0.86
+    assert _deposited_fraction(bed) == pytest.approx(0.60, abs=0.02)
+    assert a.status == -1 and a.n_substeps == b.n_substeps == 600
+    for k in ("x", "r", "V", "xi", "xi_wall", "pairs"):
+        assert np.array_equal(getattr(a, k), getattr(b, k)), k
+    assert np.array_equal(a.r, bed.r) and not np.array_equal(a.x, bed.x)
+    undamped = dataclasses.replace(PPD, damping=0.0)
+    assert undamped.key() != PPD.key()
+    assert dataclasses.replace(PP, damping=0.0) == PP              # the default is today's algorithm
+
+
+def test_damped_template_is_an_undamped_equilibrium(damped):
+    """The settled damped template, continued WITHOUT damping at the settling's contact law (with its
+    contact histories), stays at rest: over 1000 more sub-steps its kinetic energy stays below the
+    rest criterion and decays to 10 % of it, and no parcel moves 5e-2 r_min, half the settling's 10 %
+    impact overlap (a state held up by the damping would rearrange, by ~r, once it is off).
+    Measured on PP's 10 x 7 bed: 1.2e-2 r_min within 500 sub-steps, then at rest (undamped
+    template: 1e-3 r_min)."""
+    from cavitypde.pic.dem import DEM, DEMParams
+    from cavitypde.pic.parcels import Parcels
+
+    bed = damped[0]
+    p = Parcels.from_radii(bed.x.copy(), bed.r.copy(), PPD.depth, rho_p=PPD.rho_p, alpha_cp=1.0, alpha_d=1.0)
+    H = PPD.ny * PPD.pitch
+    dp = DEMParams.for_parcels(float(p.M.min()), float(p.r.min()), math.sqrt(2 * PPD.g * H), overlap=0.1,
+                               restitution=0.1, mu=0.3)
+    dem = DEM(dp, p, walls=bed.walls())
+    bed.restore_contacts(dem)
+    h = dem.dt_max()
+    ke_ref = PPD.ke_tol * float(np.sum(p.M * PPD.g * p.r))
+    for _ in range(10):
+        for _ in range(100):
+            dem.substep(h, accel=(0.0, -PPD.g))
+        assert p.kinetic_energy() < ke_ref
+    assert p.kinetic_energy() < 0.1 * ke_ref
+    assert np.abs(p.x - bed.x).max() < 5e-2 * p.r.min()

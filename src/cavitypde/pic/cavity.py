@@ -49,7 +49,7 @@ from cavitypde.pic.params import GasParams
 from cavitypde.pic.parcels import ParcelParams
 from cavitypde.result import STATUS_FAILED, STATUS_SUCCESS, SolverResult
 
-__all__ = ["setup_case", "PicSetup", "CavityRun", "PicCavityResult", "PRESETS", "expected_ring"]
+__all__ = ["setup_case", "PicSetup", "CavityRun", "PicCavityResult", "PRESETS", "expected_ring", "buried_depth"]
 
 #: the named presets of :func:`setup_case`
 PRESETS = ("default", "paper")
@@ -58,6 +58,12 @@ PAPER_DOMAIN = 1.6
 PAPER_CELLS = 400
 PAPER_PITCH = 1.6 / 800            #: the paper's 800 x 800 settling lattice on 1.6 m (section 6.2)
 BURIED_BELOW = 0.3                 #: height of the injection point above the bottom [m] (section 2.2)
+#: default preset, buried: the bed below the injection point is BURIED_BELOW_REL times the closed
+#: model's deepest cavity extent below it, plus MARGIN_CELLS cells (:func:`buried_depth`)
+BURIED_BELOW_REL = 2.0
+#: local non-viscous damping of the buried templates' settling (PackingParams.damping; the symmetric
+#: templates keep 0, today's algorithm, bit for bit)
+BURIED_SETTLE_DAMPING = 0.3
 #: default preset: cell edge [m] and parcels per cell (docs/pic.md: chosen for S4 in < 5 min)
 DEFAULT_CELL = 4.0e-3
 DEFAULT_PARCELS_PER_CELL = 1.0
@@ -88,9 +94,11 @@ N_OUT_RANGE = (2, 100_000)
 
 
 def expected_ring(params):
-    """(R_outer(t_end) [m], peak dR/dt [m/s], ring's horizontal half-extent [m] (buried)) from the
-    closed model: the symmetric model for a symmetric case, the per-direction model for a buried one
-    (peak dR/dt from its per-direction radii)."""
+    """(R_outer(t_end) [m], peak dR/dt [m/s], ring's horizontal half-extent [m], ring's extent below
+    the injection point [m], cavity's extent below the injection point [m]) from the closed model:
+    the symmetric model for a symmetric case (the last three: R_outer(t_end), R(t) max), the
+    per-direction model for a buried one (peak dR/dt from its per-direction radii; the extents are
+    the maxima over t and theta of R_m(theta) sin(theta), R_m(theta) cos(theta) and R(theta) cos(theta))."""
     from cavitypde.model import solve
 
     if params.geometry == "buried" or (params.geometry is None and params.D_b is not None):
@@ -100,10 +108,20 @@ def expected_ring(params):
         Rm = np.asarray(x["R_m_dir"])
         half = float(np.max(np.abs(Rm * np.sin(th)[None, :])))
         below = float(np.max(Rm * np.cos(th)[None, :]))
+        cavity_below = float(np.max(np.asarray(x["R_dir"]) * np.cos(th)[None, :]))
         vpk = float(np.nanmax(x["Rdot_dir"]))
-        return float(np.max(Rm)), vpk, half, below
+        return float(np.max(Rm)), vpk, half, below, cavity_below
     res = solve(params, "symmetric")
-    return float(np.max(res.R_m)), float(np.max(res.Rdot)), float(np.max(res.R_m)), float(np.max(res.R_m))
+    R_m = float(np.max(res.R_m))
+    return R_m, float(np.max(res.Rdot)), R_m, R_m, float(np.max(res.R))
+
+
+def buried_depth(cavity_below, cell):
+    """Default preset: height [m] of the injection point above the bottom wall of a buried case,
+    :data:`BURIED_BELOW_REL` times the closed model's deepest cavity extent below the injection point
+    plus :data:`MARGIN_CELLS` cells, at most the paper's :data:`BURIED_BELOW` (docs/pic.md "Buried
+    cases": N3 on a bed 2x deeper changes R_eff* by less than the stated tolerance)."""
+    return min(BURIED_BELOW, BURIED_BELOW_REL * cavity_below + MARGIN_CELLS * cell)
 
 
 def _relax_overlaps(parcels):
@@ -272,12 +290,17 @@ def setup_case(params, *, preset="default", cells=None, gravity=False, t_end_sta
         require(isinstance(cell, (int, float)) and 1e-4 <= cell <= 0.1, "cell", "1e-4 <= cell <= 0.1 [m]", cell)
     if below is not None:
         require(isinstance(below, (int, float)) and 0.005 <= below <= 1.0, "below", "0.005 <= below <= 1 [m]", below)
-    depth_below = BURIED_BELOW if below is None else float(below)
     geometry = _geometry(params)
     t_end = (params.t_end_star if t_end_star is None else float(t_end_star)) * params.t_c
     if t_end_star is not None and t_end_star != params.t_end_star:
         params = params.replace(t_end_star=float(t_end_star))
-    R_out, v_pk, half, below = expected_ring(params)
+    R_out, v_pk, half, _, cavity_below = expected_ring(params)
+    if below is not None:
+        depth_below = float(below)
+    elif preset == "paper":
+        depth_below = BURIED_BELOW
+    else:
+        depth_below = buried_depth(cavity_below, DEFAULT_CELL if cell is None else float(cell))
     v_char = max(v_pk, 1e-3)
     if preset == "paper":
         n_cells = PAPER_CELLS if cells is None else cells
@@ -337,7 +360,8 @@ def setup_case(params, *, preset="default", cells=None, gravity=False, t_end_sta
     require(1 <= tnx <= 2000 and 1 <= tny <= 2000 and tnx * tny <= MAX_PARCELS, "parcels",
             f"a template of at most {MAX_PARCELS} parcels (2000 x 2000 lattice); this set-up needs "
             f"{tnx} x {tny} (coarser parcels or a smaller case)", tnx * tny)
-    packing = PackingParams(nx=tnx, ny=tny, r=float(r_mean), spread=SPREAD, depth=DEPTH, seed=SEED)
+    packing = PackingParams(nx=tnx, ny=tny, r=float(r_mean), spread=SPREAD, depth=DEPTH, seed=SEED,
+                            damping=0.0 if geometry == "symmetric" else BURIED_SETTLE_DAMPING)
     bc = ("open",) * 4 if geometry == "symmetric" else ("wall", "wall", "wall", "open")
     gas = GasParams(nx=nx, ny=ny, lx=float(lx), ly=float(ly), bc=bc, p_far=params.P0, rho_far=params.rho_g0,
                     gamma=params.gamma, Q_E=params.Q_E, x_I=float(x_I), y_I=float(y_I),

@@ -78,6 +78,11 @@ class PackingParams:
         Packing of the settled disks used in eq. 6.1; None: the measured one.
     max_substeps : int
         DEM budget of the settling.
+    check_every : int
+        Sub-steps between two checks of the rest criterion.
+    damping : float
+        Local non-viscous damping coefficient alpha in [0, 1) of the settling only
+        (:func:`_local_damping`); 0 (default) is the undamped settling of algorithm 3, bit for bit.
     """
 
     nx: int = 10
@@ -93,6 +98,7 @@ class PackingParams:
     alpha_cp: float | None = None
     max_substeps: int = 2_000_000
     check_every: int = 200
+    damping: float = 0.0
 
     def __post_init__(self):
         for name in ("nx", "ny"):
@@ -106,6 +112,8 @@ class PackingParams:
         require(self.alpha_cp is None or 0.0 < self.alpha_cp <= 1.0, "alpha_cp", "None or 0 < alpha_cp <= 1",
                 self.alpha_cp)
         require(isinstance(self.seed, int) and self.seed >= 0, "seed", "an integer >= 0", self.seed)
+        require(isinstance(self.damping, (int, float)) and not isinstance(self.damping, bool)
+                and 0.0 <= self.damping < 1.0, "damping", "0 <= damping < 1", self.damping)
         require(isinstance(self.max_substeps, int) and 1 <= self.max_substeps <= 10**9, "max_substeps",
                 "an integer in [1, 1e9]", self.max_substeps)
 
@@ -241,6 +249,18 @@ def _window_fraction(x, r, width, top, rmax, samples=300):
     return float(covered.mean())
 
 
+def _local_damping(dem, p, g, alpha):
+    """Local non-viscous damping force [N] (N, 2) of the settling (Cundall 1987; PFC's local damping,
+    YADE's ``NewtonIntegrator.damping``): -alpha |F_i| sign(v_i) per parcel and component, F the net
+    force at the start of the sub-step (the contact force kept by the previous sub-step, plus
+    gravity), v the velocity then; held constant over the sub-step (DEM ``force=``).  It always
+    opposes the motion and vanishes at rest (v = 0) and in equilibrium (F = 0), so the settled state
+    is an equilibrium of the undamped contacts; it is used only while a template settles."""
+    gM = p.M[:, None] * np.asarray(g, float)[None, :]
+    F = dem.F + gM if len(dem.F) == p.n else gM
+    return -alpha * np.abs(F) * np.sign(p.v)
+
+
 def settle(pp: PackingParams) -> Bed:
     """Settle a lattice under gravity (steps 1-3 of the module docstring); no cache."""
     rng = np.random.default_rng(pp.seed)
@@ -268,8 +288,12 @@ def settle(pp: PackingParams) -> Bed:
     # at least the free-fall time of the lattice height before checking the criterion
     t_min = math.sqrt(2 * H / pp.g)
     while steps < pp.max_substeps:
-        for _ in range(pp.check_every):
-            dem.substep(h, accel=g)
+        if pp.damping > 0.0:
+            for _ in range(pp.check_every):
+                dem.substep(h, force=_local_damping(dem, p, g, pp.damping), accel=g)
+        else:
+            for _ in range(pp.check_every):
+                dem.substep(h, accel=g)
         steps += pp.check_every
         if steps * h >= t_min and p.kinetic_energy() < ke_ref:
             status, msg = 0, f"settled after {steps} DEM sub-steps ({steps * h:.4g} s)"
