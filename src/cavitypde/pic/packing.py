@@ -11,6 +11,10 @@ r"""Bed preparation (paper section 6.2): lattice, gravitational settling, radius
    criterion**: the kinetic energy (translation + rotation) is below ``ke_tol`` times sum(M g r)
    (default 1e-5: a mean speed of about sqrt(2e-5 g r), 0.44 mm/s for r = 1 mm), checked every
    ``check_every`` sub-steps; a budget of ``max_substeps`` ends the run with status -1 otherwise.
+   Optionally (``damping`` = alpha > 0; the buried set-ups use 0.3) a local non-viscous damping
+   -alpha |F| sign(v) per component acts while the template settles (Cundall's local damping, as in
+   PFC and YADE; never in a run): it vanishes at rest, so the settled state is an equilibrium of
+   the undamped contacts.  ``damping = 0`` (default) is the undamped algorithm, bit for bit.
 3. **Rescaling.**  The settled disks fill the area fraction phi (measured in the bed interior, one
    r_max from the walls and 3 r_max below the top).  The collision radii stay (the contact network
    is that of the settled disks) and each parcel gets the volume of eq. 6.1,
