@@ -11,8 +11,8 @@ Set-ups (section 2.2, SPEC.md)
 * **symmetric**: a granular disk of radius R_m0 clipped from the settled template
   (:func:`cavitypde.pic.packing.clip_disk`), centred on the injection point in the middle of a square
   domain, all four sides open to the ambient (P0, rho_g0).
-* **buried**: the injection point 0.3 m above the bottom (the paper's (0.8 m, 0.3 m)), the bed
-  surface D_b above it (:func:`cavitypde.pic.packing.clip_bed` at height 0.3 m + D_b), walls left,
+* **buried**: the injection point 0.3 m above the bottom in the paper preset (the paper's (0.8 m,
+  0.3 m)), :func:`buried_depth` of the case in the default preset, the bed surface D_b above it (:func:`cavitypde.pic.packing.clip_bed` at height 0.3 m + D_b), walls left,
   right and bottom, the top open.  The template is as wide as the domain, so its walls are the
   domain's and their contact springs are restored too.
 
@@ -28,7 +28,8 @@ Presets
 ``paper``: the paper's 1.6 m x 1.6 m domain on 400 x 400 cells (4 mm), injection at (0.8, 0.8)
 (symmetric) or (0.8, 0.3) (buried), parcels of the paper's 800 x 800 lattice (pitch 2 mm).
 ``default``: the domain sized from the closed model's ring at t_end (:func:`expected_ring`) plus a
-margin, the paper's 4 mm cells coarsened to :data:`DEFAULT_CELL` so that S4 to t* = 1 runs in
+margin (buried: the bed's depth below the injection point from the model's cavity, :func:`buried_depth`,
+and the template settled with the local damping :data:`BURIED_SETTLE_DAMPING`), the paper's 4 mm cells coarsened to :data:`DEFAULT_CELL` so that S4 to t* = 1 runs in
 minutes here, and parcels of :data:`DEFAULT_PARCELS_PER_CELL` per cell.
 """
 
@@ -120,7 +121,8 @@ def buried_depth(cavity_below, cell):
     """Default preset: height [m] of the injection point above the bottom wall of a buried case,
     :data:`BURIED_BELOW_REL` times the closed model's deepest cavity extent below the injection point
     plus :data:`MARGIN_CELLS` cells, at most the paper's :data:`BURIED_BELOW` (docs/pic.md "Buried
-    cases": N3 on a bed 2x deeper changes R_eff* by less than the stated tolerance)."""
+    cases (N1-N7)": on N3, with the packing around the cavity held fixed, R_eff* is 1.9 % lower on
+    average for t* >= 0.3 than on the paper's 0.3 m)."""
     return min(BURIED_BELOW, BURIED_BELOW_REL * cavity_below + MARGIN_CELLS * cell)
 
 
