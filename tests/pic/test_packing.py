@@ -250,7 +250,7 @@ def test_local_damping_force():
     assert np.all(f * p.v <= 0.0) and np.all(f[2] == 0.0)
 
 
-def test_damped_settling_rest_fraction_and_reproducibility(damped, beds):
+def test_damped_settling_rest_fraction_and_reproducibility(damped):
     """The damped settling meets the same rest criterion (KE < ke_tol sum(M g r) after at least the
     free-fall time of the lattice), reaches a 2-D random packing (0.72 < phi < 0.86), 0.60 +- 0.02
     deposited solid fraction after the rescaling, and is the same bit for bit from its seed (two runs
@@ -259,8 +259,8 @@ def test_damped_settling_rest_fraction_and_reproducibility(damped, beds):
     assert bed.status == 0, bed.message
     M = bed.V * bed.rho_p * bed.alpha_cp / 0.6
     assert bed.kinetic_energy < PPD.ke_tol * np.sum(M * PPD.g * bed.r)
-    h = bed.message.split("(")[1].split(" s)")[0]
-    assert float(h) >= math.sqrt(2 * PPD.ny * PPD.pitch / PPD.g)
+    t_settled = float(bed.message.split("(")[1].split(" s)")[0])     # printed with 4 digits
+    assert t_settled >= math.sqrt(2 * PPD.ny * PPD.pitch / PPD.g) * (1 - 1e-3)
     assert 0.72 < bed.phi_settled < 0.86
     assert _deposited_fraction(bed) == pytest.approx(0.60, abs=0.02)
     assert a.status == -1 and a.n_substeps == b.n_substeps == 600
