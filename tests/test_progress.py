@@ -44,3 +44,32 @@ def test_quiet_silences_and_steps_yields_every_item():
         progress.set_quiet(False)
     assert buf.getvalue() == "" and not progress.is_quiet()
     assert list(steps(["a", "b"], "x", enabled=False)) == ["a", "b"]
+
+
+def test_resumed_work_eta_counts_only_this_process(monkeypatch):
+    """A run continued from a checkpoint at 60 % that does 20 % more in 10 s has 10 s left (the old
+    estimate credited this process with the earlier 60 % and said 2.5 s)."""
+    clock = [0.0]
+    monkeypatch.setattr(progress.time, "monotonic", lambda: clock[0])
+    buf = io.StringIO()
+    with Progress(100.0, "N1", "s", stream=buf, min_interval=0.0) as bar:
+        bar.start_at(60.0)
+        clock[0] = 10.0
+        bar.update(80.0)
+    lines = buf.getvalue().splitlines()
+    assert lines[0].startswith("N1:  60% 60/100 s") and "eta" not in lines[0]
+    assert lines[1].startswith("N1:  80% 80/100 s") and "eta 10 s" in lines[1], lines
+
+
+class _Terminal(io.StringIO):
+    def isatty(self):
+        return True
+
+
+def test_terminal_bar_starts_where_resumed_work_starts():
+    buf = _Terminal()
+    with Progress(100.0, "N1", "s", stream=buf) as bar:
+        bar.start_at(60.0)
+        bar.update(70.0)
+    out = buf.getvalue()
+    assert "60/100 s" in out and "| 0/100 s" not in out        # (tqdm redraws at most every 0.1 s)

@@ -382,7 +382,7 @@ class _Job:
     def loop(self, sig: _Deferred):
         run = self.run
         if self.progress is not None:
-            self.progress.update(run.t)
+            self.progress.start_at(run.t)         # a resumed run: the ETA from this process's rate
         while not run.done:
             self.at_safe_point = True
             sig.deliver()

@@ -66,23 +66,26 @@ class Progress:
         self.enabled = enabled and not _QUIET
         self.min_interval = float(min_interval)
         self.value = 0.0
+        self._v0 = 0.0                  # work done before this process (start_at): not in the ETA's rate
         self._t0 = time.monotonic()
         self._last_line = -float("inf")
         self._bar = None
+        self._tty = False
         self._closed = False
         if not self.enabled:
             return
         try:
-            tty = self.stream.isatty()
+            self._tty = bool(self.stream.isatty())
         except (AttributeError, ValueError):
-            tty = False
-        if tty:
-            from tqdm import tqdm
+            self._tty = False
 
-            self._bar = tqdm(total=self.total, desc=label, unit=unit or "it", file=self.stream,
-                             dynamic_ncols=True, leave=False,
-                             bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.4g}/{total:.4g} {unit} "
-                                        "[{elapsed}<{remaining}]")
+    def _make_bar(self):
+        from tqdm import tqdm
+
+        self._bar = tqdm(total=self.total, initial=self.value, desc=self.label, unit=self.unit or "it",
+                         file=self.stream, dynamic_ncols=True, leave=False,
+                         bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.4g}/{total:.4g} {unit} "
+                                    "[{elapsed}<{remaining}]")
 
     # -- reporting -------------------------------------------------------------------------------
     def update(self, value: float, note: str = "") -> None:
@@ -90,6 +93,8 @@ class Progress:
         if not self.enabled or self._closed:
             return
         value = min(max(float(value), 0.0), self.total)
+        if self._tty and self._bar is None:
+            self._make_bar()
         if self._bar is not None:
             self._bar.update(value - self.value)
             if note:
@@ -102,17 +107,34 @@ class Progress:
             self._last_line = now
             self._line(note)
 
+    def start_at(self, value: float) -> None:
+        """The work starts at ``value`` (absolute, in ``unit``): work done before this process, e.g. by
+        the run a checkpoint continues. The bar starts there, and the ETA counts only the rate of the
+        work done from now on (it would otherwise credit this process with the earlier work)."""
+        if not self.enabled or self._closed:
+            return
+        self.value = self._v0 = min(max(float(value), 0.0), self.total)
+        self._t0 = time.monotonic()
+        if self._bar is not None:
+            self._bar.close()
+        if self._tty:
+            self._make_bar()
+        else:
+            self._last_line = self._t0
+            self._line("")
+
     def step(self, note: str = "") -> None:
         """Advance by one unit of work (for counted work: cases, demo steps)."""
         self.update(self.value + 1.0, note)
 
     def _line(self, note: str) -> None:
         frac = self.value / self.total
+        done = (self.value - self._v0) / self.total          # the part done by this process
         elapsed = time.monotonic() - self._t0
-        eta = elapsed * (1.0 - frac) / frac if frac > 0 else float("nan")
+        eta = elapsed * (1.0 - frac) / done if done > 0 else float("nan")
         extra = f" {note}" if note else ""
         # an ETA from the first per cent or the first second of work is noise (work is rarely uniform)
-        eta_s = f", eta {eta:.0f} s" if frac < 1 and frac >= 0.01 and elapsed >= 1.0 else ""
+        eta_s = f", eta {eta:.0f} s" if frac < 1 and done >= 0.01 and elapsed >= 1.0 else ""
         self.stream.write(f"{self.label}: {100 * frac:3.0f}% {self.value:.4g}/{self.total:.4g} {self.unit}"
                           f" ({elapsed:.1f} s{eta_s}){extra}\n")
         self.stream.flush()
