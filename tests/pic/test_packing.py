@@ -297,3 +297,14 @@ def test_damped_template_is_an_undamped_equilibrium(damped):
         assert p.kinetic_energy() < ke_ref
     assert p.kinetic_energy() < 0.1 * ke_ref
     assert np.abs(p.x - bed.x).max() < 5e-2 * p.r.min()
+
+
+def test_cache_key_names_the_kernels(monkeypatch):
+    """Templates settled by the compiled and by the numpy DEM differ at round-off, so they are cached
+    apart (an install with numba never reads a template of one without it, or the reverse)."""
+    from cavitypde.pic import _compiled
+
+    monkeypatch.setattr(_compiled, "use_compiled", lambda: True)
+    k_compiled = PP.key()
+    monkeypatch.setattr(_compiled, "use_compiled", lambda: False)
+    assert PP.key() != k_compiled and PP.key() == PP.key()

@@ -122,9 +122,15 @@ class PackingParams:
                 "an integer in [1, 1e9]", self.max_substeps)
 
     def key(self) -> str:
-        """SHA-256 of the parameters and the algorithm version (the cache key)."""
+        """SHA-256 of the parameters, the algorithm version and the kernels that settle it (the cache
+        key): the compiled and the numpy DEM give templates that differ at round-off (~1e-15 m), and
+        the cavity runs are sensitive at that level, so each keeps its own template (the thread count
+        does not enter: the kernels give the same bits on any)."""
+        from cavitypde.pic import _compiled
+
         d = dataclasses.asdict(self)
         d["algorithm"] = ALGORITHM
+        d["kernels"] = "compiled" if _compiled.use_compiled() else "numpy"
         return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:32]
 
     @property
