@@ -761,10 +761,10 @@ else:  # pragma: no cover
 # formulations are the oracles; ``tests/pic/test_mapping.py``): one pass over the parcels each,
 # serial accumulation (no atomics needed).
 
-def _axis(xc, n, periodic, idx, w):
-    """Cell indices (3,) and quadratic B-spline weights (3,) along one axis, ``xc`` in cell-centre
-    units (``mapping._axis_weights`` for one parcel)."""
-    i = np.floor(xc + 0.5)
+def _axis3(xc, n, periodic):
+    """Cell indices and quadratic B-spline weights along one axis (``mapping._axis_weights`` of one
+    parcel, ``xc`` in cell-centre units): (i0, i1, i2, w0, w1, w2)."""
+    i = math.floor(xc + 0.5)
     f = xc - i
     if not periodic:
         inside = i >= 0.0 and i <= n - 1.0
@@ -777,18 +777,27 @@ def _axis(xc, n, periodic, idx, w):
     ii = int(i)
     a = 0.5 - f
     b = 0.5 + f
-    w[0] = 0.5 * (a * a)
-    w[1] = 0.75 - f * f
-    w[2] = 0.5 * (b * b)
-    for k in range(3):
-        c = ii - 1 + k
-        if periodic:
-            c %= n
-        elif c < 0:
-            c = 0
-        elif c > n - 1:
-            c = n - 1
-        idx[k] = c
+    i0 = ii - 1
+    i2 = ii + 1
+    if periodic:
+        i0 %= n
+        ii %= n
+        i2 %= n
+    else:
+        i0 = max(i0, 0)
+        i2 = min(i2, n - 1)
+    return i0, ii, i2, 0.5 * (a * a), 0.75 - f * f, 0.5 * (b * b)
+
+
+def _axis(xc, n, periodic, idx, w):
+    """:func:`_axis3` into the arrays idx (3,) and w (3,)."""
+    i0, i1, i2, w0, w1, w2 = _axis3(xc, n, periodic)
+    idx[0] = i0
+    idx[1] = i1
+    idx[2] = i2
+    w[0] = w0
+    w[1] = w1
+    w[2] = w2
     return 0
 
 
@@ -827,6 +836,7 @@ def interpolate_kernel(field, idx, wt, out):
 
 
 if AVAILABLE:
+    _axis3 = _numba.njit(cache=True)(_axis3)
     _axis = _numba.njit(cache=True)(_axis)
     compiled_stencil_kernel = _numba.njit(cache=True)(stencil_kernel)
     compiled_deposit_kernel = _numba.njit(cache=True)(deposit_kernel)

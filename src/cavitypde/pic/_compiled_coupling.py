@@ -26,7 +26,7 @@ import math
 import numpy as np
 
 from cavitypde.constants import ERGUN_A, ERGUN_B
-from cavitypde.pic._compiled import AVAILABLE, NCHUNK, _numba, prange, two_forms
+from cavitypde.pic._compiled import AVAILABLE, NCHUNK, _axis3, _numba, prange, two_forms
 
 __all__ = ["AVAILABLE", "step_kernels"]
 
@@ -318,34 +318,6 @@ def forces_kernel(idx, wt, V, P, nx, ny, dx, dy, per_x, per_y, Ex, Ey, a_s, J, d
     return fmax
 
 
-def _axis3(xc, n, periodic):
-    """Cell indices and quadratic B-spline weights along one axis (``mapping._axis_weights`` of one
-    parcel, ``xc`` in cell-centre units): (i0, i1, i2, w0, w1, w2)."""
-    i = math.floor(xc + 0.5)
-    f = xc - i
-    if not periodic:
-        inside = i >= 0.0 and i <= n - 1.0
-        if i < 0.0:
-            i = 0.0
-        elif i > n - 1.0:
-            i = n - 1.0
-        if not inside:
-            f = min(max(xc - i, -0.5), 0.5)
-    ii = int(i)
-    a = 0.5 - f
-    b = 0.5 + f
-    i0 = ii - 1
-    i2 = ii + 1
-    if periodic:
-        i0 %= n
-        ii %= n
-        i2 %= n
-    else:
-        i0 = max(i0, 0)
-        i2 = min(i2, n - 1)
-    return i0, ii, i2, 0.5 * (a * a), 0.75 - f * f, 0.5 * (b * b)
-
-
 def post_kernel(x, x0, y0, dx, dy, nx, ny, px, py, V, M, v, P, idx, wt, Jp, v_step, vbar, umx, umy,
                 Fp, P_old, gx, gy, dt, two_way, cells, acc, idx_new, wt_new, vol_new, mom_new, dep_c,
                 corr, sums):
@@ -450,7 +422,7 @@ _KERNELS = ("cell_drag_kernel", "deposit_vm_kernel", "exchange_step_kernel", "gr
 _PLAIN = {k: globals()[k] for k in _KERNELS}
 if AVAILABLE:
     # the helpers serial; each kernel serial and parallel (numba.prange), by the thread count
-    for _name in ("_beta", "_axis3", "_chunk"):
+    for _name in ("_beta", "_chunk"):
         globals()[_name] = _numba.njit(cache=True)(globals()[_name])
     grad_kernel = _numba.njit(cache=True)(grad_kernel)          # also called by forces_kernel
     _COMPILED = {k: globals()[k] if k == "grad_kernel" else two_forms(globals()[k]) for k in _KERNELS}
