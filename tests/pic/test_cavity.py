@@ -285,3 +285,34 @@ def test_buried_default_depth_is_sized_from_the_case():
     assert setup_case(case, below=0.05, n_out=3).centre[1] == 0.05
     assert buried_depth(0.2, 4e-3) == 0.3                      # capped at the paper's depth
     assert setup_case(CASE, **KW).packing.damping == 0.0
+
+
+def test_buried_default_width_is_capped_by_the_cavity():
+    """Default preset: each side wall stands at the smaller of the ring's rule (max(ring half-extent,
+    4 D_b) x 1.2 + 4 cells, the ring's half-extent max |R_m(theta) sin(theta)| of the per-direction
+    model) and BURIED_SIDE_REL = 4 times the model's widest cavity extent max |R(theta) sin(theta)|
+    plus 4 cells (both computed here from the model's outline); ``half_width=`` overrides it, only for
+    buried default set-ups."""
+    from cavitypde.model import solve
+
+    for D_b, capped in ((0.032, False), (0.096, True)):
+        case = Params(Q_E=5.6e5, D_b=D_b, d_p=9e-5, geometry="buried", t_end_star=1.0, n_dir=32)
+        x = solve(case, "asymmetric").extra
+        s_th = np.abs(np.sin(x["theta"]))[None, :]
+        ring = float(np.max(np.asarray(x["R_m_dir"]) * s_th))
+        cav = float(np.max(np.asarray(x["R_dir"]) * s_th))
+        assert 4.5 * D_b < ring < 6 * D_b and 0.01 < cav < 0.1
+        expect = min(max(ring, 4 * D_b) * 1.2 + 4 * 4e-3, 4.0 * cav + 4 * 4e-3)
+        assert (expect < max(ring, 4 * D_b) * 1.2 + 4 * 4e-3) is capped
+        s = setup_case(case, n_out=3)
+        h = s.gas.lx / s.gas.nx
+        assert s.centre[0] == pytest.approx(0.5 * s.gas.lx, rel=1e-12)
+        assert 2 * expect <= s.gas.lx < 2 * expect + h       # whole cells of 4 mm, rounded up
+        assert s.packing.width == pytest.approx(s.gas.lx, rel=1e-12)
+    s = setup_case(case, n_out=3, half_width=0.1)
+    assert s.gas.lx == pytest.approx(0.2, rel=1e-12)
+    for bad, kw in ((0.001, {}), (True, {}), (0.1, {"preset": "paper"})):
+        with pytest.raises(CavityInputError, match="half_width"):
+            setup_case(case, half_width=bad, n_out=3, **kw)
+    with pytest.raises(CavityInputError, match="half_width"):
+        setup_case(CASE, half_width=0.1, n_out=3)

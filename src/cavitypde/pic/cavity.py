@@ -28,7 +28,8 @@ Presets
 ``paper``: the paper's 1.6 m x 1.6 m domain on 400 x 400 cells (4 mm), injection at (0.8, 0.8)
 (symmetric) or (0.8, 0.3) (buried), parcels of the paper's 800 x 800 lattice (pitch 2 mm).
 ``default``: the domain sized from the closed model's ring at t_end (:func:`expected_ring`) plus a
-margin (buried: the bed's depth below the injection point from the model's cavity, :func:`buried_depth`,
+margin (buried: the bed's depth below the injection point and its half-width from the model's cavity,
+:func:`buried_depth` and :func:`buried_half_width`,
 and the template settled with the local damping :data:`BURIED_SETTLE_DAMPING`), the paper's 4 mm cells coarsened to :data:`DEFAULT_CELL` so that S4 to t* = 1 runs in
 minutes here, and parcels of :data:`DEFAULT_PARCELS_PER_CELL` per cell.
 """
@@ -50,7 +51,8 @@ from cavitypde.pic.params import GasParams
 from cavitypde.pic.parcels import ParcelParams
 from cavitypde.result import STATUS_FAILED, STATUS_SUCCESS, SolverResult
 
-__all__ = ["setup_case", "PicSetup", "CavityRun", "PicCavityResult", "PRESETS", "expected_ring", "buried_depth"]
+__all__ = ["setup_case", "PicSetup", "CavityRun", "PicCavityResult", "PRESETS", "expected_ring", "buried_depth",
+           "buried_half_width"]
 
 #: the named presets of :func:`setup_case`
 PRESETS = ("default", "paper")
@@ -62,6 +64,9 @@ BURIED_BELOW = 0.3                 #: height of the injection point above the bo
 #: default preset, buried: the bed below the injection point is BURIED_BELOW_REL times the closed
 #: model's deepest cavity extent below it, plus MARGIN_CELLS cells (:func:`buried_depth`)
 BURIED_BELOW_REL = 2.0
+#: default preset, buried: the side walls stand at most BURIED_SIDE_REL times the closed model's widest
+#: cavity extent sideways from the injection point, plus MARGIN_CELLS cells (:func:`buried_half_width`)
+BURIED_SIDE_REL = 4.0
 #: local non-viscous damping of the buried templates' settling (PackingParams.damping; the symmetric
 #: templates keep 0, today's algorithm, bit for bit)
 BURIED_SETTLE_DAMPING = 0.3
@@ -96,10 +101,11 @@ N_OUT_RANGE = (2, 100_000)
 
 def expected_ring(params):
     """(R_outer(t_end) [m], peak dR/dt [m/s], ring's horizontal half-extent [m], ring's extent below
-    the injection point [m], cavity's extent below the injection point [m]) from the closed model:
-    the symmetric model for a symmetric case (the last three: R_outer(t_end), R(t) max), the
-    per-direction model for a buried one (peak dR/dt from its per-direction radii; the extents are
-    the maxima over t and theta of R_m(theta) sin(theta), R_m(theta) cos(theta) and R(theta) cos(theta))."""
+    the injection point [m], cavity's extent below the injection point [m], cavity's horizontal
+    half-extent [m]) from the closed model: the symmetric model for a symmetric case (the extents:
+    R_outer(t_end), R_outer, R(t) max, R(t) max), the per-direction model for a buried one (peak dR/dt
+    from its per-direction radii; the extents are the maxima over t and theta of
+    |R_m(theta) sin(theta)|, R_m(theta) cos(theta), R(theta) cos(theta) and |R(theta) sin(theta)|)."""
     from cavitypde.model import solve
 
     if params.geometry == "buried" or (params.geometry is None and params.D_b is not None):
@@ -109,12 +115,15 @@ def expected_ring(params):
         Rm = np.asarray(x["R_m_dir"])
         half = float(np.max(np.abs(Rm * np.sin(th)[None, :])))
         below = float(np.max(Rm * np.cos(th)[None, :]))
-        cavity_below = float(np.max(np.asarray(x["R_dir"]) * np.cos(th)[None, :]))
+        R_dir = np.asarray(x["R_dir"])
+        cavity_below = float(np.max(R_dir * np.cos(th)[None, :]))
+        cavity_half = float(np.max(np.abs(R_dir * np.sin(th)[None, :])))
         vpk = float(np.nanmax(x["Rdot_dir"]))
-        return float(np.max(Rm)), vpk, half, below, cavity_below
+        return float(np.max(Rm)), vpk, half, below, cavity_below, cavity_half
     res = solve(params, "symmetric")
     R_m = float(np.max(res.R_m))
-    return R_m, float(np.max(res.Rdot)), R_m, R_m, float(np.max(res.R))
+    R = float(np.max(res.R))
+    return R_m, float(np.max(res.Rdot)), R_m, R_m, R, R
 
 
 def buried_depth(cavity_below, cell):
@@ -124,6 +133,20 @@ def buried_depth(cavity_below, cell):
     cases (N1-N7)": on N3, with the packing around the cavity held fixed, R_eff* is 1.9 % lower on
     average for t* >= 0.3 than on the paper's 0.3 m)."""
     return min(BURIED_BELOW, BURIED_BELOW_REL * cavity_below + MARGIN_CELLS * cell)
+
+
+def buried_half_width(ring_half, D_b, cavity_half, cell):
+    """Default preset: half-width [m] of a buried case's domain (injection point to a side wall).
+
+    The ring's rule, ``max(ring_half, 4 D_b) (1 + MARGIN_REL) + MARGIN_CELLS cell``, capped at
+    :data:`BURIED_SIDE_REL` times the closed model's widest cavity extent sideways plus
+    :data:`MARGIN_CELLS` cells.  The per-direction model's ring reaches 5.6 D_b sideways (its R_m0 of
+    the side directions), so for the deeper charges N4-N7 the ring's rule alone gives domains 0.87-1.29 m
+    wide; the particles' cavity stays within ~0.06 m of the injection point.  The cap leaves N1-N3 as
+    they were (their ring's rule is the smaller, the walls at 3.9-3.5 cavity extents) and puts the walls
+    of N4-N7 at 4 cavity extents (docs/pic.md "Buried cases (N1-N7)": the side-wall check on N3)."""
+    ring_rule = max(ring_half, 4.0 * D_b) * (1.0 + MARGIN_REL) + MARGIN_CELLS * cell
+    return min(ring_rule, BURIED_SIDE_REL * cavity_half + MARGIN_CELLS * cell)
 
 
 def _relax_overlaps(parcels):
@@ -242,7 +265,7 @@ def _rows_for(height, r):
 
 
 def setup_case(params, *, preset="default", cells=None, gravity=False, t_end_star=None, n_out=None,
-               parcels_per_cell=None, cell=None, below=None):
+               parcels_per_cell=None, cell=None, below=None, half_width=None):
     """The particle-solver set-up of case ``params`` (see the module docstring).
 
     Parameters
@@ -264,6 +287,9 @@ def setup_case(params, *, preset="default", cells=None, gravity=False, t_end_sta
     below : float, optional
         Buried cases: height of the injection point above the bottom [m] (default the paper's 0.3 m;
         smaller values make test-sized beds).
+    half_width : float, optional
+        Buried cases, default preset: distance from the injection point to each side wall [m]
+        (default :func:`buried_half_width`; the side-wall check of docs/pic.md).
 
     Raises
     ------
@@ -292,11 +318,17 @@ def setup_case(params, *, preset="default", cells=None, gravity=False, t_end_sta
         require(isinstance(cell, (int, float)) and 1e-4 <= cell <= 0.1, "cell", "1e-4 <= cell <= 0.1 [m]", cell)
     if below is not None:
         require(isinstance(below, (int, float)) and 0.005 <= below <= 1.0, "below", "0.005 <= below <= 1 [m]", below)
+    if half_width is not None:
+        require(isinstance(half_width, (int, float)) and not isinstance(half_width, bool)
+                and 0.01 <= half_width <= 1.0, "half_width", "0.01 <= half_width <= 1 [m]", half_width)
     geometry = _geometry(params)
+    if half_width is not None:
+        require(geometry == "buried" and preset == "default", "half_width",
+                "only for a buried case in the default preset", half_width)
     t_end = (params.t_end_star if t_end_star is None else float(t_end_star)) * params.t_c
     if t_end_star is not None and t_end_star != params.t_end_star:
         params = params.replace(t_end_star=float(t_end_star))
-    R_out, v_pk, half, _, cavity_below = expected_ring(params)
+    R_out, v_pk, half, _, cavity_below, cavity_half = expected_ring(params)
     if below is not None:
         depth_below = float(below)
     elif preset == "paper":
@@ -328,7 +360,8 @@ def setup_case(params, *, preset="default", cells=None, gravity=False, t_end_sta
             h = lx / n_cells
             x_I = y_I = 0.5 * lx
         else:
-            half_dom = max(half, 4 * params.D_b) * (1.0 + MARGIN_REL) + MARGIN_CELLS * h0
+            half_dom = (buried_half_width(half, params.D_b, cavity_half, h0) if half_width is None
+                        else float(half_width))
             n_cells = int(math.ceil(2 * half_dom / h0)) if cells is None else cells
             lx = n_cells * h0 if cells is None else 2 * half_dom
             h = lx / n_cells
