@@ -71,11 +71,28 @@ def _state(st):
             "F_pressure": st.F_pressure, "a_gas": st.a_gas, "xi": st.dem.xi, "xi_wall": st.dem.xi_wall}
 
 
+def _force_scale(st):
+    """The scale [N] of the terms the pressure force F_pressure = -V ((grad P)~ + (E/alpha_s)~) is
+    computed from: V P/h.  Both parts are differences of pressures over a cell (grad P the central
+    difference; the steady-jump source E = D/h with D = alpha_f (Pi(W*) - P) - alpha (Pi(W) - P),
+    Pi ~ P), so a round-off difference dP of the gas pressure (which the U check allows up to
+    TOL max|U|) moves F_pressure by ~V dP/h, not by TOL max|F_pressure|.  Measured (bed of
+    ``_problem``): P ~ 1.0e5 Pa, h = 4 mm, max|E| ~ 4e3 Pa/m: the compiled gas step and the numpy
+    one give E_step 1-2 ulps of P/h apart (7-9e-9 Pa/m, i.e. 1.6e-12 of max|E|), and F_pressure
+    1.75e-15 N apart, 1.8e-12 of max|F_pressure| = 9.8e-4 N but 2e-15 of V P/h; on the same
+    inputs the forces kernel equals the numpy forces to 3e-16 of max|F_pressure|."""
+    g = st.grid
+    return float(st.p.V.max()) * float(np.abs(st.gas.P_step).max()) / min(g.dx, g.dy)
+
+
 def _assert_same(got, ref):
     for k, b in _state(ref).items():
         a = _state(got)[k]
         assert a.shape == b.shape, k
-        np.testing.assert_allclose(a, b, rtol=0, atol=TOL * max(np.abs(b).max(), 1e-300), err_msg=k)
+        scale = max(np.abs(b).max(), 1e-300)
+        if k == "F_pressure" and ref.gas.P_step is not None and ref.p.n:
+            scale = max(scale, _force_scale(ref))
+        np.testing.assert_allclose(a, b, rtol=0, atol=TOL * scale, err_msg=k)
     assert got.n_alpha_clip == ref.n_alpha_clip and got.n_substeps == ref.n_substeps
     assert got.p.n_removed == ref.p.n_removed and got.p.removed_mass == ref.p.removed_mass
     bg, br = got.budget(), ref.budget()
