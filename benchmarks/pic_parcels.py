@@ -140,18 +140,23 @@ def run_size(n, steps):
 
     rows = []
     cpu = []
+    cpu_rows = []
     t0 = time.perf_counter()
     for _ in range(steps):
-        before, cb = dict(T.t), T.cpu["gas step"]
+        before, cbefore, cb = dict(T.t), dict(T.cpu), T.cpu["gas step"]
         s0, c0 = time.perf_counter(), time.process_time()
         st.step(dt)
         w = time.perf_counter() - s0
-        cpu.append(time.process_time() - c0 - (T.cpu["gas step"] - cb))
+        c1 = time.process_time() - c0
+        cpu.append(c1 - (T.cpu["gas step"] - cb))
         rows.append(parts_of(defaultdict(float, {k: T.t[k] - before.get(k, 0.0) for k in list(T.t)}), w))
+        cpu_rows.append(parts_of(defaultdict(float, {k: T.cpu[k] - cbefore.get(k, 0.0) for k in list(T.cpu)}),
+                                 c1))
     wall = time.perf_counter() - t0
     sub = st.dem.n_substeps
     parts = {k: sum(r[k] for r in rows) for k in PARTS}
     med = {k: float(np.median([r[k] for r in rows])) for k in PARTS}
+    med_cpu = {k: float(np.median([r[k] for r in cpu_rows])) for k in PARTS}
     part_time = wall - parts["gas step"]
     per_step = [sum(r[k] for k in PARTS if k != "gas step") for r in rows]
     med_particle = float(np.median(per_step))
@@ -160,7 +165,7 @@ def run_size(n, steps):
             "rate_best": n * (sub / steps) / float(np.min(per_step)),
             "rate_cpu": n * (sub / steps) / float(np.median(cpu)), "median_ms": 1e3 * med_particle,
             "rebuilds": st.dem.nlist.n_builds - b0, "pairs": len(st.dem.nlist.pairs), "parts": parts,
-            "median_parts": med}
+            "median_parts": med, "median_cpu_parts": med_cpu, "median_cpu_ms": 1e3 * float(np.median(cpu))}
 
 
 # ----------------------------------------------------------------------------- reference DEM
@@ -304,6 +309,18 @@ def table(results):
     return "\n".join(lines)
 
 
+def cpu_table(results):
+    """The median CPU time of the process per step and per part [ms] (all threads; the gas step
+    not counted in the particle step)."""
+    lines = ["| N parcels | particle step CPU [ms] | " + " | ".join(PARTS) + " |",
+             "|---:|---:|" + "---:|" * len(PARTS)]
+    for r in results:
+        P = r["median_cpu_parts"]
+        lines.append(f"| {r['n']:,} | {r['median_cpu_ms']:.2f} | "
+                     + " | ".join(f"{1e3 * P[k]:.2f}" for k in PARTS) + " |")
+    return "\n".join(lines)
+
+
 def growth(results):
     if len(results) < 2:
         return float("nan")
@@ -320,6 +337,8 @@ def run_all(sizes, steps):
         print(f"N = {n}: {r['rate']:.3g} parcel-steps/s ({r['wall_s']:.2f} s for {r['substeps']} "
               f"sub-steps, {r['pairs']} candidate pairs)", flush=True)
     print(table(out))
+    print("CPU time per step [ms]:")
+    print(cpu_table(out))
     print(f"cost per sub-step ~ N^{growth(out):.2f}")
     return out
 
@@ -408,7 +427,9 @@ def main(argv=None):
                     f"{'their serial forms' if nt == 1 else f'their parallel forms on {nt} threads'}"
                     if mode == "numba" else "numpy only (`CAVITYPDE_NO_NUMBA=1`)")
             body.append(f"{kern}:\n\n{table(res)}\n\nCost per sub-step grows as "
-                        f"N^{growth(res):.2f} over N = {a.sizes[0]:,}..{a.sizes[-1]:,}.\n")
+                        f"N^{growth(res):.2f} over N = {a.sizes[0]:,}..{a.sizes[-1]:,}.  Median CPU "
+                        f"time per step and part [ms] (the process, all threads):\n\n"
+                        f"{cpu_table(res)}\n")
         if ref:
             import subprocess
 

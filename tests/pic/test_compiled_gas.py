@@ -290,3 +290,48 @@ def test_kernel_setting_and_env(monkeypatch):
     st.threads = 3
     with pytest.raises(CavityInputError, match="threads"):
         st._n_threads()
+
+
+@pytest.mark.parametrize("bc", [("open", "wall", "wall", "open"), ("periodic", "periodic", "symmetry", "open"),
+                                ("wall", "open", "periodic", "periodic")])
+@pytest.mark.parametrize("shape", [(12, 10), (12, 1), (1, 10)])
+def test_set_coupling_kernel_equals_numpy(bc, shape):
+    """GasStepper.set_coupling of a new alpha_g by the one-pass loop kernel (plain Python, and
+    compiled when numba is installed) against its numpy formulation: face alpha, dax/day, the CFL
+    factors and the steady-jump faces (values and masks, per axis, None where there is none) equal
+    bit for bit (the same operations), for steady and plain porosity jumps, 2-D and 1-D grids,
+    across every kind of side; an alpha_g not > 0 or not finite is refused alike, keeping the state."""
+    nx, ny = shape
+    alpha = ring_alpha(12, 10)[:nx, :ny].copy() if nx > 1 and ny > 1 else \
+        np.where(np.arange(max(nx, ny)) % 4 == 1, 0.4, 1.0).reshape(nx, ny)
+    for jump in ("steady", "plain"):
+        pr = GasParams(nx=nx, ny=ny, lx=0.004 * nx, ly=0.004 * ny, bc=bc, porosity_jump=jump)
+        ref = GasStepper(pr)
+        ref.kernel = "numpy"
+        ref.set_coupling(alpha_g=alpha)
+        forms = ["loops"] + (["compiled"] if _compiled_gas.AVAILABLE else [])
+        for form in forms:
+            st = GasStepper(pr)
+            st.kernel = form
+            st.set_coupling(alpha_g=alpha)
+            for name in ("alpha", "afx", "afy", "dax", "day", "cfl_x", "cfl_y"):
+                a, b = getattr(st, name), getattr(ref, name)
+                assert np.shape(a) == np.shape(b), name
+                np.testing.assert_array_equal(a, b, err_msg=name)
+            for axis in (0, 1):
+                ja, jb = st._jumps[axis], ref._jumps[axis]
+                assert (ja is None) == (jb is None), (jump, axis)
+                if jb is not None:
+                    for u, z in zip(ja, jb):
+                        assert u.dtype == z.dtype and u.shape == z.shape
+                        np.testing.assert_array_equal(u, z)
+            if jump == "steady" and nx > 1:
+                assert st._jumps[0] is not None                   # the problem has jumps
+            for bad in (0.0, -0.1, np.nan, np.inf):
+                a = alpha.copy()
+                a.flat[3] = bad
+                with pytest.raises(CavityInputError, match=r"^alpha_g is out of range"):
+                    st.set_coupling(alpha_g=a)
+                np.testing.assert_array_equal(st.afx, ref.afx)
+            with pytest.raises(CavityInputError, match="alpha_g has shape"):
+                st.set_coupling(alpha_g=np.ones((nx + 1, ny)))

@@ -682,3 +682,106 @@ def kernels(compiled=True):
     """The :class:`Kernels` (flux, solid side, floors, max rate, cells, faces, assemble): compiled
     when ``compiled`` and numba is available, else the plain Python loops."""
     return COMPILED if (compiled and AVAILABLE) else PLAIN
+
+
+def set_coupling_kernel(a, per_x, per_y, dx, dy, act_x, act_y, steady, afx, afy, dax, day, cfl_x,
+                        cfl_y, jrx, jmx, jry, jmy):
+    """``GasStepper.set_coupling`` of a new alpha_g ``a`` (nx, ny) in one pass per face direction
+    (the numpy formulation there is the oracle: the same operations, so the same bits).
+
+    Writes the face alpha afx (nx + 1, ny) and afy (nx, ny + 1) (the mean of the two cells, ghosts
+    by :func:`cavitypde.pic.boundary.pad_alpha`: a copy of the boundary cell, the other end across a
+    periodic side), dax = (afx[i+1] - afx[i])/dx (nx, ny) and day (when the axis is active), the CFL
+    factors cfl_x = max(afx[i], afx[i+1])/(a dx) and cfl_y, and with ``steady`` the steady-jump
+    faces of each active axis: jrx (4, nx + 1, ny) = (alpha_L, alpha_R, alpha_L/alpha_f,
+    alpha_R/alpha_f) (1 for alpha_f where alpha_f <= 0) and jmx (2, nx + 1, ny) the masks
+    alpha_f > 0 and alpha_L (alpha_R) != alpha_f; jry, jmy the same on the y faces.  Returns
+    (number of masked x faces, number of masked y faces, number of cells with alpha not > 0 or not
+    finite): when the last is not 0 nothing else is computed, and the caller refuses the input."""
+    nx = a.shape[0]
+    ny = a.shape[1]
+    bad = 0
+    for i in range(nx):
+        for j in range(ny):
+            q = a[i, j]
+            if not (q > 0.0 and math.isfinite(q)):
+                bad += 1
+    if bad:
+        return 0, 0, bad                  # (validated before anything is computed)
+    nmx = 0
+    for i in range(nx + 1):
+        il = i - 1
+        ir = i
+        if il < 0:
+            il = nx - 1 if per_x else 0
+        if ir > nx - 1:
+            ir = 0 if per_x else nx - 1
+        for j in range(ny):
+            aL = a[il, j]
+            aR = a[ir, j]
+            af = 0.5 * (aL + aR)
+            afx[i, j] = af
+            if steady and act_x:
+                pos = af > 0.0
+                safe = af if pos else 1.0
+                jrx[0, i, j] = aL
+                jrx[1, i, j] = aR
+                jrx[2, i, j] = aL / safe
+                jrx[3, i, j] = aR / safe
+                mL = pos and aL != af
+                mR = pos and aR != af
+                jmx[0, i, j] = mL
+                jmx[1, i, j] = mR
+                if mL or mR:
+                    nmx += 1
+    nmy = 0
+    for i in range(nx):
+        for j in range(ny + 1):
+            jl = j - 1
+            jr = j
+            if jl < 0:
+                jl = ny - 1 if per_y else 0
+            if jr > ny - 1:
+                jr = 0 if per_y else ny - 1
+            aL = a[i, jl]
+            aR = a[i, jr]
+            af = 0.5 * (aL + aR)
+            afy[i, j] = af
+            if steady and act_y:
+                pos = af > 0.0
+                safe = af if pos else 1.0
+                jry[0, i, j] = aL
+                jry[1, i, j] = aR
+                jry[2, i, j] = aL / safe
+                jry[3, i, j] = aR / safe
+                mL = pos and aL != af
+                mR = pos and aR != af
+                jmy[0, i, j] = mL
+                jmy[1, i, j] = mR
+                if mL or mR:
+                    nmy += 1
+    for i in range(nx):
+        for j in range(ny):
+            ad = a[i, j] * dx
+            ay = a[i, j] * dy
+            lo = afx[i, j]
+            hi = afx[i + 1, j]
+            cfl_x[i, j] = (hi if hi > lo else lo) / ad
+            if act_x:
+                dax[i, j] = (hi - lo) / dx
+            lo = afy[i, j]
+            hi = afy[i, j + 1]
+            cfl_y[i, j] = (hi if hi > lo else lo) / ay
+            if act_y:
+                day[i, j] = (hi - lo) / dy
+    return nmx, nmy, bad
+
+
+#: :func:`set_coupling_kernel` compiled (None without numba)
+COMPILED_SET_COUPLING = _numba.njit(cache=True)(set_coupling_kernel) if AVAILABLE else None
+
+
+def set_coupling_kernel_for(compiled=True):
+    """:func:`set_coupling_kernel`, compiled when ``compiled`` and numba is available, else the
+    plain-Python loop."""
+    return COMPILED_SET_COUPLING if (compiled and AVAILABLE) else set_coupling_kernel

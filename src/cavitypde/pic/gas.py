@@ -400,7 +400,9 @@ class GasStepper:
                      alpha_faces=None):
         """Replace coupling fields (``None`` leaves alpha_g as is and clears the others)."""
         nx, ny = self.shape
-        if alpha_g is not None:
+        if alpha_g is not None and alpha_faces is None and self._loops() is not None:
+            self._set_alpha_loops(alpha_g)
+        elif alpha_g is not None:
             a = np.asarray(alpha_g, dtype=float)
             if a.shape != (nx, ny):
                 raise CavityInputError(f"alpha_g has shape {a.shape}: accepted ({nx}, {ny})")
@@ -424,6 +426,45 @@ class GasStepper:
         self.f_d = None if f_d is None else np.asarray(f_d, float)
         self.q_d = None if q_d is None else np.asarray(q_d, float)
         self.beta = beta
+
+    def _set_alpha_loops(self, alpha_g):
+        """The alpha_g part of :meth:`set_coupling` by one loop kernel
+        (:func:`cavitypde.pic._compiled_gas.set_coupling_kernel`, compiled with the gas's compiled
+        kernels, else plain Python): the same arrays as the numpy formulation (its oracle, the same
+        bits), the jump faces written straight into the packed form the flux kernels read."""
+        nx, ny = self.shape
+        p = self.params
+        a = np.ascontiguousarray(alpha_g, dtype=float)
+        if a.shape != (nx, ny):
+            raise CavityInputError(f"alpha_g has shape {a.shape}: accepted ({nx}, {ny})")
+        afx, afy = np.empty((nx + 1, ny)), np.empty((nx, ny + 1))
+        cfl_x, cfl_y = np.empty((nx, ny)), np.empty((nx, ny))
+        ax, ay = self.active
+        dax = np.empty((nx, ny)) if ax else np.empty((1, 1))
+        day = np.empty((nx, ny)) if ay else np.empty((1, 1))
+        steady = p.porosity_jump == "steady"
+        jrx, jmx = (np.empty((4, nx + 1, ny)), np.empty((2, nx + 1, ny), np.bool_)) if steady and ax else \
+            (np.empty((4, 1, 1)), np.empty((2, 1, 1), np.bool_))
+        jry, jmy = (np.empty((4, nx, ny + 1)), np.empty((2, nx, ny + 1), np.bool_)) if steady and ay else \
+            (np.empty((4, 1, 1)), np.empty((2, 1, 1), np.bool_))
+        kern = _compiled_gas.set_coupling_kernel_for(self._loops() is _compiled_gas.COMPILED)
+        nmx, nmy, bad = kern(a, p.bc[0] == "periodic", p.bc[2] == "periodic", float(p.dx), float(p.dy),
+                             bool(ax), bool(ay), steady, afx, afy, dax, day, cfl_x, cfl_y, jrx, jmx, jry,
+                             jmy)
+        if bad:
+            raise CavityInputError("alpha_g is out of range: accepted values > 0")
+        self.alpha = a
+        self.afx, self.afy = afx, afy
+        self.dax = dax if ax else 0.0
+        self.day = day if ay else 0.0
+        self.cfl_x, self.cfl_y = cfl_x, cfl_y
+        jumps, packed = [None, None], [None, None]
+        for axis, n, r, m in ((0, nmx, jrx, jmx), (1, nmy, jry, jmy)):
+            if n:
+                jumps[axis] = (r[0], r[1], r[2], r[3], m[0], m[1])
+                packed[axis] = (r, m)
+        self._jumps = jumps
+        self._jump_packed = packed
 
     def _jump_faces(self, a):
         """Faces where the face alpha differs from an adjacent cell's (steady-jump states, see rhs).
