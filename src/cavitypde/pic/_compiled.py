@@ -836,7 +836,7 @@ def interpolate_kernel(field, idx, wt, out):
 
 
 if AVAILABLE:
-    _axis3 = _numba.njit(cache=True)(_axis3)
+    _axis3 = _numba.njit(cache=True, inline="always")(_axis3)     # (inlined: ~7 % of a post-DEM pass)
     _axis = _numba.njit(cache=True)(_axis)
     compiled_stencil_kernel = _numba.njit(cache=True)(stencil_kernel)
     compiled_deposit_kernel = _numba.njit(cache=True)(deposit_kernel)

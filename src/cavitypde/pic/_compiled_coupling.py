@@ -48,53 +48,77 @@ def _beta(a, rho, s, d_p, mu):
     return phi * df + (1.0 - phi) * ergun
 
 
+def _cell_per(i, j, alpha, a_s, rho, ux, uy, upx, upy, d_p, mu, series, alpha_pack, nx, ny, per_x,
+              per_y):
+    """The cell drag per solid volume beta_c/alpha_s,c of cell (i, j) (:func:`cell_drag_kernel`)."""
+    a_p = 1.0 - alpha_pack
+    half = 0.5 * a_p
+    c = i * ny + j
+    s_ = a_s[c]
+    if not s_ > 0.0:
+        return 0.0
+    a = alpha[c]
+    slip = math.hypot(ux[c] - upx[c], uy[c] - upy[c])
+    b = _beta(a, rho[c], slip, d_p, mu)
+    if series and s_ < a_p:
+        hi = s_
+        lo = s_
+        for di in range(-1, 2):
+            ii = i + di
+            if per_x:
+                ii %= nx
+            elif ii < 0:
+                ii = 0
+            elif ii > nx - 1:
+                ii = nx - 1
+            for dj in range(-1, 2):
+                jj = j + dj
+                if per_y:
+                    jj %= ny
+                elif jj < 0:
+                    jj = 0
+                elif jj > ny - 1:
+                    jj = ny - 1
+                q = a_s[ii * ny + jj]
+                if q > hi:
+                    hi = q
+                if q < lo:
+                    lo = q
+        if hi >= half and lo < half:
+            U = a * slip
+            bp = _beta(alpha_pack, rho[c], U / alpha_pack, d_p, mu)
+            b = max(b, (s_ / a_p) * (a / alpha_pack) ** 2 * bp)
+    return b / s_
+
+
 def cell_drag_kernel(alpha, a_s, rho, ux, uy, upx, upy, d_p, mu, series, alpha_pack, nx, ny,
                      per_x, per_y, per):
     """The cell drag per solid volume per[c] = beta_c/alpha_s,c [kg m^-3 s^-1] (0 where no solids),
     beta the blended law at the cell's alpha_g, density and slip |u - u_p|, raised in the edge cells
     of a packed region to the series drag of :func:`cavitypde.pic.coupling.edge_beta` when
-    ``series``.  Flat (nx ny) arrays, cell (i, j) at i ny + j."""
-    a_p = 1.0 - alpha_pack
-    half = 0.5 * a_p
+    ``series``.  Flat (nx ny) arrays, cell (i, j) at i ny + j.  (:func:`exchange_step_kernel`
+    computes the same in its cell pass.)"""
     for i in prange(nx):
         for j in range(ny):
-            c = i * ny + j
-            s_ = a_s[c]
-            if not s_ > 0.0:
-                per[c] = 0.0
-                continue
-            a = alpha[c]
-            slip = math.hypot(ux[c] - upx[c], uy[c] - upy[c])
-            b = _beta(a, rho[c], slip, d_p, mu)
-            if series and s_ < a_p:
-                hi = s_
-                lo = s_
-                for di in range(-1, 2):
-                    ii = i + di
-                    if per_x:
-                        ii %= nx
-                    elif ii < 0:
-                        ii = 0
-                    elif ii > nx - 1:
-                        ii = nx - 1
-                    for dj in range(-1, 2):
-                        jj = j + dj
-                        if per_y:
-                            jj %= ny
-                        elif jj < 0:
-                            jj = 0
-                        elif jj > ny - 1:
-                            jj = ny - 1
-                        q = a_s[ii * ny + jj]
-                        if q > hi:
-                            hi = q
-                        if q < lo:
-                            lo = q
-                if hi >= half and lo < half:
-                    U = a * slip
-                    bp = _beta(alpha_pack, rho[c], U / alpha_pack, d_p, mu)
-                    b = max(b, (s_ / a_p) * (a / alpha_pack) ** 2 * bp)
-            per[c] = b / s_
+            per[i * ny + j] = _cell_per(i, j, alpha, a_s, rho, ux, uy, upx, upy, d_p, mu, series,
+                                        alpha_pack, nx, ny, per_x, per_y)
+
+
+def _exchange_cell(c, per, vol, rho_p, m_c, ux, uy, agx, agy, dt, two_way, fixed, cells):
+    """The values of cell ``c`` that a pair of :func:`exchange_step_kernel` reads: cells[c] =
+    (per dt, 1/lam (0 at lam = 0), (1 - exp(-lam dt))/(lam dt), u, v, a_gas)."""
+    K = per[c] * vol[c]
+    q = 0.0 if fixed else per[c] / rho_p
+    if two_way:
+        q += K / m_c[c]
+    x = q * dt
+    cells[c, 0] = per[c] * dt
+    cells[c, 1] = 1.0 / q if q > 0 else 0.0          # w_eq = a_rel/lam, 0 at lam = 0
+    cells[c, 2] = -math.expm1(-x) / x if x > 1e-12 else 1.0 - 0.5 * x
+    cells[c, 3] = ux[c]
+    cells[c, 4] = uy[c]
+    cells[c, 5] = agx[c]
+    cells[c, 6] = agy[c]
 
 
 def _chunk(N, K, ch):
@@ -140,7 +164,8 @@ def deposit_vm_kernel(idx, wt, V, v, acc, vol, mx, my):
 
 
 def exchange_step_kernel(idx, wt, V, M, per, vol, rho_p, m_c, ux, uy, v, agx, agy, Fc, Fpr, gx, gy,
-                         dt, two_way, fixed, cells, acc, Jp, J, vbar, Fs, Ws):
+                         dt, two_way, fixed, cells, acc, Jp, J, vbar, Fs, Ws, with_drag, alpha, a_s, rho,
+                         upx, upy, d_p, mu, series, alpha_pack, nx, ny, per_x, per_y):
     """The pair arrays of :func:`cavitypde.pic.coupling.exchange_pairs` in one pass over the parcels:
     K_c = per_c vol_c (= sum_j S_jc V_j per_c), the cell rates lam_c = per_c/rho_p (0 when ``fixed``)
     + K_c/m_c (when ``two_way``) and phi_c = (1 - exp(-lam_c dt))/(lam_c dt) once per cell; per
@@ -148,21 +173,21 @@ def exchange_step_kernel(idx, wt, V, M, per, vol, rho_p, m_c, ux, uy, v, agx, ag
     Jp (N, S, 2), their sum J (N, 2), v_bar = v + J/(2M) (v when ``fixed``), and per cell the
     impulse sums Fs (2, nc) and Ws (nc,) = sum Jp . v_bar.  ``cells`` (nc, 8) and ``acc`` (K, nc, 4)
     scratch (the cell values a pair reads; the sums of K fixed parcel chunks, run in parallel and
-    added per cell in chunk order: the results do not depend on the thread count)."""
+    added per cell in chunk order: the results do not depend on the thread count).  With
+    ``with_drag`` the same cell pass (parallel) first writes ``per`` itself, by
+    :func:`cell_drag_kernel` of (alpha, a_s, rho, ux, uy, upx, upy, d_p, mu, series, alpha_pack,
+    nx, ny, per_x, per_y); else ``per`` is given."""
     nc = per.shape[0]
-    for c in range(nc):
-        K = per[c] * vol[c]
-        q = 0.0 if fixed else per[c] / rho_p
-        if two_way:
-            q += K / m_c[c]
-        x = q * dt
-        cells[c, 0] = per[c] * dt
-        cells[c, 1] = 1.0 / q if q > 0 else 0.0          # w_eq = a_rel/lam, 0 at lam = 0
-        cells[c, 2] = -math.expm1(-x) / x if x > 1e-12 else 1.0 - 0.5 * x
-        cells[c, 3] = ux[c]
-        cells[c, 4] = uy[c]
-        cells[c, 5] = agx[c]
-        cells[c, 6] = agy[c]
+    if with_drag:
+        for i in prange(nx):
+            for j in range(ny):
+                c = i * ny + j
+                per[c] = _cell_per(i, j, alpha, a_s, rho, ux, uy, upx, upy, d_p, mu, series, alpha_pack,
+                                   nx, ny, per_x, per_y)
+                _exchange_cell(c, per, vol, rho_p, m_c, ux, uy, agx, agy, dt, two_way, fixed, cells)
+    else:
+        for c in prange(nc):
+            _exchange_cell(c, per, vol, rho_p, m_c, ux, uy, agx, agy, dt, two_way, fixed, cells)
     S = idx.shape[1]
     KC = acc.shape[0]
     for ch in prange(KC):
@@ -353,25 +378,38 @@ def post_kernel(x, x0, y0, dx, dy, nx, ny, px, py, V, M, v, P, idx, wt, Jp, v_st
         for p in range(lo, hi):
             a0, a1, a2, u0, u1, u2 = _axis3((x[p, 0] - x0) / dx - 0.5, nx, px)
             b0, b1, b2, w0, w1, w2 = _axis3((x[p, 1] - y0) / dy - 0.5, ny, py)
-            ia = (a0, a1, a2)
-            ua = (u0, u1, u2)
-            ib = (b0, b1, b2)
-            wb = (w0, w1, w2)
+            a0 *= ny
+            a1 *= ny
+            a2 *= ny
+            idx_new[p, 0] = a0 + b0          # (written out: the tuple form indexed in a loop costs more)
+            idx_new[p, 1] = a0 + b1
+            idx_new[p, 2] = a0 + b2
+            idx_new[p, 3] = a1 + b0
+            idx_new[p, 4] = a1 + b1
+            idx_new[p, 5] = a1 + b2
+            idx_new[p, 6] = a2 + b0
+            idx_new[p, 7] = a2 + b1
+            idx_new[p, 8] = a2 + b2
+            wt_new[p, 0] = u0 * w0
+            wt_new[p, 1] = u0 * w1
+            wt_new[p, 2] = u0 * w2
+            wt_new[p, 3] = u1 * w0
+            wt_new[p, 4] = u1 * w1
+            wt_new[p, 5] = u1 * w2
+            wt_new[p, 6] = u2 * w0
+            wt_new[p, 7] = u2 * w1
+            wt_new[p, 8] = u2 * w2
             Vp = V[p]
             bx = Vp * v[p, 0]
             by = Vp * v[p, 1]
             pn = 0.0
-            for a in range(3):
-                for b in range(3):
-                    k = 3 * a + b
-                    c = ia[a] * ny + ib[b]
-                    w = ua[a] * wb[b]
-                    idx_new[p, k] = c
-                    wt_new[p, k] = w
-                    acc[ch, c, 0] += w * Vp
-                    acc[ch, c, 1] += w * bx
-                    acc[ch, c, 2] += w * by
-                    pn += cells[c, 0] * w
+            for k in range(9):
+                c = idx_new[p, k]
+                w = wt_new[p, k]
+                acc[ch, c, 0] += w * Vp
+                acc[ch, c, 1] += w * bx
+                acc[ch, c, 2] += w * by
+                pn += cells[c, 0] * w
             sx = v_step[p, 0]
             sy = v_step[p, 1]
             fv = Fp[p, 0] * sx + Fp[p, 1] * sy
@@ -417,15 +455,54 @@ def post_kernel(x, x0, y0, dx, dy, nx, ny, px, py, V, M, v, P, idx, wt, Jp, v_st
             sums[k] += sm[ch, k]
 
 
+def after_gas_kernel(U, Un, W, f_d, has_fd, dt, a_gas, u_mean):
+    """The glue of the coupled step after the gas step, one pass over the cells (the numpy lines of
+    :meth:`cavitypde.pic.coupling.CoupledStepper.step` are its oracle, the same operations): the
+    first cell (i ny + j) where the new state Un (4, nx, ny) is not finite, else -1 and then the
+    non-drag gas acceleration a_gas (2, nc) = ((Un - U)[1:3]/dt - f_d)/Un[0] (f_d (2, nx, ny) when
+    ``has_fd``) [m/s^2] and the step's mean gas velocity u_mean (2, nc) = (W[1:3] + Un[1:3]/Un[0])/2
+    [m/s] (W the primitive state at the start)."""
+    nx = Un.shape[1]
+    ny = Un.shape[2]
+    for i in range(nx):
+        for j in range(ny):
+            for k in range(4):
+                if not math.isfinite(Un[k, i, j]):
+                    return i * ny + j
+    for i in range(nx):
+        for j in range(ny):
+            c = i * ny + j
+            r = Un[0, i, j]
+            for k in range(2):
+                m = Un[1 + k, i, j]
+                dm = (m - U[1 + k, i, j]) / dt
+                if has_fd:
+                    dm = dm - f_d[k, i, j]
+                a_gas[k, c] = dm / r
+                u_mean[k, c] = 0.5 * (W[1 + k, i, j] + m / r)
+    return -1
+
+
+def bad_parcel_kernel(x, v):
+    """The first parcel whose position or velocity (N, 2) is not finite, else -1."""
+    for p in range(x.shape[0]):
+        if not (math.isfinite(x[p, 0]) and math.isfinite(x[p, 1]) and math.isfinite(v[p, 0])
+                and math.isfinite(v[p, 1])):
+            return p
+    return -1
+
+
 _KERNELS = ("cell_drag_kernel", "deposit_vm_kernel", "exchange_step_kernel", "grad_kernel",
-            "forces_kernel", "post_kernel")
+            "forces_kernel", "post_kernel", "after_gas_kernel", "bad_parcel_kernel")
+_SERIAL = ("grad_kernel", "after_gas_kernel", "bad_parcel_kernel")     # (no parallel loop)
 _PLAIN = {k: globals()[k] for k in _KERNELS}
 if AVAILABLE:
     # the helpers serial; each kernel serial and parallel (numba.prange), by the thread count
-    for _name in ("_beta", "_chunk"):
+    for _name in ("_beta", "_chunk", "_cell_per", "_exchange_cell"):
         globals()[_name] = _numba.njit(cache=True)(globals()[_name])
     grad_kernel = _numba.njit(cache=True)(grad_kernel)          # also called by forces_kernel
-    _COMPILED = {k: globals()[k] if k == "grad_kernel" else two_forms(globals()[k]) for k in _KERNELS}
+    _COMPILED = {k: (_numba.njit(cache=True)(globals()[k]) if k != "grad_kernel" else grad_kernel)
+                 if k in _SERIAL else two_forms(globals()[k]) for k in _KERNELS}
 else:  # pragma: no cover
     _COMPILED = {}
 

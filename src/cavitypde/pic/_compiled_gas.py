@@ -778,7 +778,7 @@ def set_coupling_kernel(a, per_x, per_y, dx, dy, act_x, act_y, steady, afx, afy,
 
 
 #: :func:`set_coupling_kernel` compiled (None without numba)
-COMPILED_SET_COUPLING = _numba.njit(cache=True)(set_coupling_kernel) if AVAILABLE else None
+COMPILED_SET_COUPLING = _jit(set_coupling_kernel) if AVAILABLE else None
 
 
 def set_coupling_kernel_for(compiled=True):

@@ -467,15 +467,23 @@ class CoupledStepper:
                 q_d = -Ws.reshape(gp.nx, gp.ny) / (Vc * dt)
         self.gas.set_coupling(u_p=up if pp.two_way else None, f_d=f_d, q_d=q_d)
         Un = self.gas.step(self.U, dt, self.t)
-        if not np.all(np.isfinite(Un)):
-            bad = np.argwhere(~np.all(np.isfinite(Un), axis=0))[0]
-            return f"gas cell ({bad[0]}, {bad[1]})"
-        # non-drag gas acceleration of this step (for the next exchange)
-        dm = (Un[1:3] - self.U[1:3]) / dt
-        if f_d is not None:
-            dm = dm - f_d
-        self.a_gas = (dm / Un[0]).reshape(2, -1)
-        u_mean = 0.5 * (W[1:3] + Un[1:3] / Un[0]).reshape(2, -1)     # the velocities of primitive(Un)
+        if K is not None:
+            a_gas, u_mean = np.empty((2, gp.nx * gp.ny)), np.empty((2, gp.nx * gp.ny))
+            bad = K["after_gas_kernel"](self.U, Un, W, f_d if f_d is not None else np.zeros((2, 1, 1)),
+                                        f_d is not None, float(dt), a_gas, u_mean)
+            if bad >= 0:
+                return f"gas cell ({bad // gp.ny}, {bad % gp.ny})"
+            self.a_gas = a_gas
+        else:
+            if not np.all(np.isfinite(Un)):
+                bad = np.argwhere(~np.all(np.isfinite(Un), axis=0))[0]
+                return f"gas cell ({bad[0]}, {bad[1]})"
+            # non-drag gas acceleration of this step (for the next exchange)
+            dm = (Un[1:3] - self.U[1:3]) / dt
+            if f_d is not None:
+                dm = dm - f_d
+            self.a_gas = (dm / Un[0]).reshape(2, -1)
+            u_mean = 0.5 * (W[1:3] + Un[1:3] / Un[0]).reshape(2, -1)     # the velocities of primitive(Un)
         self.U = Un
         v_step = p.v                                 # mean parcel velocity over the step
         heat = None
@@ -517,7 +525,11 @@ class CoupledStepper:
             self.n_substeps += ns
             self.F_pressure = Fp
             # (before the post-DEM pass: its stencil of a non-finite position has no cells)
-            if not (np.all(np.isfinite(p.x)) and np.all(np.isfinite(p.v))):
+            if K is not None:
+                j = K["bad_parcel_kernel"](p.x, p.v)
+                if j >= 0:
+                    return f"parcel {j}"
+            elif not (np.all(np.isfinite(p.x)) and np.all(np.isfinite(p.v))):
                 bad = ~np.all(np.isfinite(p.v), axis=1) | ~np.all(np.isfinite(p.x), axis=1)
                 j = int(np.argwhere(bad)[0, 0])
                 return f"parcel {j}"
@@ -627,18 +639,14 @@ class CoupledStepper:
         return gp.nx, gp.ny, gp.bc[0] == "periodic", gp.bc[2] == "periodic"
 
     def _exchange_loops(self, K, alpha, a_s, W, up, m_c, dt):
-        """:meth:`_cell_drag`, :meth:`parcel_accel` and :func:`exchange_pairs` by the loop kernels:
-        (Jp, J, v_bar, Fs, Ws)."""
+        """:meth:`_cell_drag`, :meth:`parcel_accel` and :func:`exchange_pairs` by one loop kernel
+        (the cell drag in its cell pass): (Jp, J, v_bar, Fs, Ws)."""
         pp, p = self.pp, self.p
         nx, ny, px, py = self._flags()
         nc, n = nx * ny, p.n
         c = np.ascontiguousarray
         per = np.empty(nc)
         upf = c(up).reshape(2, nc)
-        K["cell_drag_kernel"](c(alpha).reshape(nc), c(a_s).reshape(nc), c(W[0]).reshape(nc),
-                              c(W[1]).reshape(nc), c(W[2]).reshape(nc), upf[0], upf[1], float(pp.d_p),
-                              float(pp.mu_g), self.edge_drag == "series", self.alpha_pack, nx, ny, px, py,
-                              per)
         idx, wt = self._st
         # (used within the step only: kept between steps)
         Jp, J = self._scratch("Jp", (n, idx.shape[1], 2)), self._scratch("J", (n, 2))
@@ -650,7 +658,9 @@ class CoupledStepper:
                                   c(self.F_contact, float), c(self.F_pressure, float), float(g[0]),
                                   float(g[1]), float(dt), bool(pp.two_way), bool(self.fixed),
                                   self._scratch("cells8", (nc, 8)), self._scratch("acc4", (_NCHUNK(), nc, 4)),
-                                  Jp, J, vbar, Fs, Ws)
+                                  Jp, J, vbar, Fs, Ws, True, c(alpha).reshape(nc), c(a_s).reshape(nc),
+                                  c(W[0]).reshape(nc), upf[0], upf[1], float(pp.d_p), float(pp.mu_g),
+                                  self.edge_drag == "series", self.alpha_pack, nx, ny, px, py)
         return Jp, J, vbar, Fs, Ws
 
     def _forces_loops(self, K, P_step, E, J, dt):
