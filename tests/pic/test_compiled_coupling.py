@@ -166,11 +166,6 @@ def test_cell_drag_and_gradient_kernels_equal_numpy(bc):
         np.testing.assert_allclose(gP, gref, rtol=0, atol=TOL * np.abs(gref).max())
 
 
-#: the cell-drag arguments of exchange_step_kernel when ``per`` is given (with_drag False)
-_NO_DRAG = (np.zeros(1), np.zeros(1), np.zeros(1), np.zeros(1), np.zeros(1), 0.0, 0.0, False, 0.4, 0, 0,
-            False, False)
-
-
 @pytest.mark.parametrize("fixed, two_way", [(False, True), (False, False), (True, True)])
 def test_exchange_step_kernel_equals_exchange_pairs(fixed, two_way):
     """The one-pass pair arrays (cell rates once per cell, K_c = per_c vol_c, a_p from the forces)
@@ -199,8 +194,7 @@ def test_exchange_step_kernel_equals_exchange_pairs(fixed, two_way):
         Fs, Ws = np.zeros((2, nc)), np.zeros(nc)
         K["exchange_step_kernel"](idx, wt, V, M, per, vol, rho_p, m_c, u[0].copy(), u[1].copy(), v,
                                   ag[0].copy(), ag[1].copy(), Fc, Fpr, grav[0], grav[1], 1e-5, two_way, fixed,
-                                  np.empty((nc, 8)), np.empty((_compiled.NCHUNK, nc, 4)), Jp, J, vbar, Fs, Ws,
-                                  False, *_NO_DRAG)
+                                  np.empty((nc, 8)), np.empty((_compiled.NCHUNK, nc, 4)), Jp, J, vbar, Fs, Ws)
         for a, b in ((Jp, Jp0), (J, J0), (vbar, vbar0), (Fs, Fs0), (Ws, Ws0)):
             np.testing.assert_allclose(a, b, rtol=0, atol=TOL * np.abs(b).max())
 

@@ -48,77 +48,53 @@ def _beta(a, rho, s, d_p, mu):
     return phi * df + (1.0 - phi) * ergun
 
 
-def _cell_per(i, j, alpha, a_s, rho, ux, uy, upx, upy, d_p, mu, series, alpha_pack, nx, ny, per_x,
-              per_y):
-    """The cell drag per solid volume beta_c/alpha_s,c of cell (i, j) (:func:`cell_drag_kernel`)."""
-    a_p = 1.0 - alpha_pack
-    half = 0.5 * a_p
-    c = i * ny + j
-    s_ = a_s[c]
-    if not s_ > 0.0:
-        return 0.0
-    a = alpha[c]
-    slip = math.hypot(ux[c] - upx[c], uy[c] - upy[c])
-    b = _beta(a, rho[c], slip, d_p, mu)
-    if series and s_ < a_p:
-        hi = s_
-        lo = s_
-        for di in range(-1, 2):
-            ii = i + di
-            if per_x:
-                ii %= nx
-            elif ii < 0:
-                ii = 0
-            elif ii > nx - 1:
-                ii = nx - 1
-            for dj in range(-1, 2):
-                jj = j + dj
-                if per_y:
-                    jj %= ny
-                elif jj < 0:
-                    jj = 0
-                elif jj > ny - 1:
-                    jj = ny - 1
-                q = a_s[ii * ny + jj]
-                if q > hi:
-                    hi = q
-                if q < lo:
-                    lo = q
-        if hi >= half and lo < half:
-            U = a * slip
-            bp = _beta(alpha_pack, rho[c], U / alpha_pack, d_p, mu)
-            b = max(b, (s_ / a_p) * (a / alpha_pack) ** 2 * bp)
-    return b / s_
-
-
 def cell_drag_kernel(alpha, a_s, rho, ux, uy, upx, upy, d_p, mu, series, alpha_pack, nx, ny,
                      per_x, per_y, per):
     """The cell drag per solid volume per[c] = beta_c/alpha_s,c [kg m^-3 s^-1] (0 where no solids),
     beta the blended law at the cell's alpha_g, density and slip |u - u_p|, raised in the edge cells
     of a packed region to the series drag of :func:`cavitypde.pic.coupling.edge_beta` when
-    ``series``.  Flat (nx ny) arrays, cell (i, j) at i ny + j.  (:func:`exchange_step_kernel`
-    computes the same in its cell pass.)"""
+    ``series``.  Flat (nx ny) arrays, cell (i, j) at i ny + j."""
+    a_p = 1.0 - alpha_pack
+    half = 0.5 * a_p
     for i in prange(nx):
         for j in range(ny):
-            per[i * ny + j] = _cell_per(i, j, alpha, a_s, rho, ux, uy, upx, upy, d_p, mu, series,
-                                        alpha_pack, nx, ny, per_x, per_y)
-
-
-def _exchange_cell(c, per, vol, rho_p, m_c, ux, uy, agx, agy, dt, two_way, fixed, cells):
-    """The values of cell ``c`` that a pair of :func:`exchange_step_kernel` reads: cells[c] =
-    (per dt, 1/lam (0 at lam = 0), (1 - exp(-lam dt))/(lam dt), u, v, a_gas)."""
-    K = per[c] * vol[c]
-    q = 0.0 if fixed else per[c] / rho_p
-    if two_way:
-        q += K / m_c[c]
-    x = q * dt
-    cells[c, 0] = per[c] * dt
-    cells[c, 1] = 1.0 / q if q > 0 else 0.0          # w_eq = a_rel/lam, 0 at lam = 0
-    cells[c, 2] = -math.expm1(-x) / x if x > 1e-12 else 1.0 - 0.5 * x
-    cells[c, 3] = ux[c]
-    cells[c, 4] = uy[c]
-    cells[c, 5] = agx[c]
-    cells[c, 6] = agy[c]
+            c = i * ny + j
+            s_ = a_s[c]
+            if not s_ > 0.0:
+                per[c] = 0.0
+                continue
+            a = alpha[c]
+            slip = math.hypot(ux[c] - upx[c], uy[c] - upy[c])
+            b = _beta(a, rho[c], slip, d_p, mu)
+            if series and s_ < a_p:
+                hi = s_
+                lo = s_
+                for di in range(-1, 2):
+                    ii = i + di
+                    if per_x:
+                        ii %= nx
+                    elif ii < 0:
+                        ii = 0
+                    elif ii > nx - 1:
+                        ii = nx - 1
+                    for dj in range(-1, 2):
+                        jj = j + dj
+                        if per_y:
+                            jj %= ny
+                        elif jj < 0:
+                            jj = 0
+                        elif jj > ny - 1:
+                            jj = ny - 1
+                        q = a_s[ii * ny + jj]
+                        if q > hi:
+                            hi = q
+                        if q < lo:
+                            lo = q
+                if hi >= half and lo < half:
+                    U = a * slip
+                    bp = _beta(alpha_pack, rho[c], U / alpha_pack, d_p, mu)
+                    b = max(b, (s_ / a_p) * (a / alpha_pack) ** 2 * bp)
+            per[c] = b / s_
 
 
 def _chunk(N, K, ch):
@@ -164,8 +140,7 @@ def deposit_vm_kernel(idx, wt, V, v, acc, vol, mx, my):
 
 
 def exchange_step_kernel(idx, wt, V, M, per, vol, rho_p, m_c, ux, uy, v, agx, agy, Fc, Fpr, gx, gy,
-                         dt, two_way, fixed, cells, acc, Jp, J, vbar, Fs, Ws, with_drag, alpha, a_s, rho,
-                         upx, upy, d_p, mu, series, alpha_pack, nx, ny, per_x, per_y):
+                         dt, two_way, fixed, cells, acc, Jp, J, vbar, Fs, Ws):
     """The pair arrays of :func:`cavitypde.pic.coupling.exchange_pairs` in one pass over the parcels:
     K_c = per_c vol_c (= sum_j S_jc V_j per_c), the cell rates lam_c = per_c/rho_p (0 when ``fixed``)
     + K_c/m_c (when ``two_way``) and phi_c = (1 - exp(-lam_c dt))/(lam_c dt) once per cell; per
@@ -173,21 +148,21 @@ def exchange_step_kernel(idx, wt, V, M, per, vol, rho_p, m_c, ux, uy, v, agx, ag
     Jp (N, S, 2), their sum J (N, 2), v_bar = v + J/(2M) (v when ``fixed``), and per cell the
     impulse sums Fs (2, nc) and Ws (nc,) = sum Jp . v_bar.  ``cells`` (nc, 8) and ``acc`` (K, nc, 4)
     scratch (the cell values a pair reads; the sums of K fixed parcel chunks, run in parallel and
-    added per cell in chunk order: the results do not depend on the thread count).  With
-    ``with_drag`` the same cell pass (parallel) first writes ``per`` itself, by
-    :func:`cell_drag_kernel` of (alpha, a_s, rho, ux, uy, upx, upy, d_p, mu, series, alpha_pack,
-    nx, ny, per_x, per_y); else ``per`` is given."""
+    added per cell in chunk order: the results do not depend on the thread count)."""
     nc = per.shape[0]
-    if with_drag:
-        for i in prange(nx):
-            for j in range(ny):
-                c = i * ny + j
-                per[c] = _cell_per(i, j, alpha, a_s, rho, ux, uy, upx, upy, d_p, mu, series, alpha_pack,
-                                   nx, ny, per_x, per_y)
-                _exchange_cell(c, per, vol, rho_p, m_c, ux, uy, agx, agy, dt, two_way, fixed, cells)
-    else:
-        for c in prange(nc):
-            _exchange_cell(c, per, vol, rho_p, m_c, ux, uy, agx, agy, dt, two_way, fixed, cells)
+    for c in range(nc):
+        K = per[c] * vol[c]
+        q = 0.0 if fixed else per[c] / rho_p
+        if two_way:
+            q += K / m_c[c]
+        x = q * dt
+        cells[c, 0] = per[c] * dt
+        cells[c, 1] = 1.0 / q if q > 0 else 0.0          # w_eq = a_rel/lam, 0 at lam = 0
+        cells[c, 2] = -math.expm1(-x) / x if x > 1e-12 else 1.0 - 0.5 * x
+        cells[c, 3] = ux[c]
+        cells[c, 4] = uy[c]
+        cells[c, 5] = agx[c]
+        cells[c, 6] = agy[c]
     S = idx.shape[1]
     KC = acc.shape[0]
     for ch in prange(KC):
@@ -492,13 +467,27 @@ def bad_parcel_kernel(x, v):
     return -1
 
 
+def outside_kernel(x, open_sides, lo_x, hi_x, lo_y, hi_y):
+    """The number of parcels whose centre x (N, 2) is outside an open side (``open_sides`` (4,)
+    bool: x low, x high, y low, y high; the bounds [m]), by the test of
+    ``CoupledStepper._remove_outside`` (kept: x >= lo, x <= hi)."""
+    n = 0
+    for p in range(x.shape[0]):
+        a = x[p, 0]
+        b = x[p, 1]
+        if (open_sides[0] and not a >= lo_x) or (open_sides[1] and not a <= hi_x) or \
+                (open_sides[2] and not b >= lo_y) or (open_sides[3] and not b <= hi_y):
+            n += 1
+    return n
+
+
 _KERNELS = ("cell_drag_kernel", "deposit_vm_kernel", "exchange_step_kernel", "grad_kernel",
-            "forces_kernel", "post_kernel", "after_gas_kernel", "bad_parcel_kernel")
-_SERIAL = ("grad_kernel", "after_gas_kernel", "bad_parcel_kernel")     # (no parallel loop)
+            "forces_kernel", "post_kernel", "after_gas_kernel", "bad_parcel_kernel", "outside_kernel")
+_SERIAL = ("grad_kernel", "after_gas_kernel", "bad_parcel_kernel", "outside_kernel")   # (no parallel loop)
 _PLAIN = {k: globals()[k] for k in _KERNELS}
 if AVAILABLE:
     # the helpers serial; each kernel serial and parallel (numba.prange), by the thread count
-    for _name in ("_beta", "_chunk", "_cell_per", "_exchange_cell"):
+    for _name in ("_beta", "_chunk"):
         globals()[_name] = _numba.njit(cache=True)(globals()[_name])
     grad_kernel = _numba.njit(cache=True)(grad_kernel)          # also called by forces_kernel
     _COMPILED = {k: (_numba.njit(cache=True)(globals()[k]) if k != "grad_kernel" else grad_kernel)

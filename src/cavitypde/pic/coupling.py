@@ -544,7 +544,7 @@ class CoupledStepper:
                 heat = float(np.sum(Jp * rel))
             self._bud["drag_heat"] += heat
         if n and not self.fixed:
-            self._remove_outside()
+            self._remove_outside(K)
         self.t += dt
         return None
 
@@ -639,14 +639,18 @@ class CoupledStepper:
         return gp.nx, gp.ny, gp.bc[0] == "periodic", gp.bc[2] == "periodic"
 
     def _exchange_loops(self, K, alpha, a_s, W, up, m_c, dt):
-        """:meth:`_cell_drag`, :meth:`parcel_accel` and :func:`exchange_pairs` by one loop kernel
-        (the cell drag in its cell pass): (Jp, J, v_bar, Fs, Ws)."""
+        """:meth:`_cell_drag`, :meth:`parcel_accel` and :func:`exchange_pairs` by the loop kernels:
+        (Jp, J, v_bar, Fs, Ws)."""
         pp, p = self.pp, self.p
         nx, ny, px, py = self._flags()
         nc, n = nx * ny, p.n
         c = np.ascontiguousarray
         per = np.empty(nc)
         upf = c(up).reshape(2, nc)
+        K["cell_drag_kernel"](c(alpha).reshape(nc), c(a_s).reshape(nc), c(W[0]).reshape(nc),
+                              c(W[1]).reshape(nc), c(W[2]).reshape(nc), upf[0], upf[1], float(pp.d_p),
+                              float(pp.mu_g), self.edge_drag == "series", self.alpha_pack, nx, ny, px, py,
+                              per)
         idx, wt = self._st
         # (used within the step only: kept between steps)
         Jp, J = self._scratch("Jp", (n, idx.shape[1], 2)), self._scratch("J", (n, 2))
@@ -658,9 +662,7 @@ class CoupledStepper:
                                   c(self.F_contact, float), c(self.F_pressure, float), float(g[0]),
                                   float(g[1]), float(dt), bool(pp.two_way), bool(self.fixed),
                                   self._scratch("cells8", (nc, 8)), self._scratch("acc4", (_NCHUNK(), nc, 4)),
-                                  Jp, J, vbar, Fs, Ws, True, c(alpha).reshape(nc), c(a_s).reshape(nc),
-                                  c(W[0]).reshape(nc), upf[0], upf[1], float(pp.d_p), float(pp.mu_g),
-                                  self.edge_drag == "series", self.alpha_pack, nx, ny, px, py)
+                                  Jp, J, vbar, Fs, Ws)
         return Jp, J, vbar, Fs, Ws
 
     def _forces_loops(self, K, P_step, E, J, dt):
@@ -787,8 +789,13 @@ class CoupledStepper:
                                   - out["removed_parcel_energy"])
         return out
 
-    def _remove_outside(self):
+    def _remove_outside(self, K=None):
         gp, p = self.gp, self.p
+        if K is not None:           # (the loop kernel counts first: nothing to remove in most steps)
+            sides = np.array([b == "open" for b in gp.bc])
+            if not np.any(sides) or K["outside_kernel"](p.x, sides, float(gp.x0), float(gp.x0 + gp.lx),
+                                                        float(gp.y0), float(gp.y0 + gp.ly)) == 0:
+                return
         keep = np.ones(p.n, bool)
         for side, (axis, lo, hi) in enumerate(((0, gp.x0, None), (0, None, gp.x0 + gp.lx),
                                                (1, gp.y0, None), (1, None, gp.y0 + gp.ly))):
