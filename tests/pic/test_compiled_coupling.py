@@ -371,3 +371,43 @@ def test_dem_scatter_and_gather_forms_give_the_same_bits(monkeypatch, periodic):
     assert a[-1] >= 2 and np.count_nonzero(a[7]) > 5 and (periodic or np.count_nonzero(a[8]) > 0)
     for u, z in zip(a, b):
         np.testing.assert_array_equal(u, z)
+
+
+def test_glue_kernels_equal_their_numpy_lines():
+    """The loop forms of the step's glue (plain Python, and compiled when numba is installed): the
+    after-gas pass (a_gas, u_mean bit for bit the numpy lines of CoupledStepper.step; the first
+    non-finite cell in C order, as np.argwhere), the first non-finite parcel, the open-side count
+    of _remove_outside's mask (NaN positions count as outside there) and np.array_equal."""
+    rng = np.random.default_rng(9)
+    nx, ny, dt = 5, 4, 1e-5
+    U, Un = rng.uniform(0.5, 2.0, (4, nx, ny)), rng.uniform(0.5, 2.0, (4, nx, ny))
+    W, f_d = rng.normal(0, 1, (4, nx, ny)), rng.normal(0, 1e3, (2, nx, ny))
+    x = rng.uniform(-0.1, 1.1, (50, 2))
+    x[7, 1] = np.nan
+    v = rng.normal(0, 1, (50, 2))
+    for K in _loop_forms():
+        for fd in (f_d, None):
+            a_gas, u_mean = np.empty((2, nx * ny)), np.empty((2, nx * ny))
+            assert K["after_gas_kernel"](U, Un, W, fd if fd is not None else np.zeros((2, 1, 1)), fd is not None,
+                                         dt, a_gas, u_mean) == -1
+            dm = (Un[1:3] - U[1:3]) / dt
+            if fd is not None:
+                dm = dm - fd
+            np.testing.assert_array_equal(a_gas, (dm / Un[0]).reshape(2, -1))
+            np.testing.assert_array_equal(u_mean, 0.5 * (W[1:3] + Un[1:3] / Un[0]).reshape(2, -1))
+        bad = Un.copy()
+        bad[3, 3, 1] = np.inf
+        bad[2, 4, 0] = np.nan
+        i, j = np.argwhere(~np.all(np.isfinite(bad), axis=0))[0]
+        assert K["after_gas_kernel"](U, bad, W, f_d, True, dt, a_gas, u_mean) == i * ny + j
+        assert K["bad_parcel_kernel"](x, v) == 7 and K["bad_parcel_kernel"](v, v) == -1
+        for sides in ((True, True, True, True), (False, True, False, False), (True, False, False, True)):
+            keep = np.ones(len(x), bool)
+            for s, axis, lo, hi in zip(sides, (0, 0, 1, 1), (0.0, None, 0.0, None), (None, 1.0, None, 1.0)):
+                if s:
+                    keep &= x[:, axis] >= lo if lo is not None else x[:, axis] <= hi
+            assert K["outside_kernel"](x, np.array(sides), 0.0, 1.0, 0.0, 1.0) == np.count_nonzero(~keep)
+        y = v.copy()
+        assert K["same_kernel"](v, y) and np.array_equal(v, y)
+        y[31, 1] = np.nextafter(y[31, 1], 2.0)
+        assert not K["same_kernel"](v, y) and not K["same_kernel"](x, x)

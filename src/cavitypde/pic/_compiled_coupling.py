@@ -467,6 +467,15 @@ def bad_parcel_kernel(x, v):
     return -1
 
 
+def same_kernel(a, b):
+    """Whether the (N, 2) arrays a and b are equal element by element (``np.array_equal`` of two
+    arrays of one shape, in one pass without a temporary)."""
+    for p in range(a.shape[0]):
+        if a[p, 0] != b[p, 0] or a[p, 1] != b[p, 1]:
+            return False
+    return True
+
+
 def outside_kernel(x, open_sides, lo_x, hi_x, lo_y, hi_y):
     """The number of parcels whose centre x (N, 2) is outside an open side (``open_sides`` (4,)
     bool: x low, x high, y low, y high; the bounds [m]), by the test of
@@ -482,8 +491,9 @@ def outside_kernel(x, open_sides, lo_x, hi_x, lo_y, hi_y):
 
 
 _KERNELS = ("cell_drag_kernel", "deposit_vm_kernel", "exchange_step_kernel", "grad_kernel",
-            "forces_kernel", "post_kernel", "after_gas_kernel", "bad_parcel_kernel", "outside_kernel")
-_SERIAL = ("grad_kernel", "after_gas_kernel", "bad_parcel_kernel", "outside_kernel")   # (no parallel loop)
+            "forces_kernel", "post_kernel", "after_gas_kernel", "bad_parcel_kernel", "outside_kernel", "same_kernel")
+_SERIAL = ("grad_kernel", "after_gas_kernel", "bad_parcel_kernel", "outside_kernel",
+           "same_kernel")                                                     # (no parallel loop)
 _PLAIN = {k: globals()[k] for k in _KERNELS}
 if AVAILABLE:
     # the helpers serial; each kernel serial and parallel (numba.prange), by the thread count

@@ -354,9 +354,10 @@ class CoupledStepper:
         p, g = self.p, self.grid
         pre, self._pre = self._pre, None
         vol = None
-        if pre is not None and pre[0].shape == p.x.shape and np.array_equal(pre[0], p.x):
+        same = np.array_equal if K is None else (lambda a, b: K["same_kernel"](a, b))
+        if pre is not None and pre[0].shape == p.x.shape and same(pre[0], p.x):
             st, alpha, a_s, n = pre[1:5]
-            if K is not None and len(pre) == 8 and np.array_equal(pre[5], p.v):
+            if K is not None and len(pre) == 8 and pre[5].shape == p.v.shape and same(pre[5], p.v):
                 vol, mom = pre[6:]
         else:
             st = stencil(p.x, g)
