@@ -376,8 +376,9 @@ def test_dem_scatter_and_gather_forms_give_the_same_bits(monkeypatch, periodic):
 def test_glue_kernels_equal_their_numpy_lines():
     """The loop forms of the step's glue (plain Python, and compiled when numba is installed): the
     after-gas pass (a_gas, u_mean bit for bit the numpy lines of CoupledStepper.step; the first
-    non-finite cell in C order, as np.argwhere), the first non-finite parcel, the open-side count
-    of _remove_outside's mask (NaN positions count as outside there) and np.array_equal."""
+    non-finite cell in C order, as np.argwhere), the parcel check (the first non-finite parcel and
+    the open-side count of _remove_outside's mask, where NaN positions count as outside) and
+    np.array_equal."""
     rng = np.random.default_rng(9)
     nx, ny, dt = 5, 4, 1e-5
     U, Un = rng.uniform(0.5, 2.0, (4, nx, ny)), rng.uniform(0.5, 2.0, (4, nx, ny))
@@ -400,13 +401,16 @@ def test_glue_kernels_equal_their_numpy_lines():
         bad[2, 4, 0] = np.nan
         i, j = np.argwhere(~np.all(np.isfinite(bad), axis=0))[0]
         assert K["after_gas_kernel"](U, bad, W, f_d, True, dt, a_gas, u_mean) == i * ny + j
-        assert K["bad_parcel_kernel"](x, v) == 7 and K["bad_parcel_kernel"](v, v) == -1
-        for sides in ((True, True, True, True), (False, True, False, False), (True, False, False, True)):
+        for sides in ((True, True, True, True), (False, True, False, False), (True, False, False, True),
+                      (False, False, False, False)):
             keep = np.ones(len(x), bool)
             for s, axis, lo, hi in zip(sides, (0, 0, 1, 1), (0.0, None, 0.0, None), (None, 1.0, None, 1.0)):
                 if s:
                     keep &= x[:, axis] >= lo if lo is not None else x[:, axis] <= hi
-            assert K["outside_kernel"](x, np.array(sides), 0.0, 1.0, 0.0, 1.0) == np.count_nonzero(~keep)
+            sd = np.array(sides)
+            assert K["check_parcels_kernel"](x, v, sd, 0.0, 1.0, 0.0, 1.0) == (7, np.count_nonzero(~keep))
+            assert K["check_parcels_kernel"](v, x, sd, -9.0, 9.0, -9.0, 9.0)[0] == 7
+            assert K["check_parcels_kernel"](v, v, sd, -9.0, 9.0, -9.0, 9.0) == (-1, 0)
         y = v.copy()
         assert K["same_kernel"](v, y) and np.array_equal(v, y)
         y[31, 1] = np.nextafter(y[31, 1], 2.0)

@@ -458,15 +458,6 @@ def after_gas_kernel(U, Un, W, f_d, has_fd, dt, a_gas, u_mean):
     return -1
 
 
-def bad_parcel_kernel(x, v):
-    """The first parcel whose position or velocity (N, 2) is not finite, else -1."""
-    for p in range(x.shape[0]):
-        if not (math.isfinite(x[p, 0]) and math.isfinite(x[p, 1]) and math.isfinite(v[p, 0])
-                and math.isfinite(v[p, 1])):
-            return p
-    return -1
-
-
 def same_kernel(a, b):
     """Whether the (N, 2) arrays a and b are equal element by element (``np.array_equal`` of two
     arrays of one shape, in one pass without a temporary)."""
@@ -476,24 +467,28 @@ def same_kernel(a, b):
     return True
 
 
-def outside_kernel(x, open_sides, lo_x, hi_x, lo_y, hi_y):
-    """The number of parcels whose centre x (N, 2) is outside an open side (``open_sides`` (4,)
-    bool: x low, x high, y low, y high; the bounds [m]), by the test of
+def check_parcels_kernel(x, v, open_sides, lo_x, hi_x, lo_y, hi_y):
+    """One pass over the parcels after the DEM: (the first parcel whose position or velocity (N, 2)
+    is not finite, else -1; the number of parcels outside an open side), ``open_sides`` (4,) bool
+    (x low, x high, y low, y high) with the bounds [m], by the test of
     ``CoupledStepper._remove_outside`` (kept: x >= lo, x <= hi)."""
+    bad = -1
     n = 0
     for p in range(x.shape[0]):
         a = x[p, 0]
         b = x[p, 1]
+        if bad < 0 and not (math.isfinite(a) and math.isfinite(b) and math.isfinite(v[p, 0])
+                            and math.isfinite(v[p, 1])):
+            bad = p
         if (open_sides[0] and not a >= lo_x) or (open_sides[1] and not a <= hi_x) or \
                 (open_sides[2] and not b >= lo_y) or (open_sides[3] and not b <= hi_y):
             n += 1
-    return n
+    return bad, n
 
 
 _KERNELS = ("cell_drag_kernel", "deposit_vm_kernel", "exchange_step_kernel", "grad_kernel",
-            "forces_kernel", "post_kernel", "after_gas_kernel", "bad_parcel_kernel", "outside_kernel", "same_kernel")
-_SERIAL = ("grad_kernel", "after_gas_kernel", "bad_parcel_kernel", "outside_kernel",
-           "same_kernel")                                                     # (no parallel loop)
+            "forces_kernel", "post_kernel", "after_gas_kernel", "check_parcels_kernel", "same_kernel")
+_SERIAL = ("grad_kernel", "after_gas_kernel", "check_parcels_kernel", "same_kernel")  # (no parallel loop)
 _PLAIN = {k: globals()[k] for k in _KERNELS}
 if AVAILABLE:
     # the helpers serial; each kernel serial and parallel (numba.prange), by the thread count

@@ -329,6 +329,7 @@ class CoupledStepper:
             raise CavityInputError(f"W0 has shape {W0.shape}: accepted (4, {gas.nx}, {gas.ny})")
         self.n_alpha_clip = 0
         self._pre = None
+        self._open_sides = np.array([b == "open" for b in bc])     # (x low, x high, y low, y high)
         #: the fused loop kernels of :mod:`cavitypde.pic._compiled_coupling` for the numpy work of
         #: :meth:`step`: None (default) when numba is in use (:func:`cavitypde.pic._compiled.use_compiled`),
         #: True always (their plain-Python form without numba), False never (the numpy oracle)
@@ -527,7 +528,10 @@ class CoupledStepper:
             self.F_pressure = Fp
             # (before the post-DEM pass: its stencil of a non-finite position has no cells)
             if K is not None:
-                j = K["bad_parcel_kernel"](p.x, p.v)
+                if getattr(self, "_open_sides", None) is None:      # (steppers pickled before it)
+                    self._open_sides = np.array([b == "open" for b in gp.bc])
+                j, n_out = K["check_parcels_kernel"](p.x, p.v, self._open_sides, float(gp.x0),
+                                                     float(gp.x0 + gp.lx), float(gp.y0), float(gp.y0 + gp.ly))
                 if j >= 0:
                     return f"parcel {j}"
             elif not (np.all(np.isfinite(p.x)) and np.all(np.isfinite(p.v))):
@@ -544,8 +548,8 @@ class CoupledStepper:
                 rel = np.moveaxis(u_mean[:, idx], 0, -1) - v_step[:, None, :]
                 heat = float(np.sum(Jp * rel))
             self._bud["drag_heat"] += heat
-        if n and not self.fixed:
-            self._remove_outside(K)
+        if n and not self.fixed and (K is None or n_out):
+            self._remove_outside()
         self.t += dt
         return None
 
@@ -790,13 +794,8 @@ class CoupledStepper:
                                   - out["removed_parcel_energy"])
         return out
 
-    def _remove_outside(self, K=None):
+    def _remove_outside(self):
         gp, p = self.gp, self.p
-        if K is not None:           # (the loop kernel counts first: nothing to remove in most steps)
-            sides = np.array([b == "open" for b in gp.bc])
-            if not np.any(sides) or K["outside_kernel"](p.x, sides, float(gp.x0), float(gp.x0 + gp.lx),
-                                                        float(gp.y0), float(gp.y0 + gp.ly)) == 0:
-                return
         keep = np.ones(p.n, bool)
         for side, (axis, lo, hi) in enumerate(((0, gp.x0, None), (0, None, gp.x0 + gp.lx),
                                                (1, gp.y0, None), (1, None, gp.y0 + gp.ly))):
