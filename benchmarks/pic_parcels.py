@@ -23,6 +23,8 @@ after two warm-up steps.  Reported per N:
   velocity Verlet, opening/closing, energy account), rest (the step's glue: the gas's
   ``set_coupling``, primitive variables, checks), and the gas step (reported, not counted in
   parcel-steps/s);
+* the median CPU time of the process per step and per part [ms] (all threads; on a machine shared
+  with other jobs the CPU time moves far less than the wall time, so compare code versions by it);
 * the growth exponent of the cost between sizes (N log N would be ~1.1).
 
 With numba installed the compiled kernels are used (``--numpy`` adds a run with
