@@ -377,8 +377,8 @@ def test_glue_kernels_equal_their_numpy_lines():
     """The loop forms of the step's glue (plain Python, and compiled when numba is installed): the
     after-gas pass (a_gas, u_mean bit for bit the numpy lines of CoupledStepper.step; the first
     non-finite cell in C order, as np.argwhere), the parcel check (the first non-finite parcel and
-    the open-side count of _remove_outside's mask, where NaN positions count as outside) and
-    np.array_equal."""
+    the open-side count of _remove_outside's mask, where NaN positions count as outside), the
+    primitive variables (bit for bit gas.primitive) and np.array_equal."""
     rng = np.random.default_rng(9)
     nx, ny, dt = 5, 4, 1e-5
     U, Un = rng.uniform(0.5, 2.0, (4, nx, ny)), rng.uniform(0.5, 2.0, (4, nx, ny))
@@ -411,6 +411,11 @@ def test_glue_kernels_equal_their_numpy_lines():
             assert K["check_parcels_kernel"](x, v, sd, 0.0, 1.0, 0.0, 1.0) == (7, np.count_nonzero(~keep))
             assert K["check_parcels_kernel"](v, x, sd, -9.0, 9.0, -9.0, 9.0)[0] == 7
             assert K["check_parcels_kernel"](v, v, sd, -9.0, 9.0, -9.0, 9.0) == (-1, 0)
+        from cavitypde.pic.gas import primitive
+
+        Wk, alpha = np.empty_like(U), rng.uniform(0.3, 1.0, (nx, ny))
+        K["primitive_kernel"](U, alpha, 1.4, Wk)
+        np.testing.assert_array_equal(Wk, primitive(U, alpha, 1.4))
         y = v.copy()
         assert K["same_kernel"](v, y) and np.array_equal(v, y)
         y[31, 1] = np.nextafter(y[31, 1], 2.0)

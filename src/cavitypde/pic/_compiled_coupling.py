@@ -320,7 +320,7 @@ def forces_kernel(idx, wt, V, P, nx, ny, dx, dy, per_x, per_y, Ex, Ey, a_s, J, d
 
 def post_kernel(x, x0, y0, dx, dy, nx, ny, px, py, V, M, v, P, idx, wt, Jp, v_step, vbar, umx, umy,
                 Fp, P_old, gx, gy, dt, two_way, cells, acc, idx_new, wt_new, vol_new, mom_new, dep_c,
-                corr, sums):
+                corr, sums, x_keep, v_keep):
     """The work after the DEM sub-cycle, one pass over the parcels: the new stencil (idx_new,
     wt_new) and the deposits of V and V v (the final velocities ``v``) at it (vol_new, mom_new
     (2, nc): the next step's deposits when nothing moves in between); with ``two_way`` the
@@ -330,7 +330,9 @@ def post_kernel(x, x0, y0, dx, dy, nx, ny, px, py, V, M, v, P, idx, wt, Jp, v_st
     sum M g . v_step, drag heat sum Jp . (u_mean[c] - v_step), sum |c_j|, 0] (the caller
     multiplies the work terms by dt).  ``cells`` (nc, 4) scratch (the cell values a parcel reads),
     ``acc`` (K, nc, 8) the private sums of K fixed parcel chunks (run in parallel, then added per
-    cell and for ``sums`` in chunk order: the results do not depend on the thread count)."""
+    cell and for ``sums`` in chunk order: the results do not depend on the thread count).
+    x_keep, v_keep (N, 2): copies of x and v (the stepper's check that nothing moved before the
+    next step uses the deposits)."""
     nc = P.shape[0]
     for c in range(nc):
         cells[c, 0] = P[c]
@@ -374,6 +376,10 @@ def post_kernel(x, x0, y0, dx, dy, nx, ny, px, py, V, M, v, P, idx, wt, Jp, v_st
             wt_new[p, 6] = u2 * w0
             wt_new[p, 7] = u2 * w1
             wt_new[p, 8] = u2 * w2
+            x_keep[p, 0] = x[p, 0]
+            x_keep[p, 1] = x[p, 1]
+            v_keep[p, 0] = v[p, 0]
+            v_keep[p, 1] = v[p, 1]
             Vp = V[p]
             bx = Vp * v[p, 0]
             by = Vp * v[p, 1]
@@ -458,6 +464,21 @@ def after_gas_kernel(U, Un, W, f_d, has_fd, dt, a_gas, u_mean):
     return -1
 
 
+def primitive_kernel(U, alpha, gamma, W):
+    """:func:`cavitypde.pic.gas.primitive` (rho, u, v, P) of U (4, nx, ny) into W, the same
+    operations (the same bits)."""
+    for i in range(U.shape[1]):
+        for j in range(U.shape[2]):
+            a = alpha[i, j]
+            r = U[0, i, j] / a
+            u = U[1, i, j] / U[0, i, j]
+            v = U[2, i, j] / U[0, i, j]
+            W[0, i, j] = r
+            W[1, i, j] = u
+            W[2, i, j] = v
+            W[3, i, j] = (gamma - 1.0) * (U[3, i, j] / a - 0.5 * r * (u * u + v * v))
+
+
 def same_kernel(a, b):
     """Whether the (N, 2) arrays a and b are equal element by element (``np.array_equal`` of two
     arrays of one shape, in one pass without a temporary)."""
@@ -487,8 +508,9 @@ def check_parcels_kernel(x, v, open_sides, lo_x, hi_x, lo_y, hi_y):
 
 
 _KERNELS = ("cell_drag_kernel", "deposit_vm_kernel", "exchange_step_kernel", "grad_kernel",
-            "forces_kernel", "post_kernel", "after_gas_kernel", "check_parcels_kernel", "same_kernel")
-_SERIAL = ("grad_kernel", "after_gas_kernel", "check_parcels_kernel", "same_kernel")  # (no parallel loop)
+            "forces_kernel", "post_kernel", "after_gas_kernel", "check_parcels_kernel", "same_kernel", "primitive_kernel")
+_SERIAL = ("grad_kernel", "after_gas_kernel", "check_parcels_kernel", "same_kernel",
+           "primitive_kernel")                                                # (no parallel loop)
 _PLAIN = {k: globals()[k] for k in _KERNELS}
 if AVAILABLE:
     # the helpers serial; each kernel serial and parallel (numba.prange), by the thread count

@@ -447,7 +447,11 @@ class CoupledStepper:
         idx, wt = self._st
         if self.pp.two_way:
             self.gas.set_coupling(alpha_g=alpha, u_p=up)
-        W = self.gas.primitive(self.U)
+        if K is None:
+            W = self.gas.primitive(self.U)
+        else:
+            W = np.empty_like(self.U)
+            K["primitive_kernel"](self.U, self.gas.alpha, float(gp.gamma), W)
         n = p.n
         Vc = g.cell_volume
         f_d = q_d = None
@@ -698,13 +702,14 @@ class CoupledStepper:
         idx_new, wt_new = np.empty((n, idx.shape[1]), np.intp), np.empty((n, idx.shape[1]))
         vol_new, mom_new, dep_c, corr = np.empty(nc), np.empty((2, nc)), np.empty(nc), np.empty(nc)
         sums = np.zeros(6)
+        x_keep, v_keep = np.empty((n, 2)), np.empty((n, 2))
         gr = pp.gravity
         um = c(u_mean)
         K["post_kernel"](p.x, float(g.x0), float(g.y0), float(g.dx), float(g.dy), nx, ny, px, py, p.V, p.M,
                          p.v, c(P_step, float).reshape(nc), idx, wt, Jp, v_step, vbar, um[0], um[1], Fp,
                          P_old, float(gr[0]), float(gr[1]), float(dt), bool(pp.two_way),
                          self._scratch("cells4", (nc, 4)), self._scratch("acc8", (_NCHUNK(), nc, 8)), idx_new,
-                         wt_new, vol_new, mom_new, dep_c, corr, sums)
+                         wt_new, vol_new, mom_new, dep_c, corr, sums, x_keep, v_keep)
         self._bud["pressure_work"] += float(sums[0]) * dt
         self._bud["pressure_work_gross"] += float(sums[1]) * dt
         self._bud["gravity_work"] += float(sums[2]) * dt
@@ -714,7 +719,7 @@ class CoupledStepper:
             self._bud["drag_energy_correction"] += float(np.sum(corr))
         a_new, as_new, nclip = solid_to_gas_fraction(vol_new.reshape(nx, ny) / Vc, pp.alpha_g_min)
         # with the deposits of volume and momentum of the next step if nothing moves in between
-        self._pre = (p.x.copy(), (idx_new, wt_new), a_new, as_new, nclip, p.v.copy(),
+        self._pre = (x_keep, (idx_new, wt_new), a_new, as_new, nclip, v_keep,
                      vol_new.reshape(nx, ny), mom_new.reshape(2, nx, ny))
         if pp.two_way:
             work = -P_step * (a_new - self.gas.alpha) * Vc            # [J] per cell
