@@ -53,13 +53,13 @@ def _problem(bc, two_way=True):
     return gp, pp, dp, p, W
 
 
-def _run(monkeypatch, bc, numpy_dem, loops, steps=4, two_way=True):
+def _run(monkeypatch, bc, numpy_dem, loops, steps=4, two_way=True, sub=3.0):
     monkeypatch.setenv("CAVITYPDE_NO_NUMBA", "1" if numpy_dem else "0")
     gp, pp, dp, p, W = _problem(bc, two_way)
     st = CoupledStepper(gp, pp, dp, p, W)
     st.loop_kernels = loops
     assert (st._kernels() is not None) == (bool(loops) or (loops is None and _compiled.use_compiled()))
-    dt = 3.0 * st.dem.dt_max()               # several DEM sub-steps per step
+    dt = sub * st.dem.dt_max()               # several DEM sub-steps per step (sub = 3)
     n0 = st.p.n
     for _ in range(steps):
         assert st.step(min(dt, st.max_dt())) is None
@@ -210,6 +210,19 @@ def test_fused_one_way_step_equals_the_numpy_step(monkeypatch):
     _assert_same(got, ref)
     if CC.AVAILABLE:
         got, _ = _run(monkeypatch, bc, numpy_dem=False, loops=None, two_way=False)
+        _assert_same(got, ref)
+
+
+def test_fused_single_substep_equals_the_numpy_step(monkeypatch):
+    """The same with one DEM sub-step per step (the loop kernels then take the step's mean parcel
+    velocity (v0 + v)/2 inside the post-DEM pass)."""
+    bc = ("wall", "open", "wall", "open")
+    ref, _ = _run(monkeypatch, bc, numpy_dem=True, loops=False, steps=3, sub=0.9)
+    assert ref.n_substeps == 3 and ref.p.n_removed >= 1
+    got, _ = _run(monkeypatch, bc, numpy_dem=True, loops=True, steps=3, sub=0.9)
+    _assert_same(got, ref)
+    if CC.AVAILABLE:
+        got, _ = _run(monkeypatch, bc, numpy_dem=False, loops=None, steps=3, sub=0.9)
         _assert_same(got, ref)
 
 

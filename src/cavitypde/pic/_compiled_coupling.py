@@ -320,7 +320,7 @@ def forces_kernel(idx, wt, V, P, nx, ny, dx, dy, per_x, per_y, Ex, Ey, a_s, J, d
 
 def post_kernel(x, x0, y0, dx, dy, nx, ny, px, py, V, M, v, P, idx, wt, Jp, v_step, vbar, umx, umy,
                 Fp, P_old, gx, gy, dt, two_way, cells, acc, idx_new, wt_new, vol_new, mom_new, dep_c,
-                corr, sums, x_keep, v_keep):
+                corr, sums, x_keep, v_keep, mean_v0, v0):
     """The work after the DEM sub-cycle, one pass over the parcels: the new stencil (idx_new,
     wt_new) and the deposits of V and V v (the final velocities ``v``) at it (vol_new, mom_new
     (2, nc): the next step's deposits when nothing moves in between); with ``two_way`` the
@@ -332,7 +332,8 @@ def post_kernel(x, x0, y0, dx, dy, nx, ny, px, py, V, M, v, P, idx, wt, Jp, v_st
     ``acc`` (K, nc, 8) the private sums of K fixed parcel chunks (run in parallel, then added per
     cell and for ``sums`` in chunk order: the results do not depend on the thread count).
     x_keep, v_keep (N, 2): copies of x and v (the stepper's check that nothing moved before the
-    next step uses the deposits)."""
+    next step uses the deposits).  With ``mean_v0`` the step's mean velocity is (v0 + v)/2 (one
+    DEM sub-step from v0) and ``v_step`` is not read."""
     nc = P.shape[0]
     for c in range(nc):
         cells[c, 0] = P[c]
@@ -391,8 +392,12 @@ def post_kernel(x, x0, y0, dx, dy, nx, ny, px, py, V, M, v, P, idx, wt, Jp, v_st
                 acc[ch, c, 1] += w * bx
                 acc[ch, c, 2] += w * by
                 pn += cells[c, 0] * w
-            sx = v_step[p, 0]
-            sy = v_step[p, 1]
+            if mean_v0:
+                sx = (v0[p, 0] + v[p, 0]) / 2.0
+                sy = (v0[p, 1] + v[p, 1]) / 2.0
+            else:
+                sx = v_step[p, 0]
+                sy = v_step[p, 1]
             fv = Fp[p, 0] * sx + Fp[p, 1] * sy
             pw += fv
             pwg += abs(fv)

@@ -511,10 +511,12 @@ class CoupledStepper:
                     ns = 1                       # no contact possible: the constant forces are exact
 
             hs = dt / ns
+            v0 = None
             if ns == 1:                          # the loop below with one pass, without its sums
                 v0 = p.v.copy()
                 self.dem.substep(hs, force, pp.gravity)
-                v_step = (v0 + p.v) / 2.0
+                # (the loop kernels take (v0 + v)/2 in their pass)
+                v_step = (v0 + p.v) / 2.0 if K is None else None
                 self.F_contact = self.dem.F          # (the DEM makes a new array every sub-step)
             else:
                 Fc = np.zeros((n, 2))
@@ -545,7 +547,7 @@ class CoupledStepper:
             if K is None:
                 heat = self._post_numpy(Jp, vbar, v_step, Fp, P_step, P_old, x_old, u_mean, dt)
             else:
-                heat = self._post_loops(K, Jp, vbar, v_step, Fp, P_step, P_old, u_mean, dt)
+                heat = self._post_loops(K, Jp, vbar, v_step, Fp, P_step, P_old, u_mean, dt, v0)
         if Jp is not None:
             # drag dissipation (information): work of the gas on the pairs less that on the parcels
             if heat is None:
@@ -691,8 +693,9 @@ class CoupledStepper:
                                   self._scratch("cells8", (nc, 8)), Fp, force, P_old)
         return Fp, force, P_old, float(fmax)
 
-    def _post_loops(self, K, Jp, vbar, v_step, Fp, P_step, P_old, u_mean, dt):
-        """:meth:`_post_numpy` by the loop kernel: one pass over the parcels."""
+    def _post_loops(self, K, Jp, vbar, v_step, Fp, P_step, P_old, u_mean, dt, v0=None):
+        """:meth:`_post_numpy` by the loop kernel: one pass over the parcels (``v_step`` None: the
+        mean velocity (v0 + v)/2 of one sub-step from ``v0``, made in the pass)."""
         gp, pp, p, g = self.gp, self.pp, self.p, self.grid
         nx, ny, px, py = self._flags()
         nc, n = nx * ny, p.n
@@ -706,10 +709,12 @@ class CoupledStepper:
         gr = pp.gravity
         um = c(u_mean)
         K["post_kernel"](p.x, float(g.x0), float(g.y0), float(g.dx), float(g.dy), nx, ny, px, py, p.V, p.M,
-                         p.v, c(P_step, float).reshape(nc), idx, wt, Jp, v_step, vbar, um[0], um[1], Fp,
+                         p.v, c(P_step, float).reshape(nc), idx, wt, Jp, v0 if v_step is None else v_step,
+                         vbar, um[0], um[1], Fp,
                          P_old, float(gr[0]), float(gr[1]), float(dt), bool(pp.two_way),
                          self._scratch("cells4", (nc, 4)), self._scratch("acc8", (_NCHUNK(), nc, 8)), idx_new,
-                         wt_new, vol_new, mom_new, dep_c, corr, sums, x_keep, v_keep)
+                         wt_new, vol_new, mom_new, dep_c, corr, sums, x_keep, v_keep, v_step is None,
+                         v0 if v_step is None else v_step)
         self._bud["pressure_work"] += float(sums[0]) * dt
         self._bud["pressure_work_gross"] += float(sums[1]) * dt
         self._bud["gravity_work"] += float(sums[2]) * dt
