@@ -320,7 +320,7 @@ def forces_kernel(idx, wt, V, P, nx, ny, dx, dy, per_x, per_y, Ex, Ey, a_s, J, d
 
 def post_kernel(x, x0, y0, dx, dy, nx, ny, px, py, V, M, v, P, idx, wt, Jp, v_step, vbar, umx, umy,
                 Fp, P_old, gx, gy, dt, two_way, cells, acc, idx_new, wt_new, vol_new, mom_new, dep_c,
-                corr, sums, x_keep, v_keep, mean_v0, v0):
+                corr, sums, x_keep, v_keep, mean_v0, v0, up_new):
     """The work after the DEM sub-cycle, one pass over the parcels: the new stencil (idx_new,
     wt_new) and the deposits of V and V v (the final velocities ``v``) at it (vol_new, mom_new
     (2, nc): the next step's deposits when nothing moves in between); with ``two_way`` the
@@ -333,7 +333,8 @@ def post_kernel(x, x0, y0, dx, dy, nx, ny, px, py, V, M, v, P, idx, wt, Jp, v_st
     cell and for ``sums`` in chunk order: the results do not depend on the thread count).
     x_keep, v_keep (N, 2): copies of x and v (the stepper's check that nothing moved before the
     next step uses the deposits).  With ``mean_v0`` the step's mean velocity is (v0 + v)/2 (one
-    DEM sub-step from v0) and ``v_step`` is not read."""
+    DEM sub-step from v0) and ``v_step`` is not read.  up_new (2, nc): the deposited solid velocity
+    mom_new/vol_new (0 where vol_new = 0) of the next step."""
     nc = P.shape[0]
     for c in range(nc):
         cells[c, 0] = P[c]
@@ -436,6 +437,8 @@ def post_kernel(x, x0, y0, dx, dy, nx, ny, px, py, V, M, v, P, idx, wt, Jp, v_st
         mom_new[1, c] = q2
         dep_c[c] = q3
         corr[c] = q4
+        up_new[0, c] = q1 / q0 if q0 > 0 else 0.0
+        up_new[1, c] = q2 / q0 if q0 > 0 else 0.0
     for ch in range(KC):
         for k in range(5):
             sums[k] += sm[ch, k]

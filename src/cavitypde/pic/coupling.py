@@ -354,12 +354,12 @@ class CoupledStepper:
         alpha_s and the deposited volume; ``K`` the fused loop kernels or None (numpy)."""
         p, g = self.p, self.grid
         pre, self._pre = self._pre, None
-        vol = None
+        vol = up = None
         same = np.array_equal if K is None else (lambda a, b: K["same_kernel"](a, b))
         if pre is not None and pre[0].shape == p.x.shape and same(pre[0], p.x):
             st, alpha, a_s, n = pre[1:5]
-            if K is not None and len(pre) == 8 and pre[5].shape == p.v.shape and same(pre[5], p.v):
-                vol, mom = pre[6:]
+            if K is not None and len(pre) == 9 and pre[5].shape == p.v.shape and same(pre[5], p.v):
+                vol, mom, up = pre[6:]
         else:
             st = stencil(p.x, g)
             alpha = None
@@ -379,7 +379,8 @@ class CoupledStepper:
         self._a_s = a_s
         self._vol = vol
         self.n_alpha_clip += n
-        up = np.where(vol > 0, mom / np.where(vol > 0, vol, 1.0), 0.0)
+        if up is None:
+            up = np.where(vol > 0, mom / np.where(vol > 0, vol, 1.0), 0.0)
         self._st = st
         return alpha, up
 
@@ -705,7 +706,7 @@ class CoupledStepper:
         idx_new, wt_new = np.empty((n, idx.shape[1]), np.intp), np.empty((n, idx.shape[1]))
         vol_new, mom_new, dep_c, corr = np.empty(nc), np.empty((2, nc)), np.empty(nc), np.empty(nc)
         sums = np.zeros(6)
-        x_keep, v_keep = np.empty((n, 2)), np.empty((n, 2))
+        x_keep, v_keep, up_new = np.empty((n, 2)), np.empty((n, 2)), np.empty((2, nc))
         gr = pp.gravity
         um = c(u_mean)
         K["post_kernel"](p.x, float(g.x0), float(g.y0), float(g.dx), float(g.dy), nx, ny, px, py, p.V, p.M,
@@ -714,7 +715,7 @@ class CoupledStepper:
                          P_old, float(gr[0]), float(gr[1]), float(dt), bool(pp.two_way),
                          self._scratch("cells4", (nc, 4)), self._scratch("acc8", (_NCHUNK(), nc, 8)), idx_new,
                          wt_new, vol_new, mom_new, dep_c, corr, sums, x_keep, v_keep, v_step is None,
-                         v0 if v_step is None else v_step)
+                         v0 if v_step is None else v_step, up_new)
         self._bud["pressure_work"] += float(sums[0]) * dt
         self._bud["pressure_work_gross"] += float(sums[1]) * dt
         self._bud["gravity_work"] += float(sums[2]) * dt
@@ -725,7 +726,7 @@ class CoupledStepper:
         a_new, as_new, nclip = solid_to_gas_fraction(vol_new.reshape(nx, ny) / Vc, pp.alpha_g_min)
         # with the deposits of volume and momentum of the next step if nothing moves in between
         self._pre = (x_keep, (idx_new, wt_new), a_new, as_new, nclip, v_keep,
-                     vol_new.reshape(nx, ny), mom_new.reshape(2, nx, ny))
+                     vol_new.reshape(nx, ny), mom_new.reshape(2, nx, ny), up_new.reshape(2, nx, ny))
         if pp.two_way:
             work = -P_step * (a_new - self.gas.alpha) * Vc            # [J] per cell
             work += dep_c.reshape(nx, ny)
