@@ -402,8 +402,8 @@ def test_glue_kernels_equal_their_numpy_lines():
     for K in _loop_forms():
         for fd in (f_d, None):
             a_gas, u_mean = np.empty((2, nx * ny)), np.empty((2, nx * ny))
-            assert K["after_gas_kernel"](U, Un, W, fd if fd is not None else np.zeros((2, 1, 1)), fd is not None,
-                                         dt, a_gas, u_mean) == -1
+            fdk = fd if fd is not None else np.zeros((2, 1, 1))
+            assert K["after_gas_kernel"](U, Un, W, fdk, fd is not None, dt, a_gas, u_mean) == -1
             dm = (Un[1:3] - U[1:3]) / dt
             if fd is not None:
                 dm = dm - fd

@@ -292,7 +292,8 @@ def test_kernel_setting_and_env(monkeypatch):
         st._n_threads()
 
 
-@pytest.mark.parametrize("bc", [("open", "wall", "wall", "open"), ("periodic", "periodic", "symmetry", "open"),
+@pytest.mark.parametrize("bc", [("open", "wall", "wall", "open"),
+                                ("periodic", "periodic", "symmetry", "open"),
                                 ("wall", "open", "periodic", "periodic")])
 @pytest.mark.parametrize("shape", [(12, 10), (12, 1), (1, 10)])
 def test_set_coupling_kernel_equals_numpy(bc, shape):

@@ -8,7 +8,10 @@ energy corrections, the new stencil and deposits).  The kernels here do the same
 plain-Python loops, one pass over the cells or the parcels each, the stencil of the kernel computed
 once per step and reused: :func:`cell_drag_kernel`, :func:`deposit_vm_kernel`,
 :func:`exchange_step_kernel`, :func:`forces_kernel` (with :func:`grad_kernel`) and
-:func:`post_kernel`.  Each parcel -> cell sum runs over :data:`cavitypde.pic._compiled.NCHUNK`
+:func:`post_kernel`; and the step's glue, serial: :func:`primitive_kernel`, :func:`after_gas_kernel`
+(the non-finite check, a_gas, u_mean after the gas step), :func:`check_parcels_kernel` (the
+non-finite check and the open-side count after the DEM) and :func:`same_kernel` (the checks of the
+cached deposit).  Each parcel -> cell sum runs over :data:`cavitypde.pic._compiled.NCHUNK`
 fixed parcel chunks (``prange``), each into its own grid buffer, added per cell in chunk order, so
 the results do not depend on the thread count.  :func:`step_kernels` gives them compiled with
 ``@njit(cache=True)``, serial and parallel by ``CAVITYPDE_THREADS``
@@ -516,7 +519,8 @@ def check_parcels_kernel(x, v, open_sides, lo_x, hi_x, lo_y, hi_y):
 
 
 _KERNELS = ("cell_drag_kernel", "deposit_vm_kernel", "exchange_step_kernel", "grad_kernel",
-            "forces_kernel", "post_kernel", "after_gas_kernel", "check_parcels_kernel", "same_kernel", "primitive_kernel")
+            "forces_kernel", "post_kernel", "after_gas_kernel", "check_parcels_kernel", "same_kernel",
+            "primitive_kernel")
 _SERIAL = ("grad_kernel", "after_gas_kernel", "check_parcels_kernel", "same_kernel",
            "primitive_kernel")                                                # (no parallel loop)
 _PLAIN = {k: globals()[k] for k in _KERNELS}
