@@ -53,13 +53,13 @@ def _problem(bc, two_way=True):
     return gp, pp, dp, p, W
 
 
-def _run(monkeypatch, bc, numpy_dem, loops, steps=4, two_way=True):
+def _run(monkeypatch, bc, numpy_dem, loops, steps=4, two_way=True, sub=3.0):
     monkeypatch.setenv("CAVITYPDE_NO_NUMBA", "1" if numpy_dem else "0")
     gp, pp, dp, p, W = _problem(bc, two_way)
     st = CoupledStepper(gp, pp, dp, p, W)
     st.loop_kernels = loops
     assert (st._kernels() is not None) == (bool(loops) or (loops is None and _compiled.use_compiled()))
-    dt = 3.0 * st.dem.dt_max()               # several DEM sub-steps per step
+    dt = sub * st.dem.dt_max()               # several DEM sub-steps per step (sub = 3)
     n0 = st.p.n
     for _ in range(steps):
         assert st.step(min(dt, st.max_dt())) is None
@@ -71,11 +71,28 @@ def _state(st):
             "F_pressure": st.F_pressure, "a_gas": st.a_gas, "xi": st.dem.xi, "xi_wall": st.dem.xi_wall}
 
 
+def _force_scale(st):
+    """The scale [N] of the terms the pressure force F_pressure = -V ((grad P)~ + (E/alpha_s)~) is
+    computed from: V P/h.  Both parts are differences of pressures over a cell (grad P the central
+    difference; the steady-jump source E = D/h with D = alpha_f (Pi(W*) - P) - alpha (Pi(W) - P),
+    Pi ~ P), so a round-off difference dP of the gas pressure (which the U check allows up to
+    TOL max|U|) moves F_pressure by ~V dP/h, not by TOL max|F_pressure|.  Measured (bed of
+    ``_problem``): P ~ 1.0e5 Pa, h = 4 mm, max|E| ~ 4e3 Pa/m: the compiled gas step and the numpy
+    one give E_step 1-2 ulps of P/h apart (7-9e-9 Pa/m, i.e. 1.6e-12 of max|E|), and F_pressure
+    1.75e-15 N apart, 1.8e-12 of max|F_pressure| = 9.8e-4 N but 2e-15 of V P/h; on the same
+    inputs the forces kernel equals the numpy forces to 3e-16 of max|F_pressure|."""
+    g = st.grid
+    return float(st.p.V.max()) * float(np.abs(st.gas.P_step).max()) / min(g.dx, g.dy)
+
+
 def _assert_same(got, ref):
     for k, b in _state(ref).items():
         a = _state(got)[k]
         assert a.shape == b.shape, k
-        np.testing.assert_allclose(a, b, rtol=0, atol=TOL * max(np.abs(b).max(), 1e-300), err_msg=k)
+        scale = max(np.abs(b).max(), 1e-300)
+        if k == "F_pressure" and ref.gas.P_step is not None and ref.p.n:
+            scale = max(scale, _force_scale(ref))
+        np.testing.assert_allclose(a, b, rtol=0, atol=TOL * scale, err_msg=k)
     assert got.n_alpha_clip == ref.n_alpha_clip and got.n_substeps == ref.n_substeps
     assert got.p.n_removed == ref.p.n_removed and got.p.removed_mass == ref.p.removed_mass
     bg, br = got.budget(), ref.budget()
@@ -193,6 +210,19 @@ def test_fused_one_way_step_equals_the_numpy_step(monkeypatch):
     _assert_same(got, ref)
     if CC.AVAILABLE:
         got, _ = _run(monkeypatch, bc, numpy_dem=False, loops=None, two_way=False)
+        _assert_same(got, ref)
+
+
+def test_fused_single_substep_equals_the_numpy_step(monkeypatch):
+    """The same with one DEM sub-step per step (the loop kernels then take the step's mean parcel
+    velocity (v0 + v)/2 inside the post-DEM pass)."""
+    bc = ("wall", "open", "wall", "open")
+    ref, _ = _run(monkeypatch, bc, numpy_dem=True, loops=False, steps=3, sub=0.9)
+    assert ref.n_substeps == 3 and ref.p.n_removed >= 1
+    got, _ = _run(monkeypatch, bc, numpy_dem=True, loops=True, steps=3, sub=0.9)
+    _assert_same(got, ref)
+    if CC.AVAILABLE:
+        got, _ = _run(monkeypatch, bc, numpy_dem=False, loops=None, steps=3, sub=0.9)
         _assert_same(got, ref)
 
 
@@ -354,3 +384,52 @@ def test_dem_scatter_and_gather_forms_give_the_same_bits(monkeypatch, periodic):
     assert a[-1] >= 2 and np.count_nonzero(a[7]) > 5 and (periodic or np.count_nonzero(a[8]) > 0)
     for u, z in zip(a, b):
         np.testing.assert_array_equal(u, z)
+
+
+def test_glue_kernels_equal_their_numpy_lines():
+    """The loop forms of the step's glue (plain Python, and compiled when numba is installed): the
+    after-gas pass (a_gas, u_mean bit for bit the numpy lines of CoupledStepper.step; the first
+    non-finite cell in C order, as np.argwhere), the parcel check (the first non-finite parcel and
+    the open-side count of _remove_outside's mask, where NaN positions count as outside), the
+    primitive variables (bit for bit gas.primitive) and np.array_equal."""
+    rng = np.random.default_rng(9)
+    nx, ny, dt = 5, 4, 1e-5
+    U, Un = rng.uniform(0.5, 2.0, (4, nx, ny)), rng.uniform(0.5, 2.0, (4, nx, ny))
+    W, f_d = rng.normal(0, 1, (4, nx, ny)), rng.normal(0, 1e3, (2, nx, ny))
+    x = rng.uniform(-0.1, 1.1, (50, 2))
+    x[7, 1] = np.nan
+    v = rng.normal(0, 1, (50, 2))
+    for K in _loop_forms():
+        for fd in (f_d, None):
+            a_gas, u_mean = np.empty((2, nx * ny)), np.empty((2, nx * ny))
+            fdk = fd if fd is not None else np.zeros((2, 1, 1))
+            assert K["after_gas_kernel"](U, Un, W, fdk, fd is not None, dt, a_gas, u_mean) == -1
+            dm = (Un[1:3] - U[1:3]) / dt
+            if fd is not None:
+                dm = dm - fd
+            np.testing.assert_array_equal(a_gas, (dm / Un[0]).reshape(2, -1))
+            np.testing.assert_array_equal(u_mean, 0.5 * (W[1:3] + Un[1:3] / Un[0]).reshape(2, -1))
+        bad = Un.copy()
+        bad[3, 3, 1] = np.inf
+        bad[2, 4, 0] = np.nan
+        i, j = np.argwhere(~np.all(np.isfinite(bad), axis=0))[0]
+        assert K["after_gas_kernel"](U, bad, W, f_d, True, dt, a_gas, u_mean) == i * ny + j
+        for sides in ((True, True, True, True), (False, True, False, False), (True, False, False, True),
+                      (False, False, False, False)):
+            keep = np.ones(len(x), bool)
+            for s, axis, lo, hi in zip(sides, (0, 0, 1, 1), (0.0, None, 0.0, None), (None, 1.0, None, 1.0)):
+                if s:
+                    keep &= x[:, axis] >= lo if lo is not None else x[:, axis] <= hi
+            sd = np.array(sides)
+            assert K["check_parcels_kernel"](x, v, sd, 0.0, 1.0, 0.0, 1.0) == (7, np.count_nonzero(~keep))
+            assert K["check_parcels_kernel"](v, x, sd, -9.0, 9.0, -9.0, 9.0)[0] == 7
+            assert K["check_parcels_kernel"](v, v, sd, -9.0, 9.0, -9.0, 9.0) == (-1, 0)
+        from cavitypde.pic.gas import primitive
+
+        Wk, alpha = np.empty_like(U), rng.uniform(0.3, 1.0, (nx, ny))
+        K["primitive_kernel"](U, alpha, 1.4, Wk)
+        np.testing.assert_array_equal(Wk, primitive(U, alpha, 1.4))
+        y = v.copy()
+        assert K["same_kernel"](v, y) and np.array_equal(v, y)
+        y[31, 1] = np.nextafter(y[31, 1], 2.0)
+        assert not K["same_kernel"](v, y) and not K["same_kernel"](x, x)

@@ -8,7 +8,10 @@ energy corrections, the new stencil and deposits).  The kernels here do the same
 plain-Python loops, one pass over the cells or the parcels each, the stencil of the kernel computed
 once per step and reused: :func:`cell_drag_kernel`, :func:`deposit_vm_kernel`,
 :func:`exchange_step_kernel`, :func:`forces_kernel` (with :func:`grad_kernel`) and
-:func:`post_kernel`.  Each parcel -> cell sum runs over :data:`cavitypde.pic._compiled.NCHUNK`
+:func:`post_kernel`; and the step's glue, serial: :func:`primitive_kernel`, :func:`after_gas_kernel`
+(the non-finite check, a_gas, u_mean after the gas step), :func:`check_parcels_kernel` (the
+non-finite check and the open-side count after the DEM) and :func:`same_kernel` (the checks of the
+cached deposit).  Each parcel -> cell sum runs over :data:`cavitypde.pic._compiled.NCHUNK`
 fixed parcel chunks (``prange``), each into its own grid buffer, added per cell in chunk order, so
 the results do not depend on the thread count.  :func:`step_kernels` gives them compiled with
 ``@njit(cache=True)``, serial and parallel by ``CAVITYPDE_THREADS``
@@ -320,7 +323,7 @@ def forces_kernel(idx, wt, V, P, nx, ny, dx, dy, per_x, per_y, Ex, Ey, a_s, J, d
 
 def post_kernel(x, x0, y0, dx, dy, nx, ny, px, py, V, M, v, P, idx, wt, Jp, v_step, vbar, umx, umy,
                 Fp, P_old, gx, gy, dt, two_way, cells, acc, idx_new, wt_new, vol_new, mom_new, dep_c,
-                corr, sums):
+                corr, sums, x_keep, v_keep, mean_v0, v0, up_new):
     """The work after the DEM sub-cycle, one pass over the parcels: the new stencil (idx_new,
     wt_new) and the deposits of V and V v (the final velocities ``v``) at it (vol_new, mom_new
     (2, nc): the next step's deposits when nothing moves in between); with ``two_way`` the
@@ -330,7 +333,11 @@ def post_kernel(x, x0, y0, dx, dy, nx, ny, px, py, V, M, v, P, idx, wt, Jp, v_st
     sum M g . v_step, drag heat sum Jp . (u_mean[c] - v_step), sum |c_j|, 0] (the caller
     multiplies the work terms by dt).  ``cells`` (nc, 4) scratch (the cell values a parcel reads),
     ``acc`` (K, nc, 8) the private sums of K fixed parcel chunks (run in parallel, then added per
-    cell and for ``sums`` in chunk order: the results do not depend on the thread count)."""
+    cell and for ``sums`` in chunk order: the results do not depend on the thread count).
+    x_keep, v_keep (N, 2): copies of x and v (the stepper's check that nothing moved before the
+    next step uses the deposits).  With ``mean_v0`` the step's mean velocity is (v0 + v)/2 (one
+    DEM sub-step from v0) and ``v_step`` is not read.  up_new (2, nc): the deposited solid velocity
+    mom_new/vol_new (0 where vol_new = 0) of the next step."""
     nc = P.shape[0]
     for c in range(nc):
         cells[c, 0] = P[c]
@@ -353,27 +360,48 @@ def post_kernel(x, x0, y0, dx, dy, nx, ny, px, py, V, M, v, P, idx, wt, Jp, v_st
         for p in range(lo, hi):
             a0, a1, a2, u0, u1, u2 = _axis3((x[p, 0] - x0) / dx - 0.5, nx, px)
             b0, b1, b2, w0, w1, w2 = _axis3((x[p, 1] - y0) / dy - 0.5, ny, py)
-            ia = (a0, a1, a2)
-            ua = (u0, u1, u2)
-            ib = (b0, b1, b2)
-            wb = (w0, w1, w2)
+            a0 *= ny
+            a1 *= ny
+            a2 *= ny
+            idx_new[p, 0] = a0 + b0          # (written out: the tuple form indexed in a loop costs more)
+            idx_new[p, 1] = a0 + b1
+            idx_new[p, 2] = a0 + b2
+            idx_new[p, 3] = a1 + b0
+            idx_new[p, 4] = a1 + b1
+            idx_new[p, 5] = a1 + b2
+            idx_new[p, 6] = a2 + b0
+            idx_new[p, 7] = a2 + b1
+            idx_new[p, 8] = a2 + b2
+            wt_new[p, 0] = u0 * w0
+            wt_new[p, 1] = u0 * w1
+            wt_new[p, 2] = u0 * w2
+            wt_new[p, 3] = u1 * w0
+            wt_new[p, 4] = u1 * w1
+            wt_new[p, 5] = u1 * w2
+            wt_new[p, 6] = u2 * w0
+            wt_new[p, 7] = u2 * w1
+            wt_new[p, 8] = u2 * w2
+            x_keep[p, 0] = x[p, 0]
+            x_keep[p, 1] = x[p, 1]
+            v_keep[p, 0] = v[p, 0]
+            v_keep[p, 1] = v[p, 1]
             Vp = V[p]
             bx = Vp * v[p, 0]
             by = Vp * v[p, 1]
             pn = 0.0
-            for a in range(3):
-                for b in range(3):
-                    k = 3 * a + b
-                    c = ia[a] * ny + ib[b]
-                    w = ua[a] * wb[b]
-                    idx_new[p, k] = c
-                    wt_new[p, k] = w
-                    acc[ch, c, 0] += w * Vp
-                    acc[ch, c, 1] += w * bx
-                    acc[ch, c, 2] += w * by
-                    pn += cells[c, 0] * w
-            sx = v_step[p, 0]
-            sy = v_step[p, 1]
+            for k in range(9):
+                c = idx_new[p, k]
+                w = wt_new[p, k]
+                acc[ch, c, 0] += w * Vp
+                acc[ch, c, 1] += w * bx
+                acc[ch, c, 2] += w * by
+                pn += cells[c, 0] * w
+            if mean_v0:
+                sx = (v0[p, 0] + v[p, 0]) / 2.0
+                sy = (v0[p, 1] + v[p, 1]) / 2.0
+            else:
+                sx = v_step[p, 0]
+                sy = v_step[p, 1]
             fv = Fp[p, 0] * sx + Fp[p, 1] * sy
             pw += fv
             pwg += abs(fv)
@@ -412,20 +440,97 @@ def post_kernel(x, x0, y0, dx, dy, nx, ny, px, py, V, M, v, P, idx, wt, Jp, v_st
         mom_new[1, c] = q2
         dep_c[c] = q3
         corr[c] = q4
+        up_new[0, c] = q1 / q0 if q0 > 0 else 0.0
+        up_new[1, c] = q2 / q0 if q0 > 0 else 0.0
     for ch in range(KC):
         for k in range(5):
             sums[k] += sm[ch, k]
 
 
+def after_gas_kernel(U, Un, W, f_d, has_fd, dt, a_gas, u_mean):
+    """The glue of the coupled step after the gas step, one pass over the cells (the numpy lines of
+    :meth:`cavitypde.pic.coupling.CoupledStepper.step` are its oracle, the same operations): the
+    first cell (i ny + j) where the new state Un (4, nx, ny) is not finite, else -1 and then the
+    non-drag gas acceleration a_gas (2, nc) = ((Un - U)[1:3]/dt - f_d)/Un[0] (f_d (2, nx, ny) when
+    ``has_fd``) [m/s^2] and the step's mean gas velocity u_mean (2, nc) = (W[1:3] + Un[1:3]/Un[0])/2
+    [m/s] (W the primitive state at the start)."""
+    nx = Un.shape[1]
+    ny = Un.shape[2]
+    for i in range(nx):
+        for j in range(ny):
+            for k in range(4):
+                if not math.isfinite(Un[k, i, j]):
+                    return i * ny + j
+    for i in range(nx):
+        for j in range(ny):
+            c = i * ny + j
+            r = Un[0, i, j]
+            for k in range(2):
+                m = Un[1 + k, i, j]
+                dm = (m - U[1 + k, i, j]) / dt
+                if has_fd:
+                    dm = dm - f_d[k, i, j]
+                a_gas[k, c] = dm / r
+                u_mean[k, c] = 0.5 * (W[1 + k, i, j] + m / r)
+    return -1
+
+
+def primitive_kernel(U, alpha, gamma, W):
+    """:func:`cavitypde.pic.gas.primitive` (rho, u, v, P) of U (4, nx, ny) into W, the same
+    operations (the same bits)."""
+    for i in range(U.shape[1]):
+        for j in range(U.shape[2]):
+            a = alpha[i, j]
+            r = U[0, i, j] / a
+            u = U[1, i, j] / U[0, i, j]
+            v = U[2, i, j] / U[0, i, j]
+            W[0, i, j] = r
+            W[1, i, j] = u
+            W[2, i, j] = v
+            W[3, i, j] = (gamma - 1.0) * (U[3, i, j] / a - 0.5 * r * (u * u + v * v))
+
+
+def same_kernel(a, b):
+    """Whether the (N, 2) arrays a and b are equal element by element (``np.array_equal`` of two
+    arrays of one shape, in one pass without a temporary)."""
+    for p in range(a.shape[0]):
+        if a[p, 0] != b[p, 0] or a[p, 1] != b[p, 1]:
+            return False
+    return True
+
+
+def check_parcels_kernel(x, v, open_sides, lo_x, hi_x, lo_y, hi_y):
+    """One pass over the parcels after the DEM: (the first parcel whose position or velocity (N, 2)
+    is not finite, else -1; the number of parcels outside an open side), ``open_sides`` (4,) bool
+    (x low, x high, y low, y high) with the bounds [m], by the test of
+    ``CoupledStepper._remove_outside`` (kept: x >= lo, x <= hi)."""
+    bad = -1
+    n = 0
+    for p in range(x.shape[0]):
+        a = x[p, 0]
+        b = x[p, 1]
+        if bad < 0 and not (math.isfinite(a) and math.isfinite(b) and math.isfinite(v[p, 0])
+                            and math.isfinite(v[p, 1])):
+            bad = p
+        if (open_sides[0] and not a >= lo_x) or (open_sides[1] and not a <= hi_x) or \
+                (open_sides[2] and not b >= lo_y) or (open_sides[3] and not b <= hi_y):
+            n += 1
+    return bad, n
+
+
 _KERNELS = ("cell_drag_kernel", "deposit_vm_kernel", "exchange_step_kernel", "grad_kernel",
-            "forces_kernel", "post_kernel")
+            "forces_kernel", "post_kernel", "after_gas_kernel", "check_parcels_kernel", "same_kernel",
+            "primitive_kernel")
+_SERIAL = ("grad_kernel", "after_gas_kernel", "check_parcels_kernel", "same_kernel",
+           "primitive_kernel")                                                # (no parallel loop)
 _PLAIN = {k: globals()[k] for k in _KERNELS}
 if AVAILABLE:
     # the helpers serial; each kernel serial and parallel (numba.prange), by the thread count
     for _name in ("_beta", "_chunk"):
         globals()[_name] = _numba.njit(cache=True)(globals()[_name])
     grad_kernel = _numba.njit(cache=True)(grad_kernel)          # also called by forces_kernel
-    _COMPILED = {k: globals()[k] if k == "grad_kernel" else two_forms(globals()[k]) for k in _KERNELS}
+    _COMPILED = {k: (_numba.njit(cache=True)(globals()[k]) if k != "grad_kernel" else grad_kernel)
+                 if k in _SERIAL else two_forms(globals()[k]) for k in _KERNELS}
 else:  # pragma: no cover
     _COMPILED = {}
 

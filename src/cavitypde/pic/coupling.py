@@ -329,6 +329,7 @@ class CoupledStepper:
             raise CavityInputError(f"W0 has shape {W0.shape}: accepted (4, {gas.nx}, {gas.ny})")
         self.n_alpha_clip = 0
         self._pre = None
+        self._open_sides = np.array([b == "open" for b in bc])     # (x low, x high, y low, y high)
         #: the fused loop kernels of :mod:`cavitypde.pic._compiled_coupling` for the numpy work of
         #: :meth:`step`: None (default) when numba is in use (:func:`cavitypde.pic._compiled.use_compiled`),
         #: True always (their plain-Python form without numba), False never (the numpy oracle)
@@ -353,11 +354,12 @@ class CoupledStepper:
         alpha_s and the deposited volume; ``K`` the fused loop kernels or None (numpy)."""
         p, g = self.p, self.grid
         pre, self._pre = self._pre, None
-        vol = None
-        if pre is not None and pre[0].shape == p.x.shape and np.array_equal(pre[0], p.x):
+        vol = up = None
+        same = np.array_equal if K is None else (lambda a, b: K["same_kernel"](a, b))
+        if pre is not None and pre[0].shape == p.x.shape and same(pre[0], p.x):
             st, alpha, a_s, n = pre[1:5]
-            if K is not None and len(pre) == 8 and np.array_equal(pre[5], p.v):
-                vol, mom = pre[6:]
+            if K is not None and len(pre) == 9 and pre[5].shape == p.v.shape and same(pre[5], p.v):
+                vol, mom, up = pre[6:]
         else:
             st = stencil(p.x, g)
             alpha = None
@@ -377,7 +379,8 @@ class CoupledStepper:
         self._a_s = a_s
         self._vol = vol
         self.n_alpha_clip += n
-        up = np.where(vol > 0, mom / np.where(vol > 0, vol, 1.0), 0.0)
+        if up is None:
+            up = np.where(vol > 0, mom / np.where(vol > 0, vol, 1.0), 0.0)
         self._st = st
         return alpha, up
 
@@ -445,7 +448,11 @@ class CoupledStepper:
         idx, wt = self._st
         if self.pp.two_way:
             self.gas.set_coupling(alpha_g=alpha, u_p=up)
-        W = self.gas.primitive(self.U)
+        if K is None:
+            W = self.gas.primitive(self.U)
+        else:
+            W = np.empty_like(self.U)
+            K["primitive_kernel"](self.U, self.gas.alpha, float(gp.gamma), W)
         n = p.n
         Vc = g.cell_volume
         f_d = q_d = None
@@ -467,15 +474,23 @@ class CoupledStepper:
                 q_d = -Ws.reshape(gp.nx, gp.ny) / (Vc * dt)
         self.gas.set_coupling(u_p=up if pp.two_way else None, f_d=f_d, q_d=q_d)
         Un = self.gas.step(self.U, dt, self.t)
-        if not np.all(np.isfinite(Un)):
-            bad = np.argwhere(~np.all(np.isfinite(Un), axis=0))[0]
-            return f"gas cell ({bad[0]}, {bad[1]})"
-        # non-drag gas acceleration of this step (for the next exchange)
-        dm = (Un[1:3] - self.U[1:3]) / dt
-        if f_d is not None:
-            dm = dm - f_d
-        self.a_gas = (dm / Un[0]).reshape(2, -1)
-        u_mean = 0.5 * (W[1:3] + Un[1:3] / Un[0]).reshape(2, -1)     # the velocities of primitive(Un)
+        if K is not None:
+            a_gas, u_mean = np.empty((2, gp.nx * gp.ny)), np.empty((2, gp.nx * gp.ny))
+            bad = K["after_gas_kernel"](self.U, Un, W, f_d if f_d is not None else np.zeros((2, 1, 1)),
+                                        f_d is not None, float(dt), a_gas, u_mean)
+            if bad >= 0:
+                return f"gas cell ({bad // gp.ny}, {bad % gp.ny})"
+            self.a_gas = a_gas
+        else:
+            if not np.all(np.isfinite(Un)):
+                bad = np.argwhere(~np.all(np.isfinite(Un), axis=0))[0]
+                return f"gas cell ({bad[0]}, {bad[1]})"
+            # non-drag gas acceleration of this step (for the next exchange)
+            dm = (Un[1:3] - self.U[1:3]) / dt
+            if f_d is not None:
+                dm = dm - f_d
+            self.a_gas = (dm / Un[0]).reshape(2, -1)
+            u_mean = 0.5 * (W[1:3] + Un[1:3] / Un[0]).reshape(2, -1)     # the velocities of primitive(Un)
         self.U = Un
         v_step = p.v                                 # mean parcel velocity over the step
         heat = None
@@ -497,10 +512,12 @@ class CoupledStepper:
                     ns = 1                       # no contact possible: the constant forces are exact
 
             hs = dt / ns
+            v0 = None
             if ns == 1:                          # the loop below with one pass, without its sums
                 v0 = p.v.copy()
                 self.dem.substep(hs, force, pp.gravity)
-                v_step = (v0 + p.v) / 2.0
+                # (the loop kernels take (v0 + v)/2 in their pass)
+                v_step = (v0 + p.v) / 2.0 if K is None else None
                 self.F_contact = self.dem.F          # (the DEM makes a new array every sub-step)
             else:
                 Fc = np.zeros((n, 2))
@@ -517,21 +534,28 @@ class CoupledStepper:
             self.n_substeps += ns
             self.F_pressure = Fp
             # (before the post-DEM pass: its stencil of a non-finite position has no cells)
-            if not (np.all(np.isfinite(p.x)) and np.all(np.isfinite(p.v))):
+            if K is not None:
+                if getattr(self, "_open_sides", None) is None:      # (steppers pickled before it)
+                    self._open_sides = np.array([b == "open" for b in gp.bc])
+                j, n_out = K["check_parcels_kernel"](p.x, p.v, self._open_sides, float(gp.x0),
+                                                     float(gp.x0 + gp.lx), float(gp.y0), float(gp.y0 + gp.ly))
+                if j >= 0:
+                    return f"parcel {j}"
+            elif not (np.all(np.isfinite(p.x)) and np.all(np.isfinite(p.v))):
                 bad = ~np.all(np.isfinite(p.v), axis=1) | ~np.all(np.isfinite(p.x), axis=1)
                 j = int(np.argwhere(bad)[0, 0])
                 return f"parcel {j}"
             if K is None:
                 heat = self._post_numpy(Jp, vbar, v_step, Fp, P_step, P_old, x_old, u_mean, dt)
             else:
-                heat = self._post_loops(K, Jp, vbar, v_step, Fp, P_step, P_old, u_mean, dt)
+                heat = self._post_loops(K, Jp, vbar, v_step, Fp, P_step, P_old, u_mean, dt, v0)
         if Jp is not None:
             # drag dissipation (information): work of the gas on the pairs less that on the parcels
             if heat is None:
                 rel = np.moveaxis(u_mean[:, idx], 0, -1) - v_step[:, None, :]
                 heat = float(np.sum(Jp * rel))
             self._bud["drag_heat"] += heat
-        if n and not self.fixed:
+        if n and not self.fixed and (K is None or n_out):
             self._remove_outside()
         self.t += dt
         return None
@@ -670,8 +694,9 @@ class CoupledStepper:
                                   self._scratch("cells8", (nc, 8)), Fp, force, P_old)
         return Fp, force, P_old, float(fmax)
 
-    def _post_loops(self, K, Jp, vbar, v_step, Fp, P_step, P_old, u_mean, dt):
-        """:meth:`_post_numpy` by the loop kernel: one pass over the parcels."""
+    def _post_loops(self, K, Jp, vbar, v_step, Fp, P_step, P_old, u_mean, dt, v0=None):
+        """:meth:`_post_numpy` by the loop kernel: one pass over the parcels (``v_step`` None: the
+        mean velocity (v0 + v)/2 of one sub-step from ``v0``, made in the pass)."""
         gp, pp, p, g = self.gp, self.pp, self.p, self.grid
         nx, ny, px, py = self._flags()
         nc, n = nx * ny, p.n
@@ -681,13 +706,16 @@ class CoupledStepper:
         idx_new, wt_new = np.empty((n, idx.shape[1]), np.intp), np.empty((n, idx.shape[1]))
         vol_new, mom_new, dep_c, corr = np.empty(nc), np.empty((2, nc)), np.empty(nc), np.empty(nc)
         sums = np.zeros(6)
+        x_keep, v_keep, up_new = np.empty((n, 2)), np.empty((n, 2)), np.empty((2, nc))
         gr = pp.gravity
         um = c(u_mean)
         K["post_kernel"](p.x, float(g.x0), float(g.y0), float(g.dx), float(g.dy), nx, ny, px, py, p.V, p.M,
-                         p.v, c(P_step, float).reshape(nc), idx, wt, Jp, v_step, vbar, um[0], um[1], Fp,
+                         p.v, c(P_step, float).reshape(nc), idx, wt, Jp, v0 if v_step is None else v_step,
+                         vbar, um[0], um[1], Fp,
                          P_old, float(gr[0]), float(gr[1]), float(dt), bool(pp.two_way),
                          self._scratch("cells4", (nc, 4)), self._scratch("acc8", (_NCHUNK(), nc, 8)), idx_new,
-                         wt_new, vol_new, mom_new, dep_c, corr, sums)
+                         wt_new, vol_new, mom_new, dep_c, corr, sums, x_keep, v_keep, v_step is None,
+                         v0 if v_step is None else v_step, up_new)
         self._bud["pressure_work"] += float(sums[0]) * dt
         self._bud["pressure_work_gross"] += float(sums[1]) * dt
         self._bud["gravity_work"] += float(sums[2]) * dt
@@ -697,8 +725,8 @@ class CoupledStepper:
             self._bud["drag_energy_correction"] += float(np.sum(corr))
         a_new, as_new, nclip = solid_to_gas_fraction(vol_new.reshape(nx, ny) / Vc, pp.alpha_g_min)
         # with the deposits of volume and momentum of the next step if nothing moves in between
-        self._pre = (p.x.copy(), (idx_new, wt_new), a_new, as_new, nclip, p.v.copy(),
-                     vol_new.reshape(nx, ny), mom_new.reshape(2, nx, ny))
+        self._pre = (x_keep, (idx_new, wt_new), a_new, as_new, nclip, v_keep,
+                     vol_new.reshape(nx, ny), mom_new.reshape(2, nx, ny), up_new.reshape(2, nx, ny))
         if pp.two_way:
             work = -P_step * (a_new - self.gas.alpha) * Vc            # [J] per cell
             work += dep_c.reshape(nx, ny)
