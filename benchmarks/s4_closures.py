@@ -441,14 +441,18 @@ def main(argv=None):
         rows = drive_rows(t0, start) if start == "measured" or t0 > 0 else {
             "paper model (all closures the model's)": model_with(p, m, t_end)}
         print(f"\n{title}:")
-        print("| closed model with | R*(0.1) | R*(0.2) | R*(0.3) | err | R*(0.5) | R*(1) | err | peak P* |")
-        print("|---|---:|---:|---:|---:|---:|---:|---:|---:|")
+        print("| closed model with | R*(0.1) | R*(0.2) | R*(0.3) | err | R*(0.5) | R*(1) | err | max abs err t* 0.3-1 "
+              "| peak P* |")
+        print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
         for k, sol in rows.items():
             R = {s_: float(sol.sol(s_ * tc)[0]) / L for s_ in pic}
             pk = _peak(sol, t_end, P0) if t0 == 0 else math.nan
             all_rows[(title, k)] = (R, pk, sol)
+            tw = ts["t_s"][(ts["t_s"] >= 0.3 * tc * (1 - 1e-9)) & (ts["t_s"] <= t_end * (1 + 1e-9))]
+            Rw = sol.sol(np.clip(tw, sol.t[0], sol.t[-1]))[0]
+            emax = float(np.max(np.abs((ts["R_cavity_m"][np.searchsorted(ts["t_s"], tw)] - Rw) / Rw)))
             print(f"| {k} | {R[0.1]:.4f} | {R[0.2]:.4f} | {R[0.3]:.4f} | {_err(pic[0.3], R[0.3])} | {R[0.5]:.4f} | "
-                  f"{R[1.0]:.4f} | {_err(pic[1.0], R[1.0])} | {pk:.3f} |")
+                  f"{R[1.0]:.4f} | {_err(pic[1.0], R[1.0])} | {emax:.1%} | {pk:.3f} |")
     if a.transient is not None:
         tr = read_columns(a.transient)
         r3, r1 = np.interp(0.3, tr["t_star"], tr["R_star"]), np.interp(1.0, tr["t_star"], tr["R_star"])
