@@ -2,14 +2,16 @@
 
 Usage::
 
-    .venv/bin/python benchmarks/s4_closures.py --pic DIR [--pic-ref DIR] [--transient CSV] [--out FIGDIR]
+    nice -n 10 .venv/bin/python benchmarks/s4_closures.py --run DIR        # the particle run, ~3-5 min
+    .venv/bin/python benchmarks/s4_closures.py --pic DIR [--transient CSV] [--out FIGDIR]   # ~8 min
 
-``--pic DIR``: a particle run of S4 (``timeseries.csv``, the run's columns; optionally ``frames.npz`` with
-the gas fields and parcels of every output time, from which the ring's porosity profile is measured;
-without it the porosity comes from the ring's area, the parcels' mass being conserved).  ``--pic-ref``:
-the acceptance run (its R*, P* are printed beside, as a check that DIR is the same run statistically).
-``--transient``: the closed model with ``leak = transient`` (``timeseries.csv`` of ``cavitypde run S4
---set leak=transient`` or of ``compare S4 --models symmetric,transient``) for its row of the table.
+``--run DIR``: S4 on the particle solver, default preset, with 201 output times (``setup_case(S4,
+n_out=201)``), writing ``DIR/timeseries.csv`` (the run's columns) and ``DIR/frames.npz`` (gas fields and
+parcels of every output time).  ``--pic DIR``: the analysis of such a run (without ``frames.npz``, e.g.
+on a ``cavitypde run S4 --model pic`` folder, the leak-off is the run's ``u_leak_m_s`` column, the
+porosity comes from the ring's area and the rows that need the gas field are left out).
+``--transient``: the closed model with ``leak = transient`` (``timeseries.csv`` of ``cavitypde compare
+S4 --models symmetric,transient``) for its row of the table.
 
 The closed model is three equations (src/cavitypde/model/kernels.py, :func:`symmetric_rhs`): the ring
 momentum 3.4 (R''), the cavity energy 3.7 (P') and the leak-off 3.13-3.15 (u_l).  Each is evaluated
@@ -33,9 +35,12 @@ particle run's (linear interpolation in t of its output columns; R' is the run's
    :func:`cavitypde.model.kernels.radius_acceleration`): R(t) integrated from the model's R'' driven by
    the measured P(t), with the model's R_m(R) or the measured R_out(t) (``ring2`` = R_out^2 - R^2 at
    each t); started at the measured R(0), R'(0) = 0, or at the measured state at t* = 0.1.
-4. **The table**: the full closed model with one closure replaced by the measured one (``u`` =
-   measured u_l(t); P = measured P(t) in 3.4; R, R' = measured in 3.7), R*(0.3), R*(1), peak P* and
-   their error against the particle run.
+4. **The table** (:func:`model_with`): the full closed model with closures replaced by measured ones
+   (the leak-off by the measured one or by 3.14 at the ring's measured area and porosity; the drive of
+   the radius equation by the measured P_c, the measured field force or a measured force factor times
+   the model's P - P0; the ring profile n), started at the particle run's R(0) and ring area (and, as a
+   check of where the gap is made, restarted at t* = 0.1 from the particle state); R* at t* = 0.1-1,
+   the maximum |error| over the output times t* 0.3-1, and the peak P*.
 
 Prints the tables, writes ``s4_closures.png`` and ``s4_closures.csv`` (the per-time series) to --out.
 """
@@ -285,12 +290,50 @@ def _err(pic, model):
     return f"{(pic - model) / model:+.1%}"
 
 
+def run_pic_frames(params, out: Path, n_out=201):
+    """The particle run of ``params`` (default preset) with ``n_out`` output times; writes
+    ``timeseries.csv`` and ``frames.npz`` (gas P, rho, u, v, alpha_g as float32 and the parcels'
+    positions and velocities at every output time; cell centres, radii, masses, centre, cell)."""
+    from cavitypde.io.output import write_csv
+    from cavitypde.pic.cavity import CavityRun, setup_case
+
+    out.mkdir(parents=True, exist_ok=True)
+    setup = setup_case(params, n_out=n_out)
+    t0 = time.perf_counter()
+    run = CavityRun(setup)
+    keys = ("P", "rho", "u", "v", "alpha_g", "x_p", "v_p")
+    fr = {k: [] for k in ("t_star",) + keys}
+
+    def record():
+        snap = run.snapshot()
+        fr["t_star"].append(run.t / params.t_c)
+        for k in keys:
+            fr[k].append(snap[k] if k == "x_p" else snap[k].astype(np.float32))
+
+    record()
+    while not run.done:
+        if run.advance():
+            record()
+    wall = time.perf_counter() - t0
+    res = run.result()
+    write_csv(out / "timeseries.csv", res.columns())
+    if len({len(x) for x in fr["x_p"]}) != 1:
+        raise RuntimeError("parcels left the domain: the frames have different sizes")
+    snap = run.snapshot()
+    np.savez_compressed(out / "frames.npz", **{k: np.array(v) for k, v in fr.items()}, x_c=snap["x_c"],
+                        y_c=snap["y_c"], r_p=snap["r_p"], M=run.stepper.p.M.copy(), depth=setup.parcel.depth,
+                        centre=np.asarray(setup.centre), cell=setup.gas.lx / setup.gas.nx)
+    print(f"particle run: {wall:.1f} s wall, {run.n_steps} coupled steps, {run.n_parcels0} parcels, "
+          f"status {res.status}, peak P* {res.extrema['P_max_Pa'] / params.P0:.3f} -> {out}")
+
+
 def main(argv=None):
     from cavitypde.cases import load_case
     from cavitypde.model import symmetric
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--pic", required=True, type=Path)
+    ap.add_argument("--pic", type=Path)
+    ap.add_argument("--run", type=Path, help="run the particle solver (201 output times) into this folder")
     ap.add_argument("--transient", type=Path)
     ap.add_argument("--out", type=Path, default=Path("s4_closures_out"))
     ap.add_argument("--case", default="S4")
@@ -299,6 +342,11 @@ def main(argv=None):
     a = ap.parse_args(argv)
     t_start = time.perf_counter()
     p = load_case(a.case).params
+    if a.run is not None:
+        run_pic_frames(p, a.run)
+        return
+    if a.pic is None:
+        ap.error("--pic DIR or --run DIR is required")
     tc, L, P0 = p.t_c, p.L, p.P0
     t_end = p.t_end_star * tc
     ts = read_columns(a.pic / "timeseries.csv")
