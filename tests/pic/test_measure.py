@@ -150,30 +150,6 @@ def test_cavity_cells_and_pressure():
     assert tiny.sum() == 1 and tiny[20, 20]
 
 
-@pytest.mark.parametrize("n", [40, 80, 160])
-def test_leak_off_of_a_radial_source_flow(n):
-    """Exact radial source flow of volume rate Q per unit depth at uniform density: superficial
-    velocity u = Q/(2 pi r) e_r (alpha_g rho u = rho Q/(2 pi r) whatever alpha_g), so the gas leaving
-    any closed curve around the source is rho Q and the leak-off velocity through the cavity wall is
-    Q/(2 pi R_eff).  The face-mean fluxes of the staircase boundary converge to it at second order."""
-    Q, rho, R_c = 2.0, 1.5, 0.05
-    xc, yc, h = _grid(n, 0.1)
-    X, Y = np.meshgrid(xc - C[0], yc - C[1], indexing="ij")
-    r2 = X * X + Y * Y
-    alpha = np.where(r2 < R_c**2, 1.0, 0.4)
-    u = Q / (2 * math.pi) * X / r2 / alpha
-    v = Q / (2 * math.pi) * Y / r2 / alpha
-    R = np.full(64, R_c)
-    cells = ms.cavity_cells(xc, yc, C, R)
-    rho_f = np.full_like(u, rho)
-    ul, m = ms.leak_off_velocity(rho_f, u, v, alpha, cells, h, h, rho, R_c)
-    err = abs(m / (rho * Q) - 1)
-    # midpoint rule on each face: relative error ~ (h/R)^2/24 summed over the staircase; observed
-    # below 0.5 (h/R_c)^2
-    assert err < 0.5 * (h / R_c) ** 2
-    assert ul == pytest.approx(Q / (2 * math.pi * R_c), rel=0.5 * (h / R_c) ** 2)
-
-
 def test_measure_bundles_the_kernels():
     """measure() on a synthetic snapshot: ring of one disk per sector, gas at 2 P0 in the cavity."""
     n, R_in, r = 64, 0.05, 2e-3
@@ -191,24 +167,102 @@ def test_measure_bundles_the_kernels():
     assert m["Rdot_eff"] == pytest.approx(3.0, rel=1e-12)
     assert m["R_outer"] == pytest.approx(R_in + 2 * r, rel=1e-12)
     assert m["P_c"] == pytest.approx(2e5, rel=1e-14)
-    # gas at rest while the wall moves out at 3 m/s: relative to the wall the gas flows in at 3 m/s
-    # (the cells' area differs from the cavity's, but rho_dot = 0 here)
-    assert m["u_l"] == pytest.approx(-3.0, rel=1e-12) and m["n_empty"] == 0
+    assert m["A_c"] == pytest.approx(math.pi * R_in**2, rel=1e-12) and m["n_empty"] == 0
+    assert m["M_c"] == pytest.approx(1.18 * math.pi * R_in**2, rel=1e-12)
     light = ms.measure(snap, C, n, full=False)
-    assert "u_l" not in light and light["P_c"] == m["P_c"]
+    assert "R_outer" not in light and light["P_c"] == m["P_c"] and light["M_c"] == m["M_c"]
 
 
-def test_leak_off_of_a_uniformly_expanding_cavity_is_zero():
-    """Gas that only follows the expanding wall (u = r Rdot/R, uniform density falling at
-    d rho/dt = -rho div u = -2 rho Rdot/R) does not leak: the flux through the fixed cell set is the
-    gas swept by the wall plus the density change between the set and the wall, to round-off."""
-    R_c, Rdot, rho = 0.05, 4.0, 2.0
-    xc, yc, h = _grid(50, 0.1)
+# prescribed expanding cavity with a known leak-off (the closed model's eq. 3.8 run backwards)
+R0, V, ACC, T_END = 0.03, 5.0, -800.0, 2e-3          # R(t) = R0 + V t + ACC t^2/2 [m]
+RHO0, TAU = 4.0, 4e-3                                 # rho_c(t) = RHO0 exp(-t/TAU) [kg/m^3]
+U0 = 1.5                                              # u_l(t) = U0 (1 - t/T_END) + 0.5 sin(2 pi t/T_END) [m/s]
+
+
+def _R(t):
+    return R0 + V * t + 0.5 * ACC * t * t
+
+
+def _rho(t):
+    return RHO0 * np.exp(-np.asarray(t, float) / TAU)
+
+
+def _u(t):
+    return U0 * (1 - t / T_END) + 0.5 * math.sin(2 * math.pi * t / T_END)
+
+
+def _prescribed_snapshot(t, n_dir=64, r=2e-3, n=90, L=0.12):
+    """Snapshot of the prescribed cavity at t: one disk per sector touching R(t), gas of density
+    rho_c(t) with a smeared wall (alpha_g 0.8 in the band of 1.5 cells inside R, 0.4 outside) and
+    outside the cavity a density that is not the cavity's (the measurement must not see it)."""
+    R = _R(t)
+    th = ms.bin_centres(n_dir)
+    x = C + (R + r) * np.stack([np.sin(th), -np.cos(th)], axis=1)
+    h = L / n
+    xc = C[0] - L / 2 + h * (np.arange(n) + 0.5)
+    yc = C[1] - L / 2 + h * (np.arange(n) + 0.5)
     X, Y = np.meshgrid(xc - C[0], yc - C[1], indexing="ij")
-    cells = ms.cavity_cells(xc, yc, C, np.full(64, R_c))
-    u, v = X * Rdot / R_c, Y * Rdot / R_c
-    ones = np.ones_like(u)
-    ul, m = ms.leak_off_velocity(rho * ones, u, v, ones, cells, h, h, rho, R_c, Rdot,
-                                 rho_dot=-2 * rho * Rdot / R_c)
-    assert m > 0
-    assert abs(ul) < 1e-12 * Rdot
+    d = np.hypot(X, Y)
+    alpha = np.where(d < R - 1.5 * h, 1.0, np.where(d < R, 0.8, 0.4))
+    rho = np.where(d < R, _rho(t), 1.18 + 50 * (d - R))
+    z = np.zeros((n, n))
+    return {"x_c": xc, "y_c": yc, "rho": rho, "u": z, "v": z, "P": rho * 287.0 * 300.0, "alpha_g": alpha,
+            "x_p": x, "v_p": np.zeros_like(x), "r_p": np.full(n_dir, r)}
+
+
+def _injected(t):
+    """M_inj(t) = M_c(t) - M_c(0) + int_0^t rho_c 2 pi R u_l dt' (eq. 3.8 integrated) [kg/m]."""
+    from scipy.integrate import quad
+    leaked = quad(lambda s: _rho(s) * 2 * math.pi * _R(s) * _u(s), 0.0, t, epsabs=0, epsrel=1e-13)[0]
+    return _rho(t) * math.pi * _R(t) ** 2 - RHO0 * math.pi * R0**2 + leaked
+
+
+def _measured_leak(n_samples):
+    t = np.linspace(0.0, T_END, n_samples)
+    rows = [ms.measure(_prescribed_snapshot(tk), C, 64, full=False) for tk in t]
+    col = lambda k: np.array([r[k] for r in rows])  # noqa: E731
+    m_inj = np.array([_injected(tk) for tk in t])
+    u_l, M_leak = ms.budget_leak_off(t, m_inj, col("rho_c"), col("A_c"), col("R_eff"))
+    return t, u_l, M_leak, col
+
+
+def test_budget_leak_off_recovers_a_prescribed_leak_at_second_order():
+    """An expanding cavity (the wall at 5 -> 3.4 m/s, the density falling) leaking a prescribed
+    u_l(t) through its smeared wall: the measured leak-off equals it with an error O(dt^2) of the
+    output spacing dt (np.gradient: second order inside and at the ends), observed order 2 +- 0.3;
+    the leaked mass equals the prescribed integral to round-off (the area and density are exact
+    here: one disk per sector on the bin centre rays, uniform cavity density)."""
+    errs = []
+    for n_s in (11, 21, 41):
+        t, u_l, M_leak, col = _measured_leak(n_s)
+        assert col("R_eff") == pytest.approx(_R(t), rel=1e-12)
+        assert col("rho_c") == pytest.approx(_rho(t), rel=1e-12)
+        exact_leak = np.array([_injected(tk) for tk in t]) - (_rho(t) * math.pi * _R(t) ** 2 - RHO0 * math.pi * R0**2)
+        assert np.max(np.abs(M_leak - exact_leak)) <= 1e-12 * np.max(np.abs(exact_leak))
+        errs.append(np.max(np.abs(u_l - np.array([_u(tk) for tk in t]))))
+    orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
+    assert np.all(np.abs(orders - 2.0) < 0.3), (errs, orders)
+    # size of the error: the third derivative of M_leak over its rate, times dt^2 (~ (2 pi/T)^2 dt^2/3
+    # of the 0.5 m/s sine on 41 samples); 0.5 % of U0 bounds it
+    assert errs[-1] < 5e-3 * U0
+
+
+def test_budget_leak_off_is_not_the_wall_following_gas():
+    """Without leak (M_inj = the growth of rho_c A_c) the measured u_l is 0 to round-off even though
+    the wall moves at 5 m/s and the smeared wall cells change their gas content."""
+    t = np.linspace(0.0, T_END, 9)
+    rows = [ms.measure(_prescribed_snapshot(tk), C, 64, full=False) for tk in t]
+    M_c = np.array([r["M_c"] for r in rows])
+    u_l, M_leak = ms.budget_leak_off(t, M_c - M_c[0], [r["rho_c"] for r in rows], [r["A_c"] for r in rows],
+                                     [r["R_eff"] for r in rows])
+    assert np.max(np.abs(u_l)) < 1e-9 * V and np.all(M_leak == 0.0)
+
+
+def test_budget_leak_off_edge_cases():
+    u, M = ms.budget_leak_off([0.0], [0.0], [1.0], [1.0], [1.0])
+    assert np.isnan(u).all() and M.tolist() == [0.0]
+    # two samples: the one-sided slope; a non-positive radius gives NaN
+    u, M = ms.budget_leak_off([0.0, 0.5], [0.0, 1.0], [1.0, 1.0], [1.0, 1.0], [1.0, 0.0])
+    assert u[0] == pytest.approx(2.0 / (2 * math.pi)) and np.isnan(u[1])
+    with pytest.raises(ValueError, match="strictly increasing"):
+        ms.budget_leak_off([0.0, 0.0], [0.0, 1.0], [1.0, 1.0], [1.0, 1.0], [1.0, 1.0])

@@ -435,7 +435,8 @@ class PicCavityResult(SolverResult):
     P : ndarray (n,)
         Mean cavity gas pressure [Pa].
     u_l : ndarray (n,)
-        Leak-off velocity [m/s].
+        Leak-off velocity [m/s] of the closed model (eq. 3.8) from the cavity gas-mass budget on the
+        output samples, (dM_leak/dt)/(rho_c 2 pi R) (:func:`cavitypde.pic.measure.budget_leak_off`).
     R_m : ndarray (n,)
         Effective outer radius of the granular ring [m].
     R_dir, R_m_dir : ndarray (n, n_dir)
@@ -455,6 +456,10 @@ class PicCavityResult(SolverResult):
         Gas steps and DEM sub-steps.
     n_empty : ndarray (n,) of int
         Sectors without granular material (filled by interpolation).
+    M_c : ndarray (n,)
+        Cavity gas mass rho_c A_c per unit depth [kg/m].
+    M_leak : ndarray (n,)
+        Gas leaked through the cavity wall since t = 0 per unit depth [kg/m]: injected - (M_c - M_c(0)).
     """
 
     t: np.ndarray
@@ -474,6 +479,8 @@ class PicCavityResult(SolverResult):
     n_steps: int = 0
     n_substeps: int = 0
     n_empty: np.ndarray = None
+    M_c: np.ndarray = None
+    M_leak: np.ndarray = None
     model: str = "pic"
 
     @property
@@ -501,7 +508,8 @@ class PicCavityResult(SolverResult):
 
         symmetric: ``t_s, R_cavity_m, Rdot_cavity_m_s, P_cavity_Pa, u_leak_m_s, R_outer_m, t_star,
         R_star, P_star, u_star``; buried: the same plus ``R_eff_m``, ``R_eff_star`` (the effective
-        radius, as the per-direction model writes it; R_cavity_m is the same number here).
+        radius, as the per-direction model writes it; R_cavity_m is the same number here); then
+        ``cavity_gas_mass_kg_m`` (rho_c A_c) and ``leaked_mass_kg_m`` (the budget behind u_leak_m_s).
         """
         p = self.params
         cols = {"t_s": self.t, "R_cavity_m": self.R, "Rdot_cavity_m_s": self.Rdot, "P_cavity_Pa": self.P,
@@ -510,6 +518,9 @@ class PicCavityResult(SolverResult):
         if self.setup.geometry == "buried":
             cols["R_eff_m"] = self.R
             cols["R_eff_star"] = self.R / p.L
+        if self.M_c is not None:
+            cols["cavity_gas_mass_kg_m"] = self.M_c
+            cols["leaked_mass_kg_m"] = self.M_leak
         cols.update(self.budget)
         return cols
 
@@ -591,9 +602,7 @@ class CavityRun:
         self._rows = []
         self._ext = {"P_max_Pa": -math.inf, "t_P_max_s": 0.0, "P_min_Pa": math.inf, "t_P_min_s": 0.0,
                      "R_max_m": -math.inf, "t_R_max_s": 0.0}
-        self._prev = None
         m = self._measure()
-        self._prev = (0.0, m["rho_c"])
         self._extrema(m)
         if 0.0 in self._marks:
             self._record(m)
@@ -635,10 +644,7 @@ class CavityRun:
         g = self.setup.gas
         snap = {"x_c": g.x_centres(), "y_c": g.y_centres(), "rho": W[0], "u": W[1], "v": W[2], "P": W[3],
                 "alpha_g": st.gas.alpha, "x_p": st.p.x, "v_p": st.p.v, "r_p": st.p.r}
-        prev = getattr(self, "_prev", None)
-        rho_prev, dt_prev = (None, None) if prev is None or prev[0] >= self.t else (prev[1], self.t - prev[0])
-        m = measure.measure(snap, self.setup.centre, self.setup.n_dir, full=full, rho_prev=rho_prev,
-                            dt_prev=dt_prev)
+        m = measure.measure(snap, self.setup.centre, self.setup.n_dir, full=full)
         m["t"] = self.t
         if not full:
             return m
@@ -699,7 +705,6 @@ class CavityRun:
             taken += 1
             at_mark = last and self.t in self._marks
             m = self._measure(full=at_mark)
-            self._prev = (self.t, m["rho_c"])
             self._extrema(m)
             if self.progress is not None:
                 self.progress.update(self.t)
@@ -742,11 +747,14 @@ class CavityRun:
             unit = "_kg_m" if "mass" in k else "_J_m"
             budget[k + unit] = np.array([r["budget"][k] for r in rows], float)
         ext = dict(self._ext)
+        # leak-off from the cavity gas-mass budget on the output samples (eq. 3.8, pic/measure.py)
+        u_l, M_leak = measure.budget_leak_off(col("t"), np.array([r["budget"]["injected_mass"] for r in rows], float),
+                                              col("rho_c"), col("A_c"), col("R_eff"))
         return PicCavityResult(
-            t=col("t"), R=col("R_eff"), Rdot=col("Rdot_eff"), P=col("P_c"), u_l=col("u_l"), R_m=col("R_outer"),
+            t=col("t"), R=col("R_eff"), Rdot=col("Rdot_eff"), P=col("P_c"), u_l=u_l, R_m=col("R_outer"),
             R_dir=np.array([r["R_dir"] for r in rows]).reshape(-1, n),
             R_m_dir=np.array([r["R_outer_dir"] for r in rows]).reshape(-1, n),
             theta=measure.bin_centres(n), budget=budget, extrema=ext, setup=s,
             status=self.status, message=self.message or ("running" if not self.done else ""),
             n_steps=self.n_steps, n_substeps=self.stepper.n_substeps,
-            n_empty=np.array([r["n_empty"] for r in rows], int))
+            n_empty=np.array([r["n_empty"] for r in rows], int), M_c=col("M_c"), M_leak=M_leak)

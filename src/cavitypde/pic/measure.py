@@ -33,18 +33,23 @@ Cavity cells (:func:`cavity_cells`)
     that holds the injection point always counts (early on the cavity is smaller than a cell).
 Cavity pressure (:func:`cavity_pressure`)
     Mean P over the cavity cells weighted by their gas volume alpha_g A_cell.
-Leak-off velocity (:func:`leak_off_velocity`)
-    The gas mass flux m_dot leaving the set of cavity cells through its boundary faces, each face flux
-    the mean of the superficial mass fluxes alpha_g rho u of its two cells (the quantity the
-    finite-volume fluxes carry).  That set is fixed in the snapshot while the wall moves: the gas that
-    merely follows the expanding wall crosses it too.  The leak-off is the flow through the wall
-    relative to the wall, so the mass balance of the cavity A_c(t) (area A_c, wall speed from the
-    parcels) and of the cell set (area A_s) gives
-    m_leak = m_dot - rho_c dA_c/dt - (A_c - A_s) d rho_c/dt, and
-    u_l = m_leak/(rho_c 2 pi R_eff) [m/s] with dA_c/dt = 2 pi R_eff dR_eff/dt: the superficial velocity
-    of cavity gas through the wall, averaged as the per-direction model averages its u(theta)
-    (volume rate sum u_k R_k dtheta over 2 pi R_eff; the symmetric model's leak volume rate is
-    2 pi R u_l, eq. 3.7).
+Cavity gas mass
+    M_c = rho_c A_c [kg/m, per unit depth]: the closed model's cavity gas (pure gas of the cavity
+    density filling the outline), rho_c the alpha_g-weighted mean density of the cavity cells.
+Leak-off velocity (:func:`budget_leak_off`)
+    The closed model's u_l is defined by the cavity's gas-mass balance (eq. 3.8),
+    d(rho_g A_c)/dt = -2 pi R rho_g u_l + Q_E/h_I: the volume flux of cavity gas through the moving
+    wall, relative to the wall, per unit wall length (the per-direction model's sum u_k R_k dtheta
+    over 2 pi R_eff).  Measured the same way, in the solver's own terms: the leaked mass
+    M_leak(t) = M_inj(t) - (M_c(t) - M_c(0)) with M_inj the injected mass (the solver's counter),
+    and u_l = (dM_leak/dt)/(rho_c 2 pi R_eff), the derivative taken on the output samples (second
+    order, :func:`numpy.gradient`; M_leak is C^1 across t_inj where M_inj and M_c have kinks).  It is
+    therefore a mean over about one output interval on either side of the sample.
+    Not from the gas face fluxes of the cavity cells: the 3-cell deposition kernel smears the wall
+    over the cells just inside the outline (alpha_g 0.8-0.9 there on S4), and as the wall passes,
+    their alpha_g rises and stores gas that a face-flux count through a fixed cell set misses.  On
+    S4 that storage, rho d(alpha_g)/dt summed over the set beyond its uniform density change, is
+    1.5-1.9 m/s of u_l (the wall moves at 5-7 m/s): the former face-flux column was that much low.
 """
 
 from __future__ import annotations
@@ -55,7 +60,7 @@ import numpy as np
 
 __all__ = ["bin_centres", "direction_angles", "cavity_radii", "radial_speed", "outer_radii", "fill_empty",
            "outline_area", "effective_radius", "cavity_cells", "cavity_pressure",
-           "leak_off_velocity", "measure"]
+           "budget_leak_off", "measure"]
 
 
 def bin_centres(n_dir):
@@ -209,47 +214,41 @@ def cavity_pressure(P, alpha_g, cells):
     return float(np.sum(w * P) / np.sum(w))
 
 
-def leak_off_velocity(rho, u, v, alpha_g, cells, dx, dy, rho_c, R_eff, Rdot_eff=0.0, rho_dot=0.0, A_c=None):
-    """Superficial velocity [m/s] of the cavity gas through the (moving) cavity wall (module docstring).
+def budget_leak_off(t, injected_mass, rho_c, A_c, R_eff):
+    """Leak-off velocity u_l [m/s] of the closed model (eq. 3.8) from the cavity gas-mass budget.
 
-    ``rho`` [kg/m^3], ``u``, ``v`` [m/s], ``alpha_g`` [-]: (nx, ny) cell fields; ``cells`` (nx, ny)
-    bool, the cavity cells; ``dx``, ``dy`` [m] the cell size; ``rho_c`` [kg/m^3] the cavity gas
-    density and ``rho_dot`` [kg m^-3 s^-1] its rate; ``R_eff`` [m], ``Rdot_eff`` [m/s] the cavity's
-    effective radius and its rate; ``A_c`` [m^2] the cavity area (default pi R_eff^2).
-    Returns (u_l, m_dot) with m_dot [kg m^-1 s^-1] the mass flux per unit depth leaving the cells.
+    ``t`` (n,) [s] strictly increasing sample times; ``injected_mass`` (n,) [kg/m] the gas injected
+    up to t (per unit depth); ``rho_c`` (n,) [kg/m^3] the cavity gas density; ``A_c`` (n,) [m^2] the
+    cavity area; ``R_eff`` (n,) [m] sqrt(A_c/pi).  Returns (u_l, M_leak): M_leak (n,) [kg/m] the
+    mass leaked through the cavity wall since t[0], M_inj - (rho_c A_c - rho_c[0] A_c[0]), and
+    u_l = (dM_leak/dt)/(rho_c 2 pi R_eff), the derivative by second-order differences on the
+    samples (first order with two samples; NaN with fewer, and where R_eff or rho_c is not a
+    positive finite number).
     """
-    gx = alpha_g * rho * u                      # superficial mass flux [kg m^-2 s^-1]
-    gy = alpha_g * rho * v
-    c = np.asarray(cells, bool)
-    m = 0.0
-    # x faces between (i, j) and (i+1, j): out of the set where exactly one side is inside
-    fx = 0.5 * (gx[1:, :] + gx[:-1, :])
-    m += dy * float(np.sum(np.where(c[:-1, :] & ~c[1:, :], fx, 0.0)))
-    m -= dy * float(np.sum(np.where(~c[:-1, :] & c[1:, :], fx, 0.0)))
-    fy = 0.5 * (gy[:, 1:] + gy[:, :-1])
-    m += dx * float(np.sum(np.where(c[:, :-1] & ~c[:, 1:], fy, 0.0)))
-    m -= dx * float(np.sum(np.where(~c[:, :-1] & c[:, 1:], fy, 0.0)))
-    # faces on the domain edge: the set touching the edge leaks through it with its own flux
-    m += dy * float(np.sum(np.where(c[-1, :], gx[-1, :], 0.0)) - np.sum(np.where(c[0, :], gx[0, :], 0.0)))
-    m += dx * float(np.sum(np.where(c[:, -1], gy[:, -1], 0.0)) - np.sum(np.where(c[:, 0], gy[:, 0], 0.0)))
-    if not (0 < R_eff < math.inf and rho_c > 0):
-        return math.nan, m
-    A_c = math.pi * R_eff**2 if A_c is None else A_c
-    A_s = float(np.count_nonzero(c)) * dx * dy
-    per = 2.0 * math.pi * R_eff
-    m_leak = m - rho_c * per * Rdot_eff - (A_c - A_s) * rho_dot
-    return m_leak / (rho_c * per), m
+    t = np.asarray(t, float)
+    M_c = np.asarray(rho_c, float) * np.asarray(A_c, float)
+    M_leak = np.asarray(injected_mass, float) - (M_c - M_c[0]) if t.size else np.zeros(0)
+    if t.size < 2:
+        return np.full(t.shape, np.nan), M_leak
+    if not np.all(np.diff(t) > 0):
+        raise ValueError("budget_leak_off: sample times must be strictly increasing")
+    with np.errstate(invalid="ignore", divide="ignore"):
+        rate = np.gradient(M_leak, t, edge_order=2 if t.size > 2 else 1)
+        per = np.asarray(rho_c, float) * 2.0 * math.pi * np.asarray(R_eff, float)
+        ok = np.isfinite(per) & (per > 0)
+        u_l = np.where(ok, rate / np.where(ok, per, 1.0), np.nan)
+    return u_l, M_leak
 
 
-def measure(snap, centre, n_dir, full=True, rho_prev=None, dt_prev=None):
+def measure(snap, centre, n_dir, full=True):
     """All cavity quantities of one snapshot (the dict of :meth:`cavitypde.pic.cavity.CavityRun.snapshot`).
 
     Returns a dict: ``R_dir`` (n_dir,) [m] (empty sectors filled, :func:`fill_empty`), ``Rdot_dir``
     (n_dir,) [m/s] (radial speed of each sector's nearest parcel), ``n_empty`` sectors, ``R_eff`` [m],
     ``Rdot_eff`` [m/s] (d R_eff/dt from the R_k and their speeds), ``P_c`` [Pa], ``rho_c`` [kg/m^3],
-    ``n_cells``; with ``full`` also ``R_outer_dir`` (n_dir,) [m], ``R_outer`` [m] (effective, from the
-    outer area), ``u_l`` [m/s], ``m_dot`` [kg m^-1 s^-1] (:func:`leak_off_velocity`, with the rate of
-    the cavity gas density (rho_c - ``rho_prev``)/``dt_prev`` from the previous step when given, else 0).
+    ``n_cells``, ``A_c`` [m^2] (outline area, inf when a sector is unbounded), ``M_c`` = rho_c A_c
+    [kg/m]; with ``full`` also ``R_outer_dir`` (n_dir,) [m], ``R_outer`` [m] (effective, from the
+    outer area).  The leak-off needs the time series: :func:`budget_leak_off`.
     """
     R_raw, idx = cavity_radii(snap["x_p"], snap["r_p"], centre, n_dir, return_index=True)
     R, n_empty = fill_empty(R_raw)
@@ -263,17 +262,12 @@ def measure(snap, centre, n_dir, full=True, rho_prev=None, dt_prev=None):
     a = snap["alpha_g"]
     P_c = cavity_pressure(snap["P"], a, cells)
     rho_c = cavity_pressure(snap["rho"], a, cells)
+    A_c = outline_area(R) if math.isfinite(R_eff) else math.inf
     out = {"R_dir": R, "Rdot_dir": Rdot_dir, "n_empty": n_empty, "R_eff": R_eff, "Rdot_eff": Rdot,
-           "P_c": P_c, "rho_c": rho_c, "n_cells": int(cells.sum())}
+           "P_c": P_c, "rho_c": rho_c, "n_cells": int(cells.sum()), "A_c": A_c, "M_c": rho_c * A_c}
     if not full:
         return out
     Ro, _ = fill_empty(outer_radii(snap["x_p"], snap["r_p"], centre, n_dir))
     R_out = effective_radius(Ro) if np.all(np.isfinite(Ro)) else math.nan
-    dx = float(x_c[1] - x_c[0]) if len(x_c) > 1 else 1.0
-    dy = float(y_c[1] - y_c[0]) if len(y_c) > 1 else 1.0
-    Rd = Rdot if math.isfinite(Rdot) else 0.0
-    rho_dot = 0.0 if rho_prev is None or not dt_prev else (rho_c - rho_prev) / dt_prev
-    u_l, m_dot = leak_off_velocity(snap["rho"], snap["u"], snap["v"], a, cells, dx, dy, rho_c, R_eff, Rd,
-                                   rho_dot, outline_area(R) if math.isfinite(R_eff) else None)
-    out.update({"R_outer_dir": Ro, "R_outer": R_out, "u_l": u_l, "m_dot": m_dot})
+    out.update({"R_outer_dir": Ro, "R_outer": R_out})
     return out
