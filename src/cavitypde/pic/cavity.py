@@ -747,9 +747,12 @@ class CavityRun:
             unit = "_kg_m" if "mass" in k else "_J_m"
             budget[k + unit] = np.array([r["budget"][k] for r in rows], float)
         ext = dict(self._ext)
-        # leak-off from the cavity gas-mass budget on the output samples (eq. 3.8, pic/measure.py)
+        # leak-off from the cavity gas-mass budget on the output samples (eq. 3.8, pic/measure.py);
+        # A_c = pi R_eff^2 exactly (also for rows of checkpoints written before A_c was recorded)
+        R_eff, rho_c = col("R_eff"), col("rho_c")
+        A_c = math.pi * R_eff**2
         u_l, M_leak = measure.budget_leak_off(col("t"), np.array([r["budget"]["injected_mass"] for r in rows], float),
-                                              col("rho_c"), col("A_c"), col("R_eff"))
+                                              rho_c, A_c, R_eff)
         return PicCavityResult(
             t=col("t"), R=col("R_eff"), Rdot=col("Rdot_eff"), P=col("P_c"), u_l=u_l, R_m=col("R_outer"),
             R_dir=np.array([r["R_dir"] for r in rows]).reshape(-1, n),
@@ -757,4 +760,4 @@ class CavityRun:
             theta=measure.bin_centres(n), budget=budget, extrema=ext, setup=s,
             status=self.status, message=self.message or ("running" if not self.done else ""),
             n_steps=self.n_steps, n_substeps=self.stepper.n_substeps,
-            n_empty=np.array([r["n_empty"] for r in rows], int), M_c=col("M_c"), M_leak=M_leak)
+            n_empty=np.array([r["n_empty"] for r in rows], int), M_c=rho_c * A_c, M_leak=M_leak)
