@@ -316,3 +316,23 @@ def test_buried_default_width_is_capped_by_the_cavity():
             setup_case(case, half_width=bad, n_out=3, **kw)
     with pytest.raises(CavityInputError, match="half_width"):
         setup_case(CASE, half_width=0.1, n_out=3)
+
+
+def test_output_times_never_put_two_rows_next_to_each_other():
+    """t_inj joins the uniform output times, unless one of them lies within 1e-9 t_end of it: that
+    one becomes t_inj (a row 1e-18 s from another would make the leak-off's budget difference a
+    difference over round-off).  S4's t_c = 0.01 s with t_inj = 0.009 s is such a case
+    (linspace gives 0.009000000000000001)."""
+    from cavitypde.pic.cavity import _output_times
+
+    t_end = 0.01
+    assert abs(np.linspace(0.0, t_end, 51)[45] - 0.009) > 0        # the near-miss of the bug
+    t = _output_times(t_end, 51, 0.009)
+    assert len(t) == 51 and 0.009 in t and np.min(np.diff(t)) > 1e-9 * t_end
+    t = _output_times(t_end, 51, 0.0091)                           # a genuine extra row
+    assert len(t) == 52 and 0.0091 in t and t[0] == 0.0 and t[-1] == t_end
+    for t_inj in (0.02, t_end, t_end * (1 - 1e-12), 1e-15):          # outside, or at an end: no extra row
+        t = _output_times(t_end, 51, t_inj)
+        assert len(t) == 51 and t[0] == 0.0 and t[-1] == t_end and np.min(np.diff(t)) > 1e-9 * t_end
+    s = setup_case(Params(Q_E=5.6e5, R_m0=0.064, d_p=9e-5, geometry="symmetric", t_inj=0.009), n_out=51)
+    assert len(s.t_out) == 51 and 0.009 in s.t_out

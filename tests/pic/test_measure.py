@@ -266,3 +266,22 @@ def test_budget_leak_off_edge_cases():
     assert u[0] == pytest.approx(2.0 / (2 * math.pi)) and np.isnan(u[1])
     with pytest.raises(ValueError, match="strictly increasing"):
         ms.budget_leak_off([0.0, 0.0], [0.0, 1.0], [1.0, 1.0], [1.0, 1.0], [1.0, 1.0])
+
+
+def test_budget_leak_off_is_nan_not_inf_next_to_an_unmeasured_row():
+    """A row whose cavity could not be measured (R_eff = inf: every sector empty) makes its leaked
+    mass infinite; the rows whose differences use it get NaN, never +-inf, and the others keep
+    their values (a constant leak of 2 kg m^-1 s^-1 at rho_c = 1, R_eff = 0.01 m)."""
+    t = np.linspace(0.0, 1.0, 9)
+    R = np.full(9, 0.01)
+    rho = np.ones(9)
+    A = np.pi * R**2
+    inj = 2.0 * t                           # injected = leaked: the cavity's gas stays constant
+    u, _ = ms.budget_leak_off(t, inj, rho, A, R)
+    assert np.allclose(u, 2.0 / (2 * np.pi * 0.01), rtol=1e-12)
+    A_bad, R_bad = A.copy(), R.copy()
+    A_bad[4], R_bad[4] = np.inf, np.inf
+    u, _ = ms.budget_leak_off(t, inj, rho, A_bad, R_bad)
+    assert not np.any(np.isinf(u))
+    assert np.all(np.isnan(u[3:6]))
+    assert np.allclose(u[[0, 1, 2, 6, 7, 8]], 2.0 / (2 * np.pi * 0.01), rtol=1e-12)

@@ -135,6 +135,25 @@ def buried_depth(cavity_below, cell):
     return min(BURIED_BELOW, BURIED_BELOW_REL * cavity_below + MARGIN_CELLS * cell)
 
 
+#: output times closer than this fraction of t_end to t_inj are moved onto t_inj (one row, not two)
+T_OUT_MERGE = 1e-9
+
+
+def _output_times(t_end, n, t_inj):
+    """Output times [s]: ``n`` uniform in [0, t_end] plus t_inj when 0 < t_inj < t_end.  A uniform
+    time within :data:`T_OUT_MERGE` t_end of t_inj is replaced by t_inj rather than kept beside it:
+    two rows ~1e-18 s apart would make the leak-off's differences (``measure.budget_leak_off``)
+    a one-step difference over round-off."""
+    t = np.linspace(0.0, t_end, n)
+    if 0.0 < t_inj < t_end:
+        k = int(np.argmin(np.abs(t - t_inj)))
+        if abs(t[k] - t_inj) > T_OUT_MERGE * t_end:
+            t = np.append(t, t_inj)
+        elif 0 < k < n - 1:
+            t[k] = t_inj                    # (0 and t_end stay the first and last rows)
+    return sorted(set(t.tolist()))
+
+
 def buried_half_width(ring_half, D_b, cavity_half, cell):
     """Default preset: half-width [m] of a buried case's domain (injection point to a side wall).
 
@@ -411,8 +430,7 @@ def setup_case(params, *, preset="default", cells=None, gravity=False, t_end_sta
     dem = DEMParams.for_parcels(M_min, r_min, v_char, overlap=DEM_OVERLAP, restitution=DEM_RESTITUTION,
                                 mu=DEM_MU, steps_per_contact=DEM_STEPS_PER_CONTACT)
     n = DEFAULT_N_OUT if n_out is None else n_out
-    t_out = sorted(set(np.linspace(0.0, t_end, n).tolist()) | ({params.t_injection} if params.t_injection < t_end
-                                                              else set()))
+    t_out = _output_times(t_end, n, params.t_injection)
     return PicSetup(params=params, geometry=geometry, preset=preset, gas=gas, parcel=parcel, dem=dem,
                     packing=packing, t_end=float(t_end), t_out=tuple(float(t) for t in t_out),
                     centre=(float(x_I), float(y_I)), clip=float(clip), template_centre=tuple(map(float, tcentre)),

@@ -222,8 +222,8 @@ def budget_leak_off(t, injected_mass, rho_c, A_c, R_eff):
     cavity area; ``R_eff`` (n,) [m] sqrt(A_c/pi).  Returns (u_l, M_leak): M_leak (n,) [kg/m] the
     mass leaked through the cavity wall since t[0], M_inj - (rho_c A_c - rho_c[0] A_c[0]), and
     u_l = (dM_leak/dt)/(rho_c 2 pi R_eff), the derivative by second-order differences on the
-    samples (first order with two samples; NaN with fewer, and where R_eff or rho_c is not a
-    positive finite number).
+    samples (first order with two samples; NaN with fewer, where R_eff or rho_c is not a
+    positive finite number, and where the difference is not finite).
     """
     t = np.asarray(t, float)
     M_c = np.asarray(rho_c, float) * np.asarray(A_c, float)
@@ -235,7 +235,7 @@ def budget_leak_off(t, injected_mass, rho_c, A_c, R_eff):
     with np.errstate(invalid="ignore", divide="ignore"):
         rate = np.gradient(M_leak, t, edge_order=2 if t.size > 2 else 1)
         per = np.asarray(rho_c, float) * 2.0 * math.pi * np.asarray(R_eff, float)
-        ok = np.isfinite(per) & (per > 0)
+        ok = np.isfinite(per) & (per > 0) & np.isfinite(rate)
         u_l = np.where(ok, rate / np.where(ok, per, 1.0), np.nan)
     return u_l, M_leak
 
