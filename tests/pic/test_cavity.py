@@ -115,6 +115,15 @@ def test_columns_are_the_closed_models(finished):
     assert list(cols)[:10] == names
     assert all(np.asarray(v).shape == res.t.shape for v in cols.values())
     assert cols["t_star"] == pytest.approx(res.t / CASE.t_c)
+    # the leak-off column is the cavity gas-mass budget of the same rows (eq. 3.8): the leaked mass
+    # is injected - (cavity gas - its start), and u_l its second-order time difference over
+    # rho_c 2 pi R, with rho_c A_c = the cavity gas and A_c = pi R^2, i.e. over 2 M_c/R
+    leak, M_c, R = (np.asarray(cols[k]) for k in ("leaked_mass_kg_m", "cavity_gas_mass_kg_m", "R_cavity_m"))
+    assert leak[0] == 0.0 and np.all(M_c > 0)
+    inj = np.asarray(cols["injected_mass_kg_m"])
+    assert np.max(np.abs(inj - (M_c - M_c[0]) - leak)) <= 1e-12 * max(M_c.max(), inj.max())
+    u = np.gradient(leak, res.t, edge_order=2) * R / (2.0 * M_c)
+    assert np.allclose(np.asarray(cols["u_leak_m_s"]), u, rtol=1e-9, atol=1e-12)
     out = res.outline()
     assert list(out) == ["t_s", "theta_rad", "R_cavity_m", "R_outer_m"]
     assert out["theta_rad"].size == res.t.size * CASE.n_dir

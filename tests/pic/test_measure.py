@@ -217,8 +217,10 @@ def _injected(t):
     return _rho(t) * math.pi * _R(t) ** 2 - RHO0 * math.pi * R0**2 + leaked
 
 
-def _measured_leak(n_samples):
+def _measured_leak(n_samples, extra=None):
     t = np.linspace(0.0, T_END, n_samples)
+    if extra is not None:                   # a non-uniform set, as t_inj inserted in the output times
+        t = np.sort(np.append(t, extra))
     rows = [ms.measure(_prescribed_snapshot(tk), C, 64, full=False) for tk in t]
     col = lambda k: np.array([r[k] for r in rows])  # noqa: E731
     m_inj = np.array([_injected(tk) for tk in t])
@@ -245,6 +247,18 @@ def test_budget_leak_off_recovers_a_prescribed_leak_at_second_order():
     # size of the error: the third derivative of M_leak over its rate, times dt^2 (~ (2 pi/T)^2 dt^2/3
     # of the 0.5 m/s sine on 41 samples); 0.5 % of U0 bounds it
     assert errs[-1] < 5e-3 * U0
+
+
+def test_budget_leak_off_is_second_order_on_non_uniform_samples():
+    """The same prescribed leak with one extra sample at an arbitrary time (0.37 T_END + a third of a
+    spacing, as t_inj joins the run's uniform output times): still observed order 2 +- 0.3."""
+    errs = []
+    for n_s in (11, 21, 41):
+        t, u_l, _, _ = _measured_leak(n_s, extra=0.37 * T_END + T_END / (3 * (n_s - 1)))
+        assert t.size == n_s + 1
+        errs.append(np.max(np.abs(u_l - np.array([_u(tk) for tk in t]))))
+    orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
+    assert np.all(np.abs(orders - 2.0) < 0.3), (errs, orders)
 
 
 def test_budget_leak_off_is_not_the_wall_following_gas():
