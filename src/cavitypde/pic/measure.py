@@ -262,7 +262,7 @@ def measure(snap, centre, n_dir, full=True):
     a = snap["alpha_g"]
     P_c = cavity_pressure(snap["P"], a, cells)
     rho_c = cavity_pressure(snap["rho"], a, cells)
-    A_c = outline_area(R) if math.isfinite(R_eff) else math.inf
+    A_c = math.pi * R_eff**2 if math.isfinite(R_eff) else math.inf    # R_eff = sqrt(A_c/pi)
     out = {"R_dir": R, "Rdot_dir": Rdot_dir, "n_empty": n_empty, "R_eff": R_eff, "Rdot_eff": Rdot,
            "P_c": P_c, "rho_c": rho_c, "n_cells": int(cells.sum()), "A_c": A_c, "M_c": rho_c * A_c}
     if not full:
