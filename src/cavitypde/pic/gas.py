@@ -400,12 +400,12 @@ class GasStepper:
                      alpha_faces=None):
         """Replace coupling fields (``None`` leaves alpha_g as is and clears the others)."""
         nx, ny = self.shape
-        if alpha_g is not None and alpha_faces is None and self._loops() is not None:
-            self._set_alpha_loops(alpha_g)
-        elif alpha_g is not None:
-            a = np.asarray(alpha_g, dtype=float)
-            if a.shape != (nx, ny):
-                raise CavityInputError(f"alpha_g has shape {a.shape}: accepted ({nx}, {ny})")
+        a = None if alpha_g is None else np.asarray(alpha_g, dtype=float)
+        if a is not None and a.shape != (nx, ny):
+            raise CavityInputError(f"alpha_g has shape {a.shape}: accepted ({nx}, {ny})")
+        if a is not None and alpha_faces is None and self._loops() is not None:
+            self._set_alpha_loops(a)
+        elif a is not None:
             if not (np.all(a > 0) and np.all(np.isfinite(a))):
                 raise CavityInputError("alpha_g is out of range: accepted values > 0")
             self.alpha = a
@@ -434,9 +434,7 @@ class GasStepper:
         bits), the jump faces written straight into the packed form the flux kernels read."""
         nx, ny = self.shape
         p = self.params
-        a = np.ascontiguousarray(alpha_g, dtype=float)
-        if a.shape != (nx, ny):
-            raise CavityInputError(f"alpha_g has shape {a.shape}: accepted ({nx}, {ny})")
+        a = np.ascontiguousarray(alpha_g, dtype=float)        # shape checked by set_coupling
         afx, afy = np.empty((nx + 1, ny)), np.empty((nx, ny + 1))
         cfl_x, cfl_y = np.empty((nx, ny)), np.empty((nx, ny))
         ax, ay = self.active
