@@ -396,8 +396,9 @@ def correct_kernel(x, v, w, r, M, I, pairs, eta, eta_t, xi, kn, kt, mu, box_x, b
     predicted velocities (parcel-parcel ``pairs`` and plane walls), their dissipative parts D1, TD1
     and the new springs xi_out, xi_wall_out; v, w advanced by the trapezoid of the forces plus the
     opening/closing corrections (Jev, dashpot part Ev).  Two parallel passes, each output element
-    written by one iteration: over the pairs (their forces into ``pbuf`` (P, 10), the removed spring
-    energy into ``pl`` (P,)), then over the parcels (the gather of their pairs in the ascending
+    written by one iteration: over the pairs (their forces into ``pbuf`` (P, 11), column 10 the flag
+    of a row set (pairs apart without a spring set none), the removed spring energy into ``pl``
+    (P,)), then over the parcels (the gather of their pairs in the ascending
     order of the CSR ``ptr, lst, side`` of :func:`pair_csr_kernel`, the walls, the Verlet update;
     ``plw``, ``wk`` (N,) scratch); the energy sums in a fixed serial order: the results do not
     depend on the thread count.  Returns (spring energy removed by sliding and opening [J], work of
@@ -406,8 +407,7 @@ def correct_kernel(x, v, w, r, M, I, pairs, eta, eta_t, xi, kn, kt, mu, box_x, b
     for k in prange(pairs.shape[0]):
         i = pairs[k, 0]
         j = pairs[k, 1]
-        for q in range(10):
-            pbuf[k, q] = 0.0
+        pbuf[k, 10] = 0.0                # (row unset: the pair adds nothing in the gather)
         pl[k] = 0.0
         ddx = x[j, 0] - x[i, 0]
         ddy = x[j, 1] - x[i, 1]
@@ -415,12 +415,19 @@ def correct_kernel(x, v, w, r, M, I, pairs, eta, eta_t, xi, kn, kt, mu, box_x, b
             ddx -= box_x * np.round(ddx / box_x)
         if box_y > 0.0:
             ddy -= box_y * np.round(ddy / box_y)
-        dist = math.sqrt(ddx * ddx + ddy * ddy)
+        d2 = ddx * ddx + ddy * ddy
         rs = r[i] + r[j]
-        delta = rs - dist
         # opening/closing: the overlap at the start of the step, needed only when it can have the
         # other sign: |del0 - delta| <= |relative displacement| (+ round-off of x_old = x - dx)
         bound = abs(dx[j, 0] - dx[i, 0]) + abs(dx[j, 1] - dx[i, 1]) + 1e-9 * rs
+        # apart now and at the start, no spring: nothing to do (decided without the square root:
+        # d2 > (rs + bound)^2 (1 + 1e-12) makes rs - sqrt(d2) < -bound however it rounds)
+        lim = rs + bound
+        if d2 > lim * lim * (1.0 + 1e-12) and xi[k] == 0.0:
+            xi_out[k] = 0.0
+            continue
+        dist = math.sqrt(d2)
+        delta = rs - dist
         if abs(delta) > bound:
             del0 = delta
         else:
@@ -434,6 +441,9 @@ def correct_kernel(x, v, w, r, M, I, pairs, eta, eta_t, xi, kn, kt, mu, box_x, b
         if not delta > 0.0 and xi[k] == 0.0 and not del0 > 0.0:
             xi_out[k] = 0.0
             continue
+        for q in range(10):
+            pbuf[k, q] = 0.0
+        pbuf[k, 10] = 1.0
         nx = ddx / dist
         ny = ddy / dist
         if (del0 > 0.0) != (delta > 0.0):
@@ -480,6 +490,8 @@ def correct_kernel(x, v, w, r, M, I, pairs, eta, eta_t, xi, kn, kt, mu, box_x, b
         rp = r[p]
         for e in range(ptr[p], ptr[p + 1]):
             k = lst[e]
+            if pbuf[k, 10] == 0.0:
+                continue
             if side[e] > 0.0:
                 f0 += pbuf[k, 0]
                 f1 += pbuf[k, 1]
@@ -605,10 +617,15 @@ def correct_scatter_kernel(x, v, w, r, M, I, pairs, eta, eta_t, xi, kn, kt, mu, 
             ddx -= box_x * np.round(ddx / box_x)
         if box_y > 0.0:
             ddy -= box_y * np.round(ddy / box_y)
-        dist = math.sqrt(ddx * ddx + ddy * ddy)
+        d2 = ddx * ddx + ddy * ddy
         rs = r[i] + r[j]
-        delta = rs - dist
         bound = abs(dx[j, 0] - dx[i, 0]) + abs(dx[j, 1] - dx[i, 1]) + 1e-9 * rs
+        lim = rs + bound
+        if d2 > lim * lim * (1.0 + 1e-12) and xi[k] == 0.0:      # (as in correct_kernel)
+            xi_out[k] = 0.0
+            continue
+        dist = math.sqrt(d2)
+        delta = rs - dist
         if abs(delta) > bound:
             del0 = delta
         else:
@@ -879,46 +896,66 @@ def cell_pairs_kernel(x, cut, x0, y0, ncx, ncy, hx, hy, box_x, box_y, out):
     c2 = cut * cut
     P = 0
     for i in range(N):
-        start = P
         xi_ = x[i, 0]
         yi_ = x[i, 1]
+        b = cy[i]
+        # the three cells b - 1 .. b + 1 of a column are one run of ``order`` (cell c = a ncy + b)
+        # unless they wrap around a periodic y edge: then one run per cell
+        nrun = 3 if (box_y > 0.0 and (b == 0 or b == ncy - 1)) else 1
+        # room for every candidate of the nine cells (each written, kept only if a partner)
+        room = 0
         for da in range(-1, 2):
             a = cx[i] + da
             if box_x > 0.0:
                 a = a % ncx
             elif a < 0 or a >= ncx:
                 continue
-            for db in range(-1, 2):
-                b = cy[i] + db
-                if box_y > 0.0:
-                    b = b % ncy
-                elif b < 0 or b >= ncy:
-                    continue
-                c = a * ncy + b
-                for q in range(head[c], head[c + 1]):
+            for run in range(nrun):
+                if nrun == 1:
+                    room += head[a * ncy + min(b + 1, ncy - 1) + 1] - head[a * ncy + max(b - 1, 0)]
+                else:
+                    c = a * ncy + (b + run - 1) % ncy
+                    room += head[c + 1] - head[c]
+        if P + room > out.shape[0]:
+            grown = np.empty((2 * (P + room) + 16, 2), np.intp)
+            grown[:P] = out[:P]
+            out = grown
+        m = P
+        for da in range(-1, 2):
+            a = cx[i] + da
+            if box_x > 0.0:
+                a = a % ncx
+            elif a < 0 or a >= ncx:
+                continue
+            for run in range(nrun):
+                if nrun == 1:
+                    lo = a * ncy + max(b - 1, 0)
+                    hi = a * ncy + min(b + 1, ncy - 1) + 1
+                else:
+                    lo = a * ncy + (b + run - 1) % ncy
+                    hi = lo + 1
+                for q in range(head[lo], head[hi]):
                     j = order[q]
-                    if j <= i:
-                        continue
                     dx = x[j, 0] - xi_
                     dy = x[j, 1] - yi_
                     if box_x > 0.0:
                         dx -= box_x * np.round(dx / box_x)
                     if box_y > 0.0:
                         dy -= box_y * np.round(dy / box_y)
-                    if dx * dx + dy * dy <= c2:
-                        if P == out.shape[0]:
-                            grown = np.empty((2 * P + 16, 2), np.intp)
-                            grown[:P] = out[:P]
-                            out = grown
-                        # insertion into the ascending run of i's partners
-                        k = P
-                        while k > start and out[k - 1, 1] > j:
-                            out[k, 1] = out[k - 1, 1]
-                            k -= 1
-                        out[k, 1] = j
-                        P += 1
-        for k in range(start, P):
+                    # (no branch on the test: written always, kept by the count)
+                    out[m, 1] = j
+                    m += (j > i) & (dx * dx + dy * dy <= c2)
+        # i's partners ascending (insertion sort of the few)
+        for k in range(P + 1, m):
+            j = out[k, 1]
+            q = k
+            while q > P and out[q - 1, 1] > j:
+                out[q, 1] = out[q - 1, 1]
+                q -= 1
+            out[q, 1] = j
+        for k in range(P, m):
             out[k, 0] = i
+        P = m
     return out, P
 
 
@@ -934,8 +971,7 @@ def cell_pairs(x, cut, box=None, origin=(0.0, 0.0), compiled=True):
         return np.zeros((0, 2), dtype=np.intp)
     bx = float(box[0]) if box is not None and box[0] else 0.0
     by = float(box[1]) if box is not None and box[1] else 0.0
-    lo = x.min(axis=0)
-    hi = x.max(axis=0)
+    lo, hi = _bounds(x)
     ext = []
     for a, L in ((0, bx), (1, by)):
         if L > 0.0:
@@ -951,8 +987,39 @@ def cell_pairs(x, cut, box=None, origin=(0.0, 0.0), compiled=True):
     if ncx * ncy > 16 * N + 1024:          # a sparse periodic box: the tree needs less memory
         return None
     kern = compiled_cell_pairs_kernel if (compiled and AVAILABLE) else cell_pairs_kernel
-    out, P = kern(x, float(cut), x0, y0, ncx, ncy, hx, hy, bx, by, np.empty((8 * N, 2), np.intp))
+    buf = _PAIR_BUFFER[0]
+    if buf is None or buf.shape[0] < 4 * N:      # (reused: its pages are not faulted in anew)
+        buf = np.empty((8 * N, 2), np.intp)
+    out, P = kern(x, float(cut), x0, y0, ncx, ncy, hx, hy, bx, by, buf)
+    _PAIR_BUFFER[0] = out if out.shape[0] <= 64 * N + 1024 else None   # (kept if grown, not if huge)
     return out[:P].copy()
+
+
+#: the work buffer of :func:`cell_pairs` (one per process; the pairs are returned as a copy)
+_PAIR_BUFFER = [None]
+
+
+def _bounds_loop(x):
+    """(x.min(axis=0), x.max(axis=0)) of the positions (N, 2), N >= 1, in one pass."""
+    lo = x[0].copy()
+    hi = x[0].copy()
+    for p in range(1, x.shape[0]):
+        for a in range(2):
+            q = x[p, a]
+            if q < lo[a]:
+                lo[a] = q
+            if q > hi[a]:
+                hi[a] = q
+    return lo, hi
+
+
+def _bounds(x):
+    if AVAILABLE and use_compiled():
+        return _compiled_bounds(x)
+    return x.min(axis=0), x.max(axis=0)
+
+
+_compiled_bounds = _numba.njit(cache=True)(_bounds_loop) if AVAILABLE else None
 
 
 # ----------------------------------------------------------------------------- history carry

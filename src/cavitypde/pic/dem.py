@@ -739,7 +739,7 @@ class DEM:
             ptr, lst, side = np.empty(n + 1, np.intp), np.empty(2 * P, np.intp), np.empty(2 * P)
             (C.compiled_pair_csr_kernel or C.pair_csr_kernel)(pr, n, ptr, lst, side)
             c.update(eta=eta, eta_t=eta * sq, eta_w=self._eta_w, eta_tw=self._eta_w * sq, src=pairs,
-                     pairs=pr, ptr=ptr, lst=lst, side=side, pbuf=np.empty((P, 10)), pl=np.empty(P))
+                     pairs=pr, ptr=ptr, lst=lst, side=side, pbuf=np.empty((P, 11)), pl=np.empty(P))
         if c.get("walls") is None:
             c["walls"] = (np.array([w_[0] for w_ in self.walls], dtype=np.intp),
                           np.array([w_[1] for w_ in self.walls], dtype=float),
