@@ -267,28 +267,6 @@ def test_history_carry_merge_equals_the_search(monkeypatch):
 
 
 # ------------------------------------------------------------------ threads (issue 10)
-def test_pair_csr_lists_each_parcels_contacts_in_pair_order():
-    """The per-parcel contact lists of the DEM's parallel gather: every pair appears once under
-    each of its two parcels (side -1 under i, +1 under j), each list in ascending pair order (the
-    order in which the serial scatter adds the pair forces up)."""
-    rng = np.random.default_rng(4)
-    n = 30
-    a = rng.integers(0, n, (200, 2))
-    pairs = np.unique(np.sort(a[a[:, 0] != a[:, 1]], axis=1), axis=0).astype(np.intp)
-    kerns = [_compiled.pair_csr_kernel]
-    if _compiled.AVAILABLE:
-        kerns.append(_compiled.compiled_pair_csr_kernel)
-    for kern in kerns:
-        ptr, lst, side = np.empty(n + 1, np.intp), np.empty(2 * len(pairs), np.intp), np.empty(2 * len(pairs))
-        kern(pairs, n, ptr, lst, side)
-        assert ptr[0] == 0 and ptr[-1] == 2 * len(pairs)
-        for p in range(n):
-            ks = lst[ptr[p]:ptr[p + 1]]
-            ref = np.nonzero((pairs[:, 0] == p) | (pairs[:, 1] == p))[0]
-            np.testing.assert_array_equal(ks, ref)
-            np.testing.assert_array_equal(side[ptr[p]:ptr[p + 1]], np.where(pairs[ref, 1] == p, 1.0, -1.0))
-
-
 def test_thread_switch_reads_and_checks_cavitypde_threads(monkeypatch):
     """CAVITYPDE_THREADS: a positive integer (capped at numba's pool), else a one-line input
     error naming it; unset: 2 on a machine with 2 or more cores, else 1."""
@@ -351,16 +329,19 @@ def test_non_finite_parcel_reported_alike(monkeypatch):
 
 
 @pytest.mark.parametrize("periodic", [False, True])
-def test_dem_scatter_and_gather_forms_give_the_same_bits(monkeypatch, periodic):
-    """The DEM correction's one-thread form (scatter of each contact's forces to its two parcels)
-    and its parallel form (pair array, then a per-parcel gather in pair order), as plain Python
-    (numba compiles the same code): 40 sub-steps of a random bed with walls or periodic sides,
-    gravity, sliding and sticking contacts, openings, closings and rebuilds, bit for bit."""
+def test_dem_correction_gives_the_same_bits_for_any_task_split(monkeypatch, periodic):
+    """The DEM correction adds each contact to its two parcels in two tasks split at a parcel
+    (run in parallel on two threads): every split gives the bits of one serial pass (split = n),
+    as plain Python (numba compiles the same code; its threads: the next test): 40 sub-steps of a
+    random bed (parcels in no spatial order: many pairs across any split) with walls or periodic
+    sides, gravity, sliding and sticking contacts, openings, closings and rebuilds, the split at
+    the middle pair, at the first parcel, and drawn at random at every sub-step."""
+    from cavitypde.pic import dem as dem_mod
     from cavitypde.pic.dem import DEM, DEMParams
 
     monkeypatch.setenv("CAVITYPDE_NO_NUMBA", "0")
     monkeypatch.setattr(_compiled, "AVAILABLE", True)
-    for name in ("predict_kernel", "cell_pairs_kernel", "carry_kernel", "pair_csr_kernel", "pair_kernel"):
+    for name in ("predict_kernel", "cell_pairs_kernel", "carry_kernel", "pair_kernel", "correct_kernel"):
         monkeypatch.setattr(_compiled, "compiled_" + name, getattr(_compiled, name))
     rng = np.random.default_rng(11)
     box = np.array([0.3, 0.25])
@@ -369,21 +350,30 @@ def test_dem_scatter_and_gather_forms_give_the_same_bits(monkeypatch, periodic):
     r0 = rng.uniform(0.8, 1.2, n) * 0.02
     v0, w0 = rng.normal(0, 0.3, (n, 2)), rng.normal(0, 3.0, n)
     walls = [] if periodic else [(0, 0.0, 1.0), (0, 0.3, -1.0), (1, 0.0, 1.0), (1, 0.25, -1.0)]
+    draw = np.random.default_rng(5)
+    middle = dem_mod._task_split
+    splits = {"serial": lambda pairs, n_, nt: n_,
+              "middle": lambda pairs, n_, nt: middle(pairs, n_, 2),
+              "first": lambda pairs, n_, nt: 0,
+              "random": lambda pairs, n_, nt: int(draw.integers(0, n_ + 1))}
     out = []
-    for kern in (_compiled.correct_scatter_kernel, _compiled.correct_kernel):
-        monkeypatch.setattr(_compiled, "compiled_correct_kernel", kern)
+    for how, rule in splits.items():
+        monkeypatch.setattr(dem_mod, "_task_split", rule)
         p = Parcels.from_radii(x0.copy(), r0, 1.0, v=v0.copy())
         p.w[:] = w0
         d = DEM(DEMParams(kn=50.0, restitution=0.4, mu=0.4, skin=0.004), p, walls=walls,
                 box=tuple(box) if periodic else None)
         h = d.dt_max()
         for _ in range(40):
+            if how == "random":
+                d._cache.pop("eta", None)         # (a new split at every sub-step)
             d.substep(h, accel=(0.0, -9.81))
         out.append((p.x, p.v, p.w, d.F, d.T, d.D, d.TD, d.xi, d.xi_wall, d.dissipated, d.nlist.n_builds))
-    a, b = out
+    a = out[0]
     assert a[-1] >= 2 and np.count_nonzero(a[7]) > 5 and (periodic or np.count_nonzero(a[8]) > 0)
-    for u, z in zip(a, b):
-        np.testing.assert_array_equal(u, z)
+    for b in out[1:]:
+        for u, z in zip(a, b):
+            np.testing.assert_array_equal(u, z)
 
 
 def test_glue_kernels_equal_their_numpy_lines():

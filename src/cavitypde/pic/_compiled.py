@@ -16,8 +16,9 @@ The kernels are plain Python loops; when numba is importable they are compiled w
 plain-Python loops would be far slower; the tests run them as the stand-in).  The DEM sub-step's two
 kernels (and those of :mod:`cavitypde.pic._compiled_coupling`) are compiled twice by
 :func:`two_forms`, serial and ``parallel=True`` (``prange`` loops whose iterations write disjoint
-elements; the contact forces gathered per parcel in pair order by the CSR of
-:func:`pair_csr_kernel`), and run on ``CAVITYPDE_THREADS`` threads (:func:`particle_threads`,
+elements; the contact forces added to the parcels by two tasks that own the parcels below and
+above a split, each in ascending pair order: :func:`correct_kernel`), and run on
+``CAVITYPDE_THREADS`` threads (:func:`particle_threads`,
 :func:`apply_threads`; 1 runs the serial forms) with the same results bit for bit.
 ``CAVITYPDE_NO_NUMBA=1`` forces the numpy formulations.  numba is an optional dependency
 (``pip install cavitypde[fast]``).
@@ -363,240 +364,30 @@ def _event(del0, del1, vn0, vn1, eta, kn, h):
             s * h * 0.5 * both + 0.5 * h * eta * vn0)
 
 
-def pair_csr_kernel(pairs, n, ptr, lst, side):
-    """Per parcel the contacts it takes part in, in ascending pair order (a CSR: entries
-    ptr[p]..ptr[p+1] of ``lst`` (2P,) the pair rows, ``side`` +1 where the parcel is the pair's j,
-    -1 where it is i), for the gather of :func:`correct_kernel`: ascending k is the order in which
-    the serial scatter of the pair forces adds them up."""
-    for p in range(n + 1):
-        ptr[p] = 0
-    for k in range(pairs.shape[0]):
-        ptr[pairs[k, 0] + 1] += 1
-        ptr[pairs[k, 1] + 1] += 1
-    for p in range(n):
-        ptr[p + 1] += ptr[p]
-    fill = ptr[:n].copy()
-    for k in range(pairs.shape[0]):
-        i = pairs[k, 0]
-        j = pairs[k, 1]
-        lst[fill[i]] = k
-        side[fill[i]] = -1.0
-        fill[i] += 1
-        lst[fill[j]] = k
-        side[fill[j]] = 1.0
-        fill[j] += 1
-
-
 def correct_kernel(x, v, w, r, M, I, pairs, eta, eta_t, xi, kn, kt, mu, box_x, box_y,
                    wall_axis, wall_pos, wall_sign, eta_w, eta_tw, xi_wall,
                    dx, dth, v_pred, w_pred, x_old, a0, al0, ext, gx, gy, dt, D0, TD0,
-                   ptr, lst, side, pbuf, pl, plw, wk,
+                   split, k_split, pl, plw, wk,
                    F1, T1, D1, TD1, xi_out, xi_wall_out, Jev, Ev):
     """Second half of the sub-step, in place: contact forces F1, T1 at the new positions x with the
     predicted velocities (parcel-parcel ``pairs`` and plane walls), their dissipative parts D1, TD1
     and the new springs xi_out, xi_wall_out; v, w advanced by the trapezoid of the forces plus the
-    opening/closing corrections (Jev, dashpot part Ev).  Two parallel passes, each output element
-    written by one iteration: over the pairs (their forces into ``pbuf`` (P, 11), column 10 the flag
-    of a row set (pairs apart without a spring set none), the removed spring energy into ``pl``
-    (P,)), then over the parcels (the gather of their pairs in the ascending
-    order of the CSR ``ptr, lst, side`` of :func:`pair_csr_kernel`, the walls, the Verlet update;
-    ``plw``, ``wk`` (N,) scratch); the energy sums in a fixed serial order: the results do not
-    depend on the thread count.  Returns (spring energy removed by sliding and opening [J], work of
-    the dissipative forces in the step [J])."""
+    opening/closing corrections (Jev, dashpot part Ev).  Returns (spring energy removed by sliding
+    and opening [J], work of the dissipative forces in the step [J]).
+
+    Each contact's terms are added to its two parcels as they come (a scatter), by two tasks run in
+    parallel, each over its own parcels: task 0 those below ``split``, task 1 the others (the pairs
+    are sorted lexicographically; ``k_split`` is the first pair whose i >= split).  Task 0 goes
+    through the pairs k < k_split, task 1 through those across the split (i < split <= j) and then
+    the pairs k >= k_split; a pair across is worked out by both and added by each to its own parcel
+    (task 1 keeps its spring).  Every parcel so gets its pairs in ascending pair order, the order of
+    one serial pass: the same bits whatever the split and the thread count (at most 2 threads do
+    the pairs).  With parcels in a spatial order (templates, lattices) few pairs cross.  Then the
+    walls and the Verlet update, parallel over the parcels; the energy sums in a fixed serial order
+    (``pl`` (P,), ``plw``, ``wk`` (N,) scratch)."""
     N = x.shape[0]
-    for k in prange(pairs.shape[0]):
-        i = pairs[k, 0]
-        j = pairs[k, 1]
-        pbuf[k, 10] = 0.0                # (row unset: the pair adds nothing in the gather)
-        pl[k] = 0.0
-        ddx = x[j, 0] - x[i, 0]
-        ddy = x[j, 1] - x[i, 1]
-        if box_x > 0.0:
-            ddx -= box_x * np.round(ddx / box_x)
-        if box_y > 0.0:
-            ddy -= box_y * np.round(ddy / box_y)
-        d2 = ddx * ddx + ddy * ddy
-        rs = r[i] + r[j]
-        # opening/closing: the overlap at the start of the step, needed only when it can have the
-        # other sign: |del0 - delta| <= |relative displacement| (+ round-off of x_old = x - dx)
-        bound = abs(dx[j, 0] - dx[i, 0]) + abs(dx[j, 1] - dx[i, 1]) + 1e-9 * rs
-        # apart now and at the start, no spring: nothing to do (decided without the square root:
-        # d2 > (rs + bound)^2 (1 + 1e-12) makes rs - sqrt(d2) < -bound however it rounds)
-        lim = rs + bound
-        if d2 > lim * lim * (1.0 + 1e-12) and xi[k] == 0.0:
-            xi_out[k] = 0.0
-            continue
-        dist = math.sqrt(d2)
-        delta = rs - dist
-        if abs(delta) > bound:
-            del0 = delta
-        else:
-            ox = x_old[j, 0] - x_old[i, 0]
-            oy = x_old[j, 1] - x_old[i, 1]
-            if box_x > 0.0:
-                ox -= box_x * np.round(ox / box_x)
-            if box_y > 0.0:
-                oy -= box_y * np.round(oy / box_y)
-            del0 = rs - math.sqrt(ox * ox + oy * oy)
-        if not delta > 0.0 and xi[k] == 0.0 and not del0 > 0.0:
-            xi_out[k] = 0.0
-            continue
-        for q in range(10):
-            pbuf[k, q] = 0.0
-        pbuf[k, 10] = 1.0
-        nx = ddx / dist
-        ny = ddy / dist
-        if (del0 > 0.0) != (delta > 0.0):
-            vn0 = (v[j, 0] - v[i, 0]) * nx + (v[j, 1] - v[i, 1]) * ny
-            vn1 = (v_pred[j, 0] - v_pred[i, 0]) * nx + (v_pred[j, 1] - v_pred[i, 1]) * ny
-            dJ, dD = _event(del0, delta, vn0, vn1, eta[k], kn, dt)
-            pbuf[k, 6] = dJ * nx
-            pbuf[k, 7] = dJ * ny
-            pbuf[k, 8] = dD * nx
-            pbuf[k, 9] = dD * ny
-        tx = -ny
-        ty = nx
-        dvx = v_pred[j, 0] - v_pred[i, 0]
-        dvy = v_pred[j, 1] - v_pred[i, 1]
-        vt = dvx * tx + dvy * ty - (w_pred[i] * r[i] + w_pred[j] * r[j])
-        dxi = (dx[j, 0] - dx[i, 0]) * tx + (dx[j, 1] - dx[i, 1]) * ty - (dth[i] * r[i] + dth[j] * r[j])
-        if not delta > 0.0:
-            xi_out[k] = 0.0
-            pl[k] = kt * 0.5 * xi[k] * (xi[k] + dxi)
-            continue
-        vn = dvx * nx + dvy * ny
-        Fn, Ft, xin, Fd, Ftd, dpl = _spring(delta, vn, vt, xi[k], dxi, kn, eta[k], kt, eta_t[k], mu)
-        xi_out[k] = xin
-        pbuf[k, 0] = Fn * nx + Ft * tx
-        pbuf[k, 1] = Fn * ny + Ft * ty
-        pbuf[k, 2] = Ft
-        pbuf[k, 3] = Fd * nx + Ftd * tx
-        pbuf[k, 4] = Fd * ny + Ftd * ty
-        pbuf[k, 5] = Ftd
-        pl[k] = dpl
-    nw = wall_axis.shape[0]
-    hh = 0.5 * dt
+    P = pairs.shape[0]
     for p in prange(N):
-        f0 = 0.0
-        f1 = 0.0
-        t_ = 0.0
-        d0 = 0.0
-        d1 = 0.0
-        td = 0.0
-        j0 = 0.0
-        j1 = 0.0
-        e0 = 0.0
-        e1 = 0.0
-        rp = r[p]
-        for e in range(ptr[p], ptr[p + 1]):
-            k = lst[e]
-            if pbuf[k, 10] == 0.0:
-                continue
-            if side[e] > 0.0:
-                f0 += pbuf[k, 0]
-                f1 += pbuf[k, 1]
-                d0 += pbuf[k, 3]
-                d1 += pbuf[k, 4]
-                j0 += pbuf[k, 6]
-                j1 += pbuf[k, 7]
-                e0 += pbuf[k, 8]
-                e1 += pbuf[k, 9]
-            else:
-                f0 -= pbuf[k, 0]
-                f1 -= pbuf[k, 1]
-                d0 -= pbuf[k, 3]
-                d1 -= pbuf[k, 4]
-                j0 -= pbuf[k, 6]
-                j1 -= pbuf[k, 7]
-                e0 -= pbuf[k, 8]
-                e1 -= pbuf[k, 9]
-            t_ -= rp * pbuf[k, 2]
-            td -= rp * pbuf[k, 5]
-        pw = 0.0
-        for q in range(nw):
-            ax_ = wall_axis[q]
-            pos = wall_pos[q]
-            sg = wall_sign[q]
-            nx = sg if ax_ == 0 else 0.0
-            ny = sg if ax_ == 1 else 0.0
-            tx = -ny
-            ty = nx
-            xi_wall_out[p, q] = 0.0
-            delta = rp - sg * (x[p, ax_] - pos)
-            del0 = rp - sg * (x_old[p, ax_] - pos)
-            x0 = xi_wall[p, q]
-            if not delta > 0.0 and x0 == 0.0 and not del0 > 0.0:
-                continue
-            if (del0 > 0.0) != (delta > 0.0):
-                vn0 = v[p, 0] * nx + v[p, 1] * ny
-                vn1 = v_pred[p, 0] * nx + v_pred[p, 1] * ny
-                dJ, dD = _event(del0, delta, vn0, vn1, eta_w[p], kn, dt)
-                j0 += dJ * nx
-                j1 += dJ * ny
-                e0 += dD * nx
-                e1 += dD * ny
-            dxi = dx[p, 0] * tx + dx[p, 1] * ty - dth[p] * rp
-            if not delta > 0.0:
-                pw += kt * 0.5 * x0 * (x0 + dxi)
-                continue
-            vn = v_pred[p, 0] * nx + v_pred[p, 1] * ny
-            vt = v_pred[p, 0] * tx + v_pred[p, 1] * ty - w_pred[p] * rp
-            Fn, Ft, xin, Fd, Ftd, dpl = _spring(delta, vn, vt, x0, dxi, kn, eta_w[p], kt, eta_tw[p], mu)
-            xi_wall_out[p, q] = xin
-            f0 += Fn * nx + Ft * tx
-            f1 += Fn * ny + Ft * ty
-            t_ -= rp * Ft
-            d0 += Fd * nx + Ftd * tx
-            d1 += Fd * ny + Ftd * ty
-            td -= rp * Ftd
-            pw += dpl
-        plw[p] = pw
-        F1[p, 0] = f0
-        F1[p, 1] = f1
-        T1[p] = t_
-        D1[p, 0] = d0
-        D1[p, 1] = d1
-        TD1[p] = td
-        Jev[p, 0] = j0
-        Jev[p, 1] = j1
-        Ev[p, 0] = e0
-        Ev[p, 1] = e1
-        a1x = (f0 + ext[p, 0]) / M[p] + gx
-        a1y = (f1 + ext[p, 1]) / M[p] + gy
-        v0x = v[p, 0]
-        v0y = v[p, 1]
-        w0 = w[p]
-        v1x = v0x + hh * (a0[p, 0] + a1x) + j0 / M[p]
-        v1y = v0y + hh * (a0[p, 1] + a1y) + j1 / M[p]
-        w1 = w0 + hh * (al0[p] + t_ / I[p])
-        v[p, 0] = v1x
-        v[p, 1] = v1y
-        w[p] = w1
-        wk[p] = hh * ((D0[p, 0] + d0) * 0.5 * (v0x + v1x) + (D0[p, 1] + d1) * 0.5 * (v0y + v1y)
-                      + (TD0[p] + td) * 0.5 * (w0 + w1)) \
-            + e0 * 0.5 * (v0x + v1x) + e1 * 0.5 * (v0y + v1y)
-    plastic = 0.0
-    for k in range(pairs.shape[0]):
-        plastic += pl[k]
-    work = 0.0
-    for p in range(N):
-        plastic += plw[p]
-        work += wk[p]
-    return plastic, work
-
-
-def correct_scatter_kernel(x, v, w, r, M, I, pairs, eta, eta_t, xi, kn, kt, mu, box_x, box_y,
-                           wall_axis, wall_pos, wall_sign, eta_w, eta_tw, xi_wall,
-                           dx, dth, v_pred, w_pred, x_old, a0, al0, ext, gx, gy, dt, D0, TD0,
-                           ptr, lst, side, pbuf, pl, plw, wk,
-                           F1, T1, D1, TD1, xi_out, xi_wall_out, Jev, Ev):
-    """:func:`correct_kernel` in one serial pass over the pairs that adds each contact's forces to
-    its two parcels as it goes (no pair array, no gather: the form for one thread).  The same
-    operations in the same order as the gather (each parcel's contacts in ascending pair order,
-    then its walls in order; the energy sums pairs first, then parcel by parcel), so the same bits.
-    ``ptr`` .. ``wk`` are unused (the interface of :func:`correct_kernel`)."""
-    N = x.shape[0]
-    for p in range(N):
         F1[p, 0] = 0.0
         F1[p, 1] = 0.0
         T1[p] = 0.0
@@ -607,90 +398,111 @@ def correct_scatter_kernel(x, v, w, r, M, I, pairs, eta, eta_t, xi, kn, kt, mu, 
         Jev[p, 1] = 0.0
         Ev[p, 0] = 0.0
         Ev[p, 1] = 0.0
-    plastic = 0.0
-    for k in range(pairs.shape[0]):
-        i = pairs[k, 0]
-        j = pairs[k, 1]
-        ddx = x[j, 0] - x[i, 0]
-        ddy = x[j, 1] - x[i, 1]
-        if box_x > 0.0:
-            ddx -= box_x * np.round(ddx / box_x)
-        if box_y > 0.0:
-            ddy -= box_y * np.round(ddy / box_y)
-        d2 = ddx * ddx + ddy * ddy
-        rs = r[i] + r[j]
-        bound = abs(dx[j, 0] - dx[i, 0]) + abs(dx[j, 1] - dx[i, 1]) + 1e-9 * rs
-        lim = rs + bound
-        if d2 > lim * lim * (1.0 + 1e-12) and xi[k] == 0.0:      # (as in correct_kernel)
-            xi_out[k] = 0.0
-            continue
-        dist = math.sqrt(d2)
-        delta = rs - dist
-        if abs(delta) > bound:
-            del0 = delta
-        else:
-            ox = x_old[j, 0] - x_old[i, 0]
-            oy = x_old[j, 1] - x_old[i, 1]
+    for task in prange(2):
+        low = task == 0
+        # (split >= N: one task has every pair, the other none)
+        for k in range(k_split if low else (P if split < N else 0)):
+            i = pairs[k, 0]
+            j = pairs[k, 1]
+            mine_i = (i < split) == low
+            mine_j = (j < split) == low
+            if not mine_i and not mine_j:
+                continue
+            if mine_j:                    # (the pair's owner: its spring, its energy)
+                pl[k] = 0.0
+            ddx = x[j, 0] - x[i, 0]
+            ddy = x[j, 1] - x[i, 1]
             if box_x > 0.0:
-                ox -= box_x * np.round(ox / box_x)
+                ddx -= box_x * np.round(ddx / box_x)
             if box_y > 0.0:
-                oy -= box_y * np.round(oy / box_y)
-            del0 = rs - math.sqrt(ox * ox + oy * oy)
-        if not delta > 0.0 and xi[k] == 0.0 and not del0 > 0.0:
-            xi_out[k] = 0.0
-            continue
-        nx = ddx / dist
-        ny = ddy / dist
-        if (del0 > 0.0) != (delta > 0.0):
-            vn0 = (v[j, 0] - v[i, 0]) * nx + (v[j, 1] - v[i, 1]) * ny
-            vn1 = (v_pred[j, 0] - v_pred[i, 0]) * nx + (v_pred[j, 1] - v_pred[i, 1]) * ny
-            dJ, dD = _event(del0, delta, vn0, vn1, eta[k], kn, dt)
-            q0 = dJ * nx
-            q1 = dJ * ny
-            q2 = dD * nx
-            q3 = dD * ny
-            Jev[j, 0] += q0
-            Jev[j, 1] += q1
-            Jev[i, 0] -= q0
-            Jev[i, 1] -= q1
-            Ev[j, 0] += q2
-            Ev[j, 1] += q3
-            Ev[i, 0] -= q2
-            Ev[i, 1] -= q3
-        tx = -ny
-        ty = nx
-        dvx = v_pred[j, 0] - v_pred[i, 0]
-        dvy = v_pred[j, 1] - v_pred[i, 1]
-        vt = dvx * tx + dvy * ty - (w_pred[i] * r[i] + w_pred[j] * r[j])
-        dxi = (dx[j, 0] - dx[i, 0]) * tx + (dx[j, 1] - dx[i, 1]) * ty - (dth[i] * r[i] + dth[j] * r[j])
-        if not delta > 0.0:
-            xi_out[k] = 0.0
-            plastic += kt * 0.5 * xi[k] * (xi[k] + dxi)
-            continue
-        vn = dvx * nx + dvy * ny
-        Fn, Ft, xin, Fd, Ftd, dpl = _spring(delta, vn, vt, xi[k], dxi, kn, eta[k], kt, eta_t[k], mu)
-        xi_out[k] = xin
-        fx = Fn * nx + Ft * tx
-        fy = Fn * ny + Ft * ty
-        F1[j, 0] += fx
-        F1[j, 1] += fy
-        F1[i, 0] -= fx
-        F1[i, 1] -= fy
-        T1[i] -= r[i] * Ft
-        T1[j] -= r[j] * Ft
-        gx_ = Fd * nx + Ftd * tx
-        gy_ = Fd * ny + Ftd * ty
-        D1[j, 0] += gx_
-        D1[j, 1] += gy_
-        D1[i, 0] -= gx_
-        D1[i, 1] -= gy_
-        TD1[i] -= r[i] * Ftd
-        TD1[j] -= r[j] * Ftd
-        plastic += dpl
+                ddy -= box_y * np.round(ddy / box_y)
+            d2 = ddx * ddx + ddy * ddy
+            rs = r[i] + r[j]
+            # opening/closing: the overlap at the start of the step, needed only when it can have
+            # the other sign: |del0 - delta| <= |relative displacement| (+ round-off of x_old)
+            bound = abs(dx[j, 0] - dx[i, 0]) + abs(dx[j, 1] - dx[i, 1]) + 1e-9 * rs
+            # apart now and at the start, no spring: nothing to do (decided without the square
+            # root: d2 > (rs + bound)^2 (1 + 1e-12) makes rs - sqrt(d2) < -bound however it rounds)
+            lim = rs + bound
+            if d2 > lim * lim * (1.0 + 1e-12) and xi[k] == 0.0:
+                if mine_j:
+                    xi_out[k] = 0.0
+                continue
+            dist = math.sqrt(d2)
+            delta = rs - dist
+            if abs(delta) > bound:
+                del0 = delta
+            else:
+                ox = x_old[j, 0] - x_old[i, 0]
+                oy = x_old[j, 1] - x_old[i, 1]
+                if box_x > 0.0:
+                    ox -= box_x * np.round(ox / box_x)
+                if box_y > 0.0:
+                    oy -= box_y * np.round(oy / box_y)
+                del0 = rs - math.sqrt(ox * ox + oy * oy)
+            if not delta > 0.0 and xi[k] == 0.0 and not del0 > 0.0:
+                if mine_j:
+                    xi_out[k] = 0.0
+                continue
+            nx = ddx / dist
+            ny = ddy / dist
+            event = (del0 > 0.0) != (delta > 0.0)
+            q0 = q1 = q2 = q3 = 0.0
+            if event:
+                vn0 = (v[j, 0] - v[i, 0]) * nx + (v[j, 1] - v[i, 1]) * ny
+                vn1 = (v_pred[j, 0] - v_pred[i, 0]) * nx + (v_pred[j, 1] - v_pred[i, 1]) * ny
+                dJ, dD = _event(del0, delta, vn0, vn1, eta[k], kn, dt)
+                q0 = dJ * nx
+                q1 = dJ * ny
+                q2 = dD * nx
+                q3 = dD * ny
+            tx = -ny
+            ty = nx
+            dvx = v_pred[j, 0] - v_pred[i, 0]
+            dvy = v_pred[j, 1] - v_pred[i, 1]
+            vt = dvx * tx + dvy * ty - (w_pred[i] * r[i] + w_pred[j] * r[j])
+            dxi = (dx[j, 0] - dx[i, 0]) * tx + (dx[j, 1] - dx[i, 1]) * ty - (dth[i] * r[i] + dth[j] * r[j])
+            force = delta > 0.0
+            fx = fy = Ft = gx_ = gy_ = Ftd = 0.0
+            if force:
+                vn = dvx * nx + dvy * ny
+                Fn, Ft, xin, Fd, Ftd, dpl = _spring(delta, vn, vt, xi[k], dxi, kn, eta[k], kt, eta_t[k], mu)
+                fx = Fn * nx + Ft * tx
+                fy = Fn * ny + Ft * ty
+                gx_ = Fd * nx + Ftd * tx
+                gy_ = Fd * ny + Ftd * ty
+                if mine_j:
+                    xi_out[k] = xin
+                    pl[k] = dpl
+            elif mine_j:                  # opened: the spring's energy is lost
+                xi_out[k] = 0.0
+                pl[k] = kt * 0.5 * xi[k] * (xi[k] + dxi)
+            for side in range(2):         # +(terms) to j, -(terms) to i; torques -r Ft to both
+                if side == 0:
+                    if not mine_j:
+                        continue
+                    q = j
+                    s = 1.0
+                else:
+                    if not mine_i:
+                        continue
+                    q = i
+                    s = -1.0
+                if event:
+                    Jev[q, 0] += s * q0
+                    Jev[q, 1] += s * q1
+                    Ev[q, 0] += s * q2
+                    Ev[q, 1] += s * q3
+                if force:
+                    F1[q, 0] += s * fx
+                    F1[q, 1] += s * fy
+                    T1[q] -= r[q] * Ft
+                    D1[q, 0] += s * gx_
+                    D1[q, 1] += s * gy_
+                    TD1[q] -= r[q] * Ftd
     nw = wall_axis.shape[0]
     hh = 0.5 * dt
-    work = 0.0
-    for p in range(N):
+    for p in prange(N):
         rp = r[p]
         pw = 0.0
         for q in range(nw):
@@ -730,7 +542,7 @@ def correct_scatter_kernel(x, v, w, r, M, I, pairs, eta, eta_t, xi, kn, kt, mu, 
             D1[p, 1] += Fd * ny + Ftd * ty
             TD1[p] -= rp * Ftd
             pw += dpl
-        plastic_p = pw
+        plw[p] = pw
         f0 = F1[p, 0]
         f1 = F1[p, 1]
         t_ = T1[p]
@@ -755,7 +567,10 @@ def correct_scatter_kernel(x, v, w, r, M, I, pairs, eta, eta_t, xi, kn, kt, mu, 
         wk[p] = hh * ((D0[p, 0] + d0) * 0.5 * (v0x + v1x) + (D0[p, 1] + d1) * 0.5 * (v0y + v1y)
                       + (TD0[p] + td) * 0.5 * (w0 + w1)) \
             + e0 * 0.5 * (v0x + v1x) + e1 * 0.5 * (v0y + v1y)
-        plw[p] = plastic_p
+    plastic = 0.0
+    for k in range(P):
+        plastic += pl[k]
+    work = 0.0
     for p in range(N):
         plastic += plw[p]
         work += wk[p]
@@ -766,11 +581,9 @@ if AVAILABLE:
     _wrap = _numba.njit(cache=True)(_wrap)
     _event = _numba.njit(cache=True)(_event)
     compiled_predict_kernel = two_forms(predict_kernel)
-    # one thread: the scatter form (the gather's extra pair array costs ~25 % there), same bits
-    compiled_correct_kernel = two_forms(correct_kernel, serial=correct_scatter_kernel)
-    compiled_pair_csr_kernel = _numba.njit(cache=True)(pair_csr_kernel)
+    compiled_correct_kernel = two_forms(correct_kernel)
 else:  # pragma: no cover
-    compiled_predict_kernel = compiled_correct_kernel = compiled_pair_csr_kernel = None
+    compiled_predict_kernel = compiled_correct_kernel = None
 
 
 # ----------------------------------------------------------------------------- grid <-> parcel mapping

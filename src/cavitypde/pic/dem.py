@@ -474,6 +474,13 @@ def carry_history(old_pairs, old_xi, new_pairs, n):
     return new_xi
 
 
+def _task_split(pairs, n, threads):
+    """The parcel that splits the compiled correction's two tasks (:func:`cavitypde.pic._compiled.
+    correct_kernel`): the i of the middle pair (about half the pairs each) on two or more threads,
+    ``n`` (all in the first task) on one.  Any split gives the same bits."""
+    return int(pairs[len(pairs) // 2, 0]) if len(pairs) and threads > 1 else n
+
+
 # ------------------------------------------------------------------------- the DEM integrator
 class DEM:
     """Contacts, histories and the velocity-Verlet sub-step of a set of parcels.
@@ -704,7 +711,7 @@ class DEM:
 
         p, prm = self.p, self.params
         n = p.n
-        C.apply_threads()
+        nt = C.apply_threads()
         ext = np.zeros((n, 2)) if force is None else np.ascontiguousarray(force, float)
         g = (0.0, 0.0) if accel is None else (float(accel[0]), float(accel[1]))
         c = self._cache
@@ -732,14 +739,14 @@ class DEM:
             self._eta_w = damping_from_restitution(prm.kn, p.M, prm.restitution)
         eta = self._eta if len(pairs) else np.zeros(0)
         if c.get("eta") is not eta or c.get("eta_w") is not self._eta_w or c.get("src") is not pairs \
-                or len(c.get("ptr", ())) != n + 1:
+                or c.get("n") != n or c.get("nt") != nt:
             sq = math.sqrt(prm.kt_ratio / 3.0)
             pr = np.ascontiguousarray(pairs, np.intp).reshape(-1, 2)
             P = len(pr)
-            ptr, lst, side = np.empty(n + 1, np.intp), np.empty(2 * P, np.intp), np.empty(2 * P)
-            (C.compiled_pair_csr_kernel or C.pair_csr_kernel)(pr, n, ptr, lst, side)
+            split = _task_split(pr, n, nt)
+            k_split = int(np.searchsorted(pr[:, 0], split, side="left")) if P else 0
             c.update(eta=eta, eta_t=eta * sq, eta_w=self._eta_w, eta_tw=self._eta_w * sq, src=pairs,
-                     pairs=pr, ptr=ptr, lst=lst, side=side, pbuf=np.empty((P, 11)), pl=np.empty(P))
+                     pairs=pr, split=split, k_split=k_split, pl=np.empty(P), n=n, nt=nt)
         if c.get("walls") is None:
             c["walls"] = (np.array([w_[0] for w_ in self.walls], dtype=np.intp),
                           np.array([w_[1] for w_ in self.walls], dtype=float),
@@ -755,8 +762,8 @@ class DEM:
             p.x, p.v, p.w, p.r, p.M, p.I, c["pairs"], eta, c["eta_t"], xi_in,
             float(prm.kn), float(prm.kt), float(prm.mu), bx, by, wa, wp, ws, self._eta_w,
             c["eta_tw"], np.ascontiguousarray(self.xi_wall, float), dx, dth, v_pred, w_pred, x_old,
-            a0, al0, ext, g[0], g[1], float(dt), self.D, self.TD, c["ptr"], c["lst"], c["side"],
-            c["pbuf"], c["pl"], plw, wk, F1, T1, D1, TD1, xi_out, xiw_out, Jev, Ev)
+            a0, al0, ext, g[0], g[1], float(dt), self.D, self.TD, c["split"], c["k_split"],
+            c["pl"], plw, wk, F1, T1, D1, TD1, xi_out, xiw_out, Jev, Ev)
         self.xi, self.xi_wall = xi_out, xiw_out
         self.F, self.T, self.D, self.TD = F1, T1, D1, TD1
         self.dissipated += plastic - work
