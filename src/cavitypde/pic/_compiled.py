@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import math
 import os
+import threading
 
 import numpy as np
 
@@ -192,9 +193,16 @@ def apply_threads(n=None) -> int:
         n = min(int(n), int(_numba.config.NUMBA_NUM_THREADS))
     if n < 1:
         raise CavityInputError(f"threads is {n!r}: accepted a positive integer")
-    if _numba.get_num_threads() != n:
+    key = (n, threading.get_ident())
+    if _APPLIED[0] != key:                       # (numba asked only on a change: ~5 us a call)
         _numba.set_num_threads(n)
+        _APPLIED[0] = key
     return n
+
+
+#: (thread count, Python thread) of the last :func:`apply_threads` (numba's count is per thread;
+#: nothing else in cavitypde sets it)
+_APPLIED = [None]
 
 
 def two_forms(f, serial=None):

@@ -323,7 +323,7 @@ def forces_kernel(idx, wt, V, P, nx, ny, dx, dy, per_x, per_y, Ex, Ey, a_s, J, d
 
 def post_kernel(x, x0, y0, dx, dy, nx, ny, px, py, V, M, v, P, idx, wt, Jp, v_step, vbar, umx, umy,
                 Fp, P_old, gx, gy, dt, two_way, cells, acc, idx_new, wt_new, vol_new, mom_new, dep_c,
-                corr, sums, x_keep, v_keep, mean_v0, v0, up_new):
+                corr, sums, x_keep, v_keep, mean_v0, v0, up_new, Vc, alpha_min, alpha, E, a_new, as_new):
     """The work after the DEM sub-cycle, one pass over the parcels: the new stencil (idx_new,
     wt_new) and the deposits of V and V v (the final velocities ``v``) at it (vol_new, mom_new
     (2, nc): the next step's deposits when nothing moves in between); with ``two_way`` the
@@ -337,7 +337,13 @@ def post_kernel(x, x0, y0, dx, dy, nx, ny, px, py, V, M, v, P, idx, wt, Jp, v_st
     x_keep, v_keep (N, 2): copies of x and v (the stepper's check that nothing moved before the
     next step uses the deposits).  With ``mean_v0`` the step's mean velocity is (v0 + v)/2 (one
     DEM sub-step from v0) and ``v_step`` is not read.  up_new (2, nc): the deposited solid velocity
-    mom_new/vol_new (0 where vol_new = 0) of the next step."""
+    mom_new/vol_new (0 where vol_new = 0) of the next step.  Then per cell (the numpy lines of
+    ``CoupledStepper._post_numpy``, the same operations): the next step's solid and gas fractions
+    as_new = vol_new/Vc, a_new = max(1 - as_new, alpha_min) (``mapping.solid_to_gas_fraction``;
+    the clipped cells counted in sums[8]) and, with ``two_way``, the gas energy E (nc,) [J/m^3]
+    (U[3], in place) += -corr/Vc, then += work/Vc, work = -P (a_new - alpha) Vc + dep_c [J] the
+    compression work (alpha the gas fraction of the step); sums[5:8] += [sum -corr, sum work,
+    sum |work|] (Vc the cell volume [m^3])."""
     nc = P.shape[0]
     for c in range(nc):
         cells[c, 0] = P[c]
@@ -445,6 +451,31 @@ def post_kernel(x, x0, y0, dx, dy, nx, ny, px, py, V, M, v, P, idx, wt, Jp, v_st
     for ch in range(KC):
         for k in range(5):
             sums[k] += sm[ch, k]
+    nclip = 0
+    s_corr = 0.0
+    s_work = 0.0
+    s_abs = 0.0
+    for c in range(nc):
+        a_s = vol_new[c] / Vc
+        a_g = 1.0 - a_s
+        if a_g < alpha_min:
+            a_g = alpha_min
+            nclip += 1
+        as_new[c] = a_s
+        a_new[c] = a_g
+        if two_way:
+            q = -corr[c]
+            E[c] += q / Vc
+            s_corr += q
+            wk = -P[c] * (a_g - alpha[c]) * Vc
+            wk += dep_c[c]
+            E[c] += wk / Vc
+            s_work += wk
+            s_abs += abs(wk)
+    sums[5] += s_corr
+    sums[6] += s_work
+    sums[7] += s_abs
+    sums[8] += nclip
 
 
 def after_gas_kernel(U, Un, W, f_d, has_fd, dt, a_gas, u_mean):

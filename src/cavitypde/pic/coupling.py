@@ -251,9 +251,20 @@ class PicResult(GasHistory):
 
 def _NCHUNK():
     """:data:`cavitypde.pic._compiled.NCHUNK` (imported when the loop kernels are in use)."""
-    from cavitypde.pic._compiled import NCHUNK
+    if not _LAZY:
+        _load_compiled()
+    return _LAZY["NCHUNK"]
 
-    return NCHUNK
+
+#: the compiled side, imported at the first use of the loop kernels (numba's import is slow)
+_LAZY = {}
+
+
+def _load_compiled():
+    from cavitypde.pic import _compiled
+    from cavitypde.pic._compiled_coupling import step_kernels
+
+    _LAZY.update(NCHUNK=_compiled.NCHUNK, compiled=_compiled, step_kernels=step_kernels)
 
 
 class CoupledStepper:
@@ -387,15 +398,14 @@ class CoupledStepper:
     def _kernels(self):
         """The fused loop kernels of :mod:`cavitypde.pic._compiled_coupling` (a dict) or None for
         the numpy formulation, by :attr:`loop_kernels`."""
-        from cavitypde.pic import _compiled
-
+        if not _LAZY:
+            _load_compiled()
+        _compiled = _LAZY["compiled"]
         lk = getattr(self, "loop_kernels", None)          # (absent in steppers pickled before it)
         use = _compiled.use_compiled() if lk is None else bool(lk)
         if not use:
             return None
-        from cavitypde.pic._compiled_coupling import step_kernels
-
-        return step_kernels(compiled=_compiled.use_compiled())
+        return _LAZY["step_kernels"](compiled=_compiled.use_compiled())
 
     def _gas_alpha(self, alpha):
         return alpha if self.pp.two_way else np.ones_like(alpha)
@@ -441,9 +451,7 @@ class CoupledStepper:
         gp, pp, p, g = self.gp, self.pp, self.p, self.grid
         K = self._kernels()
         if K is not None:
-            from cavitypde.pic._compiled import apply_threads
-
-            apply_threads()
+            _LAZY["compiled"].apply_threads()
         alpha, up = self._deposit(K)
         idx, wt = self._st
         if self.pp.two_way:
@@ -705,8 +713,11 @@ class CoupledStepper:
         idx, wt = self._st
         idx_new, wt_new = np.empty((n, idx.shape[1]), np.intp), np.empty((n, idx.shape[1]))
         vol_new, mom_new, dep_c, corr = np.empty(nc), np.empty((2, nc)), np.empty(nc), np.empty(nc)
-        sums = np.zeros(6)
+        sums = np.zeros(9)
         x_keep, v_keep, up_new = np.empty((n, 2)), np.empty((n, 2)), np.empty((2, nc))
+        a_new, as_new = np.empty((nx, ny)), np.empty((nx, ny))
+        if not self.U.flags.c_contiguous:
+            self.U = np.ascontiguousarray(self.U)
         gr = pp.gravity
         um = c(u_mean)
         K["post_kernel"](p.x, float(g.x0), float(g.y0), float(g.dx), float(g.dy), nx, ny, px, py, p.V, p.M,
@@ -715,25 +726,20 @@ class CoupledStepper:
                          P_old, float(gr[0]), float(gr[1]), float(dt), bool(pp.two_way),
                          self._scratch("cells4", (nc, 4)), self._scratch("acc8", (_NCHUNK(), nc, 8)), idx_new,
                          wt_new, vol_new, mom_new, dep_c, corr, sums, x_keep, v_keep, v_step is None,
-                         v0 if v_step is None else v_step, up_new)
+                         v0 if v_step is None else v_step, up_new, float(Vc), float(pp.alpha_g_min),
+                         c(self.gas.alpha, float).reshape(nc), self.U[3].reshape(nc), a_new.reshape(nc),
+                         as_new.reshape(nc))
         self._bud["pressure_work"] += float(sums[0]) * dt
         self._bud["pressure_work_gross"] += float(sums[1]) * dt
         self._bud["gravity_work"] += float(sums[2]) * dt
-        if pp.two_way:
-            corr = -corr
-            self.U[3] += corr.reshape(gp.nx, gp.ny) / Vc
-            self._bud["drag_energy_correction"] += float(np.sum(corr))
-        a_new, as_new, nclip = solid_to_gas_fraction(vol_new.reshape(nx, ny) / Vc, pp.alpha_g_min)
         # with the deposits of volume and momentum of the next step if nothing moves in between
-        self._pre = (x_keep, (idx_new, wt_new), a_new, as_new, nclip, v_keep,
+        self._pre = (x_keep, (idx_new, wt_new), a_new, as_new, int(sums[8]), v_keep,
                      vol_new.reshape(nx, ny), mom_new.reshape(2, nx, ny), up_new.reshape(2, nx, ny))
-        if pp.two_way:
-            work = -P_step * (a_new - self.gas.alpha) * Vc            # [J] per cell
-            work += dep_c.reshape(nx, ny)
-            self.U[3] += work / Vc
-            self._bud["compression_work"] += float(np.sum(work))
+        if pp.two_way:      # (the gas energy U[3] corrected in the kernel)
+            self._bud["drag_energy_correction"] += float(sums[5])
+            self._bud["compression_work"] += float(sums[6])
             self._bud["compression_correction"] += float(sums[4])
-            self._bud["compression_gross"] += float(np.sum(np.abs(work)))
+            self._bud["compression_gross"] += float(sums[7])
         return float(sums[3])
 
     # ------------------------------------------------------------------ budget
