@@ -684,11 +684,29 @@ else:  # pragma: no cover
 
 
 # ----------------------------------------------------------------------------- neighbour list
+def _cell_runs(cx_i, b, ncx, ncy, box_x, box_y, da, run, nrun):
+    """(first, end) cells of run ``run`` of column cx_i + da around row b: the three cells
+    b - 1 .. b + 1 as one run of the cell-sorted order (cell c = a ncy + b), or, when they wrap
+    around a periodic y edge (nrun = 3), one cell each; (0, 0) for a column outside a wall."""
+    a = cx_i + da
+    if box_x > 0.0:
+        a = a % ncx
+    elif a < 0 or a >= ncx:
+        return 0, 0
+    if nrun == 1:
+        return a * ncy + max(b - 1, 0), a * ncy + min(b + 1, ncy - 1) + 1
+    lo = a * ncy + (b + run - 1) % ncy
+    return lo, lo + 1
+
+
 def cell_pairs_kernel(x, cut, x0, y0, ncx, ncy, hx, hy, box_x, box_y, out):
     """Pairs (i < j) closer than ``cut`` (|d|^2 <= cut^2, minimum image on periodic axes), from a cell
     list of ncx x ncy cells of hx x hy >= cut from (x0, y0) (at least 3 cells along a periodic axis),
-    written into ``out`` (capacity rows, grown by doubling): each i's partners ascending, so the rows
-    come out in lexicographic order, as ``NeighbourList.build`` sorts them.  Returns (out, count)."""
+    written into ``out`` (a work buffer of rows (k, 2), replaced by a larger one when short): each
+    i's partners ascending, so the rows come out in lexicographic order, as
+    ``NeighbourList.build`` sorts them.  Each parcel's candidates (the parcels of its nine cells)
+    go to a slot range of their own, kept or not by the test without a branch, in parallel over
+    the parcels; then the kept rows are packed in parcel order.  Returns (out, count)."""
     N = x.shape[0]
     cx = np.empty(N, np.intp)
     cy = np.empty(N, np.intp)
@@ -714,47 +732,32 @@ def cell_pairs_kernel(x, cut, x0, y0, ncx, ncy, hx, hy, box_x, box_y, out):
         c = cx[p] * ncy + cy[p]
         order[pos[c]] = p
         pos[c] += 1
-    c2 = cut * cut
-    P = 0
+    # slot ranges: room[i] .. room[i + 1] for the candidates of parcel i
+    room = np.zeros(N + 1, np.intp)
+    for i in prange(N):
+        b = cy[i]
+        nrun = 3 if (box_y > 0.0 and (b == 0 or b == ncy - 1)) else 1
+        m = 0
+        for da in range(-1, 2):
+            for run in range(nrun):
+                lo, hi = _cell_runs(cx[i], b, ncx, ncy, box_x, box_y, da, run, nrun)
+                m += head[hi] - head[lo]
+        room[i + 1] = m
     for i in range(N):
+        room[i + 1] += room[i]
+    if room[N] > out.shape[0]:
+        out = np.empty((room[N] + room[N] // 4 + 16, 2), np.intp)
+    kept = np.empty(N, np.intp)
+    c2 = cut * cut
+    for i in prange(N):
         xi_ = x[i, 0]
         yi_ = x[i, 1]
         b = cy[i]
-        # the three cells b - 1 .. b + 1 of a column are one run of ``order`` (cell c = a ncy + b)
-        # unless they wrap around a periodic y edge: then one run per cell
         nrun = 3 if (box_y > 0.0 and (b == 0 or b == ncy - 1)) else 1
-        # room for every candidate of the nine cells (each written, kept only if a partner)
-        room = 0
+        m = room[i]
         for da in range(-1, 2):
-            a = cx[i] + da
-            if box_x > 0.0:
-                a = a % ncx
-            elif a < 0 or a >= ncx:
-                continue
             for run in range(nrun):
-                if nrun == 1:
-                    room += head[a * ncy + min(b + 1, ncy - 1) + 1] - head[a * ncy + max(b - 1, 0)]
-                else:
-                    c = a * ncy + (b + run - 1) % ncy
-                    room += head[c + 1] - head[c]
-        if P + room > out.shape[0]:
-            grown = np.empty((2 * (P + room) + 16, 2), np.intp)
-            grown[:P] = out[:P]
-            out = grown
-        m = P
-        for da in range(-1, 2):
-            a = cx[i] + da
-            if box_x > 0.0:
-                a = a % ncx
-            elif a < 0 or a >= ncx:
-                continue
-            for run in range(nrun):
-                if nrun == 1:
-                    lo = a * ncy + max(b - 1, 0)
-                    hi = a * ncy + min(b + 1, ncy - 1) + 1
-                else:
-                    lo = a * ncy + (b + run - 1) % ncy
-                    hi = lo + 1
+                lo, hi = _cell_runs(cx[i], b, ncx, ncy, box_x, box_y, da, run, nrun)
                 for q in range(head[lo], head[hi]):
                     j = order[q]
                     dx = x[j, 0] - xi_
@@ -767,20 +770,28 @@ def cell_pairs_kernel(x, cut, x0, y0, ncx, ncy, hx, hy, box_x, box_y, out):
                     out[m, 1] = j
                     m += (j > i) & (dx * dx + dy * dy <= c2)
         # i's partners ascending (insertion sort of the few)
-        for k in range(P + 1, m):
+        for k in range(room[i] + 1, m):
             j = out[k, 1]
             q = k
-            while q > P and out[q - 1, 1] > j:
+            while q > room[i] and out[q - 1, 1] > j:
                 out[q, 1] = out[q - 1, 1]
                 q -= 1
             out[q, 1] = j
-        for k in range(P, m):
-            out[k, 0] = i
-        P = m
+        kept[i] = m - room[i]
+    P = 0                                   # packed in place: row P <= room[i] <= k
+    for i in range(N):
+        for k in range(room[i], room[i] + kept[i]):
+            out[P, 0] = i
+            out[P, 1] = out[k, 1]
+            P += 1
     return out, P
 
 
-compiled_cell_pairs_kernel = _numba.njit(cache=True)(cell_pairs_kernel) if AVAILABLE else None
+if AVAILABLE:
+    _cell_runs = _numba.njit(cache=True)(_cell_runs)
+    compiled_cell_pairs_kernel = two_forms(cell_pairs_kernel)
+else:  # pragma: no cover
+    compiled_cell_pairs_kernel = None
 
 
 def cell_pairs(x, cut, box=None, origin=(0.0, 0.0), compiled=True):
@@ -809,10 +820,10 @@ def cell_pairs(x, cut, box=None, origin=(0.0, 0.0), compiled=True):
         return None
     kern = compiled_cell_pairs_kernel if (compiled and AVAILABLE) else cell_pairs_kernel
     buf = _PAIR_BUFFER[0]
-    if buf is None or buf.shape[0] < 4 * N:      # (reused: its pages are not faulted in anew)
-        buf = np.empty((8 * N, 2), np.intp)
+    if buf is None or buf.shape[0] < 16 * N:     # (reused: its pages are not faulted in anew)
+        buf = np.empty((20 * N, 2), np.intp)
     out, P = kern(x, float(cut), x0, y0, ncx, ncy, hx, hy, bx, by, buf)
-    _PAIR_BUFFER[0] = out if out.shape[0] <= 64 * N + 1024 else None   # (kept if grown, not if huge)
+    _PAIR_BUFFER[0] = out if out.shape[0] <= 256 * N + 1024 else None  # (kept if grown, not if huge)
     return out[:P].copy()
 
 
