@@ -214,16 +214,22 @@ def test_exchange_step_kernel_equals_exchange_pairs(fixed, two_way):
     ag = rng.normal(0, 50, (2, nc))
     Fc, Fpr, grav = rng.normal(0, 1e-5, (N, 2)), rng.normal(0, 1e-5, (N, 2)), (0.3, -9.81)
     ap = np.zeros((N, 2)) if fixed else np.asarray(grav)[None, :] + (Fc + Fpr) / M[:, None]
-    Jp0, J0, Fs0, Ws0 = exchange_pairs(wt, idx, V, per, rho_p, m_c, u, v, ag, ap, 1e-5, two_way, fixed)
+    Vc, dt = 2.5e-6, 1e-5
+    Jp0, J0, Fs0, Ws0 = exchange_pairs(wt, idx, V, per, rho_p, (m_c / Vc) * Vc, u, v, ag, ap, dt, two_way,
+                                       fixed)
     vbar0 = v if fixed else v + 0.5 * J0 / M[:, None]
     for K in _loop_forms():
         Jp, J, vbar = np.empty((N, 9, 2)), np.empty((N, 2)), np.empty((N, 2))
-        Fs, Ws = np.zeros((2, nc)), np.zeros(nc)
-        K["exchange_step_kernel"](sidx, sw, ny, V, M, per, vol, rho_p, m_c, u[0].copy(), u[1].copy(), v,
-                                  ag[0].copy(), ag[1].copy(), Fc, Fpr, grav[0], grav[1], 1e-5, two_way, fixed,
-                                  np.empty((nc, 8)), np.empty((_compiled.NCHUNK, nc, 4)), Jp, J, vbar, Fs, Ws)
+        Fs, Ws, f_d, q_d = np.zeros((2, nc)), np.zeros(nc), np.zeros((2, nc)), np.zeros(nc)
+        K["exchange_step_kernel"](sidx, sw, ny, V, M, per, vol, rho_p, m_c / Vc, Vc, u[0].copy(), u[1].copy(),
+                                  v, ag[0].copy(), ag[1].copy(), Fc, Fpr, grav[0], grav[1], dt, two_way, fixed,
+                                  np.empty((nc, 8)), np.empty((_compiled.NCHUNK, nc, 4)), Jp, J, vbar, Fs, Ws,
+                                  f_d, q_d)
         for a, b in ((Jp, Jp0), (J, J0), (vbar, vbar0), (Fs, Fs0), (Ws, Ws0)):
             np.testing.assert_allclose(a, b, rtol=0, atol=TOL * np.abs(b).max())
+        if two_way:      # the sources, bit for bit the numpy lines of the step
+            np.testing.assert_array_equal(f_d, -Fs / (Vc * dt))
+            np.testing.assert_array_equal(q_d, -Ws / (Vc * dt))
 
 
 def test_fused_one_way_step_equals_the_numpy_step(monkeypatch):
@@ -291,6 +297,24 @@ def test_history_carry_merge_equals_the_search(monkeypatch):
     monkeypatch.setenv("CAVITYPDE_NO_NUMBA", "0")
     np.testing.assert_array_equal(carry_history(old, xi, new, n), ref)
     np.testing.assert_array_equal(carry_history(old[::-1], xi[::-1], new, n), ref)
+
+
+def test_pair_damping_kernel_equals_the_numpy_lines():
+    """The pair dashpots of a rebuilt list, by the loop (plain Python, and compiled when numba is
+    installed): bit for bit the numpy lines of DEM._pair_damping."""
+    from cavitypde.pic.dem import damping_from_restitution, damping_ratio
+
+    rng = np.random.default_rng(2)
+    M = rng.uniform(1e-6, 5e-6, 50)
+    pairs = np.unique(np.sort(rng.integers(0, 50, (300, 2)), axis=1), axis=0)
+    pairs = pairs[pairs[:, 0] != pairs[:, 1]].astype(np.intp)
+    m_eff = M[pairs[:, 0]] * M[pairs[:, 1]] / (M[pairs[:, 0]] + M[pairs[:, 1]])
+    ref = damping_from_restitution(3.0e3, m_eff, 0.4)
+    kerns = [_compiled.pair_damping_kernel] + ([_compiled.compiled_pair_damping_kernel] if _compiled.AVAILABLE else [])
+    for kern in kerns:
+        eta = np.empty(len(pairs))
+        kern(M, pairs, 3.0e3, 2.0 * damping_ratio(0.4), eta)
+        np.testing.assert_array_equal(eta, ref)
 
 
 # ------------------------------------------------------------------ threads (issue 10)
@@ -368,7 +392,8 @@ def test_dem_correction_gives_the_same_bits_for_any_task_split(monkeypatch, peri
 
     monkeypatch.setenv("CAVITYPDE_NO_NUMBA", "0")
     monkeypatch.setattr(_compiled, "AVAILABLE", True)
-    for name in ("predict_kernel", "cell_pairs_kernel", "carry_kernel", "pair_kernel", "correct_kernel"):
+    for name in ("predict_kernel", "cell_pairs_kernel", "carry_kernel", "pair_kernel", "correct_kernel",
+                 "pair_damping_kernel"):
         monkeypatch.setattr(_compiled, "compiled_" + name, getattr(_compiled, name))
     rng = np.random.default_rng(11)
     box = np.array([0.3, 0.25])
@@ -447,6 +472,8 @@ def test_glue_kernels_equal_their_numpy_lines():
         K["primitive_kernel"](U, alpha, 1.4, Wk)
         np.testing.assert_array_equal(Wk, primitive(U, alpha, 1.4))
         y = v.copy()
-        assert K["same_kernel"](v, y) and np.array_equal(v, y)
+        assert K["same_kernel"](v, y, v, y) == (True, True) and np.array_equal(v, y)
         y[31, 1] = np.nextafter(y[31, 1], 2.0)
-        assert not K["same_kernel"](v, y) and not K["same_kernel"](x, x)
+        assert K["same_kernel"](v, y, v, v) == (False, False)
+        assert K["same_kernel"](v, v, v, y) == (True, False)
+        assert K["same_kernel"](x, x, v, v) == (False, False)         # (NaN != NaN)

@@ -136,7 +136,7 @@ def test_compiled_mapping_equals_the_numpy_oracle(monkeypatch, bc):
     if not _compiled.AVAILABLE:
         monkeypatch.setattr(_compiled, "AVAILABLE", True)
         for name in ("stencil_kernel", "deposit_kernel", "interpolate_kernel", "cell_pairs_kernel",
-                     "pair_kernel", "predict_kernel", "correct_kernel", "exchange_kernel"):
+                     "pair_kernel", "predict_kernel", "correct_kernel", "exchange_kernel", "pair_damping_kernel"):
             monkeypatch.setattr(_compiled, "compiled_" + name, getattr(_compiled, name))
     g = _grid(BCS[bc])
     x = _near_edges(g, 400, 7)

@@ -220,7 +220,7 @@ def kernels(monkeypatch):
 
     if not _compiled.AVAILABLE:
         monkeypatch.setattr(_compiled, "AVAILABLE", True)
-        for name in ("predict_kernel", "correct_kernel", "cell_pairs_kernel", "pair_kernel",
+        for name in ("predict_kernel", "correct_kernel", "cell_pairs_kernel", "pair_kernel", "pair_damping_kernel",
                      "exchange_kernel", "stencil_kernel", "deposit_kernel", "interpolate_kernel"):
             monkeypatch.setattr(_compiled, "compiled_" + name, getattr(_compiled, name))
     return _compiled

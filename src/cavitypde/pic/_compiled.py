@@ -854,6 +854,19 @@ def _bounds(x):
 _compiled_bounds = _numba.njit(cache=True)(_bounds_loop) if AVAILABLE else None
 
 
+def pair_damping_kernel(M, pairs, kn, two_zeta, eta):
+    """eta[k] = 2 zeta sqrt(kn m_eff) [kg/s] of pair k, m_eff = M_i M_j/(M_i + M_j) (the numpy lines
+    of ``DEM._pair_damping`` with :func:`cavitypde.pic.dem.damping_from_restitution`, the same
+    operations; ``two_zeta`` = 2 zeta)."""
+    for k in range(pairs.shape[0]):
+        a = M[pairs[k, 0]]
+        b = M[pairs[k, 1]]
+        eta[k] = two_zeta * math.sqrt(kn * (a * b / (a + b)))
+
+
+compiled_pair_damping_kernel = _numba.njit(cache=True)(pair_damping_kernel) if AVAILABLE else None
+
+
 # ----------------------------------------------------------------------------- history carry
 def carry_kernel(old_pairs, old_xi, new_pairs, new_xi):
     """:func:`cavitypde.pic.dem.carry_history` by a merge of two lexicographically sorted pair lists:

@@ -169,8 +169,8 @@ def deposit_vm_kernel(sidx, sw, ny, V, v, acc, vol, mx, my):
         my[c] = d
 
 
-def exchange_step_kernel(sidx, sw, ny, V, M, per, vol, rho_p, m_c, ux, uy, v, agx, agy, Fc, Fpr, gx,
-                         gy, dt, two_way, fixed, cells, acc, Jp, J, vbar, Fs, Ws):
+def exchange_step_kernel(sidx, sw, ny, V, M, per, vol, rho_p, rho_c, Vc, ux, uy, v, agx, agy, Fc, Fpr,
+                         gx, gy, dt, two_way, fixed, cells, acc, Jp, J, vbar, Fs, Ws, f_d, q_d):
     """The pair arrays of :func:`cavitypde.pic.coupling.exchange_pairs` in one pass over the parcels:
     K_c = per_c vol_c (= sum_j S_jc V_j per_c), the cell rates lam_c = per_c/rho_p (0 when ``fixed``)
     + K_c/m_c (when ``two_way``) and phi_c = (1 - exp(-lam_c dt))/(lam_c dt) once per cell; per
@@ -179,13 +179,16 @@ def exchange_step_kernel(sidx, sw, ny, V, M, per, vol, rho_p, m_c, ux, uy, v, ag
     impulse sums Fs (2, nc) and Ws (nc,) = sum Jp . v_bar.  ``cells`` (nc, 8) and ``acc`` (K, nc, 4)
     scratch (the cell values a pair reads; the sums of K fixed parcel chunks, run in parallel and
     added per cell in chunk order: the results do not depend on the thread count).  (sidx, sw):
-    the compact stencil of :func:`compact_stencil_kernel` (pair s = 3 a + b)."""
+    the compact stencil of :func:`compact_stencil_kernel` (pair s = 3 a + b).  m_c = rho_c Vc
+    the gas mass of a cell [kg] (rho_c (nc,) the bulk density U[0] [kg/m^3], Vc [m^3]); with
+    ``two_way`` also the gas's sources f_d (2, nc) = -Fs/(Vc dt) [N/m^3] and q_d (nc,) =
+    -Ws/(Vc dt) [W/m^3] (the numpy lines of ``CoupledStepper.step``, the same operations)."""
     nc = per.shape[0]
     for c in range(nc):
         K = per[c] * vol[c]
         q = 0.0 if fixed else per[c] / rho_p
         if two_way:
-            q += K / m_c[c]
+            q += K / (rho_c[c] * Vc)
         x = q * dt
         cells[c, 0] = per[c] * dt
         cells[c, 1] = 1.0 / q if q > 0 else 0.0          # w_eq = a_rel/lam, 0 at lam = 0
@@ -244,6 +247,7 @@ def exchange_step_kernel(sidx, sw, ny, V, M, per, vol, rho_p, m_c, ux, uy, v, ag
                 acc[ch, c, 0] += a
                 acc[ch, c, 1] += b
                 acc[ch, c, 2] += a * vx + b * vy
+    vdt = Vc * dt
     for c in range(nc):          # (serial: one fork-join less)
         a = acc[0, c, 0]
         b = acc[0, c, 1]
@@ -255,6 +259,10 @@ def exchange_step_kernel(sidx, sw, ny, V, M, per, vol, rho_p, m_c, ux, uy, v, ag
         Fs[0, c] = a
         Fs[1, c] = b
         Ws[c] = d
+        if two_way:
+            f_d[0, c] = -a / vdt
+            f_d[1, c] = -b / vdt
+            q_d[c] = -d / vdt
 
 
 def grad_kernel(P, nx, ny, dx, dy, per_x, per_y, out):
@@ -550,13 +558,17 @@ def primitive_kernel(U, alpha, gamma, W):
             W[3, i, j] = (gamma - 1.0) * (U[3, i, j] / a - 0.5 * r * (u * u + v * v))
 
 
-def same_kernel(a, b):
+def same_kernel(a, b, c, d):
     """Whether the (N, 2) arrays a and b are equal element by element (``np.array_equal`` of two
-    arrays of one shape, in one pass without a temporary)."""
+    arrays of one shape, in one pass without a temporary), and (second value) c and d as well (c
+    and d of the shape of a; (False, False) when a and b differ)."""
     for p in range(a.shape[0]):
         if a[p, 0] != b[p, 0] or a[p, 1] != b[p, 1]:
-            return False
-    return True
+            return False, False
+    for p in range(c.shape[0]):
+        if c[p, 0] != d[p, 0] or c[p, 1] != d[p, 1]:
+            return True, False
+    return True, True
 
 
 def check_parcels_kernel(x, v, open_sides, lo_x, hi_x, lo_y, hi_y):

@@ -366,13 +366,19 @@ class CoupledStepper:
         p, g = self.p, self.grid
         pre, self._pre = self._pre, None
         vol = up = None
-        same = np.array_equal if K is None else (lambda a, b: K["same_kernel"](a, b))
         # the loop kernels read the compact stencil (N, 6), numpy the nine pairs (N, 9)
         width = 9 if K is None else 6
-        if pre is not None and pre[0].shape == p.x.shape and pre[1][0].shape[1:] == (width,) \
-                and same(pre[0], p.x):
+        same_x = same_v = False
+        if pre is not None and pre[0].shape == p.x.shape and pre[1][0].shape[1:] == (width,):
+            if K is None:
+                same_x = np.array_equal(pre[0], p.x)
+            elif len(pre) == 9 and pre[5].shape == p.v.shape:
+                same_x, same_v = K["same_kernel"](pre[0], p.x, pre[5], p.v)
+            else:
+                same_x = K["same_kernel"](pre[0], p.x, p.x, p.x)[0]
+        if same_x:
             st, alpha, a_s, n = pre[1:5]
-            if K is not None and len(pre) == 9 and pre[5].shape == p.v.shape and same(pre[5], p.v):
+            if same_v:
                 vol, mom, up = pre[6:]
         else:
             alpha = None
@@ -472,20 +478,20 @@ class CoupledStepper:
         n = p.n
         Vc = g.cell_volume
         f_d = q_d = None
-        J = np.zeros((n, 2))
+        J = np.zeros((n, 2)) if K is None or not n else None
         Jp = vbar = None
         a_s = self._a_s
         if n:
-            m_c = (self.U[0] * Vc).ravel()
             if K is None:
+                m_c = (self.U[0] * Vc).ravel()
                 per = self._cell_drag(alpha, a_s, W, up)
                 a_p = self.parcel_accel() if not self.fixed else np.zeros((n, 2))
                 Jp, J, Fs, Ws = exchange_pairs(wt, idx, p.V, per, pp.rho_p, m_c, W[1:3].reshape(2, -1),
                                                p.v, self.a_gas, a_p, dt, pp.two_way, self.fixed)
                 vbar = p.v if self.fixed else p.v + 0.5 * J / p.M[:, None]
             else:
-                Jp, J, vbar, Fs, Ws = self._exchange_loops(K, alpha, a_s, W, up, m_c, dt)
-            if pp.two_way:
+                Jp, J, vbar, Fs, Ws, f_d, q_d = self._exchange_loops(K, alpha, a_s, W, up, dt)
+            if pp.two_way and K is None:
                 f_d = -Fs.reshape(2, gp.nx, gp.ny) / (Vc * dt)
                 q_d = -Ws.reshape(gp.nx, gp.ny) / (Vc * dt)
         self.gas.set_coupling(u_p=up if pp.two_way else None, f_d=f_d, q_d=q_d)
@@ -668,9 +674,10 @@ class CoupledStepper:
         gp = self.gp
         return gp.nx, gp.ny, gp.bc[0] == "periodic", gp.bc[2] == "periodic"
 
-    def _exchange_loops(self, K, alpha, a_s, W, up, m_c, dt):
+    def _exchange_loops(self, K, alpha, a_s, W, up, dt):
         """:meth:`_cell_drag`, :meth:`parcel_accel` and :func:`exchange_pairs` by the loop kernels:
-        (Jp, J, v_bar, Fs, Ws)."""
+        (Jp, J, v_bar, Fs, Ws, f_d, q_d) (the gas's sources f_d (2, nx, ny), q_d (nx, ny) with
+        ``two_way``, else None)."""
         pp, p = self.pp, self.p
         nx, ny, px, py = self._flags()
         nc, n = nx * ny, p.n
@@ -687,13 +694,17 @@ class CoupledStepper:
         vbar, Fs, Ws = self._scratch("vbar", (n, 2)), self._scratch("Fs", (2, nc)), self._scratch("Ws", (nc,))
         g = pp.gravity
         ag = c(self.a_gas)
+        f_d, q_d = np.empty((2, nx, ny)), np.empty((nx, ny))       # (new: the gas keeps them)
         K["exchange_step_kernel"](sidx, sw, ny, p.V, p.M, per, c(self._vol).reshape(nc), float(pp.rho_p),
-                                  c(m_c), c(W[1]).reshape(nc), c(W[2]).reshape(nc), p.v, ag[0], ag[1],
+                                  c(self.U[0]).reshape(nc), float(self.grid.cell_volume), c(W[1]).reshape(nc),
+                                  c(W[2]).reshape(nc), p.v, ag[0], ag[1],
                                   c(self.F_contact, float), c(self.F_pressure, float), float(g[0]),
                                   float(g[1]), float(dt), bool(pp.two_way), bool(self.fixed),
                                   self._scratch("cells8", (nc, 8)), self._scratch("acc4", (_NCHUNK(), nc, 4)),
-                                  Jp, J, vbar, Fs, Ws)
-        return Jp, J, vbar, Fs, Ws
+                                  Jp, J, vbar, Fs, Ws, f_d.reshape(2, nc), q_d.reshape(nc))
+        if not pp.two_way:
+            f_d = q_d = None
+        return Jp, J, vbar, Fs, Ws, f_d, q_d
 
     def _forces_loops(self, K, P_step, E, J, dt):
         """:meth:`_forces_numpy` by the loop kernel: (Fp, force, P_old, max |force component|)."""

@@ -556,7 +556,17 @@ class DEM:
         return pairs
 
     def _pair_damping(self, pairs):
+        """The dashpot coefficient [kg/s] of each pair (its pair mass M_i M_j/(M_i + M_j))."""
+        from cavitypde.pic import _compiled
+
         M = self.p.M
+        kern = getattr(_compiled, "compiled_pair_damping_kernel", None)
+        if _compiled.use_compiled() and kern is not None and len(pairs):   # (the same operations)
+            eta = np.empty(len(pairs))
+            kern(
+                np.ascontiguousarray(M, float), np.ascontiguousarray(pairs, np.intp), float(self.params.kn),
+                2.0 * damping_ratio(self.params.restitution), eta)
+            return eta
         m_eff = M[pairs[:, 0]] * M[pairs[:, 1]] / (M[pairs[:, 0]] + M[pairs[:, 1]])
         eta = damping_from_restitution(self.params.kn, m_eff, self.params.restitution)
         return eta
