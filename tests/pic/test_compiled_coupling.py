@@ -137,27 +137,6 @@ def _loop_forms():
     return [CC.step_kernels(compiled=False)] + ([CC.step_kernels(compiled=True)] if CC.AVAILABLE else [])
 
 
-@pytest.mark.parametrize("bc", [("wall", "open", "wall", "open"), ("periodic", "periodic", "periodic", "periodic")])
-def test_compact_stencil_is_the_nine_pair_stencil(monkeypatch, bc):
-    """The loop kernels' compact stencil (three cells and weights along each axis) gives, expanded,
-    the cells and the weights of mapping.stencil bit for bit (numpy formulation), for parcels
-    inside, on and beyond the sides."""
-    from cavitypde.pic.mapping import stencil
-
-    monkeypatch.setenv("CAVITYPDE_NO_NUMBA", "1")
-    g = Grid(7, 5, 0.01, 0.02, -0.01, 0.0, bc, 0.01)
-    rng = np.random.default_rng(3)
-    x = np.column_stack([rng.uniform(-0.02, 0.07, 300), rng.uniform(-0.03, 0.13, 300)])
-    x[:4] = [[-0.01, 0.0], [0.06, 0.1], [-0.005, 0.05], [0.0549999, 0.01]]
-    idx, wt = stencil(x, g)
-    px, py = g.periodic
-    for K in _loop_forms():
-        sidx, sw = np.empty((300, 6), np.intp), np.empty((300, 6))
-        K["compact_stencil_kernel"](x, g.x0, g.y0, g.dx, g.dy, g.nx, g.ny, px, py, sidx, sw)
-        np.testing.assert_array_equal((sidx[:, :3, None] * g.ny + sidx[:, None, 3:]).reshape(-1, 9), idx)
-        np.testing.assert_array_equal((sw[:, :3, None] * sw[:, None, 3:]).reshape(-1, 9), wt)
-
-
 @pytest.mark.parametrize("bc", [("wall", "open", "wall", "wall"), ("periodic", "periodic", "open", "wall"),
                                 ("periodic", "periodic", "periodic", "periodic")])
 def test_cell_drag_and_gradient_kernels_equal_numpy(bc):
@@ -190,18 +169,12 @@ def test_cell_drag_and_gradient_kernels_equal_numpy(bc):
 @pytest.mark.parametrize("fixed, two_way", [(False, True), (False, False), (True, True)])
 def test_exchange_step_kernel_equals_exchange_pairs(fixed, two_way):
     """The one-pass pair arrays (cell rates once per cell, K_c = per_c vol_c, a_p from the forces)
-    against coupling.exchange_pairs, to 1e-12: pair impulses, parcel sums, v_bar, cell sources.
-    The kernel reads the compact stencil (three cells and weights along x and along y), the
-    reference its nine pairs."""
+    against coupling.exchange_pairs, to 1e-12: pair impulses, parcel sums, v_bar, cell sources."""
     rng = np.random.default_rng(8)
-    N, nx, ny = 40, 5, 5
-    nc = nx * ny
-    sidx = np.concatenate([rng.integers(0, nx, (N, 3)), rng.integers(0, ny, (N, 3))], axis=1)
-    sw = rng.uniform(0, 1, (N, 6))
-    sw[:, :3] /= sw[:, :3].sum(axis=1, keepdims=True)
-    sw[:, 3:] /= sw[:, 3:].sum(axis=1, keepdims=True)
-    idx = (sidx[:, :3, None] * ny + sidx[:, None, 3:]).reshape(N, 9)
-    wt = (sw[:, :3, None] * sw[:, None, 3:]).reshape(N, 9)
+    N, nc = 40, 25
+    idx = rng.integers(0, nc, (N, 9))
+    wt = rng.uniform(0, 1, (N, 9))
+    wt /= wt.sum(axis=1, keepdims=True)
     V = rng.uniform(1e-9, 3e-9, N)
     rho_p = 2500.0
     M = rho_p * V
@@ -221,8 +194,8 @@ def test_exchange_step_kernel_equals_exchange_pairs(fixed, two_way):
     for K in _loop_forms():
         Jp, J, vbar = np.empty((N, 9, 2)), np.empty((N, 2)), np.empty((N, 2))
         Fs, Ws, f_d, q_d = np.zeros((2, nc)), np.zeros(nc), np.zeros((2, nc)), np.zeros(nc)
-        K["exchange_step_kernel"](sidx, sw, ny, V, M, per, vol, rho_p, m_c / Vc, Vc, u[0].copy(), u[1].copy(),
-                                  v, ag[0].copy(), ag[1].copy(), Fc, Fpr, grav[0], grav[1], dt, two_way, fixed,
+        K["exchange_step_kernel"](idx, wt, V, M, per, vol, rho_p, m_c / Vc, Vc, u[0].copy(), u[1].copy(), v,
+                                  ag[0].copy(), ag[1].copy(), Fc, Fpr, grav[0], grav[1], dt, two_way, fixed,
                                   np.empty((nc, 8)), np.empty((_compiled.NCHUNK, nc, 4)), Jp, J, vbar, Fs, Ws,
                                   f_d, q_d)
         for a, b in ((Jp, Jp0), (J, J0), (vbar, vbar0), (Fs, Fs0), (Ws, Ws0)):

@@ -105,37 +105,13 @@ def _chunk(N, K, ch):
     return (N * ch) // K, (N * (ch + 1)) // K
 
 
-def compact_stencil_kernel(x, x0, y0, dx, dy, nx, ny, px, py, sidx, sw):
-    """The kernel stencil of the parcels at x (N, 2) [m] in its compact form, in place: the cell
-    indices along x and along y, sidx (N, 6) = (i0, i1, i2, j0, j1, j2), and their quadratic
-    B-spline weights sw (N, 6) (:func:`cavitypde.pic.mapping.stencil`'s factors: its pair
-    s = 3 a + b is cell sidx[a] ny + sidx[3 + b] with weight sw[a] sw[3 + b], the same bits).  The
-    loop kernels read this form (72 bytes a parcel against 144 for the nine pairs)."""
-    for p in prange(x.shape[0]):
-        a0, a1, a2, u0, u1, u2 = _axis3((x[p, 0] - x0) / dx - 0.5, nx, px)
-        b0, b1, b2, w0, w1, w2 = _axis3((x[p, 1] - y0) / dy - 0.5, ny, py)
-        sidx[p, 0] = a0
-        sidx[p, 1] = a1
-        sidx[p, 2] = a2
-        sidx[p, 3] = b0
-        sidx[p, 4] = b1
-        sidx[p, 5] = b2
-        sw[p, 0] = u0
-        sw[p, 1] = u1
-        sw[p, 2] = u2
-        sw[p, 3] = w0
-        sw[p, 4] = w1
-        sw[p, 5] = w2
-
-
-def deposit_vm_kernel(sidx, sw, ny, V, v, acc, vol, mx, my):
+def deposit_vm_kernel(idx, wt, V, v, acc, vol, mx, my):
     """vol[c] = sum w V, (mx, my)[c] = sum w V v over the stencil pairs (w, c) of the parcels (the
-    deposits of volume and momentum of ``CoupledStepper._deposit``; the compact stencil (sidx, sw)
-    of :func:`compact_stencil_kernel`).  The parcels in ``K`` fixed chunks (``acc`` (K, nc, 3)
-    their private sums, :data:`cavitypde.pic._compiled.NCHUNK`) in parallel, then per cell the
-    chunks added in chunk order: independent of the thread count."""
+    deposits of volume and momentum of ``CoupledStepper._deposit``).  The parcels in ``K`` fixed
+    chunks (``acc`` (K, nc, 3) their private sums, :data:`cavitypde.pic._compiled.NCHUNK`) in
+    parallel, then per cell the chunks added in chunk order: independent of the thread count."""
     K = acc.shape[0]
-    N = sidx.shape[0]
+    N = idx.shape[0]
     nc = acc.shape[1]
     for ch in prange(K):
         for c in range(nc):
@@ -147,15 +123,12 @@ def deposit_vm_kernel(sidx, sw, ny, V, v, acc, vol, mx, my):
             a = V[p]
             bx = a * v[p, 0]
             by = a * v[p, 1]
-            for i in range(3):
-                ci = sidx[p, i] * ny
-                wi = sw[p, i]
-                for j in range(3):
-                    c = ci + sidx[p, 3 + j]
-                    w = wi * sw[p, 3 + j]
-                    acc[ch, c, 0] += w * a
-                    acc[ch, c, 1] += w * bx
-                    acc[ch, c, 2] += w * by
+            for s in range(idx.shape[1]):
+                c = idx[p, s]
+                w = wt[p, s]
+                acc[ch, c, 0] += w * a
+                acc[ch, c, 1] += w * bx
+                acc[ch, c, 2] += w * by
     for c in range(nc):          # (serial: one fork-join less)
         a = acc[0, c, 0]
         b = acc[0, c, 1]
@@ -169,8 +142,8 @@ def deposit_vm_kernel(sidx, sw, ny, V, v, acc, vol, mx, my):
         my[c] = d
 
 
-def exchange_step_kernel(sidx, sw, ny, V, M, per, vol, rho_p, rho_c, Vc, ux, uy, v, agx, agy, Fc, Fpr,
-                         gx, gy, dt, two_way, fixed, cells, acc, Jp, J, vbar, Fs, Ws, f_d, q_d):
+def exchange_step_kernel(idx, wt, V, M, per, vol, rho_p, rho_c, Vc, ux, uy, v, agx, agy, Fc, Fpr, gx, gy,
+                         dt, two_way, fixed, cells, acc, Jp, J, vbar, Fs, Ws, f_d, q_d):
     """The pair arrays of :func:`cavitypde.pic.coupling.exchange_pairs` in one pass over the parcels:
     K_c = per_c vol_c (= sum_j S_jc V_j per_c), the cell rates lam_c = per_c/rho_p (0 when ``fixed``)
     + K_c/m_c (when ``two_way``) and phi_c = (1 - exp(-lam_c dt))/(lam_c dt) once per cell; per
@@ -178,8 +151,7 @@ def exchange_step_kernel(sidx, sw, ny, V, M, per, vol, rho_p, rho_c, Vc, ux, uy,
     Jp (N, S, 2), their sum J (N, 2), v_bar = v + J/(2M) (v when ``fixed``), and per cell the
     impulse sums Fs (2, nc) and Ws (nc,) = sum Jp . v_bar.  ``cells`` (nc, 8) and ``acc`` (K, nc, 4)
     scratch (the cell values a pair reads; the sums of K fixed parcel chunks, run in parallel and
-    added per cell in chunk order: the results do not depend on the thread count).  (sidx, sw):
-    the compact stencil of :func:`compact_stencil_kernel` (pair s = 3 a + b).  m_c = rho_c Vc
+    added per cell in chunk order: the results do not depend on the thread count).  m_c = rho_c Vc
     the gas mass of a cell [kg] (rho_c (nc,) the bulk density U[0] [kg/m^3], Vc [m^3]); with
     ``two_way`` also the gas's sources f_d (2, nc) = -Fs/(Vc dt) [N/m^3] and q_d (nc,) =
     -Ws/(Vc dt) [W/m^3] (the numpy lines of ``CoupledStepper.step``, the same operations)."""
@@ -197,14 +169,14 @@ def exchange_step_kernel(sidx, sw, ny, V, M, per, vol, rho_p, rho_c, Vc, ux, uy,
         cells[c, 4] = uy[c]
         cells[c, 5] = agx[c]
         cells[c, 6] = agy[c]
-    S = 9
+    S = idx.shape[1]
     KC = acc.shape[0]
     for ch in prange(KC):
         for c in range(nc):
             acc[ch, c, 0] = 0.0
             acc[ch, c, 1] = 0.0
             acc[ch, c, 2] = 0.0
-        lo, hi = _chunk(sidx.shape[0], KC, ch)
+        lo, hi = _chunk(idx.shape[0], KC, ch)
         for p in range(lo, hi):
             if fixed:
                 apx = 0.0
@@ -218,10 +190,8 @@ def exchange_step_kernel(sidx, sw, ny, V, M, per, vol, rho_p, rho_c, Vc, ux, uy,
             jx = 0.0
             jy = 0.0
             for s in range(S):
-                ia = s // 3                   # (s = 3 a + b; s // 3 and s % 3 of a constant range)
-                ib = s - 3 * ia
-                c = sidx[p, ia] * ny + sidx[p, 3 + ib]
-                coef = (sw[p, ia] * sw[p, 3 + ib]) * Vp * cells[c, 0]
+                c = idx[p, s]
+                coef = wt[p, s] * Vp * cells[c, 0]
                 iq = cells[c, 1]
                 f = cells[c, 2]
                 ex = (cells[c, 5] - apx) * iq
@@ -240,8 +210,7 @@ def exchange_step_kernel(sidx, sw, ny, V, M, per, vol, rho_p, rho_c, Vc, ux, uy,
             vbar[p, 0] = vx
             vbar[p, 1] = vy
             for s in range(S):
-                ia = s // 3
-                c = sidx[p, ia] * ny + sidx[p, 3 + s - 3 * ia]
+                c = idx[p, s]
                 a = Jp[p, s, 0]
                 b = Jp[p, s, 1]
                 acc[ch, c, 0] += a
@@ -290,9 +259,9 @@ def grad_kernel(P, nx, ny, dx, dy, per_x, per_y, out):
             out[1, c] = (P[i * ny + jp] - P[i * ny + jm]) / (2.0 * dy) if ny > 1 else 0.0
 
 
-def forces_kernel(sidx, sw, V, P, nx, ny, dx, dy, per_x, per_y, Ex, Ey, a_s, J, dt, pressure_force,
+def forces_kernel(idx, wt, V, P, nx, ny, dx, dy, per_x, per_y, Ex, Ey, a_s, J, dt, pressure_force,
                   has_E, gP, cells, Fp, force, P_old):
-    """Per parcel, at its compact stencil (sidx, sw): the pressure force Fp = -V (grad P)~ (0 unless
+    """Per parcel, at its stencil (idx, wt): the pressure force Fp = -V (grad P)~ (0 unless
     ``pressure_force``; grad P by :func:`grad_kernel` into ``gP`` (2, nc)) plus, when ``has_E``,
     the steady-jump force -V (E/alpha_s)~ (E = (Ex, Ey) the gas's jump source, per solid fraction,
     0 where no solids), the constant DEM force force = Fp + J/dt and the interpolated P_old = P~
@@ -310,7 +279,8 @@ def forces_kernel(sidx, sw, V, P, nx, ny, dx, dy, per_x, per_y, Ex, Ey, a_s, J, 
             r = 1.0 / q if q > 0 else 0.0
             cells[c, 3] = Ex[c] * r
             cells[c, 4] = Ey[c] * r
-    N = sidx.shape[0]
+    S = idx.shape[1]
+    N = idx.shape[0]
     fm = np.zeros(NCHUNK)
     for ch in prange(NCHUNK):
         lo, hi = _chunk(N, NCHUNK, ch)
@@ -321,11 +291,9 @@ def forces_kernel(sidx, sw, V, P, nx, ny, dx, dy, per_x, per_y, Ex, Ey, a_s, J, 
             ex = 0.0
             ey = 0.0
             po = 0.0
-            for s in range(9):
-                ia = s // 3
-                ib = s - 3 * ia
-                c = sidx[p, ia] * ny + sidx[p, 3 + ib]
-                w = sw[p, ia] * sw[p, 3 + ib]
+            for s in range(S):
+                c = idx[p, s]
+                w = wt[p, s]
                 po += cells[c, 0] * w
                 gx += cells[c, 1] * w
                 gy += cells[c, 2] * w
@@ -361,11 +329,11 @@ def forces_kernel(sidx, sw, V, P, nx, ny, dx, dy, per_x, per_y, Ex, Ey, a_s, J, 
     return fmax
 
 
-def post_kernel(x, x0, y0, dx, dy, nx, ny, px, py, V, M, v, P, sidx, sw, Jp, v_step, vbar, umx, umy,
-                Fp, P_old, gx, gy, dt, two_way, cells, acc, sidx_new, sw_new, vol_new, mom_new, dep_c,
+def post_kernel(x, x0, y0, dx, dy, nx, ny, px, py, V, M, v, P, idx, wt, Jp, v_step, vbar, umx, umy,
+                Fp, P_old, gx, gy, dt, two_way, cells, acc, idx_new, wt_new, vol_new, mom_new, dep_c,
                 corr, sums, x_keep, v_keep, mean_v0, v0, up_new, Vc, alpha_min, alpha, E, a_new, as_new):
-    """The work after the DEM sub-cycle, one pass over the parcels: the new compact stencil
-    (sidx_new, sw_new, :func:`compact_stencil_kernel`; (sidx, sw) the step's) and the deposits of V and V v (the final velocities ``v``) at it (vol_new, mom_new
+    """The work after the DEM sub-cycle, one pass over the parcels: the new stencil (idx_new,
+    wt_new) and the deposits of V and V v (the final velocities ``v``) at it (vol_new, mom_new
     (2, nc): the next step's deposits when nothing moves in between); with ``two_way`` the
     per-parcel compression correction c_j = -Fp_j . v_step_j dt - V_j (P~(x_new) - P_old_j)
     deposited at the old stencil (dep_c) and the drag energy correction corr[c] =
@@ -392,6 +360,7 @@ def post_kernel(x, x0, y0, dx, dy, nx, ny, px, py, V, M, v, P, sidx, sw, Jp, v_s
     KC = acc.shape[0]
     sm = np.zeros((KC, 5))
     N = x.shape[0]
+    S = idx.shape[1]
     for ch in prange(KC):
         for c in range(nc):
             for k in range(5):
@@ -405,18 +374,27 @@ def post_kernel(x, x0, y0, dx, dy, nx, ny, px, py, V, M, v, P, sidx, sw, Jp, v_s
         for p in range(lo, hi):
             a0, a1, a2, u0, u1, u2 = _axis3((x[p, 0] - x0) / dx - 0.5, nx, px)
             b0, b1, b2, w0, w1, w2 = _axis3((x[p, 1] - y0) / dy - 0.5, ny, py)
-            sidx_new[p, 0] = a0              # (written out: the tuple form indexed in a loop costs more)
-            sidx_new[p, 1] = a1
-            sidx_new[p, 2] = a2
-            sidx_new[p, 3] = b0
-            sidx_new[p, 4] = b1
-            sidx_new[p, 5] = b2
-            sw_new[p, 0] = u0
-            sw_new[p, 1] = u1
-            sw_new[p, 2] = u2
-            sw_new[p, 3] = w0
-            sw_new[p, 4] = w1
-            sw_new[p, 5] = w2
+            a0 *= ny
+            a1 *= ny
+            a2 *= ny
+            idx_new[p, 0] = a0 + b0          # (written out: the tuple form indexed in a loop costs more)
+            idx_new[p, 1] = a0 + b1
+            idx_new[p, 2] = a0 + b2
+            idx_new[p, 3] = a1 + b0
+            idx_new[p, 4] = a1 + b1
+            idx_new[p, 5] = a1 + b2
+            idx_new[p, 6] = a2 + b0
+            idx_new[p, 7] = a2 + b1
+            idx_new[p, 8] = a2 + b2
+            wt_new[p, 0] = u0 * w0
+            wt_new[p, 1] = u0 * w1
+            wt_new[p, 2] = u0 * w2
+            wt_new[p, 3] = u1 * w0
+            wt_new[p, 4] = u1 * w1
+            wt_new[p, 5] = u1 * w2
+            wt_new[p, 6] = u2 * w0
+            wt_new[p, 7] = u2 * w1
+            wt_new[p, 8] = u2 * w2
             x_keep[p, 0] = x[p, 0]
             x_keep[p, 1] = x[p, 1]
             v_keep[p, 0] = v[p, 0]
@@ -425,16 +403,13 @@ def post_kernel(x, x0, y0, dx, dy, nx, ny, px, py, V, M, v, P, sidx, sw, Jp, v_s
             bx = Vp * v[p, 0]
             by = Vp * v[p, 1]
             pn = 0.0
-            for a in range(3):
-                ca = sidx_new[p, a] * ny
-                wa = sw_new[p, a]
-                for b in range(3):
-                    c = ca + sidx_new[p, 3 + b]
-                    w = wa * sw_new[p, 3 + b]
-                    acc[ch, c, 0] += w * Vp
-                    acc[ch, c, 1] += w * bx
-                    acc[ch, c, 2] += w * by
-                    pn += cells[c, 0] * w
+            for k in range(9):
+                c = idx_new[p, k]
+                w = wt_new[p, k]
+                acc[ch, c, 0] += w * Vp
+                acc[ch, c, 1] += w * bx
+                acc[ch, c, 2] += w * by
+                pn += cells[c, 0] * w
             if mean_v0:
                 sx = (v0[p, 0] + v[p, 0]) / 2.0
                 sy = (v0[p, 1] + v[p, 1]) / 2.0
@@ -449,18 +424,14 @@ def post_kernel(x, x0, y0, dx, dy, nx, ny, px, py, V, M, v, P, sidx, sw, Jp, v_s
             dvy = sy - vbar[p, 1]
             cp = -(fv * dt) - Vp * (pn - P_old[p])
             cabs += abs(cp)
-            for a in range(3):
-                ca = sidx[p, a] * ny
-                wa = sw[p, a]
-                for b in range(3):
-                    s = 3 * a + b
-                    c = ca + sidx[p, 3 + b]
-                    jx = Jp[p, s, 0]
-                    jy = Jp[p, s, 1]
-                    heat += jx * (cells[c, 1] - sx) + jy * (cells[c, 2] - sy)
-                    if two_way:
-                        acc[ch, c, 3] += (wa * sw[p, 3 + b]) * cp
-                        acc[ch, c, 4] += jx * dvx + jy * dvy
+            for s in range(S):
+                c = idx[p, s]
+                jx = Jp[p, s, 0]
+                jy = Jp[p, s, 1]
+                heat += jx * (cells[c, 1] - sx) + jy * (cells[c, 2] - sy)
+                if two_way:
+                    acc[ch, c, 3] += wt[p, s] * cp
+                    acc[ch, c, 4] += jx * dvx + jy * dvy
         sm[ch, 0] = pw
         sm[ch, 1] = pwg
         sm[ch, 2] = gw
@@ -590,7 +561,7 @@ def check_parcels_kernel(x, v, open_sides, lo_x, hi_x, lo_y, hi_y):
     return bad, n
 
 
-_KERNELS = ("cell_drag_kernel", "compact_stencil_kernel", "deposit_vm_kernel", "exchange_step_kernel", "grad_kernel",
+_KERNELS = ("cell_drag_kernel", "deposit_vm_kernel", "exchange_step_kernel", "grad_kernel",
             "forces_kernel", "post_kernel", "after_gas_kernel", "check_parcels_kernel", "same_kernel",
             "primitive_kernel")
 _SERIAL = ("grad_kernel", "after_gas_kernel", "check_parcels_kernel", "same_kernel",

@@ -366,10 +366,8 @@ class CoupledStepper:
         p, g = self.p, self.grid
         pre, self._pre = self._pre, None
         vol = up = None
-        # the loop kernels read the compact stencil (N, 6), numpy the nine pairs (N, 9)
-        width = 9 if K is None else 6
         same_x = same_v = False
-        if pre is not None and pre[0].shape == p.x.shape and pre[1][0].shape[1:] == (width,):
+        if pre is not None and pre[0].shape == p.x.shape:
             if K is None:
                 same_x = np.array_equal(pre[0], p.x)
             elif len(pre) == 9 and pre[5].shape == p.v.shape:
@@ -381,23 +379,18 @@ class CoupledStepper:
             if same_v:
                 vol, mom, up = pre[6:]
         else:
+            st = stencil(p.x, g)
             alpha = None
             if K is None:
-                st = stencil(p.x, g)
                 alpha, a_s, n = gas_fraction(p.x, p.V, g, self.pp.alpha_g_min, st)
-            else:
-                st = (np.empty((p.n, 6), np.intp), np.empty((p.n, 6)))
-                px, py = g.periodic
-                K["compact_stencil_kernel"](p.x, float(g.x0), float(g.y0), float(g.dx), float(g.dy),
-                                            g.nx, g.ny, bool(px), bool(py), st[0], st[1])
         if K is None:
             vol = deposit(p.x, p.V, g, st)
             mom = deposit(p.x, p.V[:, None] * p.v, g, st)
         elif vol is None:
             nc = g.nx * g.ny
             vol, mom = np.empty(nc), np.empty((2, nc))
-            K["deposit_vm_kernel"](st[0], st[1], g.ny, p.V, p.v, self._scratch("acc3", (_NCHUNK(), nc, 3)),
-                                   vol, mom[0], mom[1])
+            K["deposit_vm_kernel"](st[0], st[1], p.V, p.v, self._scratch("acc3", (_NCHUNK(), nc, 3)), vol,
+                                   mom[0], mom[1])
             vol, mom = vol.reshape(g.nx, g.ny), mom.reshape(2, g.nx, g.ny)
             if alpha is None:
                 alpha, a_s, n = solid_to_gas_fraction(vol / g.cell_volume, self.pp.alpha_g_min)
@@ -574,8 +567,6 @@ class CoupledStepper:
         if Jp is not None:
             # drag dissipation (information): work of the gas on the pairs less that on the parcels
             if heat is None:
-                if K is not None:            # (the compact stencil's nine cells, in pair order)
-                    idx = (idx[:, :3, None] * gp.ny + idx[:, None, 3:]).reshape(-1, 9)
                 rel = np.moveaxis(u_mean[:, idx], 0, -1) - v_step[:, None, :]
                 heat = float(np.sum(Jp * rel))
             self._bud["drag_heat"] += heat
@@ -688,14 +679,14 @@ class CoupledStepper:
                               c(W[1]).reshape(nc), c(W[2]).reshape(nc), upf[0], upf[1], float(pp.d_p),
                               float(pp.mu_g), self.edge_drag == "series", self.alpha_pack, nx, ny, px, py,
                               per)
-        sidx, sw = self._st                      # (the compact stencil)
+        idx, wt = self._st
         # (used within the step only: kept between steps)
-        Jp, J = self._scratch("Jp", (n, 9, 2)), self._scratch("J", (n, 2))
+        Jp, J = self._scratch("Jp", (n, idx.shape[1], 2)), self._scratch("J", (n, 2))
         vbar, Fs, Ws = self._scratch("vbar", (n, 2)), self._scratch("Fs", (2, nc)), self._scratch("Ws", (nc,))
         g = pp.gravity
         ag = c(self.a_gas)
         f_d, q_d = np.empty((2, nx, ny)), np.empty((nx, ny))       # (new: the gas keeps them)
-        K["exchange_step_kernel"](sidx, sw, ny, p.V, p.M, per, c(self._vol).reshape(nc), float(pp.rho_p),
+        K["exchange_step_kernel"](idx, wt, p.V, p.M, per, c(self._vol).reshape(nc), float(pp.rho_p),
                                   c(self.U[0]).reshape(nc), float(self.grid.cell_volume), c(W[1]).reshape(nc),
                                   c(W[2]).reshape(nc), p.v, ag[0], ag[1],
                                   c(self.F_contact, float), c(self.F_pressure, float), float(g[0]),
@@ -716,8 +707,8 @@ class CoupledStepper:
         Ef = c(E, float).reshape(2, nc) if E is not None else np.zeros((2, 1))
         Fp = np.empty((n, 2))                    # (kept as F_pressure)
         force, P_old = self._scratch("force", (n, 2)), self._scratch("P_old", (n,))
-        sidx, sw = self._st
-        fmax = K["forces_kernel"](sidx, sw, p.V, Pf, nx, ny, float(g.dx), float(g.dy), px, py, Ef[0], Ef[1],
+        idx, wt = self._st
+        fmax = K["forces_kernel"](idx, wt, p.V, Pf, nx, ny, float(g.dx), float(g.dy), px, py, Ef[0], Ef[1],
                                   c(self._a_s).reshape(nc), J, float(dt), bool(pp.pressure_force),
                                   E is not None, self._scratch("gP", (2, nc)),
                                   self._scratch("cells8", (nc, 8)), Fp, force, P_old)
@@ -731,8 +722,8 @@ class CoupledStepper:
         nc, n = nx * ny, p.n
         Vc = g.cell_volume
         c = np.ascontiguousarray
-        sidx, sw = self._st
-        sidx_new, sw_new = np.empty((n, 6), np.intp), np.empty((n, 6))
+        idx, wt = self._st
+        idx_new, wt_new = np.empty((n, idx.shape[1]), np.intp), np.empty((n, idx.shape[1]))
         vol_new, mom_new, dep_c, corr = np.empty(nc), np.empty((2, nc)), np.empty(nc), np.empty(nc)
         sums = np.zeros(9)
         x_keep, v_keep, up_new = np.empty((n, 2)), np.empty((n, 2)), np.empty((2, nc))
@@ -742,11 +733,11 @@ class CoupledStepper:
         gr = pp.gravity
         um = c(u_mean)
         K["post_kernel"](p.x, float(g.x0), float(g.y0), float(g.dx), float(g.dy), nx, ny, px, py, p.V, p.M,
-                         p.v, c(P_step, float).reshape(nc), sidx, sw, Jp, v0 if v_step is None else v_step,
+                         p.v, c(P_step, float).reshape(nc), idx, wt, Jp, v0 if v_step is None else v_step,
                          vbar, um[0], um[1], Fp,
                          P_old, float(gr[0]), float(gr[1]), float(dt), bool(pp.two_way),
-                         self._scratch("cells4", (nc, 4)), self._scratch("acc8", (_NCHUNK(), nc, 8)), sidx_new,
-                         sw_new, vol_new, mom_new, dep_c, corr, sums, x_keep, v_keep, v_step is None,
+                         self._scratch("cells4", (nc, 4)), self._scratch("acc8", (_NCHUNK(), nc, 8)), idx_new,
+                         wt_new, vol_new, mom_new, dep_c, corr, sums, x_keep, v_keep, v_step is None,
                          v0 if v_step is None else v_step, up_new, float(Vc), float(pp.alpha_g_min),
                          c(self.gas.alpha, float).reshape(nc), self.U[3].reshape(nc), a_new.reshape(nc),
                          as_new.reshape(nc))
@@ -754,7 +745,7 @@ class CoupledStepper:
         self._bud["pressure_work_gross"] += float(sums[1]) * dt
         self._bud["gravity_work"] += float(sums[2]) * dt
         # with the deposits of volume and momentum of the next step if nothing moves in between
-        self._pre = (x_keep, (sidx_new, sw_new), a_new, as_new, int(sums[8]), v_keep,
+        self._pre = (x_keep, (idx_new, wt_new), a_new, as_new, int(sums[8]), v_keep,
                      vol_new.reshape(nx, ny), mom_new.reshape(2, nx, ny), up_new.reshape(2, nx, ny))
         if pp.two_way:      # (the gas energy U[3] corrected in the kernel)
             self._bud["drag_energy_correction"] += float(sums[5])
