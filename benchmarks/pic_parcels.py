@@ -93,9 +93,10 @@ PARTS = ("deposit", "exchange", "forces", "post-DEM", "contact search", "DEM sub
          "gas step")
 
 
-def run_size(n, steps):
+def coupled_bed(n):
+    """The benchmark's coupled stepper on the packed bed of N parcels in air at rest, and its step
+    (the DEM sub-step): (stepper, dt [s], cells)."""
     import cavitypde.pic.coupling as cp
-    import cavitypde.pic.dem as dem_mod
     from cavitypde.pic.dem import DEMParams
     from cavitypde.pic.params import GasParams
     from cavitypde.pic.parcels import ParcelParams
@@ -109,7 +110,15 @@ def run_size(n, steps):
     pp = ParcelParams(d_p=1e-3, depth=0.01, gravity=(0.0, -9.81))
     dp = DEMParams.for_parcels(float(p.M.min()), float(p.r.min()), 0.5, skin=2e-4)
     st = cp.CoupledStepper(gp, pp, dp, p, W)
-    dt = st.dem.dt_max()
+    return st, st.dem.dt_max(), nx * ny
+
+
+def run_size(n, steps):
+    import cavitypde.pic.coupling as cp
+    import cavitypde.pic.dem as dem_mod
+
+    st, dt, cells = coupled_bed(n)
+    nx, ny = st.gp.nx, st.gp.ny
     T = Timers()
 
     # inclusive timers; the parts are derived from them below (numpy path and fused loop path)
