@@ -1,46 +1,72 @@
-"""Paired A/B timing of the coupled particle step of two code versions, step by step in turns.
+"""Paired A/B timing of the coupled particle step: this checkout against another, in one process.
 
 Usage::
 
-    python benchmarks/ab_step.py A_SRC B_SRC [--steps 120] [--threads 2] [--size 10000]
+    python benchmarks/ab_step.py OTHER_SRC [--steps 150] [--threads 2] [--size 10000]
 
-``A_SRC`` and ``B_SRC`` are the ``src`` folders of two checkouts (e.g. ``.`` 's ``src`` and a
-``git worktree`` of an older commit).  Two worker processes of this interpreter (the same numpy,
-scipy and numba; ``PYTHONPATH`` set to each ``src``) build the bed of ``benchmarks/pic_parcels.py``
-(``coupled_bed``: a packed bed of N parcels, walls on three sides, one DEM sub-step per gas step),
-then step it in turns, A B B A A B ...: each one coupled step while the other waits, so both see
-the same state of a machine whose speed drifts (a shared 2-core VM here ran the same step 1.5-2x
-slower from one minute to the next, which makes runs made one after the other hard to compare).
-Printed: per version the particle part of a step (the step less its gas step) [ms], mean / median /
-fastest, the gas step's median (the same code in both: a check that both saw the same machine) and
-parcel-steps/s from the total and from the median; and the paired ratio A/B of the particle part
-(median of the per-step ratios, and of the sums).  The first 3 steps are warm-up (compilation).
-Nothing is written.
+``OTHER_SRC`` is the ``src`` folder of another checkout (e.g. a ``git worktree`` of an older
+commit).  Its package is copied into a temporary folder as ``cavitypde_ab_other`` (its imports
+renamed), so that both versions live in one process: the same interpreter, numpy and numba, the
+same memory allocator.  Each builds the bed of ``benchmarks/pic_parcels.py`` (``coupled_bed``: a
+packed bed of N parcels, walls on three sides, one DEM sub-step per gas step), and the two step it
+in turns, A B B A A B ...: both see the same state of a machine whose speed drifts (the shared
+2-core VM of this project ran the same step 1.5-2x slower from one minute to the next; two worker
+processes stepping in turns still differed by 8-20 % on identical kernels).  Printed: per version
+the particle part of a step (the step less its gas step) [ms], mean / median / fastest, the gas
+step's median (identical code in both versions of the gas: a check of the pairing) and
+parcel-steps/s from the total and from the median; the ratio this/other of the particle part
+(median of the per-step ratios, and of the sums); and whether the two trajectories are the same
+bit for bit (positions and gas state at the end).  Warm-up (compilation) until past the second Verlet
+rebuild.
+Nothing is written outside the temporary folder.
 """
 
 from __future__ import annotations
 
 import argparse
-import os
-import subprocess
+import importlib
+import re
+import shutil
 import sys
+import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
 HERE = Path(__file__).resolve().parent
+OTHER = "cavitypde_ab_other"
 
 
-def worker(n):
-    """Build the bed, then one coupled step per 'go' line on stdin; print the particle part and
-    the gas step [s] of each."""
-    sys.path.insert(0, str(HERE))
-    from pic_parcels import coupled_bed
+def copy_renamed(src, dest):
+    """The package ``src/cavitypde`` copied to ``dest/OTHER`` with its imports renamed."""
+    pkg = Path(src) / "cavitypde"
+    if not pkg.is_dir():
+        raise SystemExit(f"error: {src} has no cavitypde package: give the src folder of a checkout")
+    out = Path(dest) / OTHER
+    shutil.copytree(pkg, out, ignore=shutil.ignore_patterns("__pycache__", "*.nbi", "*.nbc"))
+    pat = re.compile(r"\bcavitypde(?=[.\s]|$)")
+    for f in out.rglob("*.py"):
+        f.write_text(pat.sub(OTHER, f.read_text()))
+    return out
 
-    import cavitypde
 
-    st, dt, _ = coupled_bed(n)
+def stepper(pkg, n):
+    """``pic_parcels.coupled_bed`` of package ``pkg``, its gas step timed: (stepper, dt, gas time)."""
+    bench = importlib.import_module("pic_parcels")
+    saved = {k: v for k, v in sys.modules.items() if k == "cavitypde" or k.startswith("cavitypde.")}
+    if pkg != "cavitypde":            # (coupled_bed imports cavitypde: point it at the other copy)
+        for k in list(saved):
+            del sys.modules[k]
+        sys.modules["cavitypde"] = importlib.import_module(pkg)
+        for sub in ("pic", "pic.coupling", "pic.dem", "pic.params", "pic.parcels"):
+            sys.modules["cavitypde." + sub] = importlib.import_module(f"{pkg}.{sub}")
+    try:
+        st, dt, _ = bench.coupled_bed(n)
+    finally:
+        for k in [k for k in sys.modules if k == "cavitypde" or k.startswith("cavitypde.")]:
+            del sys.modules[k]
+        sys.modules.update(saved)
     gas = [0.0]
     step = st.gas.step
 
@@ -51,64 +77,58 @@ def worker(n):
         return out
 
     st.gas.step = timed
-    for _ in range(3):
-        st.step(dt)
-    print("ready", cavitypde.__file__, flush=True)
-    for line in sys.stdin:
-        if line.strip() != "go":
-            break
-        gas[0] = 0.0
-        t0 = time.perf_counter()
-        st.step(dt)
-        w = time.perf_counter() - t0
-        print(w - gas[0], gas[0], flush=True)
+    return st, dt, gas
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("a_src")
-    ap.add_argument("b_src")
-    ap.add_argument("--steps", type=int, default=120)
+    ap.add_argument("other_src")
+    ap.add_argument("--steps", type=int, default=150)
     ap.add_argument("--threads", default="2")
     ap.add_argument("--size", type=int, default=10000)
-    ap.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
-    if a.worker:
-        return worker(a.size)
-    procs = []
-    for src in (a.a_src, a.b_src):
-        src = str(Path(src).resolve())
-        if not (Path(src) / "cavitypde").is_dir():
-            print(f"error: {src} has no cavitypde package: give the src folder of a checkout",
-                  file=sys.stderr)
-            return 2
-        env = dict(os.environ, CAVITYPDE_THREADS=str(a.threads), PYTHONPATH=src)
-        procs.append(subprocess.Popen([sys.executable, __file__, src, src, "--worker", "--size", str(a.size)],
-                                      env=env, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True))
-    for p, src in zip(procs, (a.a_src, a.b_src)):
-        head = p.stdout.readline().split()
-        if not head or head[0] != "ready":
-            print(f"error: the worker of {src} did not start", file=sys.stderr)
-            return 3
-        print(f"{src}: cavitypde from {head[1]}")
-    res = [[], []]
-    for k in range(a.steps):
-        for i in ((0, 1) if k % 2 == 0 else (1, 0)):
-            procs[i].stdin.write("go\n")
-            procs[i].stdin.flush()
-            res[i].append([float(q) for q in procs[i].stdout.readline().split()])
-    for p in procs:
-        p.stdin.close()
-        p.wait()
-    A, B = (np.array(r) * 1e3 for r in res)
-    for src, R in ((a.a_src, A), (a.b_src, B)):
-        part = R[:, 0]
-        print(f"{src}: particle part [ms] mean {part.mean():.2f} median {np.median(part):.2f} "
-              f"fastest {part.min():.2f}; gas step median {np.median(R[:, 1]):.2f}; parcel-steps/s "
-              f"{a.size * len(part) / part.sum() * 1e3:.3g} (total), {a.size / np.median(part) * 1e3:.3g} (median)")
-    print(f"paired ratio A/B of the particle part: median of the steps {np.median(A[:, 0] / B[:, 0]):.3f}, "
-          f"of the sums {A[:, 0].sum() / B[:, 0].sum():.3f} ({a.steps} steps each, "
-          f"CAVITYPDE_THREADS={a.threads}, N = {a.size})")
+    import os
+
+    os.environ["CAVITYPDE_THREADS"] = str(a.threads)
+    sys.path.insert(0, str(HERE))
+    tmp = tempfile.mkdtemp(prefix="cavitypde_ab_")
+    try:
+        copy_renamed(a.other_src, tmp)
+        sys.path.insert(0, tmp)
+        import cavitypde
+
+        runs = [stepper("cavitypde", a.size), stepper(OTHER, a.size)]
+        print(f"this: {Path(cavitypde.__file__).parent}; other: {a.other_src}")
+        for st, dt, _ in runs:           # (past the first Verlet rebuild: every kernel compiled)
+            b0 = st.dem.nlist.n_builds
+            for _ in range(40):
+                st.step(dt)
+                if st.dem.nlist.n_builds > b0 + 1:
+                    break
+        res = [[], []]
+        for k in range(a.steps):
+            for i in ((0, 1) if k % 2 == 0 else (1, 0)):
+                st, dt, gas = runs[i]
+                gas[0] = 0.0
+                t0 = time.perf_counter()
+                st.step(dt)
+                w = time.perf_counter() - t0
+                res[i].append((w - gas[0], gas[0]))
+        A, B = (np.array(r) * 1e3 for r in res)
+        for name, R in (("this", A), ("other", B)):
+            part = R[:, 0]
+            print(f"{name}: particle part [ms] mean {part.mean():.2f} median {np.median(part):.2f} "
+                  f"fastest {part.min():.2f}; gas step median {np.median(R[:, 1]):.2f}; parcel-steps/s "
+                  f"{a.size * len(part) / part.sum() * 1e3:.3g} (total), "
+                  f"{a.size / np.median(part) * 1e3:.3g} (median)")
+        print(f"this/other, particle part: median of the steps {np.median(A[:, 0] / B[:, 0]):.3f}, of the "
+              f"sums {A[:, 0].sum() / B[:, 0].sum():.3f}; gas step {np.median(A[:, 1] / B[:, 1]):.3f} "
+              f"({a.steps} steps each, CAVITYPDE_THREADS={a.threads}, N = {a.size})")
+        (s1, s2) = (runs[0][0], runs[1][0])
+        print("the same trajectory bit for bit:",
+              bool(np.array_equal(s1.p.x, s2.p.x) and np.array_equal(s1.U, s2.U)))
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
     return 0
 
 
