@@ -846,7 +846,7 @@ def _bounds_loop(x):
 
 
 def _bounds(x):
-    if AVAILABLE and use_compiled():
+    if _compiled_bounds is not None and use_compiled():
         return _compiled_bounds(x)
     return x.min(axis=0), x.max(axis=0)
 
