@@ -65,6 +65,14 @@ def _spring(delta, vn, vt, xi0, dxi, kn, eta_n, kt, eta_t, mu):
     return Fn, Ft, xin, Fd, Ftd, kt * 0.5 * (xi0 + xin) * (xi0 + dxi - xin)
 
 
+def _image(d, L):
+    """The minimum image d - L round(d/L) of a separation d [m] along a periodic axis of length
+    L > 0; d itself where L = 0 (a bounded axis)."""
+    if L > 0.0:
+        return d - L * np.round(d / L)
+    return d
+
+
 def pair_kernel(x, v, w, r, pairs, kn, eta, mu, kt, eta_t, xi, dt, box_x, box_y, ddx, dth, use_disp,
                 F, T, xi_out, D, TD, plastic):
     """Accumulate the contact forces F (N, 2) and torques T (N,) of ``pairs`` (P, 2) in place and
@@ -73,12 +81,8 @@ def pair_kernel(x, v, w, r, pairs, kn, eta, mu, kt, eta_t, xi, dt, box_x, box_y,
     for k in range(pairs.shape[0]):
         i = pairs[k, 0]
         j = pairs[k, 1]
-        dx = x[j, 0] - x[i, 0]
-        dy = x[j, 1] - x[i, 1]
-        if box_x > 0.0:
-            dx -= box_x * np.round(dx / box_x)
-        if box_y > 0.0:
-            dy -= box_y * np.round(dy / box_y)
+        dx = _image(x[j, 0] - x[i, 0], box_x)
+        dy = _image(x[j, 1] - x[i, 1], box_y)
         dist = math.sqrt(dx * dx + dy * dy)
         delta = r[i] + r[j] - dist
         if not delta > 0.0 and xi[k] == 0.0:
@@ -230,6 +234,7 @@ def two_forms(f, serial=None):
     return run
 
 if AVAILABLE:
+    _image = _numba.njit(cache=True)(_image)
     _spring = _numba.njit(cache=True)(_spring)
     _relax = _numba.njit(cache=True)(_relax)
 compiled_pair_kernel = _numba.njit(cache=True)(pair_kernel) if AVAILABLE else None
@@ -342,12 +347,8 @@ def predict_kernel(x, v, w, F, T, ext, gx, gy, M, I, dt, box_x, box_y, ox, oy, x
         v_pred[p, 1] = v[p, 1] + dt * ay
         w_pred[p] = w[p] + dt * al
         if has_ref:
-            ex = qx - x_ref[p, 0]
-            ey = qy - x_ref[p, 1]
-            if box_x > 0.0:
-                ex -= box_x * np.round(ex / box_x)
-            if box_y > 0.0:
-                ey -= box_y * np.round(ey / box_y)
+            ex = _image(qx - x_ref[p, 0], box_x)
+            ey = _image(qy - x_ref[p, 1], box_y)
             d2a[p] = ex * ex + ey * ey
     if not has_ref:
         return -1.0
@@ -418,12 +419,8 @@ def correct_kernel(x, v, w, r, M, I, pairs, eta, eta_t, xi, kn, kt, mu, box_x, b
                 continue
             if mine_j:                    # (the pair's owner: its spring, its energy)
                 pl[k] = 0.0
-            ddx = x[j, 0] - x[i, 0]
-            ddy = x[j, 1] - x[i, 1]
-            if box_x > 0.0:
-                ddx -= box_x * np.round(ddx / box_x)
-            if box_y > 0.0:
-                ddy -= box_y * np.round(ddy / box_y)
+            ddx = _image(x[j, 0] - x[i, 0], box_x)
+            ddy = _image(x[j, 1] - x[i, 1], box_y)
             d2 = ddx * ddx + ddy * ddy
             rs = r[i] + r[j]
             # opening/closing: the overlap at the start of the step, needed only when it can have
@@ -441,12 +438,8 @@ def correct_kernel(x, v, w, r, M, I, pairs, eta, eta_t, xi, kn, kt, mu, box_x, b
             if abs(delta) > bound:
                 del0 = delta
             else:
-                ox = x_old[j, 0] - x_old[i, 0]
-                oy = x_old[j, 1] - x_old[i, 1]
-                if box_x > 0.0:
-                    ox -= box_x * np.round(ox / box_x)
-                if box_y > 0.0:
-                    oy -= box_y * np.round(oy / box_y)
+                ox = _image(x_old[j, 0] - x_old[i, 0], box_x)
+                oy = _image(x_old[j, 1] - x_old[i, 1], box_y)
                 del0 = rs - math.sqrt(ox * ox + oy * oy)
             if not delta > 0.0 and xi[k] == 0.0 and not del0 > 0.0:
                 if mine_j:
@@ -760,12 +753,8 @@ def cell_pairs_kernel(x, cut, x0, y0, ncx, ncy, hx, hy, box_x, box_y, out):
                 lo, hi = _cell_runs(cx[i], b, ncx, ncy, box_x, box_y, da, run, nrun)
                 for q in range(head[lo], head[hi]):
                     j = order[q]
-                    dx = x[j, 0] - xi_
-                    dy = x[j, 1] - yi_
-                    if box_x > 0.0:
-                        dx -= box_x * np.round(dx / box_x)
-                    if box_y > 0.0:
-                        dy -= box_y * np.round(dy / box_y)
+                    dx = _image(x[j, 0] - xi_, box_x)
+                    dy = _image(x[j, 1] - yi_, box_y)
                     # (no branch on the test: written always, kept by the count)
                     out[m, 1] = j
                     m += (j > i) & (dx * dx + dy * dy <= c2)
