@@ -26,7 +26,7 @@ TOL = 1e-12
 H = 4e-3                                    # gas cell [m]
 
 
-def _problem(bc, two_way=True):
+def _problem(bc, two_way=True, alpha_g_min=None):
     """A packed block of overlapping parcels against the x-low side (contacts, walls), its edge
     smeared over the grid (steady jumps, series edge drag), in gas with a pressure gradient and a
     flow towards the x-high side, and two fast parcels about to leave through it (removal when it
@@ -48,14 +48,15 @@ def _problem(bc, two_way=True):
     W[1] = 0.4
     W[2] = 0.1
     W[3] = 1e5 + 2e3 * (1.0 - xc / (nx * H))[:, None]
-    pp = ParcelParams(d_p=1e-3, depth=0.01, gravity=(0.0, -9.81), two_way=two_way)
+    kw = {} if alpha_g_min is None else {"alpha_g_min": alpha_g_min}
+    pp = ParcelParams(d_p=1e-3, depth=0.01, gravity=(0.0, -9.81), two_way=two_way, **kw)
     dp = DEMParams.for_parcels(float(p.M.min()), float(p.r.min()), 0.5, skin=2e-4)
     return gp, pp, dp, p, W
 
 
-def _run(monkeypatch, bc, numpy_dem, loops, steps=4, two_way=True, sub=3.0):
+def _run(monkeypatch, bc, numpy_dem, loops, steps=4, two_way=True, sub=3.0, alpha_g_min=None):
     monkeypatch.setenv("CAVITYPDE_NO_NUMBA", "1" if numpy_dem else "0")
-    gp, pp, dp, p, W = _problem(bc, two_way)
+    gp, pp, dp, p, W = _problem(bc, two_way, alpha_g_min)
     st = CoupledStepper(gp, pp, dp, p, W)
     st.loop_kernels = loops
     assert (st._kernels() is not None) == (bool(loops) or (loops is None and _compiled.use_compiled()))
@@ -205,6 +206,18 @@ def test_exchange_step_kernel_equals_exchange_pairs(fixed, two_way):
             np.testing.assert_array_equal(q_d, -Ws / (Vc * dt))
 
 
+def test_fused_step_with_clipped_cells_equals_the_numpy_step(monkeypatch):
+    """The same with the close-packing floor of alpha_g raised to 0.5, above the block's packed
+    cells: the post-DEM pass's clip of the next alpha_g and its count agree with numpy's."""
+    bc = ("wall", "open", "wall", "open")
+    ref, _ = _run(monkeypatch, bc, numpy_dem=True, loops=False, alpha_g_min=0.5)
+    assert ref.n_alpha_clip > 0
+    forms = [dict(numpy_dem=True, loops=True)] + ([dict(numpy_dem=False, loops=None)] if CC.AVAILABLE else [])
+    for kw in forms:
+        got, _ = _run(monkeypatch, bc, alpha_g_min=0.5, **kw)
+        _assert_same(got, ref)
+
+
 def test_fused_one_way_step_equals_the_numpy_step(monkeypatch):
     """The same with ``two_way = False`` (the gas a reservoir: no sources, no energy corrections, no
     steady-jump force; the drag and pressure forces act on the parcels only)."""
@@ -315,7 +328,8 @@ def test_thread_switch_reads_and_checks_cavitypde_threads(monkeypatch):
 def test_one_and_two_threads_give_the_same_bits(monkeypatch):
     """The coupled step (all kernels compiled, the DEM's too) on 1 and on 2 threads: gas, parcels,
     contact histories and budget equal bit for bit (every parallel loop writes disjoint elements;
-    the sums run in a fixed order: pair CSR gathers, NCHUNK fixed parcel chunks).  Without numba
+    the sums run in a fixed order: the DEM's two tasks each in pair order, NCHUNK fixed parcel
+    chunks).  Without numba
     (CI) the plain-Python loops, which have no threads, run twice and must agree as well."""
     if _compiled.AVAILABLE:
         assert CC.step_kernels(True)["post_kernel"].parallel is not None
@@ -399,6 +413,49 @@ def test_dem_correction_gives_the_same_bits_for_any_task_split(monkeypatch, peri
     for b in out[1:]:
         for u, z in zip(a, b):
             np.testing.assert_array_equal(u, z)
+
+
+def test_dem_correction_takes_a_pair_list_in_any_order(monkeypatch):
+    """A pair list set from outside in no order (shuffled rows, some written j, i): the compiled
+    correction runs it as one task (two tasks need the sorted list) and agrees with the numpy
+    sub-step on the same list to 1e-12 (positions, velocities, forces, springs), with the split
+    rule of two threads in force."""
+    from cavitypde.pic import dem as dem_mod
+    from cavitypde.pic.dem import DEM, DEMParams
+
+    monkeypatch.setattr(_compiled, "AVAILABLE", True)
+    for name in ("predict_kernel", "cell_pairs_kernel", "carry_kernel", "pair_kernel", "correct_kernel",
+                 "pair_damping_kernel"):
+        monkeypatch.setattr(_compiled, "compiled_" + name, getattr(_compiled, name))
+    middle = dem_mod._task_split
+    monkeypatch.setattr(dem_mod, "_task_split", lambda pairs, n, nt: middle(pairs, n, 2))
+    rng = np.random.default_rng(12)
+    n = 80
+    x0 = rng.uniform(0, 1, (n, 2)) * [0.3, 0.25]
+    r0 = rng.uniform(0.8, 1.2, n) * 0.02
+    v0 = rng.normal(0, 0.3, (n, 2))
+    walls = [(0, 0.0, 1.0), (0, 0.3, -1.0), (1, 0.0, 1.0), (1, 0.25, -1.0)]
+    out = []
+    for numpy_path in (True, False):
+        monkeypatch.setenv("CAVITYPDE_NO_NUMBA", "1" if numpy_path else "0")
+        p = Parcels.from_radii(x0.copy(), r0, 1.0, v=v0.copy())
+        d = DEM(DEMParams(kn=50.0, restitution=0.4, mu=0.4, skin=0.05), p, walls=walls)
+        built = d.nlist.build(p.x, p.r).copy()
+        shuffled = built[np.random.default_rng(1).permutation(len(built))]
+        shuffled[::3] = shuffled[::3, ::-1]                      # some rows (j, i)
+        d.nlist.pairs = shuffled
+        d.nlist.x_ref = p.x.copy()
+        d.xi = np.zeros(len(shuffled))
+        d._eta = d._pair_damping(shuffled)
+        h = d.dt_max() / 10.0
+        for _ in range(3):                                     # (no rebuild: the list stays)
+            d.substep(h, accel=(0.0, -9.81))
+            assert d.nlist.pairs is shuffled
+        out.append((p.x.copy(), p.v.copy(), d.F.copy(), d.xi.copy()))
+    (xa, va, Fa, xia), (xb, vb, Fb, xib) = out
+    assert np.count_nonzero(Fa) > 10
+    for a, b in ((xa, xb), (va, vb), (Fa, Fb), (xia, xib)):
+        np.testing.assert_allclose(b, a, rtol=0, atol=TOL * max(np.abs(a).max(), 1e-300))
 
 
 def test_glue_kernels_equal_their_numpy_lines():

@@ -14,7 +14,7 @@
 The kernels are plain Python loops; when numba is importable they are compiled with
 ``@njit(cache=True)``, otherwise :data:`AVAILABLE` is False and the numpy formulations are used (the
 plain-Python loops would be far slower; the tests run them as the stand-in).  The DEM sub-step's two
-kernels (and those of :mod:`cavitypde.pic._compiled_coupling`) are compiled twice by
+kernels and the cell list's (and those of :mod:`cavitypde.pic._compiled_coupling`) are compiled twice by
 :func:`two_forms`, serial and ``parallel=True`` (``prange`` loops whose iterations write disjoint
 elements; the contact forces added to the parcels by two tasks that own the parcels below and
 above a split, each in ascending pair order: :func:`correct_kernel`), and run on
@@ -197,16 +197,15 @@ def apply_threads(n=None) -> int:
         n = min(int(n), int(_numba.config.NUMBA_NUM_THREADS))
     if n < 1:
         raise CavityInputError(f"threads is {n!r}: accepted a positive integer")
-    key = (n, threading.get_ident())
-    if _APPLIED[0] != key:                       # (numba asked only on a change: ~5 us a call)
+    if getattr(_APPLIED, "n", None) != n:       # (numba asked only on a change: ~5 us a call)
         _numba.set_num_threads(n)
-        _APPLIED[0] = key
+        _APPLIED.n = n
     return n
 
 
-#: (thread count, Python thread) of the last :func:`apply_threads` (numba's count is per thread;
-#: nothing else in cavitypde sets it)
-_APPLIED = [None]
+#: the thread count of the last :func:`apply_threads` in each Python thread (numba's count is per
+#: thread; nothing else in cavitypde sets it)
+_APPLIED = threading.local()
 
 
 def two_forms(f, serial=None):
@@ -387,11 +386,12 @@ def correct_kernel(x, v, w, r, M, I, pairs, eta, eta_t, xi, kn, kt, mu, box_x, b
     Each contact's terms are added to its two parcels as they come (a scatter), by two tasks run in
     parallel, each over its own parcels: task 0 those below ``split``, task 1 the others (the pairs
     are sorted lexicographically; ``k_split`` is the first pair whose i >= split).  Task 0 goes
-    through the pairs k < k_split, task 1 through those across the split (i < split <= j) and then
-    the pairs k >= k_split; a pair across is worked out by both and added by each to its own parcel
-    (task 1 keeps its spring).  Every parcel so gets its pairs in ascending pair order, the order of
-    one serial pass: the same bits whatever the split and the thread count (at most 2 threads do
-    the pairs).  With parcels in a spatial order (templates, lattices) few pairs cross.  Then the
+    through the pairs k < k_split, task 1 through the same pairs keeping those across the split
+    (i < split <= j) and then the pairs k >= k_split; a pair across is worked out by both and added
+    by each to its own parcel (task 1 keeps its spring).  Every parcel so gets its pairs in
+    ascending pair order, the order of one serial pass: the same bits whatever the split and the
+    thread count (at most 2 threads do the pairs).  This needs the list sorted by i with i < j (as
+    every builder makes it); with split >= N one task takes every pair, in any order.  With parcels in a spatial order (templates, lattices) few pairs cross.  Then the
     walls and the Verlet update, parallel over the parcels; the energy sums in a fixed serial order
     (``pl`` (P,), ``plw``, ``wk`` (N,) scratch)."""
     N = x.shape[0]
@@ -699,7 +699,8 @@ def cell_pairs_kernel(x, cut, x0, y0, ncx, ncy, hx, hy, box_x, box_y, out):
     i's partners ascending, so the rows come out in lexicographic order, as
     ``NeighbourList.build`` sorts them.  Each parcel's candidates (the parcels of its nine cells)
     go to a slot range of their own, kept or not by the test without a branch, in parallel over
-    the parcels; then the kept rows are packed in parcel order.  Returns (out, count)."""
+    the parcels; then the kept rows are packed in parcel order.  Returns (out, count), count -1
+    (nothing written) when the candidates exceed 64 N + 1024 slots."""
     N = x.shape[0]
     cx = np.empty(N, np.intp)
     cy = np.empty(N, np.intp)
@@ -738,6 +739,8 @@ def cell_pairs_kernel(x, cut, x0, y0, ncx, ncy, hx, hy, box_x, box_y, out):
         room[i + 1] = m
     for i in range(N):
         room[i + 1] += room[i]
+    if room[N] > 64 * N + 1024:               # (a dense cluster: slots ~ N^2; the caller uses the tree)
+        return out, -1
     if room[N] > out.shape[0]:
         out = np.empty((room[N] + room[N] // 4 + 16, 2), np.intp)
     kept = np.empty(N, np.intp)
@@ -812,16 +815,20 @@ def cell_pairs(x, cut, box=None, origin=(0.0, 0.0), compiled=True):
     if buf is None or buf.shape[0] < 16 * N:     # (reused: its pages are not faulted in anew)
         buf = np.empty((20 * N, 2), np.intp)
     out, P = kern(x, float(cut), x0, y0, ncx, ncy, hx, hy, bx, by, buf)
-    _PAIR_BUFFER[0] = out if out.shape[0] <= 256 * N + 1024 else None  # (kept if grown, not if huge)
+    _PAIR_BUFFER[0] = out if out.shape[0] <= 32 * N + 1024 else None   # (kept unless grown large)
+    if P < 0:
+        return None
     return out[:P].copy()
 
 
-#: the work buffer of :func:`cell_pairs` (one per process; the pairs are returned as a copy)
+#: the work buffer of :func:`cell_pairs` (one per process; the pairs are returned as a copy; the
+#: compiled kernel holds the GIL, so two Python threads never fill it at once)
 _PAIR_BUFFER = [None]
 
 
 def _bounds_loop(x):
-    """(x.min(axis=0), x.max(axis=0)) of the positions (N, 2), N >= 1, in one pass."""
+    """(x.min(axis=0), x.max(axis=0)) of the positions (N, 2), N >= 1, in one pass; NaN on an axis
+    with a NaN position, as numpy's."""
     lo = x[0].copy()
     hi = x[0].copy()
     for p in range(1, x.shape[0]):
@@ -830,6 +837,9 @@ def _bounds_loop(x):
             if q < lo[a]:
                 lo[a] = q
             if q > hi[a]:
+                hi[a] = q
+            if q != q:                      # (a NaN once met stays: comparisons with it fail)
+                lo[a] = q
                 hi[a] = q
     return lo, hi
 

@@ -346,7 +346,9 @@ def post_kernel(x, x0, y0, dx, dy, nx, ny, px, py, V, M, v, P, idx, wt, Jp, v_st
     next step uses the deposits).  With ``mean_v0`` the step's mean velocity is (v0 + v)/2 (one
     DEM sub-step from v0) and ``v_step`` is not read.  up_new (2, nc): the deposited solid velocity
     mom_new/vol_new (0 where vol_new = 0) of the next step.  Then per cell (the numpy lines of
-    ``CoupledStepper._post_numpy``, the same operations): the next step's solid and gas fractions
+    ``CoupledStepper._post_numpy``, the same operations, except that the three sums below run
+    in cell order where numpy summed pairwise: they can differ in the last bits): the next step's
+    solid and gas fractions
     as_new = vol_new/Vc, a_new = max(1 - as_new, alpha_min) (``mapping.solid_to_gas_fraction``;
     the clipped cells counted in sums[8]) and, with ``two_way``, the gas energy E (nc,) [J/m^3]
     (U[3], in place) += -corr/Vc, then += work/Vc, work = -P (a_new - alpha) Vc + dep_c [J] the

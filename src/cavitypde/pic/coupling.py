@@ -373,7 +373,7 @@ class CoupledStepper:
             elif len(pre) == 9 and pre[5].shape == p.v.shape:
                 same_x, same_v = K["same_kernel"](pre[0], p.x, pre[5], p.v)
             else:
-                same_x = K["same_kernel"](pre[0], p.x, p.x, p.x)[0]
+                same_x = K["same_kernel"](pre[0], p.x, p.x[:0], p.x[:0])[0]
         if same_x:
             st, alpha, a_s, n = pre[1:5]
             if same_v:
@@ -685,14 +685,16 @@ class CoupledStepper:
         vbar, Fs, Ws = self._scratch("vbar", (n, 2)), self._scratch("Fs", (2, nc)), self._scratch("Ws", (nc,))
         g = pp.gravity
         ag = c(self.a_gas)
-        f_d, q_d = np.empty((2, nx, ny)), np.empty((nx, ny))       # (new: the gas keeps them)
+        # (new arrays: the gas keeps them; empty ones one-way, where the kernel writes none)
+        f_d, q_d = (np.empty((2, nx, ny)), np.empty((nx, ny))) if pp.two_way else (np.empty((2, 0, 0)),
+                                                                                  np.empty((0, 0)))
         K["exchange_step_kernel"](idx, wt, p.V, p.M, per, c(self._vol).reshape(nc), float(pp.rho_p),
                                   c(self.U[0]).reshape(nc), float(self.grid.cell_volume), c(W[1]).reshape(nc),
                                   c(W[2]).reshape(nc), p.v, ag[0], ag[1],
                                   c(self.F_contact, float), c(self.F_pressure, float), float(g[0]),
                                   float(g[1]), float(dt), bool(pp.two_way), bool(self.fixed),
                                   self._scratch("cells8", (nc, 8)), self._scratch("acc4", (_NCHUNK(), nc, 4)),
-                                  Jp, J, vbar, Fs, Ws, f_d.reshape(2, nc), q_d.reshape(nc))
+                                  Jp, J, vbar, Fs, Ws, f_d.reshape(2, -1), q_d.reshape(-1))
         if not pp.two_way:
             f_d = q_d = None
         return Jp, J, vbar, Fs, Ws, f_d, q_d

@@ -477,7 +477,8 @@ def carry_history(old_pairs, old_xi, new_pairs, n):
 def _task_split(pairs, n, threads):
     """The parcel that splits the compiled correction's two tasks (:func:`cavitypde.pic._compiled.
     correct_kernel`): the i of the middle pair (about half the pairs each) on two or more threads,
-    ``n`` (all in the first task) on one.  Any split gives the same bits."""
+    ``n`` (all in the first task) on one.  For a pair list sorted by i with i < j any split gives
+    the same bits."""
     return int(pairs[len(pairs) // 2, 0]) if len(pairs) and threads > 1 else n
 
 
@@ -753,8 +754,11 @@ class DEM:
             sq = math.sqrt(prm.kt_ratio / 3.0)
             pr = np.ascontiguousarray(pairs, np.intp).reshape(-1, 2)
             P = len(pr)
-            split = _task_split(pr, n, nt)
-            k_split = int(np.searchsorted(pr[:, 0], split, side="left")) if P else 0
+            # (two tasks need the list sorted by i with i < j, as every builder makes it; a list
+            # set from outside in another order runs as one task, which takes any order)
+            ordered = P == 0 or bool(np.all(pr[:, 0] < pr[:, 1]) and np.all(pr[1:, 0] >= pr[:-1, 0]))
+            split = _task_split(pr, n, nt) if ordered else n
+            k_split = int(np.searchsorted(pr[:, 0], split, side="left")) if ordered and P else P
             c.update(eta=eta, eta_t=eta * sq, eta_w=self._eta_w, eta_tw=self._eta_w * sq, src=pairs,
                      pairs=pr, split=split, k_split=k_split, pl=np.empty(P), n=n, nt=nt)
         if c.get("walls") is None:
