@@ -309,6 +309,22 @@ def test_cell_list_equals_the_tree(monkeypatch, box):
     assert _compiled.cell_pairs(x, 0.2, (0.5, 0.0)) is None
 
 
+def test_cell_list_gives_way_to_the_tree_for_a_dense_cluster():
+    """A cluster of 3000 parcels and one far away (the cell count per axis is capped, so the whole
+    cluster falls into one cell: ~N^2 candidate slots): the cell list declines (None) instead of
+    taking that memory, and the neighbour list then comes from the tree (its pairs within the cut)."""
+    from cavitypde.pic import _compiled
+
+    rng = np.random.default_rng(4)
+    x = np.vstack([rng.uniform(0, 1, (3000, 2)), [[1e4, 1e4]]])
+    r = np.full(len(x), 1e-3)
+    for compiled in [False] + ([True] if _compiled.AVAILABLE else []):
+        assert _compiled.cell_pairs(x, 0.01, compiled=compiled) is None
+    got = NeighbourList(0.008).build(x.copy(), r)
+    d = x[got[:, 1]] - x[got[:, 0]]
+    assert len(got) > 100 and np.all(np.einsum("ij,ij->i", d, d) <= 0.01 ** 2 * (1 + 1e-12))
+
+
 def test_contact_free_check_keeps_the_histories(monkeypatch, random_parcels):
     """``contact_free`` (asked by the coupled stepper before sub-cycling) may rebuild the neighbour
     list; the tangential springs and pair damping follow the new list, so the run is the same as

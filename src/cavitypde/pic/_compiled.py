@@ -700,7 +700,7 @@ def cell_pairs_kernel(x, cut, x0, y0, ncx, ncy, hx, hy, box_x, box_y, out):
     ``NeighbourList.build`` sorts them.  Each parcel's candidates (the parcels of its nine cells)
     go to a slot range of their own, kept or not by the test without a branch, in parallel over
     the parcels; then the kept rows are packed in parcel order.  Returns (out, count), count -1
-    (nothing written) when the candidates exceed 64 N + 1024 slots."""
+    (nothing written) when the candidates exceed 128 N + 2^22 slots (64 MB and more)."""
     N = x.shape[0]
     cx = np.empty(N, np.intp)
     cy = np.empty(N, np.intp)
@@ -739,7 +739,7 @@ def cell_pairs_kernel(x, cut, x0, y0, ncx, ncy, hx, hy, box_x, box_y, out):
         room[i + 1] = m
     for i in range(N):
         room[i + 1] += room[i]
-    if room[N] > 64 * N + 1024:               # (a dense cluster: slots ~ N^2; the caller uses the tree)
+    if room[N] > 128 * N + 4194304:           # (a dense cluster: slots ~ N^2; the caller uses the tree)
         return out, -1
     if room[N] > out.shape[0]:
         out = np.empty((room[N] + room[N] // 4 + 16, 2), np.intp)
