@@ -51,6 +51,18 @@ def _beta(a, rho, s, d_p, mu):
     return phi * df + (1.0 - phi) * ergun
 
 
+def _side_index(k, n, periodic):
+    """The cell index k of a neighbour along an axis of n cells: wrapped on a periodic axis, else
+    the boundary cell for one beyond a side (the mirror of the gas solver's ghost)."""
+    if periodic:
+        return k % n
+    if k < 0:
+        return 0
+    if k > n - 1:
+        return n - 1
+    return k
+
+
 def cell_drag_kernel(alpha, a_s, rho, ux, uy, upx, upy, d_p, mu, series, alpha_pack, nx, ny,
                      per_x, per_y, per):
     """The cell drag per solid volume per[c] = beta_c/alpha_s,c [kg m^-3 s^-1] (0 where no solids),
@@ -73,22 +85,9 @@ def cell_drag_kernel(alpha, a_s, rho, ux, uy, upx, upy, d_p, mu, series, alpha_p
                 hi = s_
                 lo = s_
                 for di in range(-1, 2):
-                    ii = i + di
-                    if per_x:
-                        ii %= nx
-                    elif ii < 0:
-                        ii = 0
-                    elif ii > nx - 1:
-                        ii = nx - 1
+                    ii = _side_index(i + di, nx, per_x)
                     for dj in range(-1, 2):
-                        jj = j + dj
-                        if per_y:
-                            jj %= ny
-                        elif jj < 0:
-                            jj = 0
-                        elif jj > ny - 1:
-                            jj = ny - 1
-                        q = a_s[ii * ny + jj]
+                        q = a_s[ii * ny + _side_index(j + dj, ny, per_y)]
                         if q > hi:
                             hi = q
                         if q < lo:
@@ -571,7 +570,7 @@ _SERIAL = ("grad_kernel", "after_gas_kernel", "check_parcels_kernel", "same_kern
 _PLAIN = {k: globals()[k] for k in _KERNELS}
 if AVAILABLE:
     # the helpers serial; each kernel serial and parallel (numba.prange), by the thread count
-    for _name in ("_beta", "_chunk"):
+    for _name in ("_beta", "_chunk", "_side_index"):
         globals()[_name] = _numba.njit(cache=True)(globals()[_name])
     grad_kernel = _numba.njit(cache=True)(grad_kernel)          # also called by forces_kernel
     _COMPILED = {k: (_numba.njit(cache=True)(globals()[k]) if k != "grad_kernel" else grad_kernel)
