@@ -310,12 +310,8 @@ def run_pic_frames(params, out: Path, n_out=201):
         for k in keys:
             fr[k].append(snap[k] if k == "x_p" else snap[k].astype(np.float32))
 
-    record()
-    while not run.done:
-        if run.advance():
-            record()
+    res = run.run(on_output=record)
     wall = time.perf_counter() - t0
-    res = run.result()
     write_csv(out / "timeseries.csv", res.columns())
     if len({len(x) for x in fr["x_p"]}) != 1:
         raise RuntimeError("parcels left the domain: the frames have different sizes")

@@ -116,12 +116,8 @@ def run_pic(params, out: Path):
         snap = run.snapshot()
         frames.append((run.t / params.t_c, snap["x_p"], snap["v_p"], run.stepper.p.M.copy(), snap["P"]))
 
-    record()
-    while not run.done:
-        if run.advance():
-            record()
+    res = run.run(on_output=record)
     wall = time.perf_counter() - t0
-    res = run.result()
     out.mkdir(parents=True, exist_ok=True)
     write_csv(out / "timeseries.csv", res.columns())
     if len({len(f[3]) for f in frames}) != 1:
@@ -304,9 +300,7 @@ def restitution(args, params):
         setup = dataclasses.replace(base, dem=dataclasses.replace(base.dem, restitution=e))
         t0 = time.perf_counter()
         run = CavityRun(setup)
-        while not run.done:
-            run.advance()
-        res = run.result()
+        res = run.run()
         c = res.columns()
         rows[e] = np.interp(t, c["t_star"], c["R_star"])
         diss = c.get("contact_dissipated_J_m")

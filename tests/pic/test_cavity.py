@@ -184,6 +184,26 @@ def test_advance_stops_at_outputs(setup):
     assert pickle.loads(pickle.dumps(run)).progress is None
 
 
+def test_run_calls_on_output_at_the_start_and_at_each_output(setup, monkeypatch):
+    """CavityRun.run(on_output=f): f once before the first step, then after every advance that
+    stopped at an output time (not after one that stopped elsewhere), and the result at the end."""
+    run = CavityRun(setup)
+    stops = iter([True, False, True, True])
+    calls = []
+
+    def advance():
+        hit = next(stops)
+        calls.append(("advance", hit))
+        if sum(c[0] == "advance" for c in calls) == 4:
+            run.done = True
+        return hit
+
+    monkeypatch.setattr(run, "advance", advance)
+    res = run.run(on_output=lambda: calls.append(("out", run.done)))
+    assert [c[0] for c in calls] == ["out", "advance", "out", "advance", "advance", "out", "advance", "out"]
+    assert calls[-1] == ("out", True) and res.t.shape == run.result().t.shape
+
+
 @pytest.mark.parametrize("kw, field", [
     (dict(cells=3), "cells"), (dict(cells=5000), "cells"), (dict(cells=12.5), "cells"),
     (dict(preset="huge"), "preset"), (dict(t_end_star=-1.0), "t_end_star"), (dict(n_out=1), "n_out"),

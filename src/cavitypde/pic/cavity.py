@@ -748,10 +748,15 @@ class CavityRun:
                 pass
         return False
 
-    def run(self):
-        """Advance to t_end; returns :meth:`result`."""
+    def run(self, on_output=None):
+        """Advance to t_end; returns :meth:`result`.  ``on_output`` (a callable of no arguments), if
+        given, is called once before the first step and again at each output time reached (e.g. to
+        keep snapshots of the fields)."""
+        if on_output is not None:
+            on_output()
         while not self.done:
-            self.advance()
+            if self.advance() and on_output is not None:
+                on_output()
         return self.result()
 
     def result(self) -> PicCavityResult:
