@@ -3,14 +3,28 @@
 Usage::
 
     nice .venv/bin/python benchmarks/pic_parcels.py [--sizes 1000 10000 100000] [--steps 20] [--numpy]
-        [--threads 1 2]
+        [--threads 1 2] [--bed lattice|settled|both]
         [--write]
 
-A packed bed of N parcels (a staggered lattice of polydisperse disks in contact, r = 1 mm +-10 %,
-about 4 parcels per gas cell, walls on three sides, open top) with small random velocities
-(0.05 m/s) under gravity, in air at rest, advanced by :class:`cavitypde.pic.coupling.CoupledStepper`
-with one DEM sub-step per gas step (the gas step is set to the DEM sub-step), for ``--steps`` steps
-after two warm-up steps.  Reported per N:
+A packed bed of N parcels (r = 1 mm +-10 %, about 4 parcels per gas cell, walls on three sides,
+open top) under gravity, in air at rest, advanced by :class:`cavitypde.pic.coupling.CoupledStepper`
+with one DEM sub-step per gas step (the gas step is set to the DEM sub-step; the gas CFL step of
+this bed, 2.2e-6 s, is below the DEM sub-step, 2.8e-6 s, so a run at its own step takes one DEM
+sub-step per gas step too), for ``--steps`` steps after two warm-up steps.  Two beds (``--bed``):
+
+* ``lattice`` (default; the bed of every earlier recorded run): a staggered lattice of pitch 2 r
+  whose disks of radius 0.98 r (1 +- 0.1) overlap by up to 16 % of r, with random velocities of
+  0.05 m/s.  The overlaps push it apart at up to ~5 m/s: a bed that is packed at the start and
+  loosens, with a Verlet rebuild every ~8 steps.
+* ``settled``: the settled template of :func:`cavitypde.pic.packing.prepare_bed` (the bed
+  preparation of section 6.2: settled under gravity, radii rescaled to alpha_d = 0.60; ``nx = ny =
+  ceil(sqrt(N))`` for N <= 1e4, else side by side copies of the 100 x 100 template), at rest, without
+  its contact springs (the same DEM parameters as the lattice): the packed bed at rest of a cavity
+  run's far field, which hardly ever rebuilds.  Its template is settled once (~1 min for 1e4
+  parcels on this machine) and cached in the user cache folder (:func:`cavitypde.pic.packing.
+  cache_dir`).  N is the template's (1,024 for 1e3).
+
+Reported per N:
 
 * parcel-steps/s = N x DEM sub-steps / (wall time less the gas step), the particle phase's throughput,
   and the same from the median step (robust to other jobs on a shared machine) and from the fastest
@@ -93,31 +107,57 @@ PARTS = ("deposit", "exchange", "forces", "post-DEM", "contact search", "DEM sub
          "gas step")
 
 
-def coupled_bed(n):
-    """The benchmark's coupled stepper on the packed bed of N parcels in air at rest, and its step
-    (the DEM sub-step): (stepper, dt [s], cells)."""
+SETTLED_SIDE = 100          # the largest settled template (100 x 100 parcels); larger beds tile it
+
+
+def settled_bed(n, r=1e-3, depth=0.01):
+    """About N parcels of the settled template of the bed preparation (section 6.2), at rest:
+    one template of ceil(sqrt(N))^2 parcels for N <= SETTLED_SIDE^2, else ceil(N / SETTLED_SIDE^2)
+    copies of the SETTLED_SIDE^2 template side by side.  (parcels, width [m], height [m])."""
+    from cavitypde.pic.packing import PackingParams, prepare_bed
+    from cavitypde.pic.parcels import Parcels
+
+    side = min(SETTLED_SIDE, int(math.ceil(math.sqrt(n))))
+    tiles = 1 if side < SETTLED_SIDE else int(math.ceil(n / SETTLED_SIDE ** 2))
+    bed = prepare_bed(PackingParams(nx=side, ny=side, r=r, spread=0.1, depth=depth, damping=0.3))
+    if bed.status != 0:
+        raise RuntimeError(bed.message)
+    m = len(bed.x)
+    x = np.concatenate([bed.x + [k * bed.width, 0.0] for k in range(tiles)])
+    p = Parcels(x=x, v=np.zeros((m * tiles, 2)), w=np.zeros(m * tiles), V=np.tile(bed.V, tiles),
+                r=np.tile(bed.r, tiles), rho_p=bed.rho_p)
+    return p, tiles * bed.width, bed.height + 2.0 * float(bed.r.max())
+
+
+def coupled_bed(n, bed="lattice"):
+    """The benchmark's coupled stepper on the packed bed of N parcels (``bed`` "lattice" or
+    "settled", see the module docstring) in air at rest, and its step (the DEM sub-step):
+    (stepper, dt [s], cells)."""
     import cavitypde.pic.coupling as cp
     from cavitypde.pic.dem import DEMParams
     from cavitypde.pic.params import GasParams
     from cavitypde.pic.parcels import ParcelParams
 
-    p, width, height = packed_bed(n)
+    if bed not in ("lattice", "settled"):
+        raise ValueError(f"bed = {bed!r}: accepted 'lattice' or 'settled'")
+    p, width, height = packed_bed(n) if bed == "lattice" else settled_bed(n)
     h = 4e-3                                                  # ~4 parcels (r = 1 mm) per cell
     nx, ny = max(2, int(math.ceil(width / h))), max(2, int(math.ceil(height / h)))
     gp = GasParams(nx=nx, ny=ny, lx=nx * h, ly=ny * h, bc=("wall", "wall", "wall", "open"))
     W = np.zeros((4, nx, ny))
     W[0], W[3] = 1.18, 1e5
-    pp = ParcelParams(d_p=1e-3, depth=0.01, gravity=(0.0, -9.81))
+    pp = ParcelParams(d_p=1e-3, depth=0.01, gravity=(0.0, -9.81), rho_p=float(p.rho_p))
     dp = DEMParams.for_parcels(float(p.M.min()), float(p.r.min()), 0.5, skin=2e-4)
     st = cp.CoupledStepper(gp, pp, dp, p, W)
     return st, st.dem.dt_max(), nx * ny
 
 
-def run_size(n, steps):
+def run_size(n, steps, bed="lattice"):
     import cavitypde.pic.coupling as cp
     import cavitypde.pic.dem as dem_mod
 
-    st, dt, cells = coupled_bed(n)
+    st, dt, cells = coupled_bed(n, bed)
+    n = st.p.n
     nx, ny = st.gp.nx, st.gp.ny
     T = Timers()
 
@@ -340,10 +380,10 @@ def growth(results):
     return float(np.polyfit(np.log([r["n"] for r in results]), np.log(c), 1)[0])
 
 
-def run_all(sizes, steps):
+def run_all(sizes, steps, bed="lattice"):
     out = []
     for n in sizes:
-        r = run_size(n, steps)
+        r = run_size(n, steps, bed)
         out.append(r)
         print(f"N = {n}: {r['rate']:.3g} parcel-steps/s ({r['wall_s']:.2f} s for {r['substeps']} "
               f"sub-steps, {r['pairs']} candidate pairs)", flush=True)
@@ -364,6 +404,8 @@ def main(argv=None):
     ap.add_argument("--threads", type=int, nargs="+", default=None,
                     help="CAVITYPDE_THREADS of the numba runs, one table each (default: 1 and 2 on a "
                          "machine with 2 or more cores, else 1)")
+    ap.add_argument("--bed", choices=("lattice", "settled", "both"), default="lattice",
+                    help="the packed bed (see the module docstring); both: one table per bed")
     ap.add_argument("--reference", metavar="PYTHON",
                     help="interpreter of a venv with the `lammps` wheel: run the DEM side by side")
     ap.add_argument("--only-reference", action="store_true",
@@ -381,11 +423,13 @@ def main(argv=None):
     if a.numpy or not modes:
         modes.append(("numpy", 1))
     uptime = [os.getloadavg()]
-    for mode, nt in ([] if a.only_reference else modes):
-        os.environ["CAVITYPDE_NO_NUMBA"] = "1" if mode == "numpy" else "0"
-        os.environ["CAVITYPDE_THREADS"] = str(nt)
-        print(f"-- {mode}, {nt} thread(s)", flush=True)
-        runs.append(((mode, nt), run_all(a.sizes, a.steps)))
+    beds = ("lattice", "settled") if a.bed == "both" else (a.bed,)
+    for bed in beds:
+        for mode, nt in ([] if a.only_reference else modes):
+            os.environ["CAVITYPDE_NO_NUMBA"] = "1" if mode == "numpy" else "0"
+            os.environ["CAVITYPDE_THREADS"] = str(nt)
+            print(f"-- {bed} bed, {mode}, {nt} thread(s)", flush=True)
+            runs.append(((mode, nt, bed), run_all(a.sizes, a.steps, bed)))
     uptime.append(os.getloadavg())
     ref = []
     if a.reference:
@@ -410,6 +454,7 @@ def main(argv=None):
         cmd = (f"`nice python benchmarks/pic_parcels.py --sizes {' '.join(map(str, a.sizes))} "
                f"--steps {a.steps}{' --numpy' if a.numpy else ''}"
                f"{' --threads ' + ' '.join(map(str, a.threads)) if a.threads else ''}"
+               f"{' --bed ' + a.bed if a.bed != 'lattice' else ''}"
                f"{' --reference .venv-ref/bin/python' if a.reference else ''} --write`")
         body = [f"## pic parcels\n\nMachine: {model}, {cores} cores shared with other jobs (load "
                 f"average {load0:.1f} before, {load1:.1f} after the run), "
@@ -432,13 +477,15 @@ def main(argv=None):
                 f"and deposits; contact search = Verlet-list checks, rebuilds, history carry; DEM "
                 f"sub-step = contact forces, velocity Verlet, opening/closing, energy account; rest "
                 f"= the step's glue (the gas's `set_coupling`, primitive variables, checks).\n"]
-        for (mode, nt), res in runs:
+        for (mode, nt, bed), res in runs:
             kern = (f"{ver}, `CAVITYPDE_THREADS={nt}`: fused DEM sub-step, cell list and the fused "
                     f"coupled-step kernels (`_compiled_coupling.step_kernels`), "
                     f"{'their serial forms' if nt == 1 else f'their parallel forms on {nt} threads'}"
                     if mode == "numba" else "numpy only (`CAVITYPDE_NO_NUMBA=1`)")
+            if len(beds) > 1 or bed != "lattice":
+                kern = f"{bed.capitalize()} bed, {kern}"
             body.append(f"{kern}:\n\n{table(res)}\n\nCost per sub-step grows as "
-                        f"N^{growth(res):.2f} over N = {a.sizes[0]:,}..{a.sizes[-1]:,}.  Median CPU "
+                        f"N^{growth(res):.2f} over N = {res[0]['n']:,}..{res[-1]['n']:,}.  Median CPU "
                         f"time per step and part [ms] (the process, all threads):\n\n"
                         f"{cpu_table(res)}\n")
         if ref:
