@@ -65,6 +65,13 @@ def _spring(delta, vn, vt, xi0, dxi, kn, eta_n, kt, eta_t, mu):
     return Fn, Ft, xin, Fd, Ftd, kt * 0.5 * (xi0 + xin) * (xi0 + dxi - xin)
 
 
+def _uix(i):
+    """The array index i >= 0 as an unsigned integer: compiled, an access through it has no
+    negative-index wrap (a compare, mask and add per array and index: ~8 % of a stencil-pair loop
+    on one thread).  Only for indices that cannot be negative (stencil cells, pair members)."""
+    return np.uint64(i)
+
+
 def _image(d, L):
     """The minimum image d - L round(d/L) of a separation d [m] along a periodic axis of length
     L > 0; d itself where L = 0 (a bounded axis)."""
@@ -234,6 +241,7 @@ def two_forms(f, serial=None):
 
 if AVAILABLE:
     _image = _numba.njit(cache=True)(_image)
+    _uix = _numba.njit(cache=True, inline="always")(_uix)
     _spring = _numba.njit(cache=True)(_spring)
     _relax = _numba.njit(cache=True)(_relax)
 compiled_pair_kernel = _numba.njit(cache=True)(pair_kernel) if AVAILABLE else None
@@ -413,19 +421,21 @@ def correct_kernel(x, v, w, r, M, I, pairs, eta, eta_t, xi, kn, kt, mu, box_x, b
         for k in range(k_split if low else (P if split < N else 0)):
             i = pairs[k, 0]
             j = pairs[k, 1]
+            iu = _uix(i)                  # (i, j for the ownership tests, iu, ju to index)
+            ju = _uix(j)
             mine_i = (i < split) == low
             mine_j = (j < split) == low
             if not mine_i and not mine_j:
                 continue
             if mine_j:                    # (the pair's owner: its spring, its energy)
                 pl[k] = 0.0
-            ddx = _image(x[j, 0] - x[i, 0], box_x)
-            ddy = _image(x[j, 1] - x[i, 1], box_y)
+            ddx = _image(x[ju, 0] - x[iu, 0], box_x)
+            ddy = _image(x[ju, 1] - x[iu, 1], box_y)
             d2 = ddx * ddx + ddy * ddy
-            rs = r[i] + r[j]
+            rs = r[iu] + r[ju]
             # opening/closing: the overlap at the start of the step, needed only when it can have
             # the other sign: |del0 - delta| <= |relative displacement| (+ round-off of x_old)
-            bound = abs(dx[j, 0] - dx[i, 0]) + abs(dx[j, 1] - dx[i, 1]) + 1e-9 * rs
+            bound = abs(dx[ju, 0] - dx[iu, 0]) + abs(dx[ju, 1] - dx[iu, 1]) + 1e-9 * rs
             # apart now and at the start, no spring: nothing to do (decided without the square
             # root: d2 > (rs + bound)^2 (1 + 1e-12) makes rs - sqrt(d2) < -bound however it rounds)
             lim = rs + bound
@@ -438,8 +448,8 @@ def correct_kernel(x, v, w, r, M, I, pairs, eta, eta_t, xi, kn, kt, mu, box_x, b
             if abs(delta) > bound:
                 del0 = delta
             else:
-                ox = _image(x_old[j, 0] - x_old[i, 0], box_x)
-                oy = _image(x_old[j, 1] - x_old[i, 1], box_y)
+                ox = _image(x_old[ju, 0] - x_old[iu, 0], box_x)
+                oy = _image(x_old[ju, 1] - x_old[iu, 1], box_y)
                 del0 = rs - math.sqrt(ox * ox + oy * oy)
             if not delta > 0.0 and xi[k] == 0.0 and not del0 > 0.0:
                 if mine_j:
@@ -450,8 +460,8 @@ def correct_kernel(x, v, w, r, M, I, pairs, eta, eta_t, xi, kn, kt, mu, box_x, b
             event = (del0 > 0.0) != (delta > 0.0)
             q0 = q1 = q2 = q3 = 0.0
             if event:
-                vn0 = (v[j, 0] - v[i, 0]) * nx + (v[j, 1] - v[i, 1]) * ny
-                vn1 = (v_pred[j, 0] - v_pred[i, 0]) * nx + (v_pred[j, 1] - v_pred[i, 1]) * ny
+                vn0 = (v[ju, 0] - v[iu, 0]) * nx + (v[ju, 1] - v[iu, 1]) * ny
+                vn1 = (v_pred[ju, 0] - v_pred[iu, 0]) * nx + (v_pred[ju, 1] - v_pred[iu, 1]) * ny
                 dJ, dD = _event(del0, delta, vn0, vn1, eta[k], kn, dt)
                 q0 = dJ * nx
                 q1 = dJ * ny
@@ -459,10 +469,10 @@ def correct_kernel(x, v, w, r, M, I, pairs, eta, eta_t, xi, kn, kt, mu, box_x, b
                 q3 = dD * ny
             tx = -ny
             ty = nx
-            dvx = v_pred[j, 0] - v_pred[i, 0]
-            dvy = v_pred[j, 1] - v_pred[i, 1]
-            vt = dvx * tx + dvy * ty - (w_pred[i] * r[i] + w_pred[j] * r[j])
-            dxi = (dx[j, 0] - dx[i, 0]) * tx + (dx[j, 1] - dx[i, 1]) * ty - (dth[i] * r[i] + dth[j] * r[j])
+            dvx = v_pred[ju, 0] - v_pred[iu, 0]
+            dvy = v_pred[ju, 1] - v_pred[iu, 1]
+            vt = dvx * tx + dvy * ty - (w_pred[iu] * r[iu] + w_pred[ju] * r[ju])
+            dxi = (dx[ju, 0] - dx[iu, 0]) * tx + (dx[ju, 1] - dx[iu, 1]) * ty - (dth[iu] * r[iu] + dth[ju] * r[ju])
             force = delta > 0.0
             fx = fy = Ft = gx_ = gy_ = Ftd = 0.0
             if force:
@@ -482,12 +492,12 @@ def correct_kernel(x, v, w, r, M, I, pairs, eta, eta_t, xi, kn, kt, mu, box_x, b
                 if side == 0:
                     if not mine_j:
                         continue
-                    q = j
+                    q = ju
                     s = 1.0
                 else:
                     if not mine_i:
                         continue
-                    q = i
+                    q = iu
                     s = -1.0
                 if event:
                     Jev[q, 0] += s * q0

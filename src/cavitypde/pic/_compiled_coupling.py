@@ -29,7 +29,7 @@ import math
 import numpy as np
 
 from cavitypde.constants import ERGUN_A, ERGUN_B
-from cavitypde.pic._compiled import AVAILABLE, NCHUNK, _axis3, _numba, prange, two_forms
+from cavitypde.pic._compiled import AVAILABLE, NCHUNK, _axis3, _numba, _uix, prange, two_forms
 
 __all__ = ["AVAILABLE", "step_kernels"]
 
@@ -118,12 +118,12 @@ def deposit_vm_kernel(idx, wt, V, v, acc, vol, mx, my):
             acc[ch, c, 1] = 0.0
             acc[ch, c, 2] = 0.0
         lo, hi = _chunk(N, K, ch)
-        for p in range(lo, hi):
+        for p in range(_uix(lo), _uix(hi)):   # (unsigned: no index wrap)
             a = V[p]
             bx = a * v[p, 0]
             by = a * v[p, 1]
             for s in range(idx.shape[1]):
-                c = idx[p, s]
+                c = _uix(idx[p, s])
                 w = wt[p, s]
                 acc[ch, c, 0] += w * a
                 acc[ch, c, 1] += w * bx
@@ -176,7 +176,7 @@ def exchange_step_kernel(idx, wt, V, M, per, vol, rho_p, rho_c, Vc, ux, uy, v, a
             acc[ch, c, 1] = 0.0
             acc[ch, c, 2] = 0.0
         lo, hi = _chunk(idx.shape[0], KC, ch)
-        for p in range(lo, hi):
+        for p in range(_uix(lo), _uix(hi)):   # (unsigned: no index wrap)
             if fixed:
                 apx = 0.0
                 apy = 0.0
@@ -189,7 +189,7 @@ def exchange_step_kernel(idx, wt, V, M, per, vol, rho_p, rho_c, Vc, ux, uy, v, a
             jx = 0.0
             jy = 0.0
             for s in range(S):
-                c = idx[p, s]
+                c = _uix(idx[p, s])
                 coef = wt[p, s] * Vp * cells[c, 0]
                 iq = cells[c, 1]
                 f = cells[c, 2]
@@ -209,7 +209,7 @@ def exchange_step_kernel(idx, wt, V, M, per, vol, rho_p, rho_c, Vc, ux, uy, v, a
             vbar[p, 0] = vx
             vbar[p, 1] = vy
             for s in range(S):
-                c = idx[p, s]
+                c = _uix(idx[p, s])
                 a = Jp[p, s, 0]
                 b = Jp[p, s, 1]
                 acc[ch, c, 0] += a
@@ -284,14 +284,14 @@ def forces_kernel(idx, wt, V, P, nx, ny, dx, dy, per_x, per_y, Ex, Ey, a_s, J, d
     for ch in prange(NCHUNK):
         lo, hi = _chunk(N, NCHUNK, ch)
         fmax = 0.0
-        for p in range(lo, hi):
+        for p in range(_uix(lo), _uix(hi)):   # (unsigned: no index wrap)
             gx = 0.0
             gy = 0.0
             ex = 0.0
             ey = 0.0
             po = 0.0
             for s in range(S):
-                c = idx[p, s]
+                c = _uix(idx[p, s])
                 w = wt[p, s]
                 po += cells[c, 0] * w
                 gx += cells[c, 1] * w
@@ -372,7 +372,7 @@ def post_kernel(x, x0, y0, dx, dy, nx, ny, px, py, V, M, v, P, idx, wt, Jp, v_st
         gw = 0.0
         heat = 0.0
         cabs = 0.0
-        for p in range(lo, hi):
+        for p in range(_uix(lo), _uix(hi)):   # (unsigned: no index wrap)
             a0, a1, a2, u0, u1, u2 = _axis3((x[p, 0] - x0) / dx - 0.5, nx, px)
             b0, b1, b2, w0, w1, w2 = _axis3((x[p, 1] - y0) / dy - 0.5, ny, py)
             a0 *= ny
@@ -405,7 +405,7 @@ def post_kernel(x, x0, y0, dx, dy, nx, ny, px, py, V, M, v, P, idx, wt, Jp, v_st
             by = Vp * v[p, 1]
             pn = 0.0
             for k in range(9):
-                c = idx_new[p, k]
+                c = _uix(idx_new[p, k])
                 w = wt_new[p, k]
                 acc[ch, c, 0] += w * Vp
                 acc[ch, c, 1] += w * bx
@@ -426,7 +426,7 @@ def post_kernel(x, x0, y0, dx, dy, nx, ny, px, py, V, M, v, P, idx, wt, Jp, v_st
             cp = -(fv * dt) - Vp * (pn - P_old[p])
             cabs += abs(cp)
             for s in range(S):
-                c = idx[p, s]
+                c = _uix(idx[p, s])
                 jx = Jp[p, s, 0]
                 jy = Jp[p, s, 1]
                 heat += jx * (cells[c, 1] - sx) + jy * (cells[c, 2] - sy)
