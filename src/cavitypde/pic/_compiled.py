@@ -320,10 +320,11 @@ def _wrap(q, o, L):
 
 
 def predict_kernel(x, v, w, F, T, ext, gx, gy, M, I, dt, box_x, box_y, ox, oy, x_ref, has_ref,
-                   dx, dth, a0, al0, v_pred, w_pred, x_old):
+                   dx, dth, a0, al0, v_pred, w_pred, x_old, v_old):
     """First half of the velocity-Verlet sub-step, in place: accelerations a0 (N, 2), al0 (N,) from
     the stored contact force F, T and the constant ``ext`` (N, 2) [N] and (gx, gy) [m/s^2];
-    displacements dx, dth; x += dx (wrapped on periodic axes); predicted velocities; x_old = x - dx.
+    displacements dx, dth; x += dx (wrapped on periodic axes); predicted velocities; x_old = x - dx;
+    v_old = v (the start velocities, which :func:`correct_kernel` reads while it advances v).
     Returns the largest squared displacement [m^2] since ``x_ref`` (minimum image), -1 without one.
     Parallel over the parcels (each writes only its own rows)."""
     h2 = 0.5 * dt * dt
@@ -350,6 +351,8 @@ def predict_kernel(x, v, w, F, T, ext, gx, gy, M, I, dt, box_x, box_y, ox, oy, x
         x[p, 1] = qy
         x_old[p, 0] = qx - ddx
         x_old[p, 1] = qy - ddy
+        v_old[p, 0] = v[p, 0]
+        v_old[p, 1] = v[p, 1]
         v_pred[p, 0] = v[p, 0] + dt * ax
         v_pred[p, 1] = v[p, 1] + dt * ay
         w_pred[p] = w[p] + dt * al
@@ -382,7 +385,7 @@ def _event(del0, del1, vn0, vn1, eta, kn, h):
 
 def correct_kernel(x, v, w, r, M, I, pairs, eta, eta_t, xi, kn, kt, mu, box_x, box_y,
                    wall_axis, wall_pos, wall_sign, eta_w, eta_tw, xi_wall,
-                   dx, dth, v_pred, w_pred, x_old, a0, al0, ext, gx, gy, dt, D0, TD0,
+                   dx, dth, v_pred, w_pred, x_old, v_old, a0, al0, ext, gx, gy, dt, D0, TD0,
                    split, k_split, pl, plw, wk,
                    F1, T1, D1, TD1, xi_out, xi_wall_out, Jev, Ev):
     """Second half of the sub-step, in place: contact forces F1, T1 at the new positions x with the
@@ -399,24 +402,33 @@ def correct_kernel(x, v, w, r, M, I, pairs, eta, eta_t, xi, kn, kt, mu, box_x, b
     by each to its own parcel (task 1 keeps its spring).  Every parcel so gets its pairs in
     ascending pair order, the order of one serial pass: the same bits whatever the split and the
     thread count (at most 2 threads do the pairs).  This needs the list sorted by i with i < j (as
-    every builder makes it); with split >= N one task takes every pair, in any order.  With parcels in a spatial order (templates, lattices) few pairs cross.  Then the
-    walls and the Verlet update, parallel over the parcels; the energy sums in a fixed serial order
-    (``pl`` (P,), ``plw``, ``wk`` (N,) scratch)."""
+    every builder makes it); with split >= N one task takes every pair, in any order.  With parcels
+    in a spatial order (templates, lattices) few pairs cross.  Each task zeroes its parcels' sums
+    first and ends with the walls and the Verlet update of its parcels, so the kernel is one
+    parallel region (each one costs a wake-up of the sleeping worker thread); the contacts read
+    the start velocities from ``v_old`` (:func:`predict_kernel`), since the other task may be
+    advancing v meanwhile.  The energy sums in a fixed serial order (``pl`` (P,), ``plw``, ``wk``
+    (N,) scratch)."""
     N = x.shape[0]
     P = pairs.shape[0]
-    for p in prange(N):
-        F1[p, 0] = 0.0
-        F1[p, 1] = 0.0
-        T1[p] = 0.0
-        D1[p, 0] = 0.0
-        D1[p, 1] = 0.0
-        TD1[p] = 0.0
-        Jev[p, 0] = 0.0
-        Jev[p, 1] = 0.0
-        Ev[p, 0] = 0.0
-        Ev[p, 1] = 0.0
+    nw = wall_axis.shape[0]
+    hh = 0.5 * dt
+    sp = min(split, N)
     for task in prange(2):
         low = task == 0
+        p_lo = 0 if low else sp           # (the task's own parcels)
+        p_hi = sp if low else N
+        for p in range(p_lo, p_hi):
+            F1[p, 0] = 0.0
+            F1[p, 1] = 0.0
+            T1[p] = 0.0
+            D1[p, 0] = 0.0
+            D1[p, 1] = 0.0
+            TD1[p] = 0.0
+            Jev[p, 0] = 0.0
+            Jev[p, 1] = 0.0
+            Ev[p, 0] = 0.0
+            Ev[p, 1] = 0.0
         # (split >= N: one task has every pair, the other none)
         for k in range(k_split if low else (P if split < N else 0)):
             i = pairs[k, 0]
@@ -460,7 +472,7 @@ def correct_kernel(x, v, w, r, M, I, pairs, eta, eta_t, xi, kn, kt, mu, box_x, b
             event = (del0 > 0.0) != (delta > 0.0)
             q0 = q1 = q2 = q3 = 0.0
             if event:
-                vn0 = (v[ju, 0] - v[iu, 0]) * nx + (v[ju, 1] - v[iu, 1]) * ny
+                vn0 = (v_old[ju, 0] - v_old[iu, 0]) * nx + (v_old[ju, 1] - v_old[iu, 1]) * ny
                 vn1 = (v_pred[ju, 0] - v_pred[iu, 0]) * nx + (v_pred[ju, 1] - v_pred[iu, 1]) * ny
                 dJ, dD = _event(del0, delta, vn0, vn1, eta[k], kn, dt)
                 q0 = dJ * nx
@@ -511,73 +523,72 @@ def correct_kernel(x, v, w, r, M, I, pairs, eta, eta_t, xi, kn, kt, mu, box_x, b
                     D1[q, 0] += s * gx_
                     D1[q, 1] += s * gy_
                     TD1[q] -= r[q] * Ftd
-    nw = wall_axis.shape[0]
-    hh = 0.5 * dt
-    for p in prange(N):
-        rp = r[p]
-        pw = 0.0
-        for q in range(nw):
-            ax_ = wall_axis[q]
-            pos = wall_pos[q]
-            sg = wall_sign[q]
-            nx = sg if ax_ == 0 else 0.0
-            ny = sg if ax_ == 1 else 0.0
-            tx = -ny
-            ty = nx
-            xi_wall_out[p, q] = 0.0
-            delta = rp - sg * (x[p, ax_] - pos)
-            del0 = rp - sg * (x_old[p, ax_] - pos)
-            x0 = xi_wall[p, q]
-            if not delta > 0.0 and x0 == 0.0 and not del0 > 0.0:
-                continue
-            if (del0 > 0.0) != (delta > 0.0):
-                vn0 = v[p, 0] * nx + v[p, 1] * ny
-                vn1 = v_pred[p, 0] * nx + v_pred[p, 1] * ny
-                dJ, dD = _event(del0, delta, vn0, vn1, eta_w[p], kn, dt)
-                Jev[p, 0] += dJ * nx
-                Jev[p, 1] += dJ * ny
-                Ev[p, 0] += dD * nx
-                Ev[p, 1] += dD * ny
-            dxi = dx[p, 0] * tx + dx[p, 1] * ty - dth[p] * rp
-            if not delta > 0.0:
-                pw += kt * 0.5 * x0 * (x0 + dxi)
-                continue
-            vn = v_pred[p, 0] * nx + v_pred[p, 1] * ny
-            vt = v_pred[p, 0] * tx + v_pred[p, 1] * ty - w_pred[p] * rp
-            Fn, Ft, xin, Fd, Ftd, dpl = _spring(delta, vn, vt, x0, dxi, kn, eta_w[p], kt, eta_tw[p], mu)
-            xi_wall_out[p, q] = xin
-            F1[p, 0] += Fn * nx + Ft * tx
-            F1[p, 1] += Fn * ny + Ft * ty
-            T1[p] -= rp * Ft
-            D1[p, 0] += Fd * nx + Ftd * tx
-            D1[p, 1] += Fd * ny + Ftd * ty
-            TD1[p] -= rp * Ftd
-            pw += dpl
-        plw[p] = pw
-        f0 = F1[p, 0]
-        f1 = F1[p, 1]
-        t_ = T1[p]
-        d0 = D1[p, 0]
-        d1 = D1[p, 1]
-        td = TD1[p]
-        j0 = Jev[p, 0]
-        j1 = Jev[p, 1]
-        e0 = Ev[p, 0]
-        e1 = Ev[p, 1]
-        a1x = (f0 + ext[p, 0]) / M[p] + gx
-        a1y = (f1 + ext[p, 1]) / M[p] + gy
-        v0x = v[p, 0]
-        v0y = v[p, 1]
-        w0 = w[p]
-        v1x = v0x + hh * (a0[p, 0] + a1x) + j0 / M[p]
-        v1y = v0y + hh * (a0[p, 1] + a1y) + j1 / M[p]
-        w1 = w0 + hh * (al0[p] + t_ / I[p])
-        v[p, 0] = v1x
-        v[p, 1] = v1y
-        w[p] = w1
-        wk[p] = hh * ((D0[p, 0] + d0) * 0.5 * (v0x + v1x) + (D0[p, 1] + d1) * 0.5 * (v0y + v1y)
-                      + (TD0[p] + td) * 0.5 * (w0 + w1)) \
-            + e0 * 0.5 * (v0x + v1x) + e1 * 0.5 * (v0y + v1y)
+        # then the walls and the Verlet update of its own parcels (their contacts are all in)
+        for p in range(p_lo, p_hi):
+            rp = r[p]
+            pw = 0.0
+            for q in range(nw):
+                ax_ = wall_axis[q]
+                pos = wall_pos[q]
+                sg = wall_sign[q]
+                nx = sg if ax_ == 0 else 0.0
+                ny = sg if ax_ == 1 else 0.0
+                tx = -ny
+                ty = nx
+                xi_wall_out[p, q] = 0.0
+                delta = rp - sg * (x[p, ax_] - pos)
+                del0 = rp - sg * (x_old[p, ax_] - pos)
+                x0 = xi_wall[p, q]
+                if not delta > 0.0 and x0 == 0.0 and not del0 > 0.0:
+                    continue
+                if (del0 > 0.0) != (delta > 0.0):
+                    vn0 = v[p, 0] * nx + v[p, 1] * ny
+                    vn1 = v_pred[p, 0] * nx + v_pred[p, 1] * ny
+                    dJ, dD = _event(del0, delta, vn0, vn1, eta_w[p], kn, dt)
+                    Jev[p, 0] += dJ * nx
+                    Jev[p, 1] += dJ * ny
+                    Ev[p, 0] += dD * nx
+                    Ev[p, 1] += dD * ny
+                dxi = dx[p, 0] * tx + dx[p, 1] * ty - dth[p] * rp
+                if not delta > 0.0:
+                    pw += kt * 0.5 * x0 * (x0 + dxi)
+                    continue
+                vn = v_pred[p, 0] * nx + v_pred[p, 1] * ny
+                vt = v_pred[p, 0] * tx + v_pred[p, 1] * ty - w_pred[p] * rp
+                Fn, Ft, xin, Fd, Ftd, dpl = _spring(delta, vn, vt, x0, dxi, kn, eta_w[p], kt, eta_tw[p], mu)
+                xi_wall_out[p, q] = xin
+                F1[p, 0] += Fn * nx + Ft * tx
+                F1[p, 1] += Fn * ny + Ft * ty
+                T1[p] -= rp * Ft
+                D1[p, 0] += Fd * nx + Ftd * tx
+                D1[p, 1] += Fd * ny + Ftd * ty
+                TD1[p] -= rp * Ftd
+                pw += dpl
+            plw[p] = pw
+            f0 = F1[p, 0]
+            f1 = F1[p, 1]
+            t_ = T1[p]
+            d0 = D1[p, 0]
+            d1 = D1[p, 1]
+            td = TD1[p]
+            j0 = Jev[p, 0]
+            j1 = Jev[p, 1]
+            e0 = Ev[p, 0]
+            e1 = Ev[p, 1]
+            a1x = (f0 + ext[p, 0]) / M[p] + gx
+            a1y = (f1 + ext[p, 1]) / M[p] + gy
+            v0x = v[p, 0]
+            v0y = v[p, 1]
+            w0 = w[p]
+            v1x = v0x + hh * (a0[p, 0] + a1x) + j0 / M[p]
+            v1y = v0y + hh * (a0[p, 1] + a1y) + j1 / M[p]
+            w1 = w0 + hh * (al0[p] + t_ / I[p])
+            v[p, 0] = v1x
+            v[p, 1] = v1y
+            w[p] = w1
+            wk[p] = hh * ((D0[p, 0] + d0) * 0.5 * (v0x + v1x) + (D0[p, 1] + d1) * 0.5 * (v0y + v1y)
+                          + (TD0[p] + td) * 0.5 * (w0 + w1)) \
+                + e0 * 0.5 * (v0x + v1x) + e1 * 0.5 * (v0y + v1y)
     plastic = 0.0
     for k in range(P):
         plastic += pl[k]

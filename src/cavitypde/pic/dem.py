@@ -729,15 +729,15 @@ class DEM:
         scr = c.get("scratch")
         if scr is None or scr[0].shape[0] != n:        # per-parcel scratch, reused while n holds
             scr = c["scratch"] = tuple(np.empty((n, 2)) for _ in range(4)) + tuple(
-                np.empty(n) for _ in range(5)) + (np.empty((n, 2)), np.empty((n, 2)))
-        dx, a0, v_pred, x_old, dth, al0, w_pred, plw, wk, Jev, Ev = scr
+                np.empty(n) for _ in range(5)) + (np.empty((n, 2)), np.empty((n, 2)), np.empty((n, 2)))
+        dx, a0, v_pred, x_old, dth, al0, w_pred, plw, wk, Jev, Ev, v_old = scr
         nl = self.nlist
         has_ref = nl.x_ref is not None and len(nl.x_ref) == n
         bx, by = (float(self.box[0]), float(self.box[1])) if self.box is not None else (0.0, 0.0)
         d2 = C.compiled_predict_kernel(p.x, p.v, p.w, self.F, self.T, ext, g[0], g[1], p.M, p.I,
                                        float(dt), bx, by, float(self.origin[0]),
                                        float(self.origin[1]), nl.x_ref if has_ref else p.x, has_ref,
-                                       dx, dth, a0, al0, v_pred, w_pred, x_old)
+                                       dx, dth, a0, al0, v_pred, w_pred, x_old, v_old)
         if not has_ref or d2 > (0.5 * nl.skin) ** 2:
             old_pairs = nl.pairs
             pairs = nl.build(p.x, p.r)
@@ -776,7 +776,7 @@ class DEM:
             p.x, p.v, p.w, p.r, p.M, p.I, c["pairs"], eta, c["eta_t"], xi_in,
             float(prm.kn), float(prm.kt), float(prm.mu), bx, by, wa, wp, ws, self._eta_w,
             c["eta_tw"], np.ascontiguousarray(self.xi_wall, float), dx, dth, v_pred, w_pred, x_old,
-            a0, al0, ext, g[0], g[1], float(dt), self.D, self.TD, c["split"], c["k_split"],
+            v_old, a0, al0, ext, g[0], g[1], float(dt), self.D, self.TD, c["split"], c["k_split"],
             c["pl"], plw, wk, F1, T1, D1, TD1, xi_out, xiw_out, Jev, Ev)
         self.xi, self.xi_wall = xi_out, xiw_out
         self.F, self.T, self.D, self.TD = F1, T1, D1, TD1
