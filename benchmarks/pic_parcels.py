@@ -117,9 +117,21 @@ def settled_bed(n, r=1e-3, depth=0.01):
     from cavitypde.pic.packing import PackingParams, prepare_bed
     from cavitypde.pic.parcels import Parcels
 
+    import os
+
     side = min(SETTLED_SIDE, int(math.ceil(math.sqrt(n))))
     tiles = 1 if side < SETTLED_SIDE else int(math.ceil(n / SETTLED_SIDE ** 2))
-    bed = prepare_bed(PackingParams(nx=side, ny=side, r=r, spread=0.1, depth=depth, damping=0.3))
+    # (settled by the compiled kernels when numba is installed, also for the numpy run: the same
+    # bed, and minutes instead of an hour; the template cache keys the kernels)
+    mode = os.environ.get("CAVITYPDE_NO_NUMBA")
+    os.environ["CAVITYPDE_NO_NUMBA"] = "0"
+    try:
+        bed = prepare_bed(PackingParams(nx=side, ny=side, r=r, spread=0.1, depth=depth, damping=0.3))
+    finally:
+        if mode is None:
+            del os.environ["CAVITYPDE_NO_NUMBA"]
+        else:
+            os.environ["CAVITYPDE_NO_NUMBA"] = mode
     if bed.status != 0:
         raise RuntimeError(bed.message)
     m = len(bed.x)
