@@ -21,7 +21,7 @@ from typing import Any, Iterable
 
 from cavitypde.errors import CavityInputError
 
-__all__ = ["fail", "require", "is_real", "is_int", "positive", "in_range", "integer", "choice"]
+__all__ = ["fail", "require", "is_real", "is_int", "as_python", "positive", "in_range", "integer", "choice"]
 
 
 def fail(name: str, value: Any, accepted: str, *, what: str = "is out of range") -> None:
@@ -43,6 +43,20 @@ def is_real(v: Any) -> bool:
 def is_int(v: Any) -> bool:
     """True for an integer (Python or NumPy), False for a bool or a float."""
     return isinstance(v, numbers.Integral) and not isinstance(v, bool)
+
+
+def as_python(v: Any) -> Any:
+    """A validated NumPy scalar as a Python number (NumPy integer -> int, other NumPy real -> float), for
+    the fields of frozen dataclasses and whatever goes into JSON, TOML, file names or cache keys; a Python
+    int or float, a bool and anything else are returned as they are.
+
+    >>> import numpy as np
+    >>> as_python(np.int64(3)), as_python(np.float32(0.5)), as_python(2)
+    (3, 0.5, 2)
+    """
+    if type(v) in (int, float) or isinstance(v, bool) or not isinstance(v, numbers.Real):
+        return v
+    return int(v) if isinstance(v, numbers.Integral) else float(v)
 
 
 def positive(name: str, v: Any, accepted: str = "> 0 (finite)") -> None:
