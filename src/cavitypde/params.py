@@ -49,7 +49,7 @@ from typing import Any
 
 import numpy as np
 
-from cavitypde.checks import choice, positive, require
+from cavitypde.checks import as_python, choice, is_int, is_real, positive, require
 from cavitypde.constants import BETA, PAPER, kozeny_carman
 from cavitypde.errors import CavityInputError
 
@@ -173,12 +173,15 @@ class Params:
             v = getattr(self, f.name)
             t = str(f.type)
             if t.startswith("float") and not (v is None and "None" in t):
-                if isinstance(v, bool) or not isinstance(v, (int, float)):
+                # a NaN or an infinite Python float goes on to the range checks below, which refuse it
+                # naming the accepted range
+                if not (is_real(v) or isinstance(v, float)):
                     raise CavityInputError(f"{f.name} = {v!r} is not a number: accepted a real value [SI]")
-            elif t == "int" and (isinstance(v, bool) or not isinstance(v, int)):
+            elif t == "int" and not is_int(v):
                 raise CavityInputError(f"{f.name} = {v!r} is not an integer")
             elif t.startswith("str") and not isinstance(v, str) and not (v is None and "None" in t):
                 raise CavityInputError(f"{f.name} = {v!r} is not a string")
+            object.__setattr__(self, f.name, as_python(v))  # a NumPy scalar: a Python number (JSON, TOML)
         pos = ("Q_E", "d_p", "E_T", "P0", "rho_s", "rho_g0", "mu_g", "R0", "delta", "t_end_star")
         for name in pos:
             v = getattr(self, name)

@@ -30,6 +30,7 @@ from typing import Callable
 
 import numpy as np
 
+from cavitypde.checks import is_real
 from cavitypde.errors import CavityInputError
 from cavitypde.model import kernels
 from cavitypde.model.kernels import SymmetricCoefficients
@@ -211,8 +212,7 @@ def solve(p: Params, *, formulation: str = "dimensional", model: str = "symmetri
     if formulation not in FORMULATIONS:
         raise CavityInputError(f"formulation = {formulation!r}: accepted {' | '.join(FORMULATIONS)}")
     check_leak_options(p, leak_velocity)
-    if not (isinstance(ring_exponent, (int, float)) and not isinstance(ring_exponent, bool)
-            and 0.0 <= ring_exponent <= 3.0):
+    if not (is_real(ring_exponent) and 0.0 <= ring_exponent <= 3.0):
         raise CavityInputError(f"ring_exponent = {ring_exponent!r}: accepted a number 0 <= n <= 3 (1: eq. 3.4)")
     if ring_force not in ("wall", "darcy"):
         raise CavityInputError(f"ring_force = {ring_force!r}: accepted wall | darcy")
