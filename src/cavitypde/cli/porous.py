@@ -16,13 +16,13 @@
 from __future__ import annotations
 
 import json
-import math
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
+from cavitypde.checks import is_real
 from cavitypde.constants import PAPER
 from cavitypde.errors import CavityInputError
 
@@ -144,7 +144,7 @@ MIN_ALPHA_G = 1e-6    # -: --alpha-g
 
 
 def _positive(flag, v, hi=None, unit="", lo=None):
-    ok = isinstance(v, (int, float)) and math.isfinite(v) and v > 0 and (lo is None or v >= lo)
+    ok = is_real(v) and v > 0 and (lo is None or v >= lo)
     if not (ok and (hi is None or v <= hi)):
         left = f"{lo:g} <= " if lo is not None else "0 < "
         rng = f"{left}{flag} <= {hi:g}" if hi is not None else (f"{flag} >= {lo:g}" if lo is not None else f"{flag} > 0")

@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from cavitypde.checks import choice, integer, require
+from cavitypde.checks import choice, integer, is_real, require
 from cavitypde.errors import CavityInputError
 from cavitypde.porous import meshes as _meshes
 from cavitypde.porous.exact import MAX_PRESSURE, Medium
@@ -159,10 +159,10 @@ class BedSolution(SolverResult):
 
 
 def _checks(P_c, med, law, tol, max_sweeps):
-    require(isinstance(P_c, (int, float)) and math.isfinite(P_c) and 0 < P_c <= MAX_PRESSURE, "P",
+    require(is_real(P_c) and 0 < P_c <= MAX_PRESSURE, "P",
             f"0 < P <= {MAX_PRESSURE:g} [Pa]", P_c)
     choice("law", law, LAWS, what="is unknown")
-    require(isinstance(tol, (int, float)) and 0 < tol < 1, "tol", "0 < tol < 1", tol)
+    require(is_real(tol) and 0 < tol < 1, "tol", "0 < tol < 1", tol)
     integer("max_sweeps", max_sweeps, 1, accepted="an integer >= 1")
 
 
@@ -285,7 +285,8 @@ def solve_transient(geom, P_c: float, med: Medium, law: str = "ergun-local", *, 
     """
     _checks(P_c, med, law, tol, max_sweeps)
     for name, v in (("t_end", t_end), ("dt0", dt0)):
-        require(isinstance(v, (int, float)) and math.isfinite(v) and v > 0, name, "> 0 [s]", v)
+        require(is_real(v) and v > 0, name, "> 0 [s]", v)
+    t_end = float(t_end)  # a NumPy float32 would make the steps float32
     md = mesh if mesh is not None else mesh_for(geom, resolution, grading)
     pb = build_problem(md, geom, float(P_c), med, law, transient=True, solver=solver,
                        P_init=np.full(md.n_cells, med.P0))

@@ -45,7 +45,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from cavitypde.checks import choice, integer, positive, require
+from cavitypde.checks import as_python, choice, integer, is_real, positive, require
 from cavitypde.constants import ERGUN_B, PAPER, forchheimer_coefficient, kozeny_carman
 from cavitypde.errors import SolverFailure
 from cavitypde.porous.problem import LAWS, forchheimer_root
@@ -91,8 +91,10 @@ class Medium:
             positive(name, getattr(self, name))
         require(self.d_p <= MAX_D_P, "d_p", f"0 < d_p <= {MAX_D_P:g} [m]", self.d_p)
         require(self.P0 <= MAX_PRESSURE, "P0", f"0 < P0 <= {MAX_PRESSURE:g} [Pa]", self.P0)
-        require(isinstance(self.alpha_g, (int, float)) and 0.0 < self.alpha_g < 1.0, "alpha_g", "0 < alpha_g < 1",
+        require(is_real(self.alpha_g) and 0.0 < self.alpha_g < 1.0, "alpha_g", "0 < alpha_g < 1",
                 self.alpha_g)
+        for name in ("d_p", "alpha_g", "mu", "P0", "rho_g0"):
+            object.__setattr__(self, name, as_python(getattr(self, name)))
 
     @property
     def K(self) -> float:

@@ -48,7 +48,7 @@ METHODS = ("fipy", "exact")
 def map_grid(n_P: int, n_ratio: int, n_dp: int):
     """The grid axes (geometric spacing): P/P0 [-], R_m/R [-], d_p [m]."""
     for name, n in (("n_P", n_P), ("n_ratio", n_ratio), ("n_dp", n_dp)):
-        require(isinstance(n, int) and 2 <= n <= 200, name, "an integer 2..200", n)
+        require(is_int(n) and 2 <= n <= 200, name, "an integer 2..200", n)
     return (np.geomspace(*RANGE["P_ratio"], n_P), np.geomspace(*RANGE["Rm_over_R"], n_ratio),
             np.geomspace(*RANGE["d_p"], n_dp))
 

@@ -16,7 +16,7 @@ import math
 
 import numpy as np
 
-from cavitypde.checks import choice
+from cavitypde.checks import choice, is_real
 from cavitypde.errors import CavityInputError
 from cavitypde.porous import bed2d, meshes
 from cavitypde.params import RE_DENSITY_OPTIONS as RE_DENSITIES
@@ -98,9 +98,10 @@ def case_state(params, t_star: float):
 
     if params.D_b is None:
         raise CavityInputError("the case has no D_b: leakoff2d CASE needs a buried case (geometry = buried)")
-    if not (isinstance(t_star, (int, float)) and math.isfinite(t_star) and 0 < t_star <= params.t_end_star):
+    if not (is_real(t_star) and 0 < t_star <= params.t_end_star):
         raise CavityInputError(f"--time = {t_star!r} is out of range: accepted 0 < TSTAR <= t_end_star = "
                                f"{params.t_end_star:g}")
+    t_star = float(t_star)  # a NumPy float32 would make t float32
     res = asymmetric.solve(params)
     t = t_star * params.t_c
     if res.t[-1] < t * (1 - 1e-12):

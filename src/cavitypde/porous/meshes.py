@@ -33,7 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cavitypde.checks import integer, positive, require
+from cavitypde.checks import integer, is_real, positive, require
 from cavitypde.errors import CavityInputError
 
 #: Bumped when the builder changes, so that old cached meshes are not reused.
@@ -60,7 +60,7 @@ def _finite_pos(name, v):
 
 def _check_resolution(resolution, grading):
     integer("resolution", resolution, 8, MAX_RESOLUTION, accepted=f"an integer 8..{MAX_RESOLUTION}")
-    require(isinstance(grading, (int, float)) and math.isfinite(grading) and 0.0 <= grading <= 4.0, "grading",
+    require(is_real(grading) and 0.0 <= grading <= 4.0, "grading",
             "0 <= grading <= 4", grading)
 
 
@@ -230,7 +230,7 @@ def _size_field(gmsh, curves, h0, L, grading):
     f.setNumber(d, "Sampling", 400)
     m = f.add("MathEval")
     hmax = 40.0 * h0
-    f.setString(m, "F", f"Min({h0!r}*(1+{grading!r}*F{d}/{L!r}), {hmax!r})")
+    f.setString(m, "F", f"Min({h0!r}*(1+{float(grading)!r}*F{d}/{L!r}), {hmax!r})")  # float: a NumPy repr is no gmsh
     f.setAsBackgroundMesh(m)
     gmsh.option.setNumber("Mesh.MeshSizeExtendFromBoundary", 0)
     gmsh.option.setNumber("Mesh.MeshSizeFromPoints", 0)

@@ -45,7 +45,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cavitypde.checks import choice, fail, integer, require
+from cavitypde.checks import choice, fail, integer, is_real, require
 from cavitypde.model.kernels import forchheimer_root
 from cavitypde.result import SolverResult
 
@@ -163,10 +163,10 @@ class SparseSolver:
         choice("method", method, SPARSE_METHODS, what="is unknown")
         choice("ordering", ordering, ("colamd", "symmetric"), what="is unknown")
         self.ordering = ordering
-        require(isinstance(tolerance, float) and 0 < tolerance < 1e-6, "tolerance", "0 < tolerance < 1e-6", tolerance)
+        require(is_real(tolerance) and 0 < tolerance < 1e-6, "tolerance", "0 < tolerance < 1e-6", tolerance)
         integer("iterations", iterations, 1, accepted="an integer >= 1")
         require(0 < max_contraction < 1, "max_contraction", "0 < max_contraction < 1", max_contraction)
-        self.method, self.tolerance, self.iterations = method, tolerance, iterations
+        self.method, self.tolerance, self.iterations = method, float(tolerance), int(iterations)
         self.max_contraction, self.drop_tol, self.fill_factor = max_contraction, drop_tol, fill_factor
         self._lu = None
         self.stats = {}

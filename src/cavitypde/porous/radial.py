@@ -45,7 +45,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from cavitypde.checks import fail, integer, positive, require
+from cavitypde.checks import fail, integer, is_real, positive, require
 from cavitypde.errors import CavityInputError
 from cavitypde.porous.exact import Medium, check_ring, darcy_flux
 from cavitypde.porous.problem import (GasFlowProblem, StepBudget, default_solver, forchheimer_conductance,  # noqa: F401
@@ -74,7 +74,7 @@ def ring_faces(R: float, R_m: float, cells: int, grading: float | str = 1.0) -> 
         if grading == "cos":
             return R * (R_m / R) ** (0.5 * (1.0 - np.cos(np.pi * np.arange(cells + 1) / cells)))
         fail("grading", grading, "a ratio in [0.5, 2], 'log' or 'cos'")
-    require(math.isfinite(grading) and 0.5 <= grading <= 2.0, "grading", "0.5 <= grading <= 2, 'log' or 'cos'",
+    require(is_real(grading) and 0.5 <= grading <= 2.0, "grading", "0.5 <= grading <= 2, 'log' or 'cos'",
             grading)
     if abs(math.log(grading)) * (cells - 1) > math.log(MAX_CELL_RATIO):
         raise CavityInputError(f"grading = {grading!r} with cells = {cells}: largest/smallest cell = grading^(cells-1) "
@@ -245,7 +245,7 @@ def solve_steady(R: float, R_m: float, P_c: float, med: Medium, law: str = "ergu
 
 
 def _check_solve(tol, max_sweeps):
-    require(isinstance(tol, (int, float)) and math.isfinite(tol) and 0 < tol < 1, "tol", "0 < tol < 1", tol)
+    require(is_real(tol) and 0 < tol < 1, "tol", "0 < tol < 1", tol)
     integer("max_sweeps", max_sweeps, 1, 100_000, accepted="an integer 1..100000")
 
 
@@ -311,7 +311,8 @@ def solve_transient(R: float, R_m: float, P_c: float, med: Medium, law: str = "e
     check_ring(R, R_m, P_c, law)
     _check_solve(tol, max_sweeps)
     positive("t_end", t_end, "> 0 [s]")
-    require(isinstance(growth, (int, float)) and 1.0 <= growth <= 10.0, "growth", "1 <= growth <= 10", growth)
+    require(is_real(growth) and 1.0 <= growth <= 10.0, "growth", "1 <= growth <= 10", growth)
+    growth = float(growth)  # a NumPy float32 would turn the time steps into float32
     tau = relaxation_time_estimate(R, R_m, P_c, med)
     dt = 1e-6 * tau if dt0 is None else dt0
     dt_max = 1e-2 * tau if dt_max is None else dt_max
