@@ -35,6 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
+from cavitypde.checks import is_int
 from cavitypde.errors import CavityInputError
 
 __all__ = ["MODEL_CHOICES", "ODE_MODELS", "Series", "Comparison", "default_models", "parse_models",
@@ -354,7 +355,7 @@ def compare_series(series: dict, *, case: str = "", geometry: str = "symmetric",
         raise CavityInputError(f"reference {ref!r} is not among the models {', '.join(names)}")
     if not (math.isfinite(t_from) and t_from >= 0):
         raise CavityInputError(f"t_from = {t_from!r} is out of range: accepted >= 0 [t_c]")
-    if not (isinstance(n_err, int) and 2 <= n_err <= 100_000):
+    if not (is_int(n_err) and 2 <= n_err <= 100_000):
         raise CavityInputError(f"n_err = {n_err!r} is out of range: accepted an integer 2 <= n_err <= 100000")
     runs = [s for n, s in series.items() if n != "gao"] or list(series.values())
     t_to = min(s.t_end for s in runs)

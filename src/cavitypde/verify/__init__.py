@@ -10,6 +10,7 @@ from __future__ import annotations
 import functools
 import importlib
 
+from cavitypde.checks import as_python, is_int, is_real
 from cavitypde.errors import CavityInputError
 
 #: name -> "module:function" (imported on first use, so one broken problem does not hide the others)
@@ -56,7 +57,7 @@ def check_cells(name, cells, cfl=None):
                                "(the check has its own fixed resolutions)")
     if cells is None:
         return
-    if not isinstance(cells, int) or isinstance(cells, bool) or cells <= 0:
+    if not is_int(cells) or cells <= 0:
         raise CavityInputError(f"--cells = {cells!r} is out of range: accepted a positive integer")
     lo = MIN_CELLS.get(name, 1)
     hi = MAX_CELLS.get(name)
@@ -71,7 +72,7 @@ def check_cfl(cfl):
     """CavityInputError unless ``cfl`` is None or in [CFL_MIN, 1]."""
     if cfl is None:
         return
-    if isinstance(cfl, bool) or not isinstance(cfl, (int, float)) or not CFL_MIN <= cfl <= 1.0:
+    if not (is_real(cfl) and CFL_MIN <= cfl <= 1.0):
         raise CavityInputError(f"--cfl = {cfl!r} is out of range: accepted {CFL_MIN} <= cfl <= 1")
 
 
@@ -97,6 +98,7 @@ def run(name, cells=None, cfl=None):
     the problem's own); returns its result dict."""
     check_cells(name, cells, cfl)
     check_cfl(cfl)
+    cells, cfl = as_python(cells), as_python(cfl)  # NumPy scalars as Python numbers (result JSON, grid sizes)
     if cfl is not None:
         return get(name)(cells=cells, cfl=cfl)
     return get(name)(cells=cells)
