@@ -42,7 +42,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cavitypde.checks import require
+from cavitypde.checks import as_python, is_int, is_real, require
 from cavitypde.errors import CavityInputError
 from cavitypde.pic import measure
 from cavitypde.pic.dem import DEMParams
@@ -321,25 +321,25 @@ def setup_case(params, *, preset="default", cells=None, gravity=False, t_end_sta
         raise CavityInputError(f"params = {type(params).__name__} is not a Params: accepted cavitypde.params.Params")
     require(preset in PRESETS, "preset", " | ".join(PRESETS), preset)
     if cells is not None:
-        require(isinstance(cells, int) and not isinstance(cells, bool) and CELLS_RANGE[0] <= cells <= CELLS_RANGE[1],
+        require(is_int(cells) and CELLS_RANGE[0] <= cells <= CELLS_RANGE[1],
                 "cells", f"an integer {CELLS_RANGE[0]} <= cells <= {CELLS_RANGE[1]}", cells)
     if t_end_star is not None:
-        require(isinstance(t_end_star, (int, float)) and not isinstance(t_end_star, bool)
-                and math.isfinite(t_end_star) and 0 < t_end_star <= 1e3, "t_end_star", "0 < t_end_star <= 1e3 [t_c]",
-                t_end_star)
+        require(is_real(t_end_star) and 0 < t_end_star <= 1e3, "t_end_star", "0 < t_end_star <= 1e3 [t_c]", t_end_star)
     if n_out is not None:
-        require(isinstance(n_out, int) and not isinstance(n_out, bool) and N_OUT_RANGE[0] <= n_out <= N_OUT_RANGE[1],
+        require(is_int(n_out) and N_OUT_RANGE[0] <= n_out <= N_OUT_RANGE[1],
                 "n_out", f"an integer {N_OUT_RANGE[0]} <= n_out <= {N_OUT_RANGE[1]}", n_out)
     if parcels_per_cell is not None:
-        require(isinstance(parcels_per_cell, (int, float)) and 0.25 <= parcels_per_cell <= 16, "parcels_per_cell",
+        require(is_real(parcels_per_cell) and 0.25 <= parcels_per_cell <= 16, "parcels_per_cell",
                 "0.25 <= parcels_per_cell <= 16", parcels_per_cell)
     if cell is not None:
-        require(isinstance(cell, (int, float)) and 1e-4 <= cell <= 0.1, "cell", "1e-4 <= cell <= 0.1 [m]", cell)
+        require(is_real(cell) and 1e-4 <= cell <= 0.1, "cell", "1e-4 <= cell <= 0.1 [m]", cell)
     if below is not None:
-        require(isinstance(below, (int, float)) and 0.005 <= below <= 1.0, "below", "0.005 <= below <= 1 [m]", below)
+        require(is_real(below) and 0.005 <= below <= 1.0, "below", "0.005 <= below <= 1 [m]", below)
     if half_width is not None:
-        require(isinstance(half_width, (int, float)) and not isinstance(half_width, bool)
-                and 0.01 <= half_width <= 1.0, "half_width", "0.01 <= half_width <= 1 [m]", half_width)
+        require(is_real(half_width) and 0.01 <= half_width <= 1.0, "half_width", "0.01 <= half_width <= 1 [m]",
+                half_width)
+    # NumPy scalars as Python numbers: cells and n_out become grid sizes and the set-up's JSON
+    cells, n_out, t_end_star = as_python(cells), as_python(n_out), as_python(t_end_star)
     geometry = _geometry(params)
     if half_width is not None:
         require(geometry == "buried" and preset == "default", "half_width",

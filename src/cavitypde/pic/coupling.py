@@ -66,7 +66,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from cavitypde.checks import require
+from cavitypde.checks import is_real, require
 from cavitypde.errors import CavityInputError
 from cavitypde.pic import drag as drag_law
 from cavitypde.pic.dem import DEM
@@ -314,7 +314,7 @@ class CoupledStepper:
         ds = COUPLED_SCHEME["drag_scheme"] if drag_scheme is None else drag_scheme
         ed = COUPLED_SCHEME["edge_drag"] if edge_drag is None else edge_drag
         require(ed in EDGE_DRAGS, "edge_drag", "one of " + ", ".join(EDGE_DRAGS), ed)
-        require(isinstance(alpha_pack, (int, float)) and 0.0 < alpha_pack < 1.0, "alpha_pack",
+        require(is_real(alpha_pack) and 0.0 < alpha_pack < 1.0, "alpha_pack",
                 "0 < alpha_pack < 1", alpha_pack)
         gas = replace(gas, porosity_jump=pj, drag_scheme=ds)      # validated by GasParams
         self.edge_drag, self.alpha_pack = ed, float(alpha_pack)

@@ -61,9 +61,9 @@ same pairs in the same order, ``tests/pic/test_dem.py``).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
-from cavitypde.checks import in_range, positive, require
+from cavitypde.checks import as_python, in_range, is_int, positive, require
 
 import numpy as np
 
@@ -138,9 +138,11 @@ class DEMParams:
         in_range("restitution", self.restitution, 0.0, 1.0, lo_open=True, accepted="0 < e <= 1")
         in_range("mu", self.mu, 0.0, 1e3, accepted="0 <= mu <= 1e3")
         in_range("kt_ratio", self.kt_ratio, 0.0, 1e3, accepted="0 <= kt_ratio <= 1e3")
-        require(isinstance(self.steps_per_contact, int) and 8 <= self.steps_per_contact <= 100_000,
+        require(is_int(self.steps_per_contact) and 8 <= self.steps_per_contact <= 100_000,
                 "steps_per_contact", "an integer in [8, 100000]", self.steps_per_contact)
         positive("skin", self.skin, "a length > 0 [m]")
+        for f in fields(self):  # NumPy scalars as Python numbers (the set-up's JSON)
+            object.__setattr__(self, f.name, as_python(getattr(self, f.name)))
 
     @classmethod
     def for_parcels(cls, M_min, r_min, v_char, overlap=0.01, **kw):

@@ -13,9 +13,9 @@ specific enthalpy ``h_I = gamma/(gamma-1) R_g T_I``; the mass rate per unit dept
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
-from cavitypde.checks import require
+from cavitypde.checks import as_python, is_int, is_real, require
 from cavitypde.constants import PAPER, R_G
 from cavitypde.errors import CavityInputError
 
@@ -31,7 +31,7 @@ SIDES = ("xlo", "xhi", "ylo", "yhi")
 
 def _four(value, name):
     """A scalar or a 4-sequence (xlo, xhi, ylo, yhi) -> tuple of 4 floats."""
-    if isinstance(value, (int, float)):
+    if is_real(value) or isinstance(value, float):  # a NaN or inf float is refused by the caller
         return (float(value),) * 4
     try:
         out = tuple(float(v) for v in value)
@@ -147,17 +147,17 @@ class GasParams:
     drag_scheme: str = "cell"
 
     def __post_init__(self):
+        for f in fields(self):  # NumPy scalars as Python numbers (to_dict is JSON; float64 arithmetic below)
+            object.__setattr__(self, f.name, as_python(getattr(self, f.name)))
         for name in ("nx", "ny"):
             v = getattr(self, name)
-            require(isinstance(v, int) and not isinstance(v, bool) and v >= 1, name,
-                    "an integer cell count >= 1", v)
+            require(is_int(v) and v >= 1, name, "an integer cell count >= 1", v)
         for name in ("lx", "ly", "R_g", "rho_floor", "p_floor", "t_inj"):
             v = getattr(self, name)
-            require(isinstance(v, (int, float)) and v > 0, name, "a number > 0", v)
-        require(isinstance(self.gamma, (int, float)) and self.gamma > 1.0, "gamma", "a number > 1",
-                self.gamma)
-        require(isinstance(self.cfl, (int, float)) and 0.0 < self.cfl <= 1.0, "cfl", "0 < cfl <= 1",
-                self.cfl)
+            # t_inj = inf (the default): the injection never stops
+            require((is_real(v) or (name == "t_inj" and v == math.inf)) and v > 0, name, "a number > 0", v)
+        require(is_real(self.gamma) and self.gamma > 1.0, "gamma", "a number > 1", self.gamma)
+        require(is_real(self.cfl) and 0.0 < self.cfl <= 1.0, "cfl", "0 < cfl <= 1", self.cfl)
         require(self.limiter in LIMITERS, "limiter", "one of " + ", ".join(LIMITERS), self.limiter)
         require(self.rk_order in (2, 3), "rk_order", "2 or 3", self.rk_order)
         require(self.porosity_jump in POROSITY_JUMPS, "porosity_jump",
@@ -177,10 +177,8 @@ class GasParams:
             require(all(v > 0 and math.isfinite(v) for v in vals), name, "numbers > 0", vals)
         object.__setattr__(self, "p_far", p_far)
         object.__setattr__(self, "rho_far", rho_far)
-        require(isinstance(self.Q_E, (int, float)) and self.Q_E >= 0, "Q_E", "a number >= 0 [J/m/s]",
-                self.Q_E)
-        require(isinstance(self.max_steps, int) and self.max_steps >= 1, "max_steps", "an integer >= 1",
-                self.max_steps)
+        require(is_real(self.Q_E) and self.Q_E >= 0, "Q_E", "a number >= 0 [J/m/s]", self.Q_E)
+        require(is_int(self.max_steps) and self.max_steps >= 1, "max_steps", "an integer >= 1", self.max_steps)
         if self.x_I is None:
             object.__setattr__(self, "x_I", self.x0 + 0.5 * self.lx)
         if self.y_I is None:
@@ -190,8 +188,7 @@ class GasParams:
         if self.T_I is None:
             object.__setattr__(self, "T_I", ambient_temperature(p_far[0], rho_far[0], self.R_g))
         require(self.T_I > 0, "T_I", "a temperature > 0 [K]", self.T_I)
-        require(isinstance(self.r_inj, (int, float)) and not isinstance(self.r_inj, bool)
-                and math.isfinite(self.r_inj) and 0.0 <= self.r_inj <= math.hypot(self.lx, self.ly),
+        require(is_real(self.r_inj) and 0.0 <= self.r_inj <= math.hypot(self.lx, self.ly),
                 "r_inj", "0 (one cell) or a radius <= the domain diagonal [m]", self.r_inj)
 
     @property

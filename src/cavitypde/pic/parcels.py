@@ -34,11 +34,11 @@ coupled run gives the same trajectories and gas fields for d = 1 m and d = 1 mm.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
-from cavitypde.checks import positive, require
+from cavitypde.checks import as_python, is_real, positive, require
 from cavitypde.constants import PAPER
 from cavitypde.errors import CavityInputError
 
@@ -98,6 +98,8 @@ class ParcelParams:
     pressure_force: bool = True
 
     def __post_init__(self):
+        for f in fields(self):  # NumPy scalars as Python numbers (float64 arithmetic, JSON of the set-up)
+            object.__setattr__(self, f.name, as_python(getattr(self, f.name)))
         for name in ("rho_p", "d_p", "mu_g", "depth"):
             v = getattr(self, name)
             positive(name, v, "a finite number > 0")
@@ -106,7 +108,7 @@ class ParcelParams:
                 "two finite components |g| < 1e6 [m/s^2]", self.gravity)
         object.__setattr__(self, "gravity", g)
         a = self.alpha_g_min
-        require(isinstance(a, (int, float)) and 0.0 < a < 1.0, "alpha_g_min", "0 < alpha_g_min < 1", a)
+        require(is_real(a) and 0.0 < a < 1.0, "alpha_g_min", "0 < alpha_g_min < 1", a)
 
 
 @dataclass
