@@ -41,7 +41,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cavitypde.checks import positive, require
+from cavitypde.checks import as_python, is_int, is_real, positive, require
 from cavitypde.constants import PAPER
 from cavitypde.pic.dem import DEM, DEMParams
 from cavitypde.pic.parcels import ALPHA_CP, ALPHA_D, Parcels, parcel_volume
@@ -105,20 +105,22 @@ class PackingParams:
     damping: float = 0.0
 
     def __post_init__(self):
+        # the cache key (key()) is the JSON of the fields: a NumPy scalar is stored as the Python number
+        # (json.dumps refuses NumPy ints and float32), so equal values give the same key
+        for f in dataclasses.fields(self):
+            object.__setattr__(self, f.name, as_python(getattr(self, f.name)))
         for name in ("nx", "ny"):
-            v = getattr(self, name)  # a Python int: the cache key is JSON
-            require(isinstance(v, int) and not isinstance(v, bool) and 1 <= v <= 2000, name, "an integer in [1, 2000]", v)
+            v = getattr(self, name)
+            require(is_int(v) and 1 <= v <= 2000, name, "an integer in [1, 2000]", v)
         for name in ("r", "depth", "rho_p", "g", "ke_tol"):
             positive(name, getattr(self, name), "a finite number > 0")
-        require(isinstance(self.spread, (int, float)) and 0.0 <= self.spread < 0.5, "spread", "0 <= spread < 0.5",
-                self.spread)
+        require(is_real(self.spread) and 0.0 <= self.spread < 0.5, "spread", "0 <= spread < 0.5", self.spread)
         require(0.0 < self.alpha_d < 1.0, "alpha_d", "0 < alpha_d < 1", self.alpha_d)
         require(self.alpha_cp is None or 0.0 < self.alpha_cp <= 1.0, "alpha_cp", "None or 0 < alpha_cp <= 1",
                 self.alpha_cp)
-        require(isinstance(self.seed, int) and self.seed >= 0, "seed", "an integer >= 0", self.seed)
-        require(isinstance(self.damping, (int, float)) and not isinstance(self.damping, bool)
-                and 0.0 <= self.damping < 1.0, "damping", "0 <= damping < 1", self.damping)
-        require(isinstance(self.max_substeps, int) and 1 <= self.max_substeps <= 10**9, "max_substeps",
+        require(is_int(self.seed) and self.seed >= 0, "seed", "an integer >= 0", self.seed)
+        require(is_real(self.damping) and 0.0 <= self.damping < 1.0, "damping", "0 <= damping < 1", self.damping)
+        require(is_int(self.max_substeps) and 1 <= self.max_substeps <= 10**9, "max_substeps",
                 "an integer in [1, 1e9]", self.max_substeps)
 
     def key(self) -> str:
