@@ -366,22 +366,31 @@ def test_non_finite_parcel_reported_alike(monkeypatch):
     assert all(m == msgs[0] for m in msgs), msgs
 
 
+@pytest.mark.parametrize("form", ["python", "python, task 1 first", "compiled"])
 @pytest.mark.parametrize("periodic", [False, True])
-def test_dem_correction_gives_the_same_bits_for_any_task_split(monkeypatch, periodic):
+def test_dem_correction_gives_the_same_bits_for_any_task_split(monkeypatch, periodic, form):
     """The DEM correction adds each contact to its two parcels in two tasks split at a parcel
-    (run in parallel on two threads): every split gives the bits of one serial pass (split = n),
-    as plain Python (numba compiles the same code; its threads: the next test): 40 sub-steps of a
-    random bed (parcels in no spatial order: many pairs across any split) with walls or periodic
-    sides, gravity, sliding and sticking contacts, openings, closings and rebuilds, the split at
-    the middle pair, at the first parcel, and drawn at random at every sub-step."""
+    (run in parallel on two threads; each task then advances its own parcels): every split gives
+    the bits of one serial pass (split = n): 40 sub-steps of a random bed (parcels in no spatial
+    order: many pairs across any split) with walls or periodic sides, gravity, sliding and
+    sticking contacts, openings, closings and rebuilds, the split at the middle pair, at the first
+    parcel, and drawn at random at every sub-step.  As plain Python with the tasks in order and
+    reversed (task 1 first: a task that read what the other writes in the region, e.g. the
+    velocities it advances, fails one of the two), and compiled on two threads (the plain-Python
+    tasks in order once more without numba, as in CI)."""
     from cavitypde.pic import dem as dem_mod
     from cavitypde.pic.dem import DEM, DEMParams
 
     monkeypatch.setenv("CAVITYPDE_NO_NUMBA", "0")
-    monkeypatch.setattr(_compiled, "AVAILABLE", True)
-    for name in ("predict_kernel", "cell_pairs_kernel", "carry_kernel", "pair_kernel", "correct_kernel",
-                 "pair_damping_kernel"):
-        monkeypatch.setattr(_compiled, "compiled_" + name, getattr(_compiled, name))
+    if form == "compiled" and _compiled.AVAILABLE:
+        monkeypatch.setenv("CAVITYPDE_THREADS", "2")
+    else:
+        monkeypatch.setattr(_compiled, "AVAILABLE", True)
+        for name in ("predict_kernel", "cell_pairs_kernel", "carry_kernel", "pair_kernel", "correct_kernel",
+                     "pair_damping_kernel"):
+            monkeypatch.setattr(_compiled, "compiled_" + name, getattr(_compiled, name))
+        if form == "python, task 1 first":
+            monkeypatch.setattr(_compiled, "prange", lambda m: range(m - 1, -1, -1))
     rng = np.random.default_rng(11)
     box = np.array([0.3, 0.25])
     n = 90
