@@ -93,17 +93,22 @@ def test_parcel_params_alpha_g_min():
     _refused(lambda v: ParcelParams(d_p=1e-3, alpha_g_min=v), "alpha_g_min", True, NAN, 0.0, 1.0, np.float32(1.5))
 
 
-def test_packing_params_key():
+def test_packing_params_key(monkeypatch):
+    """... and the key of Python values is the one of 432e3c9 (before the NumPy scalars), so that the
+    templates cached on users' disks stay valid (it changes only with packing.ALGORITHM)."""
     from cavitypde.pic.packing import PackingParams
 
+    monkeypatch.setenv("CAVITYPDE_NO_NUMBA", "1")           # (the key names the kernels)
     py = PackingParams(nx=10, ny=12, r=2.0**-10, seed=1, damping=0.25, spread=0.125)
+    assert py.key() == "1402a5abbcf7f02d743e773b1a494182"
+    assert PackingParams().key() == "9cc71aa9a5c5cddc89d723be4d6f2cbd"
     nps = PackingParams(nx=np.int64(10), ny=np.int32(12), r=np.float32(2.0**-10), seed=np.int64(1),
                         damping=np.float32(0.25), spread=np.float32(0.125))
     assert nps.key() == py.key() and type(nps.nx) is int and type(nps.r) is float
     _refused(lambda v: PackingParams(nx=v), "nx", True, 0, 2001, np.float64(10.0))
     _refused(lambda v: PackingParams(seed=v), "seed", True, -1, 1.0)
     _refused(lambda v: PackingParams(damping=v), "damping", True, NAN, 1.0)
-    _refused(lambda v: PackingParams(spread=v), "spread", True, NAN, 0.5)
+    _refused(lambda v: PackingParams(spread=v), "spread", True, NAN, 0.5, 10**400)
 
 
 def test_coupling_alpha_pack():
@@ -142,7 +147,7 @@ def test_porous_radial_tol_and_growth():
     assert np.array_equal(a.t, b.t) and np.array_equal(a.u_l, b.u_l) and a.t.dtype == np.float64
     _refused(lambda v: radial.solve_steady(*ring, cells=10, tol=v), "tol", True, NAN, INF, 1.0)
     _refused(lambda v: radial.solve_transient(*ring, growth=v, **kw), "growth", True, NAN, INF, 11.0)
-    _refused(lambda v: exact.Medium(d_p=9e-5, alpha_g=v), "alpha_g", True, NAN, 1.0)
+    _refused(lambda v: exact.Medium(d_p=9e-5, alpha_g=v), "alpha_g", True, NAN, 1.0, 10**400)
 
 
 def test_verify_cfl_and_cells():
@@ -151,5 +156,5 @@ def test_verify_cfl_and_cells():
     check_cfl(np.float32(0.5))
     check_cfl(np.float64(1.0))
     check_cells("sod-x", np.int64(100))
-    _refused(check_cfl, "cfl", True, NAN, INF, 0.01, 2.0, np.float32(1.5))
+    _refused(check_cfl, "cfl", True, NAN, INF, 0.01, 2.0, np.float32(1.5), 10**400)
     _refused(lambda v: check_cells("sod-x", v), "cells", True, 0, 100.0)

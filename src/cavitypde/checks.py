@@ -36,8 +36,14 @@ def require(cond: Any, name: str, accepted: str, value: Any, *, what: str = "is 
 
 
 def is_real(v: Any) -> bool:
-    """True for a finite real number (Python or NumPy scalar), False for a bool, NaN, inf or anything else."""
-    return isinstance(v, numbers.Real) and not isinstance(v, bool) and math.isfinite(v)
+    """True for a finite real number (Python or NumPy scalar), False for a bool, NaN, inf, an integer too
+    large for a float (10**400) or anything else."""
+    if not isinstance(v, numbers.Real) or isinstance(v, bool):
+        return False
+    try:
+        return math.isfinite(v)
+    except OverflowError:
+        return False
 
 
 def is_int(v: Any) -> bool:
