@@ -516,3 +516,24 @@ def test_glue_kernels_equal_their_numpy_lines():
         assert K["same_kernel"](v, y, v, v) == (False, False)
         assert K["same_kernel"](v, v, v, y) == (True, False)
         assert K["same_kernel"](x, x, v, v) == (False, False)         # (NaN != NaN)
+
+
+def test_dem_pair_list_out_of_range_is_refused(monkeypatch):
+    """The compiled kernels index the parcels without a negative-index wrap: a pair list set from
+    outside with a parcel index outside 0..n-1 is refused in one line before the kernels run."""
+    from cavitypde.pic.dem import DEM, DEMParams
+
+    monkeypatch.setenv("CAVITYPDE_NO_NUMBA", "0")
+    monkeypatch.setattr(_compiled, "AVAILABLE", True)
+    for name in ("predict_kernel", "cell_pairs_kernel", "carry_kernel", "pair_kernel", "correct_kernel",
+                 "pair_damping_kernel"):
+        monkeypatch.setattr(_compiled, "compiled_" + name, getattr(_compiled, name))
+    x = np.array([[0.1, 0.1], [0.13, 0.1], [0.2, 0.1]])
+    for bad in ([[0, 1], [1, 3]], [[-1, 1], [0, 1]]):
+        p = Parcels.from_radii(x.copy(), 0.02, 1.0)
+        d = DEM(DEMParams(kn=50.0, restitution=0.4, mu=0.4, skin=0.004), p)
+        d.substep(d.dt_max())
+        d.nlist.pairs = np.array(bad, dtype=np.intp)
+        d.xi = np.zeros(2)
+        with pytest.raises(ValueError, match="outside 0..2"):
+            d.substep(d.dt_max())

@@ -746,6 +746,10 @@ class DEM:
             self.xi = carry_history(old_pairs, self.xi, pairs, n)
             self._eta = self._pair_damping(pairs) if len(pairs) else np.zeros(0)
         pairs = nl.pairs
+        if c.get("src") is not pairs and len(pairs):     # (a new list: the kernels index without a wrap)
+            lo_, hi_ = int(np.min(pairs)), int(np.max(pairs))
+            if lo_ < 0 or hi_ >= n:
+                raise ValueError(f"DEM pair list: parcel indices {lo_}..{hi_} outside 0..{n - 1}")
         if self._eta is None or len(self._eta) != len(pairs):       # list set from outside
             self._eta = self._pair_damping(pairs) if len(pairs) else np.zeros(0)
         if self._eta_w is None or len(self._eta_w) != n:

@@ -284,16 +284,17 @@ def solve_transient(geom, P_c: float, med: Medium, law: str = "ergun-local", *, 
     :class:`BedSolution` at the last step (status -1 and the history so far on failure).
     """
     _checks(P_c, med, law, tol, max_sweeps)
-    for name, v in (("t_end", t_end), ("dt0", dt0)):
+    for name, v in (("t_end", t_end), ("dt0", dt0)) + ((("dt_max", dt_max),) if dt_max is not None else ()):
         require(is_real(v) and v > 0, name, "> 0 [s]", v)
-    t_end = float(t_end)  # a NumPy float32 would make the steps float32
+    require(is_real(growth) and 1.0 <= growth <= 10.0, "growth", "1 <= growth <= 10", growth)
+    t_end, growth = float(t_end), float(growth)  # a NumPy float32 would make the steps float32
     md = mesh if mesh is not None else mesh_for(geom, resolution, grading)
     pb = build_problem(md, geom, float(P_c), med, law, transient=True, solver=solver,
                        P_init=np.full(md.n_cells, med.P0))
     vol = np.asarray(md.mesh.cellVolumes, float)
     hist = {"t_s": [0.0], "mdot_cavity_kg_m_s": [0.0], "mdot_surface_kg_m_s": [0.0], "bed_gas_kg_m": [0.0]}
     t, dt = 0.0, float(dt0)
-    dt_max = t_end / 20 if dt_max is None else dt_max
+    dt_max = t_end / 20 if dt_max is None else float(dt_max)
     rep = None
     budget = StepBudget(t_end, max_steps, "bed2d.solve_transient")
     while budget.running(t):

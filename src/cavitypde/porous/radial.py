@@ -319,8 +319,9 @@ def solve_transient(R: float, R_m: float, P_c: float, med: Medium, law: str = "e
     if P_init is None:
         P_init = np.full(cells, med.P0)
     ring = _Ring(float(R), float(R_m), float(P_c), med, law, cells, grading, solver, transient=True, P_init=P_init)
-    if not (math.isfinite(dt) and dt > 0 and math.isfinite(dt_max) and dt_max > 0):
+    if not (is_real(dt) and dt > 0 and is_real(dt_max) and dt_max > 0):
         raise CavityInputError(f"dt0 = {dt!r}, dt_max = {dt_max!r}: accepted > 0 [s]")
+    t_end, dt, dt_max = float(t_end), float(dt), float(dt_max)   # (float32 would make the steps float32)
     t, ts, mc, mo, snaps, total = 0.0, [0.0], [], [], [], 0
     change, g = 0.0, None
     budget = StepBudget(t_end, max_steps, f"porous ring transient ({law})")
