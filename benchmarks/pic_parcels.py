@@ -15,7 +15,7 @@ sub-step per gas step too), for ``--steps`` steps after two warm-up steps.  Two 
 * ``lattice`` (default; the bed of every earlier recorded run): a staggered lattice of pitch 2 r
   whose disks of radius 0.98 r (1 +- 0.1) overlap by up to 16 % of r, with random velocities of
   0.05 m/s.  The overlaps push it apart at up to ~5 m/s: a bed that is packed at the start and
-  loosens, with a Verlet rebuild every ~8 steps.
+  loosens, with a Verlet rebuild every 8-10 steps (5 in 40, 7 in 60 steps at 1e4).
 * ``settled``: the settled template of :func:`cavitypde.pic.packing.prepare_bed` (the bed
   preparation of section 6.2: settled under gravity, radii rescaled to alpha_d = 0.60; ``nx = ny =
   ceil(sqrt(N))`` for N <= 1e4, else side by side copies of the 100 x 100 template), at rest, without
@@ -419,7 +419,8 @@ def main(argv=None):
     ap.add_argument("--bed", choices=("lattice", "settled", "both"), default="lattice",
                     help="the packed bed (see the module docstring); both: one table per bed")
     ap.add_argument("--reference", metavar="PYTHON",
-                    help="interpreter of a venv with the `lammps` wheel: run the DEM side by side")
+                    help="interpreter of a venv with the `lammps` wheel: run the DEM side by side (on the "
+                         "lattice bed, whatever --bed)")
     ap.add_argument("--only-reference", action="store_true",
                     help="skip the coupled runs (prints only, never writes)")
     ap.add_argument("--write", action="store_true")
