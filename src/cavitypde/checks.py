@@ -15,13 +15,15 @@ and the standard library, so every layer may use it.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import numbers
 from typing import Any, Iterable
 
 from cavitypde.errors import CavityInputError
 
-__all__ = ["fail", "require", "is_real", "is_int", "as_python", "positive", "in_range", "integer", "choice"]
+__all__ = ["fail", "require", "is_real", "is_int", "as_python", "python_numbers", "positive", "in_range", "integer",
+           "choice"]
 
 
 def fail(name: str, value: Any, accepted: str, *, what: str = "is out of range") -> None:
@@ -63,6 +65,13 @@ def as_python(v: Any) -> Any:
     if type(v) in (int, float) or isinstance(v, bool) or not isinstance(v, numbers.Real):
         return v
     return int(v) if isinstance(v, numbers.Integral) else float(v)
+
+
+def python_numbers(obj: Any, names: Iterable[str] | None = None) -> None:
+    """Store the fields ``names`` (default: all) of the (frozen) dataclass ``obj`` through :func:`as_python`,
+    in place: NumPy scalars become Python numbers, everything else stays."""
+    for name in (f.name for f in dataclasses.fields(obj)) if names is None else names:
+        object.__setattr__(obj, name, as_python(getattr(obj, name)))
 
 
 def positive(name: str, v: Any, accepted: str = "> 0 (finite)") -> None:

@@ -61,9 +61,9 @@ same pairs in the same order, ``tests/pic/test_dem.py``).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
-from cavitypde.checks import as_python, in_range, is_int, positive, require
+from cavitypde.checks import in_range, is_int, positive, python_numbers, require
 
 import numpy as np
 
@@ -141,8 +141,7 @@ class DEMParams:
         require(is_int(self.steps_per_contact) and 8 <= self.steps_per_contact <= 100_000,
                 "steps_per_contact", "an integer in [8, 100000]", self.steps_per_contact)
         positive("skin", self.skin, "a length > 0 [m]")
-        for f in fields(self):  # NumPy scalars as Python numbers (the set-up's JSON)
-            object.__setattr__(self, f.name, as_python(getattr(self, f.name)))
+        python_numbers(self)  # NumPy scalars as Python numbers (the set-up's JSON)
 
     @classmethod
     def for_parcels(cls, M_min, r_min, v_char, overlap=0.01, **kw):

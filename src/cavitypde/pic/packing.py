@@ -41,7 +41,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cavitypde.checks import as_python, is_int, is_real, positive, require
+from cavitypde.checks import is_int, is_real, positive, python_numbers, require
 from cavitypde.constants import PAPER
 from cavitypde.pic.dem import DEM, DEMParams
 from cavitypde.pic.parcels import ALPHA_CP, ALPHA_D, Parcels, parcel_volume
@@ -107,8 +107,7 @@ class PackingParams:
     def __post_init__(self):
         # the cache key (key()) is the JSON of the fields: a NumPy scalar is stored as the Python number
         # (json.dumps refuses NumPy ints and float32), so equal values give the same key
-        for f in dataclasses.fields(self):
-            object.__setattr__(self, f.name, as_python(getattr(self, f.name)))
+        python_numbers(self)
         for name in ("nx", "ny"):
             v = getattr(self, name)
             require(is_int(v) and 1 <= v <= 2000, name, "an integer in [1, 2000]", v)

@@ -13,9 +13,9 @@ specific enthalpy ``h_I = gamma/(gamma-1) R_g T_I``; the mass rate per unit dept
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
-from cavitypde.checks import as_python, is_int, is_real, require
+from cavitypde.checks import is_int, is_real, python_numbers, require
 from cavitypde.constants import PAPER, R_G
 from cavitypde.errors import CavityInputError
 
@@ -147,8 +147,7 @@ class GasParams:
     drag_scheme: str = "cell"
 
     def __post_init__(self):
-        for f in fields(self):  # NumPy scalars as Python numbers (to_dict is JSON; float64 arithmetic below)
-            object.__setattr__(self, f.name, as_python(getattr(self, f.name)))
+        python_numbers(self)  # NumPy scalars as Python numbers (to_dict is JSON; float64 arithmetic below)
         for name in ("nx", "ny"):
             v = getattr(self, name)
             require(is_int(v) and v >= 1, name, "an integer cell count >= 1", v)

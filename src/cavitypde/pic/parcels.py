@@ -34,11 +34,11 @@ coupled run gives the same trajectories and gas fields for d = 1 m and d = 1 mm.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from cavitypde.checks import as_python, is_real, positive, require
+from cavitypde.checks import is_real, positive, python_numbers, require
 from cavitypde.constants import PAPER
 from cavitypde.errors import CavityInputError
 
@@ -98,8 +98,7 @@ class ParcelParams:
     pressure_force: bool = True
 
     def __post_init__(self):
-        for f in fields(self):  # NumPy scalars as Python numbers (float64 arithmetic, JSON of the set-up)
-            object.__setattr__(self, f.name, as_python(getattr(self, f.name)))
+        python_numbers(self)  # NumPy scalars as Python numbers (float64 arithmetic, JSON of the set-up)
         for name in ("rho_p", "d_p", "mu_g", "depth"):
             v = getattr(self, name)
             positive(name, v, "a finite number > 0")

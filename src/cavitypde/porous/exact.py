@@ -45,7 +45,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from cavitypde.checks import as_python, choice, integer, is_real, positive, require
+from cavitypde.checks import choice, integer, is_real, positive, python_numbers, require
 from cavitypde.constants import ERGUN_B, PAPER, forchheimer_coefficient, kozeny_carman
 from cavitypde.errors import SolverFailure
 from cavitypde.porous.problem import LAWS, forchheimer_root
@@ -93,8 +93,7 @@ class Medium:
         require(self.P0 <= MAX_PRESSURE, "P0", f"0 < P0 <= {MAX_PRESSURE:g} [Pa]", self.P0)
         require(is_real(self.alpha_g) and 0.0 < self.alpha_g < 1.0, "alpha_g", "0 < alpha_g < 1",
                 self.alpha_g)
-        for name in ("d_p", "alpha_g", "mu", "P0", "rho_g0"):
-            object.__setattr__(self, name, as_python(getattr(self, name)))
+        python_numbers(self)
 
     @property
     def K(self) -> float:
