@@ -33,7 +33,8 @@ from cavitypde.checks import choice, integer, is_real, require
 from cavitypde.errors import CavityInputError
 from cavitypde.porous import meshes as _meshes
 from cavitypde.porous.exact import MAX_PRESSURE, Medium
-from cavitypde.porous.problem import LAWS, GasFlowProblem, StepBudget, forchheimer_conductance, inertial_density
+from cavitypde.porous.problem import (LAWS, GasFlowProblem, StepBudget, forchheimer_conductance, inertial_density,
+                                      step_growth)
 from cavitypde.result import SolverResult
 
 #: Default bed size in units of the cavity depth: width, height.
@@ -286,8 +287,7 @@ def solve_transient(geom, P_c: float, med: Medium, law: str = "ergun-local", *, 
     _checks(P_c, med, law, tol, max_sweeps)
     for name, v in (("t_end", t_end), ("dt0", dt0)) + ((("dt_max", dt_max),) if dt_max is not None else ()):
         require(is_real(v) and v > 0, name, "> 0 [s]", v)
-    require(is_real(growth) and 1.0 <= growth <= 10.0, "growth", "1 <= growth <= 10", growth)
-    t_end, growth = float(t_end), float(growth)  # a NumPy float32 would make the steps float32
+    t_end, growth = float(t_end), step_growth(growth)  # (a NumPy float32 would make the steps float32)
     md = mesh if mesh is not None else mesh_for(geom, resolution, grading)
     pb = build_problem(md, geom, float(P_c), med, law, transient=True, solver=solver,
                        P_init=np.full(md.n_cells, med.P0))

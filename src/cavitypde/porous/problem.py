@@ -469,6 +469,13 @@ def picard_iterate(x, sweep, tol, max_sweeps, scale, depth=3, setter=None):
     return -max_sweeps, change, aux
 
 
+def step_growth(growth) -> float:
+    """The factor by which the implicit time marches grow their step, checked (1 <= growth <= 10) and as
+    a Python float (a NumPy float32 would make the steps float32)."""
+    require(is_real(growth) and 1.0 <= growth <= 10.0, "growth", "1 <= growth <= 10", growth)
+    return float(growth)
+
+
 class StepBudget:
     """Loop head of the implicit time marches: ``while budget.running(t):`` runs while t < t_end.
 

@@ -49,7 +49,7 @@ from cavitypde.checks import fail, integer, is_real, positive, require
 from cavitypde.errors import CavityInputError
 from cavitypde.porous.exact import Medium, check_ring, darcy_flux
 from cavitypde.porous.problem import (GasFlowProblem, StepBudget, default_solver, forchheimer_conductance,  # noqa: F401
-                                      import_fipy, inertial_density, picard_iterate)
+                                      import_fipy, inertial_density, picard_iterate, step_growth)
 from cavitypde.result import SolverResult
 
 #: Largest number of cells of a ring (memory and time stay bounded).
@@ -311,8 +311,7 @@ def solve_transient(R: float, R_m: float, P_c: float, med: Medium, law: str = "e
     check_ring(R, R_m, P_c, law)
     _check_solve(tol, max_sweeps)
     positive("t_end", t_end, "> 0 [s]")
-    require(is_real(growth) and 1.0 <= growth <= 10.0, "growth", "1 <= growth <= 10", growth)
-    growth = float(growth)  # a NumPy float32 would turn the time steps into float32
+    growth = step_growth(growth)
     tau = relaxation_time_estimate(R, R_m, P_c, med)
     dt = 1e-6 * tau if dt0 is None else dt0
     dt_max = 1e-2 * tau if dt_max is None else dt_max
